@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.22)
+project(youbot VERSION 0.1.0 LANGUAGES C CXX)  # C: for find_package(MPI), which VTK (via PCL) needs
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)  # Debian's Simbody 3.7 headers do not compile as C++20
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(YOUBOT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+if(YOUBOT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_library(youbot_warnings INTERFACE)
+add_library(youbot::warnings ALIAS youbot_warnings)
+target_compile_options(youbot_warnings INTERFACE -Wall -Wextra -Werror=switch)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(tl-expected CONFIG REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Threads REQUIRED)
+
+include(cmake/YoubotHelpers.cmake)
+
+add_subdirectory(engine)
+add_subdirectory(hw)
+add_subdirectory(server)
+add_subdirectory(tools)
+
+option(YOUBOT_BUILD_TESTS "Build tests and benchmarks" ON)
+if(YOUBOT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,68 @@
+#pragma once
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include <tl/expected.hpp>
+
+namespace youbot::core {
+
+/// Why a request could not be met. This is part of the API: to_string() is sent as
+/// `error.code`, and server/api maps each value to an HTTP status. Append only.
+enum class ErrorCode {
+  kInvalidArgument,  ///< Malformed or non-finite input.
+  kNotFound,         ///< Unknown object id / named pose / colour.
+  kBusy,             ///< Cannot accept this in the current state (e-stop, lease, task running).
+  kUnreachable,      ///< Target outside the reachable workspace.
+  kJointLimit,       ///< Only limit-violating solutions exist.
+  kNoGraspFound,     ///< No admissible grasp candidate.
+  kNoPathFound,      ///< Navigation trapped, or no placing pose on the surface.
+  kHardwareFault,    ///< Backend fault, stale state, or watchdog stop.
+  kInternal,         ///< An invariant failed: a bug. Always logged.
+};
+
+/// snake_case wire name of a code, e.g. "unreachable", "no_grasp".
+std::string_view to_string(ErrorCode code);
+
+struct Error {
+  ErrorCode code = ErrorCode::kInternal;
+  std::string message;    ///< Names the offending value, e.g. "q[3] = 2.9 rad > 2.7 rad".
+  std::string condition;  ///< Machine-readable violated condition, e.g. "dexterous_workspace";
+                          ///< empty when the code says it all. Sent as error.details.condition.
+};
+
+template <typename T>
+using Expected = tl::expected<T, Error>;
+
+/// Usage: `if (!std::isfinite(x)) return MakeError(ErrorCode::kInvalidArgument, "...");`
+inline tl::unexpected<Error> MakeError(ErrorCode code, std::string message,
+                                       std::string condition = {}) {
+  return tl::unexpected<Error>(Error{code, std::move(message), std::move(condition)});
+}
+
+inline std::string_view to_string(ErrorCode code) {
+  switch (code) {  // no default: -Werror=switch rejects an unnamed new code
+    case ErrorCode::kInvalidArgument: return "invalid_argument";
+    case ErrorCode::kNotFound: return "not_found";
+    case ErrorCode::kBusy: return "busy";
+    case ErrorCode::kUnreachable: return "unreachable";
+    case ErrorCode::kJointLimit: return "joint_limit";
+    case ErrorCode::kNoGraspFound: return "no_grasp";
+    case ErrorCode::kNoPathFound: return "no_path";
+    case ErrorCode::kHardwareFault: return "hardware_fault";
+    case ErrorCode::kInternal: return "internal";
+  }
+  return "internal";
+}
+
+}  // namespace youbot::core
+
+/// Caller bugs (violated preconditions) throw std::logic_error; expected outcomes never do.
+#define YOUBOT_THROW_UNLESS(cond)                                                     \
+  do {                                                                                \
+    if (!(cond)) {                                                                    \
+      throw std::logic_error(std::string(__FILE__) + ":" + std::to_string(__LINE__) + \
+                             ": precondition failed: " #cond);                        \
+    }                                                                                 \
+  } while (false)

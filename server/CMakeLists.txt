@@ -1,0 +1,11 @@
+youbot_library(youbot_server_lib youbot::server_lib src/api src/runtime src/net)
+target_include_directories(youbot_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(youbot_server_lib
+  PUBLIC youbot::perception youbot::hw_sim youbot::hw_ros nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(youbot_server_lib PUBLIC
+  YOUBOT_VERSION="${PROJECT_VERSION}" YOUBOT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+
+add_executable(youbot_server src/main.cpp)
+set_target_properties(youbot_server PROPERTIES OUTPUT_NAME youbot-server
+                      RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+target_link_libraries(youbot_server PRIVATE youbot::server_lib youbot::warnings)

@@ -1,0 +1,44 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Shared test helpers (tests/support): header-only or .cpp, linked into every suite.
+youbot_glob_sources(support_srcs support)
+if(support_srcs)
+  add_library(youbot_test_support STATIC ${support_srcs})
+else()
+  add_library(youbot_test_support INTERFACE)
+endif()
+target_include_directories(youbot_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(youbot_test_support INTERFACE GTest::gtest GTest::gmock)
+if(support_srcs)
+  target_link_libraries(youbot_test_support PUBLIC youbot::perception youbot::hw GTest::gtest)
+endif()
+
+# One gtest executable per folder: tests/<folder>/**/*_test.cpp.
+function(youbot_test_suite name folder label)
+  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
+  if(NOT srcs)
+    return()
+  endif()
+  add_executable(${name} ${srcs})
+  target_link_libraries(${name} PRIVATE youbot_test_support GTest::gtest_main youbot::warnings ${ARGN})
+  target_compile_definitions(${name} PRIVATE
+    YOUBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    YOUBOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    YOUBOT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+find_package(orocos_kdl QUIET)
+youbot_test_suite(engine_tests engine unit youbot::engine ${orocos_kdl_LIBRARIES})
+if(TARGET engine_tests AND orocos_kdl_FOUND)
+  target_include_directories(engine_tests PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+endif()
+youbot_test_suite(perception_tests perception unit youbot::perception youbot::hw)
+youbot_test_suite(hw_tests hw integration youbot::hw_sim youbot::hw)
+youbot_test_suite(server_tests server integration youbot::server_lib)
+
+# The layer rule: engine/ never includes I/O, JSON, Simbody, threads or clocks.
+add_test(NAME engine_has_no_io_includes COMMAND sh -c
+  "! grep -rEn '#include *<(boost/|nlohmann|Simbody|simbody|SimTK|ros/|thread>|chrono>|mutex>|fstream>|iostream>|future>|condition_variable>)' ${PROJECT_SOURCE_DIR}/engine")
+set_tests_properties(engine_has_no_io_includes PROPERTIES LABELS unit)

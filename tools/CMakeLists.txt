@@ -1,0 +1,8 @@
+# youbot-grasp: grasp synthesis on a PCD file (contracts). Built when its source exists.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/youbot_grasp.cpp)
+  add_executable(youbot_grasp youbot_grasp.cpp)
+  set_target_properties(youbot_grasp PROPERTIES OUTPUT_NAME youbot-grasp
+                        RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  target_link_libraries(youbot_grasp PRIVATE youbot::perception youbot::hw
+                        nlohmann_json::nlohmann_json youbot::warnings)
+endif()
