@@ -34,6 +34,7 @@ struct SceneObject {
   Eigen::Vector3d colour = {0.5, 0.5, 0.5};                 ///< linear RGB 0..1 from "#rrggbb"
   bool fixed = false;
   double mass = 0;  ///< [kg], resolved (default density 500 kg/m³)
+  double friction = 0.6;  ///< Coulomb friction coefficient against anything (combined by min)
 };
 
 struct SceneLighting {
