@@ -337,7 +337,7 @@ core::Expected<WholeBodyConfiguration> SolveWholeBodyIk(const ArmModel& model,
   for (int i = 1; i < 4; ++i) qc[i] = core::WrapAngle(qc[i]);
   out.q = FromCandle(model, qc);
   for (int i = 0; i < kNumArmJoints; ++i) {
-    if (!FitIntoLimits(model, i, options.limit_margin, &out.q[i])) {
+    if (!FitIntoLimits(model, i, options.limit_margin, &out.q[i]) && options.enforce_limits) {
       return core::MakeError(core::ErrorCode::kJointLimit,
                              "joint " + std::to_string(i + 1) + " would be at q = " + Fmt(out.q[i]) +
                                  " rad, outside [" + Fmt(model.q_min[i] + options.limit_margin) +

@@ -90,6 +90,7 @@ struct IkOptions {
   double vertical_tolerance = 1e-6;  ///< |horizontal part of the approach| below which the
                                      ///< tool counts as vertical (erratum 3)
   double limit_margin = 0;           ///< joint limits shrunk by this much [rad]
+  bool enforce_limits = true;        ///< false: return the (wrapped) joints even off-limits
 };
 
 /// Heading θ of the arm plane and approach pitch φ (from straight up) for a tool pose, on the
