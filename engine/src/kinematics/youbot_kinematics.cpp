@@ -354,6 +354,52 @@ core::Expected<WholeBodyConfiguration> SolveWholeBodyIk(const ArmModel& model,
   return out;
 }
 
+core::Expected<ArmIkSolution> SolveArmIk(const ArmModel& model, const Isometry3d& X_BE, int rho3,
+                                         bool reach_back, const IkOptions& options) {
+  if (auto ok = CheckPose(X_BE); !ok) return tl::unexpected(ok.error());
+  const auto& p = model.planar;
+  const Vector3d& pos = X_BE.translation();
+  const double dx = pos.x() - p.x_A, dy = pos.y();
+  const double radial = std::hypot(dx, dy);
+  // The arm plane contains the joint-1 axis and the TCP; on that axis any heading will do.
+  double theta = radial > 1e-9 ? std::atan2(dy, dx) : 0.0;
+  double rho2 = radial - p.a1;
+  if (reach_back) {
+    theta += kPi;
+    rho2 = -radial - p.a1;
+  }
+  const Vector3d n(-std::sin(theta), std::cos(theta), 0);  // normal of the arm plane
+  const Vector3d z = X_BE.linear().col(2);
+  Vector3d z_in_plane = z - z.dot(n) * n;
+  if (z_in_plane.norm() < 1e-9) {
+    return core::MakeError(core::ErrorCode::kUnreachable,
+                           "the approach axis is perpendicular to the arm's plane through the target",
+                           "arm_plane");
+  }
+  z_in_plane.normalize();
+  Isometry3d X_projected = X_BE;
+  double residual = 0;
+  if (std::abs(z.dot(n)) > 1e-15) {  // not in the plane: turn the tool the least that puts it there
+    const Eigen::Quaterniond align = Eigen::Quaterniond::FromTwoVectors(z, z_in_plane);
+    X_projected.linear() = align.toRotationMatrix() * X_BE.linear();
+    residual = Eigen::AngleAxisd(align).angle();
+  }
+  Redundancy r;
+  r.rho1 = theta;  // base yaw θ − ρ1 = 0: the base stays where it is
+  r.rho2 = rho2;
+  r.rho3 = rho3;
+  r.rho4 = theta;
+  const double heading = std::atan2(z_in_plane.y(), z_in_plane.x());
+  r.flipped = std::hypot(z_in_plane.x(), z_in_plane.y()) >= options.vertical_tolerance &&
+              std::abs(core::WrapAngle(heading - theta)) > kPi / 2;
+  const auto solution = SolveWholeBodyIk(model, X_projected, r, options);
+  if (!solution) return tl::unexpected(solution.error());
+  ArmIkSolution out;
+  out.q = solution->q;
+  out.orientation_residual = residual;
+  return out;
+}
+
 Redundancy CalcRedundancy(const ArmModel& model, const core::Pose2d& X_WB, const ArmVector& q,
                           const IkOptions& options) {
   const auto& p = model.planar;

@@ -276,3 +276,41 @@ TEST(CalcRho2Range, EveryRho2InsideTheRangeSolvesWithoutLimits) {
 
 }  // namespace
 }  // namespace youbot::engine
+
+namespace youbot::engine {
+namespace {
+
+TEST(SolveArmIk, RecoversTheJointsOfEveryArmPoseWithTheBaseStill) {
+  const ArmModel model = MakeYoubotArmModel();
+  std::mt19937 rng(42);
+  for (int trial = 0; trial < 5000; ++trial) {
+    const core::ArmVector q = test::RandomWithinLimits(model, rng, 1e-3);
+    const Eigen::Isometry3d X_BE = CalcTcpPose(model, {}, q);
+    const Redundancy rho = CalcRedundancy(model, {}, q);
+    // Whether the TCP is ahead of or behind the joint-1 axis along the arm plane.
+    const bool back = rho.rho2 + model.planar.a1 < 0;
+    const auto solution = SolveArmIk(model, X_BE, rho.rho3, back);
+    ASSERT_TRUE(solution.has_value()) << solution.error().message << " q = " << q.transpose();
+    EXPECT_LT(solution->orientation_residual, 1e-7);
+    const auto [dp, dr] = test::PoseError(CalcTcpPose(model, {}, solution->q), X_BE);
+    ASSERT_LT(dp, 1e-9) << "q = " << q.transpose();
+    ASSERT_LT(dr, 1e-7) << "q = " << q.transpose();
+  }
+}
+
+TEST(SolveArmIk, ReachesThePositionAndReportsTheRotationItCouldNotRealise) {
+  const ArmModel model = MakeYoubotArmModel();
+  Eigen::Isometry3d X_BE = Eigen::Isometry3d::Identity();
+  X_BE.translation() = Eigen::Vector3d(0.40, 0.05, 0.10);  // off the arm's current plane
+  X_BE.linear() = core::MakeRotationFromRpy({0, M_PI, 0.0});
+  X_BE.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()) * X_BE.linear();  // tilt sideways
+  const auto solution = SolveArmIk(model, X_BE);
+  ASSERT_TRUE(solution.has_value()) << solution.error().message;
+  const Eigen::Isometry3d X = CalcTcpPose(model, {}, solution->q);
+  EXPECT_LT((X.translation() - X_BE.translation()).norm(), 1e-9);
+  EXPECT_GT(solution->orientation_residual, 0.05);
+  EXPECT_LT(solution->orientation_residual, 0.3 + 1e-9);
+}
+
+}  // namespace
+}  // namespace youbot::engine

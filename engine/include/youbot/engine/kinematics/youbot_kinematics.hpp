@@ -132,6 +132,21 @@ core::Expected<Rho2Range> CalcRho2Range(const ArmModel& model, const Eigen::Isom
 Redundancy CalcRedundancy(const ArmModel& model, const core::Pose2d& X_WB,
                           const core::ArmVector& q, const IkOptions& options = {});
 
+/// Arm-only IK with the base standing still: the joints q_u that put the TCP at p_BE exactly
+/// and as close as a 5-DoF arm can to R_BE (the approach is projected onto the arm's vertical
+/// plane through joint 1; the rest of the rotation is realised by joint 5).
+struct ArmIkSolution {
+  core::ArmVector q = core::ArmVector::Zero();
+  double orientation_residual = 0;  ///< angle between the asked and the realised rotation [rad]
+};
+/// @param X_BE desired TCP pose in base_footprint B
+/// @param reach_back false: reach forward from joint 1 (ρ2 > 0); true: over the shoulder
+/// @returns as SolveWholeBodyIk; kUnreachable "arm_plane" when the approach is perpendicular
+///          to the only plane through the target.
+core::Expected<ArmIkSolution> SolveArmIk(const ArmModel& model, const Eigen::Isometry3d& X_BE,
+                                         int rho3 = 1, bool reach_back = false,
+                                         const IkOptions& options = {});
+
 /// True when every joint is within [q_min + margin, q_max − margin].
 bool IsWithinLimits(const ArmModel& model, const core::ArmVector& q, double margin = 0);
 
