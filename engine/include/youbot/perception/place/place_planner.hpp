@@ -1,0 +1,84 @@
+#pragma once
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "youbot/core/error.hpp"
+
+namespace youbot::perception {
+
+/// Which polygon approximates the top surface (seed 6.4, erratum 12).
+enum class HullKind {
+  kAuto,     ///< convex, unless the surface is clearly not convex (concave/convex area below
+             ///< concavity_ratio): then concave
+  kConvex,   ///< PCL ConvexHull (2-D)
+  kConcave,  ///< PCL ConcaveHull (2-D, alpha shape)
+};
+
+/// Tuning of the placing algorithm (seed 6.4).
+struct PlaceParams {
+  HullKind hull = HullKind::kAuto;
+  double concave_alpha = 0.03;      ///< alpha of the concave hull [m] (≈ 2–3 × point spacing)
+  double concavity_ratio = 0.92;    ///< kAuto: concave when area_concave < ratio · area_convex
+  double plane_distance = 0.006;    ///< RANSAC inlier distance of the top plane [m]
+  double max_surface_tilt = 0.17;   ///< top plane normal within this of +z [rad]
+  int min_surface_points = 30;      ///< fewer inliers is no surface
+  double object_grid = 0.005;       ///< object points are thinned to one per cell of this [m]
+  int rotation_samples = 72;        ///< θ_max: rotations tried over 2π
+  int translation_trials = 200;     ///< K_max: random directions of the hill climb
+  double translation_step = 0.005;  ///< ε of the hill climb [m]
+  double edge_margin = 0.01;        ///< every object point at least this far inside the hull [m]
+  double release_height = 0.005;    ///< object bottom this far above the surface at release [m]
+  unsigned seed = 42;               ///< hill-climb directions
+};
+
+/// Result: where the grasped object goes and where the gripper opens.
+struct PlacingPose {
+  Eigen::Isometry3d X_WO;       ///< object frame at release (O at grasp: the object cloud's
+                                ///< centroid, axes of W)
+  Eigen::Isometry3d X_WE;       ///< TCP (gripper) pose at release
+  Eigen::Isometry3d X_WWp;      ///< the rigid motion applied to the object (rotation about z
+                                ///< + translation): X_WE = X_WWp · X_WE_grasp
+  double theta = 0;             ///< θ_T [rad]
+  Eigen::Vector2d p_WT = Eigen::Vector2d::Zero();  ///< object centroid on the surface, W [m]
+  double surface_height = 0;    ///< z_T of the top plane [m]
+  double inside_fraction = 0;   ///< share of object points inside the hull (1 when returned)
+  double clearance = 0;         ///< smallest distance from an object point to the hull edge [m]
+  bool concave = false;         ///< the concave hull was used
+  std::vector<Eigen::Vector2d> hull;  ///< the surface polygon in W (x, y) [m]
+};
+
+/// Top surface of a support from its cloud: the highest near-horizontal plane found by RANSAC
+/// (PCL SACSegmentation, perpendicular-plane model). @returns its inlier points (3×M, in W) and
+/// its height, or kNoPathFound when no horizontal plane has min_surface_points.
+struct TopSurface {
+  Eigen::Matrix3Xd points;
+  double height = 0;  ///< [m]
+};
+core::Expected<TopSurface> SolveTopSurface(const PlaceParams& params,
+                                           const Eigen::Matrix3Xd& p_WSupport);
+
+/// 2-D hull (x, y) of points (their z ignored), counter-clockwise. concave = alpha shape.
+std::vector<Eigen::Vector2d> CalcHull2d(const Eigen::Matrix3Xd& p_W, bool concave, double alpha);
+
+/// Ray-casting point-in-polygon test (seed 6.4, insidePolygon).
+bool IsInsidePolygon(const Eigen::Vector2d& p, const std::vector<Eigen::Vector2d>& polygon);
+
+/// Placing pose of a grasped object on a support (seed 6.4 with erratum 12): top surface by
+/// plane segmentation, hull, rotation sampling around the centroids, then a random-direction
+/// hill climb of the translation; the score is the number of object points inside the hull,
+/// then their clearance from its edge. The object's bottom (lowest point) lands
+/// release_height above the surface.
+/// @param p_WObject the grasped object's cloud, seen before the pick (3×N, W) [m].
+/// @param X_WE_grasp TCP pose with which it was grasped.
+/// @param p_WSupport the release object's cloud (3×M, W) [m].
+/// @returns kInvalidArgument for empty or non-finite input; kNoPathFound (condition
+///          "no_top_surface") without a horizontal top, ("object_larger_than_surface") when the
+///          object's footprint cannot lie fully inside the surface with edge_margin.
+core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
+                                             const Eigen::Matrix3Xd& p_WObject,
+                                             const Eigen::Isometry3d& X_WE_grasp,
+                                             const Eigen::Matrix3Xd& p_WSupport);
+
+}  // namespace youbot::perception

@@ -1,0 +1,314 @@
+#include "youbot/perception/place/place_planner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <string>
+#include <unordered_set>
+
+#include <pcl/ModelCoefficients.h>
+#include <pcl/PointIndices.h>
+#include <pcl/Vertices.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/segmentation/sac_segmentation.h>
+#include <pcl/surface/concave_hull.h>
+#include <pcl/surface/convex_hull.h>
+
+namespace youbot::perception {
+namespace {
+
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+using Polygon = std::vector<Vector2d>;
+
+constexpr double kPi = 3.14159265358979323846;
+
+double SignedArea(const Polygon& p) {
+  double a = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const Vector2d& u = p[i];
+    const Vector2d& v = p[(i + 1) % p.size()];
+    a += u.x() * v.y() - v.x() * u.y();
+  }
+  return 0.5 * a;
+}
+
+double PointSegmentDistance(const Vector2d& p, const Vector2d& a, const Vector2d& b) {
+  const Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).norm();
+}
+
+// Signed distance to the polygon boundary: positive inside [m].
+double SignedDistance(const Vector2d& p, const Polygon& poly) {
+  double d = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < poly.size(); ++i) {
+    d = std::min(d, PointSegmentDistance(p, poly[i], poly[(i + 1) % poly.size()]));
+  }
+  return IsInsidePolygon(p, poly) ? d : -d;
+}
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const Eigen::Matrix3Xd& p, bool flatten) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  cloud->reserve(p.cols());
+  for (int i = 0; i < p.cols(); ++i) {
+    cloud->push_back(pcl::PointXYZ(static_cast<float>(p(0, i)), static_cast<float>(p(1, i)),
+                                   flatten ? 0.0f : static_cast<float>(p(2, i))));
+  }
+  return cloud;
+}
+
+// Object points in x, y, thinned to one per grid cell.
+std::vector<Vector2d> ThinXy(const Eigen::Matrix3Xd& p, double cell) {
+  std::unordered_set<long long> seen;
+  std::vector<Vector2d> out;
+  for (int i = 0; i < p.cols(); ++i) {
+    const long long ix = static_cast<long long>(std::floor(p(0, i) / cell));
+    const long long iy = static_cast<long long>(std::floor(p(1, i) / cell));
+    if (seen.insert((ix << 32) ^ (iy & 0xffffffff)).second) out.emplace_back(p(0, i), p(1, i));
+  }
+  return out;
+}
+
+struct Score {
+  int inside = 0;          // points at least edge_margin inside
+  double clearance = 0;    // smallest signed distance of any point [m]
+  double value() const { return inside + 0.4 * std::clamp(clearance, -1.0, 1.0); }
+};
+
+Score Evaluate(const std::vector<Vector2d>& q, double theta, const Vector2d& offset,
+               const Polygon& hull, double margin) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  Score score;
+  score.clearance = std::numeric_limits<double>::infinity();
+  for (const Vector2d& p : q) {
+    const Vector2d r(c * p.x() - s * p.y() + offset.x(), s * p.x() + c * p.y() + offset.y());
+    const double d = SignedDistance(r, hull);
+    if (d >= margin) ++score.inside;
+    score.clearance = std::min(score.clearance, d);
+  }
+  return score;
+}
+
+bool AllFinite(const Eigen::Matrix3Xd& p) { return p.allFinite(); }
+
+}  // namespace
+
+bool IsInsidePolygon(const Vector2d& p, const Polygon& polygon) {
+  bool inside = false;
+  for (size_t i = 0, j = polygon.size() - 1; i < polygon.size(); j = i++) {
+    const Vector2d& a = polygon[i];
+    const Vector2d& b = polygon[j];
+    if ((a.y() > p.y()) != (b.y() > p.y()) &&
+        p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x()) {
+      inside = !inside;
+    }
+  }
+  return inside;
+}
+
+std::vector<Vector2d> CalcHull2d(const Eigen::Matrix3Xd& p_W, bool concave, double alpha) {
+  const pcl::PointCloud<pcl::PointXYZ>::Ptr flat = ToPcl(p_W, true);
+  pcl::PointCloud<pcl::PointXYZ> hull_points;
+  std::vector<pcl::Vertices> polygons;
+  if (concave) {
+    pcl::ConcaveHull<pcl::PointXYZ> hull;
+    hull.setInputCloud(flat);
+    hull.setAlpha(alpha);
+    hull.setDimension(2);
+    hull.reconstruct(hull_points, polygons);
+  } else {
+    pcl::ConvexHull<pcl::PointXYZ> hull;
+    hull.setInputCloud(flat);
+    hull.setDimension(2);
+    hull.reconstruct(hull_points, polygons);
+  }
+  Polygon best;
+  for (const pcl::Vertices& v : polygons) {
+    Polygon poly;
+    for (std::uint32_t i : v.vertices) poly.emplace_back(hull_points[i].x, hull_points[i].y);
+    if (std::abs(SignedArea(poly)) > std::abs(SignedArea(best))) best = std::move(poly);
+  }
+  if (SignedArea(best) < 0) std::reverse(best.begin(), best.end());
+  return best;
+}
+
+core::Expected<TopSurface> SolveTopSurface(const PlaceParams& params,
+                                           const Eigen::Matrix3Xd& p_WSupport) {
+  if (p_WSupport.cols() < params.min_surface_points || !AllFinite(p_WSupport)) {
+    return core::MakeError(core::ErrorCode::kInvalidArgument,
+                           "support cloud has " + std::to_string(p_WSupport.cols()) +
+                               " points or non-finite ones");
+  }
+  pcl::PointCloud<pcl::PointXYZ>::Ptr rest = ToPcl(p_WSupport, false);
+  std::vector<int> rest_index(p_WSupport.cols());
+  std::iota(rest_index.begin(), rest_index.end(), 0);
+  pcl::SACSegmentation<pcl::PointXYZ> seg;  // deterministic seed (random = false)
+  seg.setOptimizeCoefficients(true);
+  seg.setModelType(pcl::SACMODEL_PERPENDICULAR_PLANE);
+  seg.setMethodType(pcl::SAC_RANSAC);
+  seg.setAxis(Eigen::Vector3f::UnitZ());
+  seg.setEpsAngle(params.max_surface_tilt);
+  seg.setDistanceThreshold(params.plane_distance);
+  seg.setMaxIterations(500);
+  // Peel horizontal planes off (top, then e.g. a shelf or the floor) and keep the highest.
+  TopSurface best;
+  bool found = false;
+  for (int round = 0; round < 4 && static_cast<int>(rest->size()) >= params.min_surface_points;
+       ++round) {
+    pcl::PointIndices inliers;
+    pcl::ModelCoefficients coefficients;
+    seg.setInputCloud(rest);
+    seg.segment(inliers, coefficients);
+    if (static_cast<int>(inliers.indices.size()) < params.min_surface_points) break;
+    Eigen::Matrix3Xd plane(3, static_cast<Eigen::Index>(inliers.indices.size()));
+    for (size_t k = 0; k < inliers.indices.size(); ++k) {
+      plane.col(static_cast<Eigen::Index>(k)) = p_WSupport.col(rest_index[inliers.indices[k]]);
+    }
+    const double height = plane.row(2).mean();
+    if (!found || height > best.height) {
+      best.points = plane;
+      best.height = height;
+      found = true;
+    }
+    // Remove the inliers from the rest.
+    std::vector<char> is_inlier(rest->size(), 0);
+    for (int i : inliers.indices) is_inlier[i] = 1;
+    pcl::PointCloud<pcl::PointXYZ>::Ptr next(new pcl::PointCloud<pcl::PointXYZ>);
+    std::vector<int> next_index;
+    for (size_t i = 0; i < rest->size(); ++i) {
+      if (!is_inlier[i]) {
+        next->push_back((*rest)[i]);
+        next_index.push_back(rest_index[i]);
+      }
+    }
+    rest = next;
+    rest_index = std::move(next_index);
+  }
+  if (!found) {
+    return core::MakeError(core::ErrorCode::kNoPathFound,
+                           "the support has no horizontal top surface", "no_top_surface");
+  }
+  return best;
+}
+
+core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
+                                             const Eigen::Matrix3Xd& p_WObject,
+                                             const Eigen::Isometry3d& X_WE_grasp,
+                                             const Eigen::Matrix3Xd& p_WSupport) {
+  if (p_WObject.cols() < 3 || !AllFinite(p_WObject) || !X_WE_grasp.matrix().allFinite()) {
+    return core::MakeError(core::ErrorCode::kInvalidArgument,
+                           "object cloud has " + std::to_string(p_WObject.cols()) +
+                               " points (need 3) or non-finite values");
+  }
+  core::Expected<TopSurface> top = SolveTopSurface(params, p_WSupport);
+  if (!top) return tl::unexpected(top.error());
+
+  PlacingPose out;
+  out.surface_height = top->height;
+  const Polygon convex = CalcHull2d(top->points, false, 0);
+  out.hull = convex;
+  if (params.hull != HullKind::kConvex) {
+    Polygon concave = CalcHull2d(top->points, true, params.concave_alpha);
+    const bool use = params.hull == HullKind::kConcave ||
+                     (concave.size() >= 3 &&
+                      SignedArea(concave) < params.concavity_ratio * SignedArea(convex));
+    if (use && concave.size() >= 3) {
+      out.hull = std::move(concave);
+      out.concave = true;
+    }
+  }
+  if (out.hull.size() < 3) {
+    return core::MakeError(core::ErrorCode::kNoPathFound, "degenerate top surface",
+                           "no_top_surface");
+  }
+  const double surface_area = SignedArea(out.hull);
+  const double object_area = std::abs(SignedArea(CalcHull2d(p_WObject, false, 0)));
+  if (object_area > surface_area) {
+    return core::MakeError(core::ErrorCode::kNoPathFound,
+                           "object footprint " + std::to_string(object_area) +
+                               " m² is larger than the surface " + std::to_string(surface_area) +
+                               " m²",
+                           "object_larger_than_surface");
+  }
+
+  // Centroids: p̂_G of the object's points, p̂_T of the top surface's points (6.5).
+  const std::vector<Vector2d> thin = ThinXy(p_WObject, params.object_grid);
+  Vector2d c_G = Vector2d::Zero();
+  for (const Vector2d& p : thin) c_G += p;
+  c_G /= static_cast<double>(thin.size());
+  const Vector2d c_T = top->points.topRows<2>().rowwise().mean();
+  std::vector<Vector2d> q;  // object points relative to their centroid
+  q.reserve(thin.size());
+  for (const Vector2d& p : thin) q.push_back(p - c_G);
+
+  // Rotation sampling at centred translation (lines 1–8; erratum 12: f is computed), keeping
+  // the best few rotations to climb from.
+  struct Candidate {
+    double theta;
+    Vector2d t;
+    Score score;
+  };
+  std::vector<Candidate> rotations;
+  for (int k = 0; k < params.rotation_samples; ++k) {
+    const double theta = 2 * kPi * k / params.rotation_samples;
+    rotations.push_back({theta, Vector2d::Zero(), Evaluate(q, theta, c_T, out.hull, params.edge_margin)});
+  }
+  std::stable_sort(rotations.begin(), rotations.end(), [](const Candidate& a, const Candidate& b) {
+    return a.score.value() > b.score.value();
+  });
+  // Translation hill climb in random directions with step ε (lines 9–22).
+  std::mt19937 rng(params.seed);
+  std::uniform_real_distribution<double> angle(0, 2 * kPi);
+  const int starts = std::min<int>(4, static_cast<int>(rotations.size()));
+  Candidate best = rotations.front();
+  const int n = static_cast<int>(q.size());
+  for (int s = 0; s < starts; ++s) {
+    Candidate c = rotations[s];
+    for (int k = 0; k < params.translation_trials; ++k) {
+      const double a = angle(rng);
+      const Vector2d d(std::cos(a), std::sin(a));
+      while (true) {
+        const Vector2d t = c.t + params.translation_step * d;
+        const Score f = Evaluate(q, c.theta, c_T + t, out.hull, params.edge_margin);
+        if (f.value() <= c.score.value()) break;
+        c.t = t;
+        c.score = f;
+      }
+    }
+    if (c.score.value() > best.score.value()) best = c;
+  }
+  out.theta = best.theta;
+  out.inside_fraction = static_cast<double>(best.score.inside) / n;
+  out.clearance = best.score.clearance;
+  if (best.score.inside < n) {
+    return core::MakeError(core::ErrorCode::kNoPathFound,
+                           "the object does not fit on the surface: at best " +
+                               std::to_string(best.score.inside) + " of " + std::to_string(n) +
+                               " points lie " + std::to_string(params.edge_margin) +
+                               " m inside its edge",
+                           "object_larger_than_surface");
+  }
+  // The rigid motion of the object: rotation θ about z through (c_G, bottom), then onto
+  // (c_T + t, surface + release height) (line 24, with the height made explicit).
+  const double bottom = p_WObject.row(2).minCoeff();
+  const Vector3d from(c_G.x(), c_G.y(), bottom);
+  out.p_WT = c_T + best.t;
+  const Vector3d to(out.p_WT.x(), out.p_WT.y(), top->height + params.release_height);
+  out.X_WWp = Eigen::Isometry3d::Identity();
+  out.X_WWp.linear() = Eigen::AngleAxisd(best.theta, Vector3d::UnitZ()).toRotationMatrix();
+  out.X_WWp.translation() = to - out.X_WWp.linear() * from;
+  Eigen::Isometry3d X_WO_grasp = Eigen::Isometry3d::Identity();
+  X_WO_grasp.translation() = p_WObject.rowwise().mean();
+  out.X_WO = out.X_WWp * X_WO_grasp;
+  out.X_WE = out.X_WWp * X_WE_grasp;
+  return out;
+}
+
+}  // namespace youbot::perception

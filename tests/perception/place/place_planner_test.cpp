@@ -1,0 +1,203 @@
+#include "youbot/perception/place/place_planner.hpp"
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+namespace youbot::perception {
+namespace {
+
+using Eigen::Isometry3d;
+using Eigen::Matrix3Xd;
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+struct Box {
+  Vector3d centre;
+  Vector3d size;
+  double yaw = 0;
+};
+
+// Points on the top and the four sides of a box every `spacing` m, with seeded 1 mm noise:
+// what a few camera views of it give.
+void SampleBox(const Box& box, double spacing, std::mt19937* rng, std::vector<Vector3d>* out,
+               bool sides = true) {
+  std::normal_distribution<double> noise(0, 0.001);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(box.yaw, Vector3d::UnitZ()).toRotationMatrix();
+  const Vector3d h = box.size / 2;
+  auto add = [&](const Vector3d& local) {
+    out->push_back(box.centre + R * local + Vector3d(noise(*rng), noise(*rng), noise(*rng)));
+  };
+  for (double x = -h.x(); x <= h.x() + 1e-9; x += spacing) {
+    for (double y = -h.y(); y <= h.y() + 1e-9; y += spacing) add({x, y, h.z()});
+  }
+  if (!sides) return;
+  for (double z = -h.z(); z < h.z(); z += spacing) {
+    for (double x = -h.x(); x <= h.x() + 1e-9; x += spacing) {
+      add({x, -h.y(), z});
+      add({x, h.y(), z});
+    }
+    for (double y = -h.y(); y <= h.y() + 1e-9; y += spacing) {
+      add({-h.x(), y, z});
+      add({h.x(), y, z});
+    }
+  }
+}
+
+Matrix3Xd ToMatrix(const std::vector<Vector3d>& v) {
+  Matrix3Xd m(3, static_cast<Eigen::Index>(v.size()));
+  for (size_t i = 0; i < v.size(); ++i) m.col(static_cast<Eigen::Index>(i)) = v[i];
+  return m;
+}
+
+Matrix3Xd SampleBoxes(const std::vector<Box>& boxes, double spacing, unsigned seed = 42) {
+  std::mt19937 rng(seed);
+  std::vector<Vector3d> pts;
+  for (const Box& b : boxes) SampleBox(b, spacing, &rng, &pts);
+  return ToMatrix(pts);
+}
+
+// A top-down grasp of an object centred at p: TCP at p, approach −z.
+Isometry3d TopDownGrasp(const Vector3d& p) {
+  Isometry3d X = Isometry3d::Identity();
+  X.linear() = Eigen::AngleAxisd(M_PI, Vector3d::UnitX()).toRotationMatrix();
+  X.translation() = p;
+  return X;
+}
+
+// Is the point (x, y) inside the box's footprint, `margin` in from its edges?
+bool InsideFootprint(const Vector3d& p, const Box& box, double margin) {
+  const Eigen::Matrix2d R = Eigen::Rotation2Dd(box.yaw).toRotationMatrix();
+  const Vector2d local = R.transpose() * (p.head<2>() - box.centre.head<2>());
+  return std::abs(local.x()) <= box.size.x() / 2 - margin &&
+         std::abs(local.y()) <= box.size.y() / 2 - margin;
+}
+
+// The corners of the object's footprint after the placing motion.
+std::vector<Vector3d> PlacedCorners(const Box& object, const PlacingPose& pose) {
+  std::vector<Vector3d> corners;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(object.yaw, Vector3d::UnitZ()).toRotationMatrix();
+  for (double sx : {-0.5, 0.5}) {
+    for (double sy : {-0.5, 0.5}) {
+      const Vector3d c = object.centre + R * Vector3d(sx * object.size.x(), sy * object.size.y(),
+                                                      -0.5 * object.size.z());
+      corners.push_back(pose.X_WWp * c);
+    }
+  }
+  return corners;
+}
+
+TEST(SolvePlacingPose, BoxOnALargerBoxLandsFullyInsideItsTop) {
+  const Box object{{1.0, 0.0, 0.02}, {0.04, 0.04, 0.04}, 0.2};
+  const Box support{{2.0, 1.0, 0.06}, {0.30, 0.20, 0.12}, 0.3};
+  const Isometry3d X_WE_grasp = TopDownGrasp({1.0, 0.0, 0.025});
+  const auto pose = SolvePlacingPose({}, SampleBoxes({object}, 0.005),
+                                     X_WE_grasp, SampleBoxes({support}, 0.01));
+  ASSERT_TRUE(pose.has_value()) << pose.error().message;
+  EXPECT_FALSE(pose->concave) << "a box top is convex";
+  for (const Vector3d& c : PlacedCorners(object, *pose)) {
+    EXPECT_TRUE(InsideFootprint(c, support, 0.0)) << c.transpose();
+    EXPECT_NEAR(c.z(), 0.12 + PlaceParams{}.release_height, 0.004) << "bottom on the top";
+  }
+  // The gripper moves rigidly with the object and is still pointing down.
+  EXPECT_NEAR(pose->X_WE.translation().z() - pose->X_WO.translation().z(),
+              X_WE_grasp.translation().z() - 0.02, 0.003);
+  EXPECT_NEAR((pose->X_WE.linear() * Vector3d::UnitZ()).z(), -1.0, 1e-9);
+  EXPECT_DOUBLE_EQ(pose->inside_fraction, 1.0);
+}
+
+TEST(SolvePlacingPose, ElongatedObjectIsAlignedWithAnElongatedSurface) {
+  const Box bar{{0.5, -0.5, 0.02}, {0.20, 0.04, 0.04}, 0.0};
+  const Box shelf{{1.5, 0.5, 0.10}, {0.50, 0.12, 0.20}, 1.0};
+  const auto pose = SolvePlacingPose({}, SampleBoxes({bar}, 0.005),
+                                     TopDownGrasp({0.5, -0.5, 0.03}), SampleBoxes({shelf}, 0.01));
+  ASSERT_TRUE(pose.has_value()) << pose.error().message;
+  const Vector3d bar_axis = pose->X_WWp.linear() * Vector3d::UnitX();
+  const double angle = std::atan2(bar_axis.y(), bar_axis.x());
+  const double misalignment = std::abs(std::remainder(angle - shelf.yaw, M_PI));
+  EXPECT_LT(misalignment, 5 * M_PI / 180) << "bar at " << angle << " rad, shelf at " << shelf.yaw;
+  for (const Vector3d& c : PlacedCorners(bar, *pose)) EXPECT_TRUE(InsideFootprint(c, shelf, 0.0));
+}
+
+TEST(SolvePlacingPose, OnAnLShapedSurfaceTheObjectLandsInsideTheLNotInItsNotch) {
+  // L = a 0.6 × 0.2 arm along x and a 0.2 × 0.4 arm along y on its left end; the notch is
+  // the 0.4 × 0.4 square between them, where the L's centroid lies.
+  const Box arm_x{{0.3, 0.1, 0.05}, {0.6, 0.2, 0.10}, 0.0};
+  const Box arm_y{{0.1, 0.4, 0.05}, {0.2, 0.4, 0.10}, 0.0};
+  const Box notch{{0.4, 0.4, 0.05}, {0.4, 0.4, 0.10}, 0.0};
+  const Box cube{{-1.0, 0.0, 0.03}, {0.06, 0.06, 0.06}, 0.4};
+  const auto pose = SolvePlacingPose({}, SampleBoxes({cube}, 0.005),
+                                     TopDownGrasp({-1.0, 0.0, 0.04}),
+                                     SampleBoxes({arm_x, arm_y}, 0.01));
+  ASSERT_TRUE(pose.has_value()) << pose.error().message;
+  EXPECT_TRUE(pose->concave) << "the L's convex hull would include the notch";
+  for (const Vector3d& c : PlacedCorners(cube, *pose)) {
+    EXPECT_TRUE(InsideFootprint(c, arm_x, 0.0) || InsideFootprint(c, arm_y, 0.0)) << c.transpose();
+    EXPECT_FALSE(InsideFootprint(c, notch, 0.005)) << c.transpose();
+  }
+}
+
+TEST(SolvePlacingPose, ObjectLargerThanTheSurfaceIsAClearError) {
+  const Box big{{0, 0, 0.1}, {0.40, 0.40, 0.2}, 0.0};
+  const Box stool{{1, 1, 0.1}, {0.20, 0.20, 0.2}, 0.0};
+  const auto pose = SolvePlacingPose({}, SampleBoxes({big}, 0.01), TopDownGrasp({0, 0, 0.2}),
+                                     SampleBoxes({stool}, 0.01));
+  ASSERT_FALSE(pose.has_value());
+  EXPECT_EQ(pose.error().code, core::ErrorCode::kNoPathFound);
+  EXPECT_EQ(pose.error().condition, "object_larger_than_surface");
+}
+
+TEST(SolvePlacingPose, ObjectTooLongForANarrowSurfaceInEveryDirectionIsAnError) {
+  // Smaller in area than the surface, but 0.3 m long on a 0.25 × 0.25 top with a margin.
+  const Box rod{{0, 0, 0.01}, {0.30, 0.02, 0.02}, 0.0};
+  const Box stool{{1, 1, 0.1}, {0.20, 0.20, 0.2}, 0.0};
+  const auto pose = SolvePlacingPose({}, SampleBoxes({rod}, 0.005), TopDownGrasp({0, 0, 0.02}),
+                                     SampleBoxes({stool}, 0.01));
+  ASSERT_FALSE(pose.has_value());
+  EXPECT_EQ(pose.error().code, core::ErrorCode::kNoPathFound);
+}
+
+TEST(SolveTopSurface, FindsTheHighestHorizontalPlaneNotTheLargest) {
+  // A low wide platform (0.05 m) with a small high box on it (0.25 m): the top is the box.
+  const Box platform{{0, 0, 0.025}, {0.8, 0.8, 0.05}, 0.0};
+  const Box block{{0.1, 0.1, 0.15}, {0.2, 0.2, 0.2}, 0.0};
+  const auto top = SolveTopSurface({}, SampleBoxes({platform, block}, 0.01));
+  ASSERT_TRUE(top.has_value());
+  EXPECT_NEAR(top->height, 0.25, 0.003);
+}
+
+TEST(SolveTopSurface, ReturnsNoPathFoundForASupportWithoutAHorizontalTop) {
+  std::vector<Vector3d> wall;
+  for (double y = 0; y < 0.5; y += 0.01) {
+    for (double z = 0; z < 0.5; z += 0.01) wall.emplace_back(1.0, y, z);
+  }
+  const auto top = SolveTopSurface({}, ToMatrix(wall));
+  ASSERT_FALSE(top.has_value());
+  EXPECT_EQ(top.error().code, core::ErrorCode::kNoPathFound);
+}
+
+TEST(SolvePlacingPose, RejectsEmptyOrNonFiniteClouds) {
+  const Matrix3Xd support = SampleBoxes({Box{{0, 0, 0.1}, {0.3, 0.3, 0.2}, 0}}, 0.01);
+  const auto empty = SolvePlacingPose({}, Matrix3Xd(3, 0), TopDownGrasp({0, 0, 0}), support);
+  ASSERT_FALSE(empty.has_value());
+  EXPECT_EQ(empty.error().code, core::ErrorCode::kInvalidArgument);
+  Matrix3Xd object = SampleBoxes({Box{{1, 0, 0.02}, {0.04, 0.04, 0.04}, 0}}, 0.01);
+  object(0, 3) = std::nan("");
+  const auto nan = SolvePlacingPose({}, object, TopDownGrasp({1, 0, 0.03}), support);
+  ASSERT_FALSE(nan.has_value());
+  EXPECT_EQ(nan.error().code, core::ErrorCode::kInvalidArgument);
+}
+
+TEST(IsInsidePolygon, RayCastingHandlesConcavePolygons) {
+  const std::vector<Vector2d> l = {{0, 0}, {2, 0}, {2, 1}, {1, 1}, {1, 2}, {0, 2}};
+  EXPECT_TRUE(IsInsidePolygon({0.5, 0.5}, l));
+  EXPECT_TRUE(IsInsidePolygon({0.5, 1.5}, l));
+  EXPECT_TRUE(IsInsidePolygon({1.5, 0.5}, l));
+  EXPECT_FALSE(IsInsidePolygon({1.5, 1.5}, l)) << "the notch";
+  EXPECT_FALSE(IsInsidePolygon({-0.1, 0.5}, l));
+}
+
+}  // namespace
+}  // namespace youbot::perception
