@@ -1,1 +1,80 @@
-int main() { return 0; }
+// youbot-server: the only composition root. Wires the hardware backend, the engine, the control
+// loop and the HTTP/WebSocket server together (../shared/docs/contracts.md, "Programs").
+#include <csignal>
+#include <iostream>
+#include <thread>
+#include <vector>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+
+#include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/server/api/auth.hpp"
+#include "youbot/server/api/codec.hpp"
+#include "youbot/server/api/kinematics_handlers.hpp"
+#include "youbot/server/api/router.hpp"
+#include "youbot/server/net/http_server.hpp"
+#include "youbot/server/runtime/options.hpp"
+
+namespace net = boost::asio;
+using namespace youbot;
+using namespace youbot::server;
+
+int main(int argc, char** argv) {
+  const auto options = ParseOptions(argc, argv);
+  if (!options) {
+    std::cerr << "youbot-server: " << options.error().message << "\n" << UsageText();
+    return 2;
+  }
+  if (options->help) {
+    std::cout << UsageText();
+    return 0;
+  }
+  if (options->backend == "ros" && (options->token.empty())) {
+    std::cerr << "youbot-server: --backend ros drives a real robot: give an operator token "
+                 "(--token or YOUBOT_TOKEN); a generated one is refused\n";
+    return 2;
+  }
+  std::string error;
+  const std::string token = LoadOrCreateToken(options->token, options->data_dir, &error);
+  if (token.empty()) {
+    std::cerr << "youbot-server: " << error << "\n";
+    return 2;
+  }
+  Auth auth(token, options->viewer_token);
+  const engine::ArmModel arm = engine::MakeYoubotArmModel();
+
+  Router router;
+  router.Add(http::verb::get, "/api/v1/health", Access::kOpen, [&](const ApiRequest&) {
+    return codec::Ok({{"status", "ok"}, {"backend", options->backend}, {"version", YOUBOT_VERSION}});
+  });
+  RegisterKinematicsRoutes(router, arm);
+
+  net::io_context ioc;
+  HttpServerConfig http_config;
+  http_config.host = options->host;
+  http_config.port = options->port;
+  http_config.web_dir = options->web_dir.empty() ? std::string(YOUBOT_WEB_DIR) : options->web_dir;
+  http_config.allowed_origins = options->allowed_origins;
+  HttpServer server(ioc, http_config, router, auth);
+  const auto port = server.Listen();
+  if (!port) {
+    std::cerr << "youbot-server: " << port.error().message << "\n";
+    return 2;
+  }
+
+  net::signal_set signals(ioc, SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code&, int) {
+    server.Stop();
+    ioc.stop();
+  });
+
+  const std::string shown_host = options->host == "0.0.0.0" ? "127.0.0.1" : options->host;
+  std::cout << "listening on http://" << shown_host << ":" << *port << "/?token=" << token << std::endl;
+
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 2; ++i) threads.emplace_back([&] { ioc.run(); });
+  for (std::thread& t : threads) t.join();
+  std::cerr << "{\"level\":\"info\",\"msg\":\"stopped\"}" << std::endl;
+  return 0;
+}

@@ -1,0 +1,34 @@
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "youbot/core/error.hpp"
+
+namespace youbot::server {
+
+/// Command line of youbot-server (../shared/docs/contracts.md, "Programs").
+struct Options {
+  std::string backend = "sim";       ///< "sim" | "ros"
+  std::string scene;                 ///< scene JSON file ("" = built-in demo scene)
+  std::string host = "127.0.0.1";
+  std::uint16_t port = 8080;         ///< 0 = any free port
+  double speed = 1.0;                ///< simulation time factor; 0 = as fast as possible
+  std::uint64_t seed = 1;
+  std::string data_dir = "./youbot-data";
+  std::string token;                 ///< operator token (or env YOUBOT_TOKEN)
+  std::string viewer_token;          ///< read-only token (or env YOUBOT_VIEWER_TOKEN)
+  std::string run_task;              ///< "OBJECT:RELEASE" = headless batch mode
+  std::vector<std::string> allowed_origins;  ///< --allow-origin (repeatable)
+  std::string web_dir;               ///< --web-dir (default: the source tree's web/)
+  bool help = false;
+};
+
+/// Parses argv; environment variables fill tokens the command line left empty.
+/// @returns kInvalidArgument naming the bad option (the caller exits with status 2).
+core::Expected<Options> ParseOptions(int argc, const char* const* argv);
+
+/// Usage text for --help and for bad usage.
+std::string UsageText();
+
+}  // namespace youbot::server

@@ -1,0 +1,118 @@
+#include "youbot/server/runtime/options.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+
+namespace youbot::server {
+namespace {
+
+using core::ErrorCode;
+using core::MakeError;
+
+bool ParseDouble(const std::string& s, double* out) {
+  try {
+    size_t used = 0;
+    *out = std::stod(s, &used);
+    return used == s.size() && std::isfinite(*out);
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+bool ParseUnsigned(const std::string& s, std::uint64_t max, std::uint64_t* out) {
+  if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos || s.size() > 20) return false;
+  try {
+    const unsigned long long v = std::stoull(s);
+    if (v > max) return false;
+    *out = v;
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+}  // namespace
+
+std::string UsageText() {
+  return "usage: youbot-server [--backend sim|ros] [--scene FILE] [--host ADDR] [--port N]\n"
+         "                     [--speed F] [--seed N] [--data-dir DIR] [--token T] [--viewer-token T]\n"
+         "                     [--allow-origin ORIGIN]... [--web-dir DIR] [--run-task OBJECT:RELEASE]\n";
+}
+
+core::Expected<Options> ParseOptions(int argc, const char* const* argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--help" || arg == "-h") {
+      o.help = true;
+      continue;
+    }
+    if (arg.rfind("--", 0) != 0) return MakeError(ErrorCode::kInvalidArgument, "unexpected argument '" + arg + "'");
+    std::string name = arg, value;
+    const size_t eq = arg.find('=');
+    if (eq != std::string::npos) {
+      name = arg.substr(0, eq);
+      value = arg.substr(eq + 1);
+    } else {
+      if (i + 1 >= argc) return MakeError(ErrorCode::kInvalidArgument, arg + " needs a value");
+      value = argv[++i];
+    }
+    if (name == "--backend") {
+      if (value != "sim" && value != "ros") return MakeError(ErrorCode::kInvalidArgument, "--backend must be sim or ros");
+      o.backend = value;
+    } else if (name == "--scene") {
+      o.scene = value;
+    } else if (name == "--host") {
+      o.host = value;
+    } else if (name == "--port") {
+      std::uint64_t p = 0;
+      if (!ParseUnsigned(value, 65535, &p)) return MakeError(ErrorCode::kInvalidArgument, "--port must be 0..65535");
+      o.port = static_cast<std::uint16_t>(p);
+    } else if (name == "--speed") {
+      if (!ParseDouble(value, &o.speed) || o.speed < 0 || o.speed > 1000) {
+        return MakeError(ErrorCode::kInvalidArgument, "--speed must be a number in [0, 1000] (0 = as fast as possible)");
+      }
+    } else if (name == "--seed") {
+      if (!ParseUnsigned(value, std::numeric_limits<std::uint64_t>::max(), &o.seed)) {
+        return MakeError(ErrorCode::kInvalidArgument, "--seed must be a non-negative integer");
+      }
+    } else if (name == "--data-dir") {
+      if (value.empty()) return MakeError(ErrorCode::kInvalidArgument, "--data-dir must not be empty");
+      o.data_dir = value;
+    } else if (name == "--token") {
+      o.token = value;
+    } else if (name == "--viewer-token") {
+      o.viewer_token = value;
+    } else if (name == "--run-task") {
+      const size_t colon = value.find(':');
+      if (colon == std::string::npos || colon == 0 || colon + 1 == value.size()) {
+        return MakeError(ErrorCode::kInvalidArgument, "--run-task must be OBJECT:RELEASE, e.g. green:blue");
+      }
+      o.run_task = value;
+    } else if (name == "--allow-origin") {
+      o.allowed_origins.push_back(value);
+    } else if (name == "--web-dir") {
+      o.web_dir = value;
+    } else {
+      return MakeError(ErrorCode::kInvalidArgument, "unknown option " + name);
+    }
+  }
+  if (o.token.empty()) {
+    if (const char* env = std::getenv("YOUBOT_TOKEN")) o.token = env;
+  }
+  if (o.viewer_token.empty()) {
+    if (const char* env = std::getenv("YOUBOT_VIEWER_TOKEN")) o.viewer_token = env;
+  }
+  for (const std::string* t : {&o.token, &o.viewer_token}) {
+    if (!t->empty() && t->size() < 8) {
+      return MakeError(ErrorCode::kInvalidArgument, "tokens must be at least 8 characters");
+    }
+  }
+  if (!o.token.empty() && o.token == o.viewer_token) {
+    return MakeError(ErrorCode::kInvalidArgument, "the viewer token must differ from the operator token");
+  }
+  return o;
+}
+
+}  // namespace youbot::server
