@@ -42,3 +42,13 @@ youbot_test_suite(server_tests server integration youbot::server_lib)
 add_test(NAME engine_has_no_io_includes COMMAND sh -c
   "! grep -rEn '#include *<(boost/|nlohmann|Simbody|simbody|SimTK|ros/|thread>|chrono>|mutex>|fstream>|iostream>|future>|condition_variable>)' ${PROJECT_SOURCE_DIR}/engine")
 set_tests_properties(engine_has_no_io_includes PROPERTIES LABELS unit)
+
+# The headless API suite (tests/api, Node's test runner) against a live youbot-server built here;
+# the same suite runs in docker compose against the server container (YOUBOT_URL).
+find_program(NODE_EXECUTABLE node)
+if(NODE_EXECUTABLE)
+  add_test(NAME api_suite COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/api/
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(api_suite PROPERTIES LABELS integration
+    ENVIRONMENT "YOUBOT_SERVER_BIN=${PROJECT_BINARY_DIR}/bin/youbot-server")
+endif()
