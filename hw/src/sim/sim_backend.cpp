@@ -45,7 +45,7 @@ constexpr double kGripperStroke = 0.023;   // [m] opening range above the finger
 constexpr double kPadContactDepth = 2e-4;  // [m] a pad deeper than this is stopped by the object
 
 const ArmVector kKp = (ArmVector() << 250, 250, 150, 60, 15).finished();  // [N·m/rad]
-const ArmVector kKd = (ArmVector() << 12, 12, 6, 2, 0.3).finished();      // [N·m·s/rad]
+const ArmVector kKd = (ArmVector() << 15, 15, 8, 2.5, 0.5).finished();      // [N·m·s/rad]
 
 SimTK::Vec3 ToVec3(const Vector3d& v) { return SimTK::Vec3(v.x(), v.y(), v.z()); }
 Vector3d ToEigen(const SimTK::Vec3& v) { return Vector3d(v[0], v[1], v[2]); }
