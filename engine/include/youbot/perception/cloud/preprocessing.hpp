@@ -1,0 +1,41 @@
+#pragma once
+#include "youbot/core/error.hpp"
+#include "youbot/perception/cloud/point_cloud.hpp"
+
+namespace youbot::perception {
+
+/// Tuning of the pre-processing stage (seed 5.3, errata 8–10).
+struct PreprocessParams {
+  int density_k = 10;            ///< K of the density filter (5.1)
+  double density_std_mul = 3.0;  ///< keep d_i < d_avg + mul·d_std (erratum 8)
+  double min_spacing = 0.004;    ///< uniformity filter: no two kept points closer [m] (erratum 9)
+  int normal_k = 12;             ///< neighbours of the PCA normal (erratum 10)
+  bool smooth_normals = false;   ///< average normals over smooth_k neighbours (5.7)
+  int smooth_k = 6;
+};
+
+/// Density filter (5.4 corrected, PCL StatisticalOutlierRemoval): indices of the points kept.
+std::vector<int> CalcDensityFilter(const Eigen::Matrix3Xd& points, int k, double std_mul);
+
+/// Uniformity filter (5.5 corrected): a greedy Poisson-disk subset in which no two points are
+/// closer than min_spacing, visiting points in index order (k-d tree radius queries).
+std::vector<int> CalcUniformityFilter(const Eigen::Matrix3Xd& points, double min_spacing);
+
+/// Unit PCA normals (PCL NormalEstimation over k neighbours of `surface`) at `points`, each
+/// flipped to face viewpoint[view[i]]. @pre view.size() == points.cols()
+Eigen::Matrix3Xd CalcNormals(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& surface,
+                             const std::vector<int>& view,
+                             const std::vector<Eigen::Vector3d>& viewpoints, int k);
+
+/// Normal smoothing (5.7): mean of the k nearest normals, renormalised.
+Eigen::Matrix3Xd SmoothNormals(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
+                               int k);
+
+/// The whole stage: density filter → uniformity filter → normals (estimated on the
+/// density-filtered cloud, so spacing does not degrade them) → optional smoothing.
+/// @returns kInvalidArgument when the cloud has no viewpoints for its points; kNotFound when
+///          fewer than normal_k + 1 points survive.
+core::Expected<OrientedCloud> PreprocessCloud(const PointCloud& cloud,
+                                              const PreprocessParams& params = {});
+
+}  // namespace youbot::perception

@@ -1,0 +1,55 @@
+#pragma once
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "youbot/core/error.hpp"
+#include "youbot/perception/cloud/point_cloud.hpp"
+
+namespace youbot::perception {
+
+/// Tuning of the point-cloud registration of seed 6.3 (PCL ICP / GICP).
+struct RegistrationParams {
+  bool generalized = false;           ///< GICP instead of point-to-point ICP
+  double max_correspondence = 0.03;   ///< [m]
+  int max_iterations = 60;
+  double transformation_epsilon = 1e-10;
+  double voxel = 0.0;                 ///< down-sample both clouds first [m] (0 = no)
+  double max_fitness = 1e-4;          ///< mean squared correspondence distance accepted [m²]
+};
+
+struct Registration {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< maps source points onto reference
+  double fitness = 0;   ///< mean squared distance of the matched points [m²]
+  int iterations = 0;
+};
+
+/// Finds T with reference ≈ T·source (6.1), starting from `initial` (odometry).
+/// @returns kInvalidArgument for fewer than 10 points in either cloud; kNotFound when ICP does
+///          not converge or its fitness exceeds max_fitness.
+core::Expected<Registration> RegisterClouds(const Eigen::Matrix3Xd& reference,
+                                            const Eigen::Matrix3Xd& source,
+                                            const Eigen::Isometry3d& initial,
+                                            const RegistrationParams& params = {});
+
+/// Merges views of one object taken from several poses (step 3 of the task chart): every view
+/// is registered to the merge so far (its points are already in W through odometry, so the
+/// initial guess is the identity) and appended. A view whose registration fails is appended
+/// unregistered when `keep_unregistered`, else skipped.
+/// @returns the merged cloud and the correction applied to each view (identity for view 0).
+struct MergedCloud {
+  PointCloud cloud;
+  std::vector<Eigen::Isometry3d> corrections;
+};
+core::Expected<MergedCloud> MergeViews(const std::vector<PointCloud>& views,
+                                       const RegistrationParams& params = {},
+                                       bool keep_unregistered = false);
+
+/// The grasp update of seed 6.3 (6.3): `steps[i]` is the registration of cloud i+1 (source)
+/// onto cloud i (reference), P_i ≈ steps[i]·P_{i+1}. A grasp X_WG chosen on cloud 0 follows the
+/// object to cloud n as (steps[0]·…·steps[n−1])⁻¹·X_WG. (The seed prints the product without
+/// the inverse; that moves the grasp the wrong way when the clouds are registered as in (6.1).)
+Eigen::Isometry3d UpdateGraspPose(const std::vector<Eigen::Isometry3d>& steps,
+                                  const Eigen::Isometry3d& X_WG);
+
+}  // namespace youbot::perception

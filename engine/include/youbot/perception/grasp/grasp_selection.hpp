@@ -1,0 +1,62 @@
+#pragma once
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "youbot/core/error.hpp"
+#include "youbot/core/types.hpp"
+#include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/perception/cloud/point_cloud.hpp"
+#include "youbot/perception/grasp/grasp_generation.hpp"
+
+namespace youbot::perception {
+
+/// Tuning of grasp selection (seed 5.5).
+struct SelectionParams {
+  GripperParams gripper;
+  core::Pose2d X_WB_now;                          ///< current base pose (S_RM, ρ4)
+  core::ArmVector q_now = core::ArmVector::Zero();  ///< current arm joints q_u (S_RM)
+  double pregrasp_distance = 0.08;   ///< pre-grasp TCP this far back along −a_G [m]
+  double limit_margin = 0.02;        ///< joint-limit safety margin [rad]
+  int rho2_samples = 9;              ///< coarse ρ2 scan over the admissible range
+  double floor_clearance = 0.002;    ///< gripper and links stay this far above z = 0 [m]
+  double obstacle_margin = 0.0;      ///< cuboids grown by this against P_obst [m]
+  double link_width = 0.06;          ///< cross-section of the arm-link cuboids [m]
+  double contact_epsilon = 0.008;    ///< ε of C_f1, C_f2 (5.16): depth in front of each pad in
+                                     ///< which object points count as contact [m]
+  double vertical_weight = 2.0;      ///< W of (5.20) for a vertical approach
+  bool use_spatial_index = true;
+};
+
+/// A feasible grasp with its indices (5.13–5.19) and the motion that executes it.
+struct ScoredGrasp {
+  GraspCandidate grasp;
+  double s_com = 0, s_ecom = 0, s_contact = 0, s_rm = 0, w = 1;
+  double score = 0;                          ///< S (5.19) = W·S_CONTACT·S_ECOM
+  engine::WholeBodyConfiguration configuration;  ///< base pose + q_u at the grasp
+  engine::Redundancy redundancy;
+  Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();           ///< TCP at the grasp
+  Eigen::Isometry3d X_WE_pregrasp = Eigen::Isometry3d::Identity();  ///< TCP before closing in
+};
+
+/// The robot's collision cuboids (chassis, arm links 2–5 with the wrist, gripper fingers and
+/// palm) for a configuration, in W.
+std::vector<Cuboid> CalcRobotCuboids(const engine::ArmModel& model,
+                                     const engine::WholeBodyConfiguration& configuration,
+                                     const GripperParams& gripper, double opening,
+                                     double link_width);
+
+/// Feasibility (5.5.1, erratum 11): the whole-robot IK has a solution within the joint limits
+/// for some ρ2 of a coarse scan (ρ1 = 0, elbow up, ρ4 aligned with the base→grasp heading for
+/// a vertical tool), and the robot's cuboids at the grasp and at the pre-grasp touch neither
+/// P_obst nor the floor, nor (links and chassis) the target. Then the stability and motion
+/// indices; the result is ranked by S, best first.
+/// @param target the pre-processed object cloud P; @param obstacles P_obst [m], in W
+/// @returns kNoGraspFound (condition "no_candidates" or "infeasible") when nothing is left.
+core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& model,
+                                                      const std::vector<GraspCandidate>& candidates,
+                                                      const OrientedCloud& target,
+                                                      const Eigen::Matrix3Xd& obstacles,
+                                                      const SelectionParams& params = {});
+
+}  // namespace youbot::perception

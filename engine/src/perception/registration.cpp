@@ -1,0 +1,126 @@
+#include "youbot/perception/cloud/registration.hpp"
+
+#include <string>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/gicp.h>
+#include <pcl/registration/icp.h>
+
+#include "youbot/perception/cloud/acquisition.hpp"
+
+namespace youbot::perception {
+namespace {
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const Eigen::Matrix3Xd& points) {
+  auto cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  cloud->resize(points.cols());
+  for (int i = 0; i < points.cols(); ++i) (*cloud)[i].getVector3fMap() = points.col(i).cast<float>();
+  return cloud;
+}
+
+Eigen::Matrix3Xd Downsample(const Eigen::Matrix3Xd& points, double voxel) {
+  if (voxel <= 0) return points;
+  PointCloud c;
+  c.points = points;
+  c.view.assign(points.cols(), 0);
+  c.viewpoints = {Eigen::Vector3d::Zero()};
+  return DownsampleCloud(c, voxel).points;
+}
+
+}  // namespace
+
+core::Expected<Registration> RegisterClouds(const Eigen::Matrix3Xd& reference,
+                                            const Eigen::Matrix3Xd& source,
+                                            const Eigen::Isometry3d& initial,
+                                            const RegistrationParams& params) {
+  if (reference.cols() < 10 || source.cols() < 10) {
+    return core::MakeError(core::ErrorCode::kInvalidArgument,
+                           "registration needs at least 10 points in each cloud");
+  }
+  // Centre both clouds on the reference centroid: PCL registers in float, and world
+  // coordinates of a few metres would cost ~0.5 µm of resolution per step otherwise.
+  const Eigen::Vector3d c = reference.rowwise().mean();
+  Eigen::Isometry3d T_c = Eigen::Isometry3d::Identity();
+  T_c.translation() = -c;
+  const Eigen::Matrix3Xd ref = Downsample(reference, params.voxel).colwise() - c;
+  const Eigen::Matrix3Xd src = Downsample(source, params.voxel).colwise() - c;
+  const Eigen::Isometry3d initial_c = T_c * initial * T_c.inverse();
+  pcl::PointCloud<pcl::PointXYZ> aligned;
+  Eigen::Matrix4f T;
+  bool converged = false;
+  double fitness = 0;
+  int iterations = params.max_iterations;
+  auto run = [&](auto& reg) {
+    reg.setInputSource(ToPcl(src));
+    reg.setInputTarget(ToPcl(ref));
+    reg.setMaxCorrespondenceDistance(params.max_correspondence);
+    reg.setMaximumIterations(params.max_iterations);
+    reg.setTransformationEpsilon(params.transformation_epsilon);
+    reg.setEuclideanFitnessEpsilon(1e-12);
+    reg.align(aligned, initial_c.matrix().cast<float>());
+    converged = reg.hasConverged();
+    fitness = reg.getFitnessScore(params.max_correspondence);
+    T = reg.getFinalTransformation();
+  };
+  if (params.generalized) {
+    pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
+    run(gicp);
+  } else {
+    pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+    run(icp);
+  }
+  if (!converged || fitness > params.max_fitness) {
+    return core::MakeError(core::ErrorCode::kNotFound,
+                           "registration did not converge (fitness " + std::to_string(fitness) +
+                               " m^2)",
+                           "registration");
+  }
+  Eigen::Isometry3d T_centred = Eigen::Isometry3d::Identity();
+  T_centred.matrix() = T.cast<double>();
+  // Re-orthonormalise the float rotation.
+  const Eigen::Quaterniond q(T_centred.linear());
+  T_centred.linear() = q.normalized().toRotationMatrix();
+  Registration out;
+  out.T = T_c.inverse() * T_centred * T_c;
+  out.fitness = fitness;
+  out.iterations = iterations;
+  return out;
+}
+
+core::Expected<MergedCloud> MergeViews(const std::vector<PointCloud>& views,
+                                       const RegistrationParams& params, bool keep_unregistered) {
+  if (views.empty()) {
+    return core::MakeError(core::ErrorCode::kInvalidArgument, "no views to merge");
+  }
+  MergedCloud out;
+  out.cloud = views[0];
+  out.corrections.push_back(Eigen::Isometry3d::Identity());
+  for (std::size_t k = 1; k < views.size(); ++k) {
+    const auto reg = RegisterClouds(out.cloud.points, views[k].points,
+                                    Eigen::Isometry3d::Identity(), params);
+    PointCloud view = views[k];
+    if (reg) {
+      view.points = reg->T * view.points;
+      // Sensor origins move with their points.
+      for (auto& p : view.viewpoints) p = reg->T * p;
+      out.corrections.push_back(reg->T);
+    } else if (keep_unregistered) {
+      out.corrections.push_back(Eigen::Isometry3d::Identity());
+    } else {
+      out.corrections.push_back(Eigen::Isometry3d::Identity());
+      continue;
+    }
+    AppendCloud(view, &out.cloud);
+  }
+  return out;
+}
+
+Eigen::Isometry3d UpdateGraspPose(const std::vector<Eigen::Isometry3d>& steps,
+                                  const Eigen::Isometry3d& X_WG) {
+  Eigen::Isometry3d product = Eigen::Isometry3d::Identity();
+  for (const Eigen::Isometry3d& T : steps) product = product * T;
+  return product.inverse() * X_WG;
+}
+
+}  // namespace youbot::perception

@@ -1,0 +1,65 @@
+#include <gtest/gtest.h>
+
+#include "support/perception_scenes.hpp"
+
+namespace youbot::perception {
+namespace {
+
+TEST(GraspPipeline, ObjectWiderThanTheGripperGivesNoGraspError) {
+  const core::Scene scene = test::LoadTestScene("grasp_too_wide");
+  for (GraspAlgorithm algorithm : {GraspAlgorithm::kApproximated, GraspAlgorithm::kExact}) {
+    const test::PipelineRun run = test::RunGraspPipeline(scene, algorithm);
+    ASSERT_GT(run.target.size(), 50) << "the object must be seen";
+    ASSERT_FALSE(run.grasps);
+    EXPECT_EQ(run.grasps.error().code, core::ErrorCode::kNoGraspFound);
+    EXPECT_EQ(core::to_string(run.grasps.error().code), "no_grasp");
+  }
+}
+
+TEST(GraspPipeline, WideFingerMountingGraspsTheSameObject) {
+  // 60 mm box: out of reach of the 20–43 mm mounting, inside the wide 50–73 mm one.
+  core::Scene scene = test::LoadTestScene("grasp_too_wide");
+  scene.gripper_offset = 0.05;
+  const test::PipelineRun run = test::RunGraspPipeline(scene, GraspAlgorithm::kApproximated);
+  ASSERT_TRUE(run.grasps) << run.grasps.error().message;
+  EXPECT_GT(run.grasps->front().grasp.opening, 0.06);
+}
+
+TEST(SelectGrasps, ReturnsNoGraspForNoCandidates) {
+  OrientedCloud target;
+  target.points = Eigen::Matrix3Xd::Random(3, 20);
+  target.normals = Eigen::Matrix3Xd::Zero(3, 20);
+  const auto result = SelectGrasps(engine::MakeYoubotArmModel(), {}, target, Eigen::Matrix3Xd(3, 0));
+  ASSERT_FALSE(result);
+  EXPECT_EQ(result.error().code, core::ErrorCode::kNoGraspFound);
+  EXPECT_EQ(result.error().condition, "no_candidates");
+}
+
+TEST(SelectGrasps, RejectsGraspsOutOfTheArmsReachOrInsideObstacles) {
+  // A single hand-made vertical grasp 0.9 m ahead at 0.03 m: feasible alone, infeasible
+  // with an obstacle point where the finger would be, and at 2 m height.
+  OrientedCloud target;
+  target.points = Eigen::Vector3d(0.9, 0, 0.02).replicate(1, 20) + 0.01 * Eigen::Matrix3Xd::Random(3, 20);
+  target.normals = Eigen::Matrix3Xd::Zero(3, 20);
+  target.normals.row(2).setOnes();
+  GraspCandidate c;
+  c.position = Eigen::Vector3d(0.9, 0, 0.035);
+  c.approach = -Eigen::Vector3d::UnitZ();
+  c.closing = Eigen::Vector3d::UnitY();
+  c.opening = 0.04;
+  c.vertical = true;
+  const engine::ArmModel model = engine::MakeYoubotArmModel();
+  const Eigen::Matrix3Xd none(3, 0);
+  ASSERT_TRUE(SelectGrasps(model, {c}, target, none));
+  Eigen::Matrix3Xd obstacle(3, 1);
+  obstacle.col(0) = Eigen::Vector3d(0.9, 0.027, 0.04);  // inside the +y finger
+  const auto blocked = SelectGrasps(model, {c}, target, obstacle);
+  ASSERT_FALSE(blocked);
+  EXPECT_EQ(blocked.error().condition, "infeasible");
+  GraspCandidate high = c;
+  high.position.z() = 2.0;
+  EXPECT_FALSE(SelectGrasps(model, {high}, target, none));
+}
+
+}  // namespace
+}  // namespace youbot::perception

@@ -1,0 +1,82 @@
+#include "youbot/perception/grasp/grasp_generation.hpp"
+
+#include <gtest/gtest.h>
+
+#include "support/perception_scenes.hpp"
+
+namespace youbot::perception {
+namespace {
+
+TEST(CheckLocalPlane, FailsWhenAPointIsInFrontOfThePlaneWithinTheRadius) {
+  Eigen::Matrix3Xd points(3, 3);
+  points << 0, 0.01, 0.05,  //
+      0, 0, 0,              //
+      -0.001, 0.002, 0.01;
+  const PointIndex index(points);
+  const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+  EXPECT_FALSE(CheckLocalPlane(index, Eigen::Vector3d::Zero(), n, 0.02, 0.0));   // 2 mm in front
+  EXPECT_TRUE(CheckLocalPlane(index, Eigen::Vector3d::Zero(), n, 0.02, 0.003));  // tolerated
+  EXPECT_TRUE(CheckLocalPlane(index, Eigen::Vector3d::Zero(), n, 0.005, 0.0));   // out of radius
+}
+
+TEST(CheckCuboid, SeesOnlyPointsInsideTheOrientedBox) {
+  const Eigen::Isometry3d X_WK =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()) * Eigen::Translation3d(0.1, 0, 0);
+  Eigen::Matrix3Xd points(3, 2);
+  points.col(0) = X_WK * Eigen::Vector3d(0.009, 0.009, 0);  // inside the rotated box's corner
+  points.col(1) = Eigen::Vector3d(0.1, 0, 0);               // inside it only if not rotated
+  const PointIndex index(points.col(0));
+  Cuboid box;
+  box.X_WK = X_WK;
+  box.half = Eigen::Vector3d(0.01, 0.01, 0.01);
+  EXPECT_FALSE(CheckCuboid(index, box));
+  EXPECT_TRUE(box.Contains(points.col(0)));
+  EXPECT_FALSE(box.Contains(points.col(1)));
+  box.X_WK = Eigen::Isometry3d(Eigen::Translation3d(0.1, 0, 0.05));
+  EXPECT_TRUE(CheckCuboid(index, box));
+}
+
+// The k-d tree must not lose a single grasp against linear scans.
+TEST(GenerateGrasps, SpatialIndexFindsExactlyTheExhaustiveGrasps) {
+  const core::Scene scene = test::LoadTestScene("grasp_small_cube");
+  const test::PipelineRun run = test::RunGraspPipeline(scene, GraspAlgorithm::kApproximated);
+  for (GraspAlgorithm algorithm : {GraspAlgorithm::kApproximated, GraspAlgorithm::kExact}) {
+    GenerationParams params;
+    params.algorithm = algorithm;
+    params.use_spatial_index = true;
+    const std::vector<GraspCandidate> fast = GenerateGrasps(run.target, params);
+    params.use_spatial_index = false;
+    const std::vector<GraspCandidate> slow = GenerateGrasps(run.target, params);
+    ASSERT_EQ(fast.size(), slow.size());
+    ASSERT_GT(fast.size(), 0u);
+    for (std::size_t i = 0; i < fast.size(); ++i) {
+      ASSERT_EQ(fast[i].point, slow[i].point);
+      ASSERT_TRUE(fast[i].position.isApprox(slow[i].position));
+      ASSERT_EQ(fast[i].opening, slow[i].opening);
+    }
+  }
+}
+
+TEST(GenerateGrasps, EveryCandidateIsCollisionFreeAgainstTheCloudAndFitsTheGripper) {
+  const core::Scene scene = test::LoadTestScene("grasp_bar");
+  const test::PipelineRun run = test::RunGraspPipeline(scene, GraspAlgorithm::kExact);
+  const PointIndex index(run.target.points);
+  const GripperParams g = test::GripperFor(scene);
+  ASSERT_FALSE(run.candidates.empty());
+  for (const GraspCandidate& c : run.candidates) {
+    ASSERT_GE(c.opening, g.min_opening() - 1e-12);
+    ASSERT_LE(c.opening, g.max_opening() + 1e-12);
+    ASSERT_NEAR(c.approach.norm(), 1, 1e-9);
+    ASSERT_NEAR(c.approach.dot(c.closing), 0, 1e-9);
+    const GripperCuboids cub = MakeGripperCuboids(g, MakeGraspFrame(c.position, c.approach, c.closing), c.opening);
+    ASSERT_TRUE(CheckCuboid(index, cub.finger_pos));
+    ASSERT_TRUE(CheckCuboid(index, cub.finger_neg));
+    ASSERT_TRUE(CheckCuboid(index, cub.palm));
+    if (c.vertical) {
+      ASSERT_EQ(c.approach, Eigen::Vector3d(0, 0, -1));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace youbot::perception
