@@ -123,53 +123,80 @@ std::vector<int> CalcClusters(const Eigen::Ref<const Eigen::Matrix2Xd>& p_W, dou
   std::iota(parent.begin(), parent.end(), 0);
   if (n > 0) {
     // Grid with cells of side d_max/√2: two points in one cell are closer than d_max, so a cell
-    // is one cluster at once; neighbours up to two cells away need a pairwise test.
+    // is one cluster at once; neighbours up to two cells away need a pairwise test, which
+    // stops at the first close pair or when both cells are already joined.
     const double cell = d_max / std::sqrt(2.0);
     const double d2 = d_max * d_max;
     const Eigen::Vector2d lo = p_W.rowwise().minCoeff();
-    std::vector<std::pair<std::int64_t, int>> keyed(n);
-    auto key_of = [&](int ix, int iy) { return (static_cast<std::int64_t>(ix) << 32) | static_cast<std::uint32_t>(iy); };
+    const Eigen::Vector2d hi = p_W.rowwise().maxCoeff();
+    const double span_x = (hi.x() - lo.x()) / cell, span_y = (hi.y() - lo.y()) / cell;
+    // Dense cell array when it is small against the point count, else sorted cell keys.
+    const bool dense = (span_x + 1) * (span_y + 1) <= 4.0 * n + 4096;
+    const int nx = dense ? static_cast<int>(span_x) + 1 : 0;
+    const int ny = dense ? static_cast<int>(span_y) + 1 : 0;
+    std::vector<std::int64_t> key(n);
     for (int i = 0; i < n; ++i) {
-      const int ix = static_cast<int>((p_W(0, i) - lo.x()) / cell);
-      const int iy = static_cast<int>((p_W(1, i) - lo.y()) / cell);
-      keyed[i] = {key_of(ix, iy), i};
+      const auto ix = static_cast<std::int64_t>((p_W(0, i) - lo.x()) / cell);
+      const auto iy = static_cast<std::int64_t>((p_W(1, i) - lo.y()) / cell);
+      key[i] = dense ? ix + nx * iy : (ix << 32) | iy;
     }
-    std::sort(keyed.begin(), keyed.end());
-    // Cell runs: [start, end) in `keyed` per distinct key.
+    // Counting sort of the points by cell: order[start[c] .. start[c + 1]) are cell c's.
+    std::vector<int> order(n);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return key[a] < key[b]; });
     std::vector<std::int64_t> cell_key;
     std::vector<int> cell_start;
     for (int k = 0; k < n; ++k) {
-      if (k == 0 || keyed[k].first != keyed[k - 1].first) {
-        cell_key.push_back(keyed[k].first);
+      if (k == 0 || key[order[k]] != key[order[k - 1]]) {
+        cell_key.push_back(key[order[k]]);
         cell_start.push_back(k);
+      } else {
+        Unite(parent, order[k], order[k - 1]);
       }
-      if (k > 0 && keyed[k].first == keyed[k - 1].first) Unite(parent, keyed[k].second, keyed[k - 1].second);
     }
     cell_start.push_back(n);
     const int cells = static_cast<int>(cell_key.size());
-    for (int c = 0; c < cells; ++c) {
-      const int ix = static_cast<int>(cell_key[c] >> 32);
-      const int iy = static_cast<int>(static_cast<std::int32_t>(cell_key[c] & 0xffffffff));
-      for (int dx = 0; dx <= 2; ++dx) {
-        for (int dy = -2; dy <= 2; ++dy) {
-          if (dx == 0 && dy <= 0) continue;  // each unordered cell pair once
-          const std::int64_t other = key_of(ix + dx, iy + dy);
-          const auto it = std::lower_bound(cell_key.begin(), cell_key.end(), other);
-          if (it == cell_key.end() || *it != other) continue;
-          const int o = static_cast<int>(it - cell_key.begin());
-          if (Find(parent, keyed[cell_start[c]].second) == Find(parent, keyed[cell_start[o]].second)) {
-            continue;
-          }
-          bool linked = false;
-          for (int a = cell_start[c]; a < cell_start[c + 1] && !linked; ++a) {
-            for (int b = cell_start[o]; b < cell_start[o + 1]; ++b) {
-              if ((p_W.col(keyed[a].second) - p_W.col(keyed[b].second)).squaredNorm() < d2) {
-                linked = true;
-                break;
+    std::vector<int> dense_index;
+    if (dense) {
+      dense_index.assign(static_cast<size_t>(nx) * ny, -1);
+      for (int c = 0; c < cells; ++c) dense_index[cell_key[c]] = c;
+    }
+    auto lookup = [&](std::int64_t ix, std::int64_t iy) -> int {
+      if (dense) {
+        if (ix < 0 || iy < 0 || ix >= nx || iy >= ny) return -1;
+        return dense_index[ix + nx * iy];
+      }
+      const std::int64_t k = (ix << 32) | iy;
+      const auto it = std::lower_bound(cell_key.begin(), cell_key.end(), k);
+      return (it == cell_key.end() || *it != k) ? -1 : static_cast<int>(it - cell_key.begin());
+    };
+    // Two passes: the 8 adjacent cells first (a close pair is found at once in dense areas),
+    // then the second ring, most of which is joined by then. The corner offsets (±2, 2) cannot
+    // hold a pair closer than d_max.
+    for (int ring = 1; ring <= 2; ++ring) {
+      for (int c = 0; c < cells; ++c) {
+        const std::int64_t ix = dense ? cell_key[c] % nx : cell_key[c] >> 32;
+        const std::int64_t iy = dense ? cell_key[c] / nx : cell_key[c] & 0xffffffff;
+        const int a0 = order[cell_start[c]];
+        for (int dy = 0; dy <= ring; ++dy) {
+          for (int dx = -ring; dx <= ring; ++dx) {
+            if (dy == 0 && dx <= 0) continue;  // each unordered cell pair once
+            if (std::max(std::abs(dx), dy) != ring) continue;
+            if (std::abs(dx) == 2 && dy == 2) continue;
+            const int o = lookup(ix + dx, iy + dy);
+            if (o < 0 || Find(parent, a0) == Find(parent, order[cell_start[o]])) continue;
+            bool linked = false;
+            for (int a = cell_start[c]; a < cell_start[c + 1] && !linked; ++a) {
+              const Eigen::Vector2d pa = p_W.col(order[a]);
+              for (int b = cell_start[o]; b < cell_start[o + 1]; ++b) {
+                if ((p_W.col(order[b]) - pa).squaredNorm() < d2) {
+                  linked = true;
+                  break;
+                }
               }
             }
+            if (linked) Unite(parent, a0, order[cell_start[o]]);
           }
-          if (linked) Unite(parent, keyed[cell_start[c]].second, keyed[cell_start[o]].second);
         }
       }
     }

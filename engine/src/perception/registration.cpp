@@ -47,33 +47,39 @@ core::Expected<Registration> RegisterClouds(const Eigen::Matrix3Xd& reference,
   const Eigen::Matrix3Xd src = Downsample(source, params.voxel).colwise() - c;
   const Eigen::Isometry3d initial_c = T_c * initial * T_c.inverse();
   pcl::PointCloud<pcl::PointXYZ> aligned;
-  Eigen::Matrix4f T;
+  Eigen::Matrix4f T = initial_c.matrix().cast<float>();
   bool converged = false;
   double fitness = 0;
-  int iterations = params.max_iterations;
-  auto run = [&](auto& reg) {
-    reg.setInputSource(ToPcl(src));
-    reg.setInputTarget(ToPcl(ref));
-    reg.setMaxCorrespondenceDistance(params.max_correspondence);
+  const auto ref_pcl = ToPcl(ref);
+  const auto src_pcl = ToPcl(src);
+  // Coarse pass (wide correspondences: odometry errors of centimetres), then a fine one.
+  auto run = [&](auto& reg, double max_correspondence) {
+    reg.setInputSource(src_pcl);
+    reg.setInputTarget(ref_pcl);
+    reg.setMaxCorrespondenceDistance(max_correspondence);
     reg.setMaximumIterations(params.max_iterations);
     reg.setTransformationEpsilon(params.transformation_epsilon);
     reg.setEuclideanFitnessEpsilon(1e-12);
-    reg.align(aligned, initial_c.matrix().cast<float>());
+    reg.align(aligned, T);
     converged = reg.hasConverged();
-    fitness = reg.getFitnessScore(params.max_correspondence);
-    T = reg.getFinalTransformation();
+    fitness = reg.getFitnessScore(max_correspondence);
+    if (converged) T = reg.getFinalTransformation();
   };
-  if (params.generalized) {
-    pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
-    run(gicp);
-  } else {
-    pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
-    run(icp);
+  for (double corr : {params.max_correspondence, params.fine_correspondence}) {
+    if (params.generalized) {
+      pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
+      run(gicp, corr);
+    } else {
+      pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+      run(icp, corr);
+    }
+    if (!converged) break;
   }
   if (!converged || fitness > params.max_fitness) {
     return core::MakeError(core::ErrorCode::kNotFound,
-                           "registration did not converge (fitness " + std::to_string(fitness) +
-                               " m^2)",
+                           std::string("registration ") +
+                               (converged ? "fitness too poor" : "did not converge") + " (" +
+                               std::to_string(fitness) + " m^2)",
                            "registration");
   }
   Eigen::Isometry3d T_centred = Eigen::Isometry3d::Identity();
@@ -84,7 +90,6 @@ core::Expected<Registration> RegisterClouds(const Eigen::Matrix3Xd& reference,
   Registration out;
   out.T = T_c.inverse() * T_centred * T_c;
   out.fitness = fitness;
-  out.iterations = iterations;
   return out;
 }
 
@@ -100,7 +105,13 @@ core::Expected<MergedCloud> MergeViews(const std::vector<PointCloud>& views,
     const auto reg = RegisterClouds(out.cloud.points, views[k].points,
                                     Eigen::Isometry3d::Identity(), params);
     PointCloud view = views[k];
+    bool plausible = false;
     if (reg) {
+      const Eigen::Vector3d c = view.points.rowwise().mean();
+      plausible = (reg->T * c - c).norm() <= params.max_correction_translation &&
+                  Eigen::AngleAxisd(reg->T.linear()).angle() <= params.max_correction_rotation;
+    }
+    if (plausible) {
       view.points = reg->T * view.points;
       // Sensor origins move with their points.
       for (auto& p : view.viewpoints) p = reg->T * p;

@@ -11,6 +11,8 @@
 #include <pcl/ModelCoefficients.h>
 #include <pcl/PointIndices.h>
 #include <pcl/Vertices.h>
+#include <pcl/common/eigen.h>
+#include <pcl/geometry/polygon_operations.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/sample_consensus/method_types.h>
@@ -113,7 +115,8 @@ bool IsInsidePolygon(const Vector2d& p, const Polygon& polygon) {
   return inside;
 }
 
-std::vector<Vector2d> CalcHull2d(const Eigen::Matrix3Xd& p_W, bool concave, double alpha) {
+std::vector<Vector2d> CalcHull2d(const Eigen::Matrix3Xd& p_W, bool concave, double alpha,
+                                 double simplify) {
   const pcl::PointCloud<pcl::PointXYZ>::Ptr flat = ToPcl(p_W, true);
   pcl::PointCloud<pcl::PointXYZ> hull_points;
   std::vector<pcl::Vertices> polygons;
@@ -134,6 +137,17 @@ std::vector<Vector2d> CalcHull2d(const Eigen::Matrix3Xd& p_W, bool concave, doub
     Polygon poly;
     for (std::uint32_t i : v.vertices) poly.emplace_back(hull_points[i].x, hull_points[i].y);
     if (std::abs(SignedArea(poly)) > std::abs(SignedArea(best))) best = std::move(poly);
+  }
+  if (simplify > 0 && best.size() > 4) {
+    // Douglas–Peucker (PCL): noise and sampling put hundreds of vertices on straight edges.
+    pcl::PointCloud<pcl::PointXYZ>::VectorType in, out;
+    for (const Vector2d& v : best) in.emplace_back(static_cast<float>(v.x()), static_cast<float>(v.y()), 0.0f);
+    pcl::approximatePolygon2D<pcl::PointXYZ>(in, out, static_cast<float>(simplify), false, true);
+    if (out.size() >= 3) {
+      Polygon simplified;
+      for (const pcl::PointXYZ& v : out) simplified.emplace_back(v.x, v.y);
+      best = std::move(simplified);
+    }
   }
   if (SignedArea(best) < 0) std::reverse(best.begin(), best.end());
   return best;
@@ -156,11 +170,12 @@ core::Expected<TopSurface> SolveTopSurface(const PlaceParams& params,
   seg.setAxis(Eigen::Vector3f::UnitZ());
   seg.setEpsAngle(params.max_surface_tilt);
   seg.setDistanceThreshold(params.plane_distance);
-  seg.setMaxIterations(500);
+  seg.setMaxIterations(params.ransac_iterations);
   // Peel horizontal planes off (top, then e.g. a shelf or the floor) and keep the highest.
   TopSurface best;
   bool found = false;
-  for (int round = 0; round < 4 && static_cast<int>(rest->size()) >= params.min_surface_points;
+  const int stop_below = std::max(params.min_surface_points, static_cast<int>(0.1 * p_WSupport.cols()));
+  for (int round = 0; round < params.max_planes && static_cast<int>(rest->size()) >= stop_below;
        ++round) {
     pcl::PointIndices inliers;
     pcl::ModelCoefficients coefficients;
@@ -212,10 +227,11 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
 
   PlacingPose out;
   out.surface_height = top->height;
-  const Polygon convex = CalcHull2d(top->points, false, 0);
+  const Polygon convex = CalcHull2d(top->points, false, 0, params.hull_simplify);
   out.hull = convex;
   if (params.hull != HullKind::kConvex) {
-    Polygon concave = CalcHull2d(top->points, true, params.concave_alpha);
+    Polygon concave =
+        CalcHull2d(top->points, true, params.concave_alpha, params.hull_simplify);
     const bool use = params.hull == HullKind::kConcave ||
                      (concave.size() >= 3 &&
                       SignedArea(concave) < params.concavity_ratio * SignedArea(convex));
@@ -229,7 +245,7 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
                            "no_top_surface");
   }
   const double surface_area = SignedArea(out.hull);
-  const double object_area = std::abs(SignedArea(CalcHull2d(p_WObject, false, 0)));
+  const double object_area = std::abs(SignedArea(CalcHull2d(p_WObject, false, 0, 0)));
   if (object_area > surface_area) {
     return core::MakeError(core::ErrorCode::kNoPathFound,
                            "object footprint " + std::to_string(object_area) +

@@ -11,17 +11,21 @@ namespace youbot::perception {
 /// Tuning of the point-cloud registration of seed 6.3 (PCL ICP / GICP).
 struct RegistrationParams {
   bool generalized = false;           ///< GICP instead of point-to-point ICP
-  double max_correspondence = 0.03;   ///< [m]
-  int max_iterations = 60;
+  double max_correspondence = 0.05;   ///< first (coarse) pass [m]
+  double fine_correspondence = 0.008; ///< second pass, from the first's result [m]
+  int max_iterations = 80;            ///< per pass
   double transformation_epsilon = 1e-10;
   double voxel = 0.0;                 ///< down-sample both clouds first [m] (0 = no)
   double max_fitness = 1e-4;          ///< mean squared correspondence distance accepted [m²]
+  /// Plausibility (MergeViews): a correction that moves the source centroid farther than this,
+  /// or rotates by more, is an ICP mismatch (symmetric objects, little overlap) [m], [rad].
+  double max_correction_translation = 0.05;
+  double max_correction_rotation = 0.2;
 };
 
 struct Registration {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< maps source points onto reference
   double fitness = 0;   ///< mean squared distance of the matched points [m²]
-  int iterations = 0;
 };
 
 /// Finds T with reference ≈ T·source (6.1), starting from `initial` (odometry).
@@ -34,8 +38,9 @@ core::Expected<Registration> RegisterClouds(const Eigen::Matrix3Xd& reference,
 
 /// Merges views of one object taken from several poses (step 3 of the task chart): every view
 /// is registered to the merge so far (its points are already in W through odometry, so the
-/// initial guess is the identity) and appended. A view whose registration fails is appended
-/// unregistered when `keep_unregistered`, else skipped.
+/// initial guess is the identity) and appended. A view whose registration fails or is
+/// implausible (RegistrationParams::max_correction_*) is appended unregistered when
+/// `keep_unregistered`, else skipped.
 /// @returns the merged cloud and the correction applied to each view (identity for view 0).
 struct MergedCloud {
   PointCloud cloud;
@@ -43,7 +48,7 @@ struct MergedCloud {
 };
 core::Expected<MergedCloud> MergeViews(const std::vector<PointCloud>& views,
                                        const RegistrationParams& params = {},
-                                       bool keep_unregistered = false);
+                                       bool keep_unregistered = true);
 
 /// The grasp update of seed 6.3 (6.3): `steps[i]` is the registration of cloud i+1 (source)
 /// onto cloud i (reference), P_i ≈ steps[i]·P_{i+1}. A grasp X_WG chosen on cloud 0 follows the

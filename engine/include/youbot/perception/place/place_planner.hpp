@@ -21,10 +21,13 @@ struct PlaceParams {
   HullKind hull = HullKind::kAuto;
   double concave_alpha = 0.03;      ///< alpha of the concave hull [m] (≈ 2–3 × point spacing)
   double concavity_ratio = 0.92;    ///< kAuto: concave when area_concave < ratio · area_convex
+  double hull_simplify = 0.003;     ///< Douglas–Peucker tolerance of the hull [m]
   double plane_distance = 0.006;    ///< RANSAC inlier distance of the top plane [m]
   double max_surface_tilt = 0.17;   ///< top plane normal within this of +z [rad]
   int min_surface_points = 30;      ///< fewer inliers is no surface
-  double object_grid = 0.005;       ///< object points are thinned to one per cell of this [m]
+  int ransac_iterations = 200;      ///< per plane
+  int max_planes = 3;               ///< horizontal planes peeled off before the highest is taken
+  double object_grid = 0.01;        ///< object points are thinned to one per cell of this [m]
   int rotation_samples = 72;        ///< θ_max: rotations tried over 2π
   int translation_trials = 200;     ///< K_max: random directions of the hill climb
   double translation_step = 0.005;  ///< ε of the hill climb [m]
@@ -59,8 +62,10 @@ struct TopSurface {
 core::Expected<TopSurface> SolveTopSurface(const PlaceParams& params,
                                            const Eigen::Matrix3Xd& p_WSupport);
 
-/// 2-D hull (x, y) of points (their z ignored), counter-clockwise. concave = alpha shape.
-std::vector<Eigen::Vector2d> CalcHull2d(const Eigen::Matrix3Xd& p_W, bool concave, double alpha);
+/// 2-D hull (x, y) of points (their z ignored), counter-clockwise. concave = alpha shape [m];
+/// simplify > 0: Douglas–Peucker with this tolerance [m] (PCL approximatePolygon2D).
+std::vector<Eigen::Vector2d> CalcHull2d(const Eigen::Matrix3Xd& p_W, bool concave, double alpha,
+                                        double simplify = 0);
 
 /// Ray-casting point-in-polygon test (seed 6.4, insidePolygon).
 bool IsInsidePolygon(const Eigen::Vector2d& p, const std::vector<Eigen::Vector2d>& polygon);
