@@ -20,9 +20,14 @@ BUILD_PKGS=(
   chromium                      # dashboard tests: playwright-core drives Debian's chromium
   curl wrk procps
 )
-RUNTIME_PKGS=(
-  libboost-dev libpcl-dev libopencv-dev libsimbody-dev libfcl-dev libsqlite3-0
-  libroscpp-dev ca-certificates curl
+RUNTIME_PKGS=(                 # the shared libraries of build/bin/youbot-server (ldd), not -dev
+  libpcl-common1.13 libpcl-kdtree1.13 libpcl-octree1.13 libpcl-search1.13 libpcl-filters1.13
+  libpcl-sample-consensus1.13 libpcl-features1.13 libpcl-segmentation1.13 libpcl-surface1.13
+  libpcl-registration1.13 libpcl-io1.13  # io: cloud.pcd / .ply
+  libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406
+  libsimbody3.7 libfcl0.7 libsqlite3-0
+  libroscpp4d                   # --backend ros; pulls rosconsole, rostime, xmlrpcpp, Boost libs
+  ca-certificates curl          # curl: the image's HEALTHCHECK
 )
 
 pkgs=("${BUILD_PKGS[@]}")
