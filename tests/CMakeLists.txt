@@ -52,3 +52,13 @@ if(NODE_EXECUTABLE)
   set_tests_properties(api_suite PROPERTIES LABELS integration
     ENVIRONMENT "YOUBOT_SERVER_BIN=${PROJECT_BINARY_DIR}/bin/youbot-server")
 endif()
+
+# docker/: the Dockerfiles and the compose file stay in sync with scripts/deps.sh and
+# scripts/build.sh, the server's options and env names, the API harness, and pass dockerfilelint;
+# scripts/deps.sh --runtime covers the server's shared libraries. Builds no image (README, Docker).
+if(NODE_EXECUTABLE)
+  add_test(NAME docker_files_in_sync
+           COMMAND ${NODE_EXECUTABLE} ${PROJECT_SOURCE_DIR}/docker/check-sync.mjs ${PROJECT_BINARY_DIR}/bin/youbot-server
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(docker_files_in_sync PROPERTIES LABELS unit)
+endif()
