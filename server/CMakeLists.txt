@@ -1,7 +1,10 @@
 youbot_library(youbot_server_lib youbot::server_lib src/api src/runtime src/net)
 target_include_directories(youbot_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+find_package(SQLite3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)  # camera images: JPEG/PNG codecs
 target_link_libraries(youbot_server_lib
-  PUBLIC youbot::perception youbot::hw_sim youbot::hw_ros nlohmann_json::nlohmann_json Threads::Threads)
+  PUBLIC youbot::perception youbot::hw_sim youbot::hw_ros nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE SQLite::SQLite3 ${OpenCV_LIBS})
 target_compile_definitions(youbot_server_lib PUBLIC
   YOUBOT_VERSION="${PROJECT_VERSION}" YOUBOT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
 

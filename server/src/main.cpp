@@ -9,7 +9,13 @@
 #include <boost/asio/signal_set.hpp>
 
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/hw/scene_json.hpp"
+#include "youbot/hw/sim_backend.hpp"
 #include "youbot/server/api/auth.hpp"
+#include "youbot/server/api/colour_registry.hpp"
+#include "youbot/server/api/services.hpp"
+#include "youbot/server/runtime/control_loop.hpp"
+#include "youbot/server/runtime/store.hpp"
 #include "youbot/server/api/codec.hpp"
 #include "youbot/server/api/kinematics_handlers.hpp"
 #include "youbot/server/api/router.hpp"
@@ -44,11 +50,56 @@ int main(int argc, char** argv) {
   Auth auth(token, options->viewer_token);
   const engine::ArmModel arm = engine::MakeYoubotArmModel();
 
+  // Persistence: colours and task history survive restarts (and kill -9).
+  auto store = Store::Open(options->data_dir + "/youbot.db");
+  if (!store) {
+    std::cerr << "youbot-server: " << store.error().message << "\n";
+    return 2;
+  }
+  ColourRegistry colours(**store);
+  if (auto ok = colours.Load(); !ok) {
+    std::cerr << "youbot-server: " << ok.error().message << "\n";
+    return 2;
+  }
+
+  // The hardware layer.
+  std::unique_ptr<hw::RobotBackend> backend;
+  hw::SimBackend* sim = nullptr;
+  double gripper_offset = 0.02;
+  if (options->backend == "sim") {
+    hw::SimConfig config;
+    if (!options->scene.empty()) {
+      auto scene = hw::LoadSceneFile(options->scene);
+      if (!scene) {
+        std::cerr << "youbot-server: --scene " << options->scene << ": " << scene.error().message << "\n";
+        return 2;
+      }
+      config.scene = *scene;
+    }
+    config.speed = options->speed;
+    config.seed = options->seed;
+    auto owned = std::make_unique<hw::SimBackend>(config);
+    sim = owned.get();
+    gripper_offset = sim->CurrentScene().gripper_offset;
+    backend = std::move(owned);
+  } else {
+    std::cerr << "youbot-server: --backend ros is not available in this build yet\n";
+    return 2;
+  }
+
+  ControlLoop loop(*backend, arm, gripper_offset, gripper_offset + 0.023);
+  Services services{arm, loop, colours, sim, backend->name(), nullptr};
+
   Router router;
   router.Add(http::verb::get, "/api/v1/health", Access::kOpen, [&](const ApiRequest&) {
-    return codec::Ok({{"status", "ok"}, {"backend", options->backend}, {"version", YOUBOT_VERSION}});
+    return codec::Ok({{"status", "ok"}, {"backend", services.backend_name}, {"version", YOUBOT_VERSION}});
   });
   RegisterKinematicsRoutes(router, arm);
+  RegisterRobotRoutes(router, services);
+  RegisterCameraRoutes(router, services);
+  RegisterColourRoutes(router, services);
+  RegisterSimRoutes(router, services);
+  loop.Start();
 
   net::io_context ioc;
   HttpServerConfig http_config;
@@ -75,6 +126,7 @@ int main(int argc, char** argv) {
   std::vector<std::thread> threads;
   for (int i = 0; i < 2; ++i) threads.emplace_back([&] { ioc.run(); });
   for (std::thread& t : threads) t.join();
+  loop.Stop();  // motion stops; the robot is left at rest
   std::cerr << "{\"level\":\"info\",\"msg\":\"stopped\"}" << std::endl;
   return 0;
 }

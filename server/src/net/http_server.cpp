@@ -261,6 +261,11 @@ http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::s
   api.path = target.substr(0, qpos);
   if (qpos != std::string::npos) api.query = ParseQuery(target.substr(qpos + 1));
   api.body = std::move(req.body());
+  if (const auto id = req.find("X-Client-Id"); id != req.end() && !id->value().empty()) {
+    api.client_id = std::string(id->value()).substr(0, 64);
+  } else if (const auto q = api.query.find("client"); q != api.query.end() && !q->second.empty()) {
+    api.client_id = q->second.substr(0, 64);
+  }
 
   const bool is_api = api.path.rfind("/api/", 0) == 0 || api.path == "/metrics";
   if (!is_api) {

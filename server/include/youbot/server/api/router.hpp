@@ -23,6 +23,7 @@ struct ApiRequest {
   std::map<std::string, std::string> path_params;   ///< {id} captures, filled by Dispatch
   std::string body;                                 ///< raw body (JSON parsed by the handler)
   Role role = Role::kNone;
+  std::string client_id = "anonymous";              ///< X-Client-Id header (control lease owner)
 };
 
 struct ApiResponse {

@@ -1,0 +1,36 @@
+#pragma once
+#include <functional>
+#include <string>
+
+#include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/server/api/colour_registry.hpp"
+#include "youbot/server/api/router.hpp"
+#include "youbot/server/runtime/control_loop.hpp"
+
+namespace youbot::hw {
+class SimBackend;
+}
+
+namespace youbot::server {
+
+/// What the REST handlers work with; built by main.cpp (the composition root).
+struct Services {
+  const engine::ArmModel& arm;
+  ControlLoop& loop;
+  ColourRegistry& colours;
+  hw::SimBackend* sim = nullptr;  ///< null on the real robot: /sim endpoints answer 404
+  std::string backend_name;
+  /// Called before a scene load / reset: cancel tasks and wait until none runs.
+  std::function<void(const std::string& reason)> cancel_tasks;
+};
+
+void RegisterRobotRoutes(Router& router, Services& services);
+void RegisterCameraRoutes(Router& router, Services& services);
+void RegisterColourRoutes(Router& router, Services& services);
+void RegisterSimRoutes(Router& router, Services& services);
+
+/// The robot object of GET /api/v1/robot (also the "state" message of the stream).
+nlohmann::json RobotToJson(const RobotSnapshot& snapshot, const engine::ArmModel& arm,
+                           const std::string& backend);
+
+}  // namespace youbot::server

@@ -1,0 +1,148 @@
+#pragma once
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <future>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "youbot/core/error.hpp"
+#include "youbot/core/types.hpp"
+#include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/hw/robot_backend.hpp"
+
+namespace youbot::server {
+
+/// Safety and pacing of the control loop. Teleop expiry: a base command lives `teleop_ttl`
+/// [s]; the base then brakes, and with teleop speeds bounded by `teleop_max_speed` it is at rest
+/// well within 0.5 s of the last command (measured in tests/server/runtime).
+struct ControlLoopConfig {
+  double period = 0.02;            ///< [s] of robot time per cycle (50 Hz)
+  double teleop_ttl = 0.2;         ///< [s] a base velocity command holds this long (robot or wall time, whichever first)
+  double teleop_max_speed = 0.35;  ///< [m/s] |(vx, vy)| allowed by teleop (requests above → 422)
+  double teleop_max_yaw_rate = 1.0;    ///< [rad/s]
+  double teleop_max_acceleration = 1.0;  ///< [m/s²] ramp of the set-point (braking is the backend's)
+  double lease_ttl = 2.0;          ///< [s] of wall time a control lease lasts without renewal
+  double state_publish_period = 0.05;  ///< [s] wall time between state publications (20 Hz)
+};
+
+/// What the API and the stream show of the robot now.
+struct RobotSnapshot {
+  core::RobotState state;
+  bool estop = false;
+  std::string mode = "starting";   ///< "idle" | "teleop" | "arm" | "task" | "estop" | "fault"
+  std::string fault;               ///< last backend error message, "" if none
+  std::uint64_t cycle = 0;
+  double cycle_wall_seconds = 0;   ///< duration of the last cycle [s]
+  double gripper_min = 0, gripper_max = 0;  ///< opening range [m]
+  std::string lease_holder;        ///< client id holding the control lease ("" = none)
+};
+
+/// The one thread that talks to the hardware: each cycle it drains posted jobs, applies the
+/// e-stop and the operators' set-points (with expiry, speed and acceleration bounds), lets one
+/// period of robot time pass (backend.Spin), reads the state and publishes it. HTTP handlers
+/// never touch the backend: they call these methods or RunOnLoop().
+class ControlLoop {
+ public:
+  using StateObserver = std::function<void(const RobotSnapshot&)>;
+  /// Called every cycle on the loop thread after the state was read (the task runner).
+  using CycleHook = std::function<void(hw::RobotBackend&, const RobotSnapshot&)>;
+
+  ControlLoop(hw::RobotBackend& backend, const engine::ArmModel& arm, double gripper_min,
+              double gripper_max, ControlLoopConfig config = {});
+  ~ControlLoop();
+
+  void Start();
+  /// Brings the robot to rest (zero base, arm held) and joins the thread.
+  void Stop();
+
+  RobotSnapshot Snapshot() const;
+  void set_state_observer(StateObserver observer);
+  void set_cycle_hook(CycleHook hook);
+
+  /// Teleop twist of B in B. kBusy (condition "estop" / "lease_held" / "task_running") when
+  /// refused; kInvalidArgument outside the teleop bounds (never silently clamped).
+  core::Expected<void> Teleop(const core::BaseTwist& twist, const std::string& client);
+  /// Arm joint position target q_u [rad] (within limits, else kJointLimit).
+  core::Expected<void> MoveArm(const core::ArmVector& q, const std::string& client);
+  /// Gripper opening [m] within [gripper_min, gripper_max], else kInvalidArgument.
+  core::Expected<void> SetGripper(double opening, const std::string& client);
+
+  /// Latches the e-stop: motion stops within one cycle; tasks see it through Snapshot().
+  /// Idempotent, any role. Returns true when it was already engaged.
+  bool EngageEStop();
+  /// Releases the latch without resuming motion (set-points are cleared to "stay").
+  /// Returns false when it was not engaged.
+  bool ReleaseEStop();
+  bool estop() const { return estop_.load(); }
+
+  /// While true, operator commands get kBusy "task_running" (the task runner owns the robot).
+  void set_task_active(bool active) { task_active_ = active; }
+
+  /// Runs `job` on the loop thread between two cycles and returns its result; kHardwareFault
+  /// when the loop is not running or did not get to it within `timeout`.
+  template <typename T>
+  core::Expected<T> RunOnLoop(std::function<core::Expected<T>(hw::RobotBackend&)> job,
+                              std::chrono::milliseconds timeout = std::chrono::milliseconds(10000));
+
+  const ControlLoopConfig& config() const { return config_; }
+
+ private:
+  void Run();
+  void Cycle();
+  bool Post(std::function<void(hw::RobotBackend&)> job);
+  core::Expected<void> TakeLease(const std::string& client);
+
+  hw::RobotBackend& backend_;
+  const engine::ArmModel& arm_;
+  ControlLoopConfig config_;
+  double gripper_min_, gripper_max_;
+
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+  std::atomic<bool> estop_{false};
+  std::atomic<bool> task_active_{false};
+
+  mutable std::mutex mutex_;  // guards everything below
+  std::deque<std::function<void(hw::RobotBackend&)>> jobs_;
+  RobotSnapshot snapshot_;
+  StateObserver observer_;
+  CycleHook hook_;
+  // Operator set-points.
+  core::BaseTwist teleop_target_;
+  double teleop_robot_time_ = -1e9;  // robot time of the last teleop command [s]
+  std::chrono::steady_clock::time_point teleop_wall_;
+  std::optional<core::ArmVector> arm_target_;
+  std::optional<double> gripper_target_;
+  bool arm_sent_ = true, gripper_sent_ = true;
+  bool clear_stop_ = false;  // after a release: one "stay" command re-enables the drives
+  std::string lease_holder_;
+  std::chrono::steady_clock::time_point lease_expiry_;
+  // Loop-thread state.
+  core::BaseTwist base_sent_;
+  bool estop_applied_ = false;
+  std::chrono::steady_clock::time_point last_publish_;
+};
+
+template <typename T>
+core::Expected<T> ControlLoop::RunOnLoop(std::function<core::Expected<T>(hw::RobotBackend&)> job,
+                                         std::chrono::milliseconds timeout) {
+  auto promise = std::make_shared<std::promise<core::Expected<T>>>();
+  std::future<core::Expected<T>> result = promise->get_future();
+  if (!Post([job = std::move(job), promise](hw::RobotBackend& backend) {
+        promise->set_value(job(backend));
+      })) {
+    return core::MakeError(core::ErrorCode::kHardwareFault, "the control loop is not running");
+  }
+  if (result.wait_for(timeout) != std::future_status::ready) {
+    return core::MakeError(core::ErrorCode::kHardwareFault, "the control loop did not answer in time");
+  }
+  return result.get();
+}
+
+}  // namespace youbot::server

@@ -1,0 +1,165 @@
+#include <cmath>
+
+#include "youbot/core/frames.hpp"
+#include "youbot/server/api/codec.hpp"
+#include "youbot/server/api/error_response.hpp"
+#include "youbot/server/api/services.hpp"
+
+namespace youbot::server {
+
+using nlohmann::json;
+
+namespace {
+
+// Named arm poses (q_u [rad]) for the dashboard's buttons.
+const std::map<std::string, core::ArmVector>& NamedArmPoses() {
+  static const std::map<std::string, core::ArmVector> poses = [] {
+    std::map<std::string, core::ArmVector> m;
+    m["folded"] = (core::ArmVector() << 0.02, 0.02, -0.03, 0.04, 0.12).finished();
+    m["candle"] = (core::ArmVector() << 2.96706, 1.13446, -2.54818, 1.78896, 2.92343).finished();
+    // Out of the camera's view, forearm back over the base (the task chart's step 0).
+    m["camera_clear"] = (core::ArmVector() << 2.96706, 0.3, -1.2, 3.2, 2.92343).finished();
+    m["home"] = (core::ArmVector() << 2.96706, 0.6, -1.6, 2.9, 2.92343).finished();
+    return m;
+  }();
+  return poses;
+}
+
+ApiResponse Accepted(json extra = json::object()) {
+  extra["accepted"] = true;
+  return codec::Ok(std::move(extra));
+}
+
+}  // namespace
+
+json RobotToJson(const RobotSnapshot& s, const engine::ArmModel& arm, const std::string& backend) {
+  const core::RobotState& st = s.state;
+  const core::Pose2d pose = st.has_ground_truth ? st.ground_truth : st.odometry;
+  json j = {
+      {"backend", backend},
+      {"time", st.time},
+      {"mode", s.mode},
+      {"estop", s.estop},
+      {"base",
+       {{"pose", codec::ToJson(pose)},
+        {"pose_source", st.has_ground_truth ? "ground_truth" : "odometry"},
+        {"odometry", codec::ToJson(st.odometry)},
+        {"velocity", {{"vx", st.base_velocity.vx}, {"vy", st.base_velocity.vy}, {"wz", st.base_velocity.wz}}}}},
+      {"arm",
+       {{"joints", codec::ToJson(Eigen::VectorXd(st.q))},
+        {"velocities", codec::ToJson(Eigen::VectorXd(st.v))},
+        {"torques", codec::ToJson(Eigen::VectorXd(st.tau))},
+        {"tcp", codec::ToJson(engine::CalcTcpPose(arm, pose, st.q))}}},
+      {"gripper",
+       {{"opening", st.gripper_opening}, {"holding", st.gripper_holding}, {"range", {s.gripper_min, s.gripper_max}}}},
+      {"fault", s.fault.empty() && !st.fault ? json(nullptr)
+                                             : json{{"message", s.fault.empty() ? st.fault_message : s.fault}}},
+      {"lease_holder", s.lease_holder.empty() ? json(nullptr) : json(s.lease_holder)},
+  };
+  return j;
+}
+
+void RegisterRobotRoutes(Router& router, Services& sv) {
+  router.Add(http::verb::get, "/api/v1/robot", Access::kViewer, [&sv](const ApiRequest&) {
+    return codec::Ok(RobotToJson(sv.loop.Snapshot(), sv.arm, sv.backend_name));
+  });
+
+  router.Add(http::verb::post, "/api/v1/robot/base/velocity", Access::kOperator, [&sv](const ApiRequest& r) {
+    const auto body = codec::ParseObject(r.body);
+    if (!body) return body.error();
+    if (auto bad = codec::RejectUnknownKeys(*body, "", {"vx", "vy", "wz"})) return *bad;
+    core::BaseTwist t;
+    for (const auto& [key, out] : {std::pair<const char*, double*>{"vx", &t.vx}, {"vy", &t.vy}, {"wz", &t.wz}}) {
+      const auto v = codec::ReadNumber(*body, key, 0.0);
+      if (!v) return v.error();
+      *out = *v;
+    }
+    if (auto ok = sv.loop.Teleop(t, r.client_id); !ok) {
+      if (ok.error().code == core::ErrorCode::kInvalidArgument) return codec::InvalidField("body", ok.error().message);
+      return ErrorResponse(ok.error());
+    }
+    return Accepted({{"expires_in", sv.loop.config().teleop_ttl}});
+  });
+
+  router.Add(http::verb::put, "/api/v1/robot/arm", Access::kOperator, [&sv](const ApiRequest& r) {
+    const auto body = codec::ParseObject(r.body);
+    if (!body) return body.error();
+    if (auto bad = codec::RejectUnknownKeys(*body, "", {"joints", "pose", "named"})) return *bad;
+    const int given = body->contains("joints") + body->contains("pose") + body->contains("named");
+    if (given != 1) return codec::InvalidField("body", "give exactly one of joints, pose (TCP in base_footprint) or named");
+    core::ArmVector q;
+    json extra = json::object();
+    if (body->contains("joints")) {
+      const auto joints = codec::ReadArray(*body, "joints", 5);
+      if (!joints) return joints.error();
+      q = *joints;
+    } else if (body->contains("named")) {
+      const json& n = (*body)["named"];
+      const auto it = n.is_string() ? NamedArmPoses().find(n.get<std::string>()) : NamedArmPoses().end();
+      if (it == NamedArmPoses().end()) {
+        return codec::InvalidField("named", "one of folded, candle, camera_clear, home");
+      }
+      q = it->second;
+    } else {
+      const auto X_BE = codec::ReadPose(*body, "pose");
+      if (!X_BE) return X_BE.error();
+      // Try every branch; keep the limit-respecting one nearest the current joints.
+      const core::ArmVector now = sv.loop.Snapshot().state.q;
+      std::optional<engine::ArmIkSolution> best;
+      core::Error last{core::ErrorCode::kUnreachable, "no branch reaches the pose", "rho2_range"};
+      for (int branch = 0; branch < 4; ++branch) {
+        const auto s = engine::SolveArmIk(sv.arm, *X_BE, branch & 1 ? -1 : 1, branch & 2);
+        if (!s) {
+          last = s.error();
+          continue;
+        }
+        if (!best || (s->q - now).norm() < (best->q - now).norm()) best = *s;
+      }
+      if (!best) return ErrorResponse(last);
+      if (best->orientation_residual > 1e-3) {
+        ApiResponse e = ErrorResponse(core::Error{core::ErrorCode::kUnreachable,
+                                                  "the 5-DoF arm cannot realise this orientation from where the base "
+                                                  "stands (off by " + std::to_string(best->orientation_residual) + " rad)",
+                                                  "orientation"});
+        e.body["error"]["details"]["orientation_residual"] = best->orientation_residual;
+        return e;
+      }
+      q = best->q;
+    }
+    if (auto ok = sv.loop.MoveArm(q, r.client_id); !ok) return ErrorResponse(ok.error());
+    extra["joints"] = codec::ToJson(Eigen::VectorXd(q));
+    return Accepted(extra);
+  });
+
+  router.Add(http::verb::put, "/api/v1/robot/gripper", Access::kOperator, [&sv](const ApiRequest& r) {
+    const auto body = codec::ParseObject(r.body);
+    if (!body) return body.error();
+    if (auto bad = codec::RejectUnknownKeys(*body, "", {"opening", "state"})) return *bad;
+    const RobotSnapshot s = sv.loop.Snapshot();
+    double opening;
+    if (body->contains("state")) {
+      const json& st = (*body)["state"];
+      if (!st.is_string() || (st != "open" && st != "closed")) return codec::InvalidField("state", "open or closed");
+      opening = st == "open" ? s.gripper_max : s.gripper_min;
+    } else {
+      const auto o = codec::ReadNumber(*body, "opening", std::nullopt, s.gripper_min, s.gripper_max);
+      if (!o) return o.error();
+      opening = *o;
+    }
+    if (auto ok = sv.loop.SetGripper(opening, r.client_id); !ok) return ErrorResponse(ok.error());
+    return Accepted({{"opening", opening}});
+  });
+
+  // E-stop: any authenticated role; idempotent; latched until an explicit release.
+  router.Add(http::verb::post, "/api/v1/robot/estop", Access::kViewer, [&sv](const ApiRequest&) {
+    const bool was = sv.loop.EngageEStop();
+    if (sv.cancel_tasks) sv.cancel_tasks("estop");
+    return codec::Ok({{"estop", true}, {"already_engaged", was}});
+  });
+  router.Add(http::verb::delete_, "/api/v1/robot/estop", Access::kOperator, [&sv](const ApiRequest&) {
+    const bool released = sv.loop.ReleaseEStop();
+    return codec::Ok({{"estop", false}, {"was_engaged", released}});
+  });
+}
+
+}  // namespace youbot::server

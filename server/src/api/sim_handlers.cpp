@@ -1,0 +1,76 @@
+#include "youbot/hw/scene_json.hpp"
+#include "youbot/hw/sim_backend.hpp"
+#include "youbot/server/api/codec.hpp"
+#include "youbot/server/api/error_response.hpp"
+#include "youbot/server/api/services.hpp"
+
+namespace youbot::server {
+
+using nlohmann::json;
+
+namespace {
+
+ApiResponse NoSim() {
+  return ErrorResponse(http::status::not_found, "not_found", "no simulation: the server drives a real robot");
+}
+
+}  // namespace
+
+void RegisterSimRoutes(Router& router, Services& sv) {
+  router.Add(http::verb::get, "/api/v1/sim/scene", Access::kViewer, [&sv](const ApiRequest&) {
+    if (!sv.sim) return NoSim();
+    const auto text = sv.loop.RunOnLoop<std::string>([&sv](hw::RobotBackend&) -> core::Expected<std::string> {
+      return hw::SceneToJson(sv.sim->CurrentScene());
+    });
+    if (!text) return ErrorResponse(text.error());
+    json j = json::parse(*text, nullptr, false);
+    j["time"] = sv.loop.Snapshot().state.time;
+    return codec::Ok(j);
+  });
+
+  router.Add(http::verb::put, "/api/v1/sim/scene", Access::kOperator, [&sv](const ApiRequest& r) {
+    if (!sv.sim) return NoSim();
+    const auto body = codec::ParseObject(r.body);
+    if (!body) return body.error();
+    const auto scene = hw::ParseScene(r.body);
+    if (!scene) return codec::InvalidField("scene", scene.error().message);
+    if (sv.cancel_tasks) sv.cancel_tasks("scene_loaded");
+    const auto ok = sv.loop.RunOnLoop<bool>([&sv, &scene](hw::RobotBackend&) -> core::Expected<bool> {
+      if (auto loaded = sv.sim->LoadScene(*scene); !loaded) return tl::unexpected(loaded.error());
+      return true;
+    });
+    if (!ok) return ok.error().code == core::ErrorCode::kInvalidArgument ? codec::InvalidField("scene", ok.error().message)
+                                                                       : ErrorResponse(ok.error());
+    return codec::Ok({{"loaded", scene->name}, {"objects", scene->objects.size()}});
+  });
+
+  router.Add(http::verb::post, "/api/v1/sim/reset", Access::kOperator, [&sv](const ApiRequest&) {
+    if (!sv.sim) return NoSim();
+    if (sv.cancel_tasks) sv.cancel_tasks("sim_reset");
+    const auto ok = sv.loop.RunOnLoop<bool>([&sv](hw::RobotBackend&) -> core::Expected<bool> {
+      sv.sim->Reset();
+      return true;
+    });
+    if (!ok) return ErrorResponse(ok.error());
+    return codec::Ok({{"reset", true}});
+  });
+
+  // Moves a free object (tests: "an object moved while the robot approaches"; demos).
+  router.Add(http::verb::put, "/api/v1/sim/objects/{id}/pose", Access::kOperator, [&sv](const ApiRequest& r) {
+    if (!sv.sim) return NoSim();
+    const auto body = codec::ParseObject(r.body);
+    if (!body) return body.error();
+    if (auto bad = codec::RejectUnknownKeys(*body, "", {"pose"})) return *bad;
+    const auto X_WO = codec::ReadPose(*body, "pose");
+    if (!X_WO) return X_WO.error();
+    const std::string id = r.path_params.at("id");
+    const auto ok = sv.loop.RunOnLoop<bool>([&](hw::RobotBackend&) -> core::Expected<bool> {
+      if (auto moved = sv.sim->SetObjectPose(id, *X_WO); !moved) return tl::unexpected(moved.error());
+      return true;
+    });
+    if (!ok) return ErrorResponse(ok.error());
+    return codec::Ok({{"id", id}, {"pose", codec::ToJson(*X_WO)}});
+  });
+}
+
+}  // namespace youbot::server

@@ -1,0 +1,263 @@
+#include "youbot/server/runtime/control_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+
+namespace youbot::server {
+
+using core::ErrorCode;
+using core::MakeError;
+using Clock = std::chrono::steady_clock;
+
+ControlLoop::ControlLoop(hw::RobotBackend& backend, const engine::ArmModel& arm, double gripper_min,
+                         double gripper_max, ControlLoopConfig config)
+    : backend_(backend), arm_(arm), config_(config), gripper_min_(gripper_min), gripper_max_(gripper_max) {
+  snapshot_.gripper_min = gripper_min;
+  snapshot_.gripper_max = gripper_max;
+}
+
+ControlLoop::~ControlLoop() { Stop(); }
+
+void ControlLoop::Start() {
+  if (running_.exchange(true)) return;
+  thread_ = std::thread([this] { Run(); });
+}
+
+void ControlLoop::Stop() {
+  if (!running_.exchange(false)) return;
+  thread_.join();
+  // Leave the robot at rest: zero base, arm held where it is.
+  core::RobotCommand stop;
+  stop.has_base = true;
+  if (!estop_) {
+    const auto state = backend_.ReadState();
+    if (state) {
+      stop.arm_mode = core::ArmMode::kPosition;
+      stop.arm = state->q;
+    }
+    (void)backend_.Send(stop);
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto& job : jobs_) job(backend_);  // answer late jobs rather than leave them hanging
+  jobs_.clear();
+}
+
+RobotSnapshot ControlLoop::Snapshot() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return snapshot_;
+}
+
+void ControlLoop::set_state_observer(StateObserver observer) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  observer_ = std::move(observer);
+}
+
+void ControlLoop::set_cycle_hook(CycleHook hook) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  hook_ = std::move(hook);
+}
+
+bool ControlLoop::Post(std::function<void(hw::RobotBackend&)> job) {
+  if (!running_) return false;
+  std::lock_guard<std::mutex> lock(mutex_);
+  jobs_.push_back(std::move(job));
+  return true;
+}
+
+core::Expected<void> ControlLoop::TakeLease(const std::string& client) {  // mutex_ held
+  if (estop_) return MakeError(ErrorCode::kBusy, "the emergency stop is engaged; release it first", "estop");
+  if (task_active_) {
+    return MakeError(ErrorCode::kBusy, "a task is running; cancel it to take direct control", "task_running");
+  }
+  const auto now = Clock::now();
+  if (!lease_holder_.empty() && lease_holder_ != client && now < lease_expiry_) {
+    return MakeError(ErrorCode::kBusy,
+                     "another client holds the control lease for " +
+                         std::to_string(std::chrono::duration<double>(lease_expiry_ - now).count()) + " s more",
+                     "lease_held");
+  }
+  lease_holder_ = client;
+  lease_expiry_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.lease_ttl));
+  return {};
+}
+
+core::Expected<void> ControlLoop::Teleop(const core::BaseTwist& t, const std::string& client) {
+  if (!std::isfinite(t.vx) || !std::isfinite(t.vy) || !std::isfinite(t.wz)) {
+    return MakeError(ErrorCode::kInvalidArgument, "velocities must be finite");
+  }
+  if (std::hypot(t.vx, t.vy) > config_.teleop_max_speed + 1e-12) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "|(vx, vy)| = " + std::to_string(std::hypot(t.vx, t.vy)) + " m/s exceeds the teleop limit " +
+                         std::to_string(config_.teleop_max_speed) + " m/s");
+  }
+  if (std::abs(t.wz) > config_.teleop_max_yaw_rate + 1e-12) {
+    return MakeError(ErrorCode::kInvalidArgument, "|wz| exceeds the teleop limit " +
+                                                      std::to_string(config_.teleop_max_yaw_rate) + " rad/s");
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (auto ok = TakeLease(client); !ok) return ok;
+  teleop_target_ = t;
+  teleop_robot_time_ = snapshot_.state.time;
+  teleop_wall_ = Clock::now();
+  return {};
+}
+
+core::Expected<void> ControlLoop::MoveArm(const core::ArmVector& q, const std::string& client) {
+  if (!q.allFinite()) return MakeError(ErrorCode::kInvalidArgument, "joints must be finite");
+  for (int i = 0; i < core::kNumArmJoints; ++i) {
+    if (q[i] < arm_.q_min[i] || q[i] > arm_.q_max[i]) {
+      return MakeError(ErrorCode::kJointLimit,
+                       "joint " + std::to_string(i + 1) + " = " + std::to_string(q[i]) + " rad is outside [" +
+                           std::to_string(arm_.q_min[i]) + ", " + std::to_string(arm_.q_max[i]) + "] rad",
+                       "joint_limit");
+    }
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (auto ok = TakeLease(client); !ok) return ok;
+  arm_target_ = q;
+  arm_sent_ = false;
+  return {};
+}
+
+core::Expected<void> ControlLoop::SetGripper(double opening, const std::string& client) {
+  if (!std::isfinite(opening) || opening < gripper_min_ - 1e-12 || opening > gripper_max_ + 1e-12) {
+    return MakeError(ErrorCode::kInvalidArgument, "opening must be within [" + std::to_string(gripper_min_) + ", " +
+                                                      std::to_string(gripper_max_) + "] m");
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (auto ok = TakeLease(client); !ok) return ok;
+  gripper_target_ = opening;
+  gripper_sent_ = false;
+  return {};
+}
+
+bool ControlLoop::EngageEStop() {
+  const bool was = estop_.exchange(true);
+  std::lock_guard<std::mutex> lock(mutex_);
+  teleop_target_ = {};
+  teleop_robot_time_ = -1e9;
+  arm_target_.reset();
+  gripper_target_.reset();
+  return was;
+}
+
+bool ControlLoop::ReleaseEStop() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!estop_) return false;
+  teleop_target_ = {};
+  teleop_robot_time_ = -1e9;
+  arm_target_.reset();
+  gripper_target_.reset();
+  clear_stop_ = true;
+  estop_ = false;
+  return true;
+}
+
+void ControlLoop::Run() {
+  last_publish_ = Clock::now() - std::chrono::seconds(1);
+  while (running_) Cycle();
+}
+
+void ControlLoop::Cycle() {
+  const auto start = Clock::now();
+  std::deque<std::function<void(hw::RobotBackend&)>> jobs;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    jobs.swap(jobs_);
+  }
+  for (auto& job : jobs) job(backend_);
+
+  // 1. E-stop first: it beats every set-point and every job.
+  if (estop_) {
+    if (!estop_applied_) {
+      backend_.EmergencyStop();
+      estop_applied_ = true;
+      base_sent_ = {};
+    }
+  } else {
+    estop_applied_ = false;
+    core::RobotCommand cmd;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const double now_robot = snapshot_.state.time;
+      const double wall_age = std::chrono::duration<double>(start - teleop_wall_).count();
+      const bool fresh = now_robot - teleop_robot_time_ < config_.teleop_ttl && wall_age < config_.teleop_ttl;
+      const core::BaseTwist target = fresh ? teleop_target_ : core::BaseTwist{};
+      // Ramp up with the acceleration bound; brake at once (the backend limits deceleration).
+      const double max_dv = config_.teleop_max_acceleration * config_.period;
+      auto ramp = [&](double sent, double want) {
+        if (std::abs(want) < std::abs(sent) && want * sent >= 0) return want;
+        return sent + std::clamp(want - sent, -max_dv, max_dv);
+      };
+      core::BaseTwist next{ramp(base_sent_.vx, target.vx), ramp(base_sent_.vy, target.vy),
+                           ramp(base_sent_.wz, target.wz * 1.0)};
+      if (!task_active_ || clear_stop_) {
+        const bool changed = next.vx != base_sent_.vx || next.vy != base_sent_.vy || next.wz != base_sent_.wz;
+        if (changed || fresh || clear_stop_) {
+          cmd.has_base = true;
+          cmd.base = next;
+          base_sent_ = next;
+        }
+      }
+      if (clear_stop_) {  // re-enable the drives holding still
+        cmd.arm_mode = core::ArmMode::kPosition;
+        cmd.arm = snapshot_.state.q;
+        clear_stop_ = false;
+      }
+      if (arm_target_ && !arm_sent_) {
+        cmd.arm_mode = core::ArmMode::kPosition;
+        cmd.arm = *arm_target_;
+        arm_sent_ = true;
+      }
+      if (gripper_target_ && !gripper_sent_) {
+        cmd.has_gripper = true;
+        cmd.gripper_opening = *gripper_target_;
+        gripper_sent_ = true;
+      }
+    }
+    if (cmd.has_base || cmd.has_gripper || cmd.arm_mode != core::ArmMode::kNone) {
+      if (auto ok = backend_.Send(cmd); !ok) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        snapshot_.fault = ok.error().message;
+      }
+    }
+  }
+
+  // 2. Let one period pass, then measure.
+  std::string fault;
+  if (auto ok = backend_.Spin(config_.period); !ok) fault = ok.error().message;
+  const auto state = backend_.ReadState();
+  if (!state) fault = state.error().message;
+
+  StateObserver observer;
+  CycleHook hook;
+  RobotSnapshot snap;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (state) snapshot_.state = *state;
+    snapshot_.fault = fault;
+    snapshot_.estop = estop_;
+    snapshot_.cycle++;
+    snapshot_.cycle_wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    const bool teleop_live = snapshot_.state.time - teleop_robot_time_ < config_.teleop_ttl;
+    const bool lease_live = !lease_holder_.empty() && Clock::now() < lease_expiry_;
+    snapshot_.lease_holder = lease_live ? lease_holder_ : "";
+    snapshot_.mode = !fault.empty() || (state && state->fault) ? "fault"
+                     : estop_                                  ? "estop"
+                     : task_active_                            ? "task"
+                     : teleop_live                             ? "teleop"
+                     : lease_live                              ? "direct"
+                                                               : "idle";
+    snap = snapshot_;
+    hook = hook_;
+    if (Clock::now() - last_publish_ >= std::chrono::duration<double>(config_.state_publish_period)) {
+      observer = observer_;
+      last_publish_ = Clock::now();
+    }
+  }
+  if (hook) hook(backend_, snap);
+  if (observer) observer(snap);
+}
+
+}  // namespace youbot::server
