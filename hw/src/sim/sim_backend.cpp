@@ -617,6 +617,7 @@ struct SimBackend::Impl {
   double next_control = 0;
   int control_ticks = 0;
   bool estop = false;
+  double last_position_command = -1;  // [s] sim time of the last arm position set-point
   bool faulted = false;
   std::string fault_message;
   std::uint64_t camera_frames = 0;
@@ -650,6 +651,7 @@ struct SimBackend::Impl {
     faulted = false;
     fault_message.clear();
     estop = false;
+    last_position_command = -1;
     next_control = config.control_period;
     control_ticks = 0;
     camera_frames = 0;
@@ -675,7 +677,9 @@ struct SimBackend::Impl {
   /// After changing anything the forces read or the state's instance: restart the integrator.
   void Reinitialize(SimTK::Stage stage) {
     integ().updAdvancedState().invalidateAllCacheAtOrAbove(stage);
-    integ().reinitialize(stage, false);
+    // Set-points and pad geometry only change forces: invalidating the cache is enough, and
+    // keeps the integrator's step size (a reinitialisation restarts it small).
+    if (stage < SimTK::Stage::Dynamics) integ().reinitialize(stage, false);
     world->system.realize(integ().getState(), SimTK::Stage::Velocity);
   }
 
@@ -1063,11 +1067,14 @@ core::Expected<void> SimBackend::Send(const core::RobotCommand& command) {
       m.SetCurrentArmSetpointAsStart(t);
       arm.mode = core::ArmMode::kPosition;
       arm.q_target = command.arm.cwiseMax(lo).cwiseMin(hi);
-      double duration = 0;
+      // Reach the target at ≤ v_max, and spread a streamed target over the time since the
+      // previous one (≤ 0.1 s), so that 100 Hz set-points give a smooth speed, not bang-bang.
+      double duration = std::clamp(t - m.last_position_command, 0.0, 0.1);
       for (int i = 0; i < 5; ++i) {
         duration = std::max(duration, std::abs(arm.q_target[i] - arm.q_start[i]) / sh.arm.v_max[i]);
       }
       arm.duration = duration;
+      m.last_position_command = t;
       break;
     }
     case core::ArmMode::kVelocity:

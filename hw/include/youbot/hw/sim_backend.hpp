@@ -31,7 +31,7 @@ struct SimConfig {
   int camera_height = 240;        ///< [px]
   CameraMount camera_mount;       ///< pose of the camera on the base
   DepthNoiseModel camera_noise;   ///< Xtion noise model (enabled by default)
-  double max_step = 1e-3;         ///< integrator maximum step [s] (SemiExplicitEuler2)
+  double max_step = 2e-3;         ///< integrator maximum step [s] (SemiExplicitEuler2)
   double accuracy = 1e-3;         ///< integrator accuracy (relative)
   double control_period = 2e-3;   ///< fingers, grasp, rest locks, odometry updated this often [s]
   double base_max_speed = 0.8;         ///< [m/s] set-points are clamped to it
