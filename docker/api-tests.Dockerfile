@@ -10,9 +10,14 @@ ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -qq \
  && apt-get install -y -qq --no-install-recommends nodejs npm ca-certificates >/dev/null \
  && rm -rf /var/lib/apt/lists/*
+# CA certificates the build machine added locally (PEM, e.g. of a TLS-inspecting egress proxy in
+# front of the npm registry): docker/run-compose-test.sh passes /usr/local/share/ca-certificates.
+# Public certificates, no secret; only this throw-away stage sees them.
+ARG EXTRA_CA_CERTS=""
+RUN if [ -n "$EXTRA_CA_CERTS" ]; then printf '%s\n' "$EXTRA_CA_CERTS" >>/etc/ssl/certs/ca-certificates.crt; fi
 WORKDIR /opt/youbot
 COPY package.json package-lock.json ./
-RUN npm ci --no-audit --no-fund --ignore-scripts --loglevel=error
+RUN npm ci --no-audit --no-fund --ignore-scripts --loglevel=error --cafile=/etc/ssl/certs/ca-certificates.crt
 
 FROM debian:bookworm AS api-tests
 ENV DEBIAN_FRONTEND=noninteractive

@@ -47,6 +47,8 @@ services:
       context: ..
       dockerfile: docker/api-tests.Dockerfile
       network: host
+      args:
+        EXTRA_CA_CERTS: ${EXTRA_CA_CERTS:-}
     network_mode: host
     environment:
       <<: *tokens

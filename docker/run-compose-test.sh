@@ -127,19 +127,24 @@ else
 fi
 
 # --- 4. images ---------------------------------------------------------------------------------
-build() {  # build IMAGE DOCKERFILE: shows the steps; the whole log goes to a file
-  local logf
+build() {  # build IMAGE DOCKERFILE [docker build options]: shows the steps, logs all to a file
+  local image=$1 file=$2 logf; shift 2
   logf=$(mktemp /tmp/youbot-docker-build.XXXXXX.log)
-  log "building $1 from $2 (log: $logf)"
-  if ! nice -n 19 "${DOCKER[@]}" build --network host --build-arg JOBS="$JOBS" -f "$2" -t "$1" . 2>&1 |
+  log "building $image from $file (log: $logf)"
+  if ! nice -n 19 "${DOCKER[@]}" build --network host "$@" -f "$file" -t "$image" . 2>&1 |
        tee "$logf" | { grep -E --line-buffered '^(Step [0-9]+/[0-9]+ : [A-Z]+|Successfully tagged)' || true; }; then
     tail -40 "$logf" >&2
-    log "building $1 failed (full log: $logf)"
+    log "building $image failed (full log: $logf)"
     return 1
   fi
 }
-timed server_image build "$SERVER_IMAGE" docker/Dockerfile
-timed tests_image build "$TESTS_IMAGE" docker/api-tests.Dockerfile
+# npm in the api-tests build needs the CAs this machine trusts beyond Debian's (e.g. an egress
+# proxy's): Debian keeps locally added ones in /usr/local/share/ca-certificates.
+EXTRA_CA_CERTS=${EXTRA_CA_CERTS:-$(find /usr/local/share/ca-certificates -name '*.crt' -type f \
+                                     -exec cat {} + 2>/dev/null || true)}
+export EXTRA_CA_CERTS
+timed server_image build "$SERVER_IMAGE" docker/Dockerfile --build-arg JOBS="$JOBS"
+timed tests_image build "$TESTS_IMAGE" docker/api-tests.Dockerfile --build-arg EXTRA_CA_CERTS
 
 # --- 5. the compose test -----------------------------------------------------------------------
 compose=("${COMPOSE[@]}" -f docker/compose.yaml -p "$PROJECT")
