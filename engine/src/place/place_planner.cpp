@@ -160,9 +160,14 @@ core::Expected<TopSurface> SolveTopSurface(const PlaceParams& params,
                            "support cloud has " + std::to_string(p_WSupport.cols()) +
                                " points or non-finite ones");
   }
-  pcl::PointCloud<pcl::PointXYZ>::Ptr rest = ToPcl(p_WSupport, false);
-  std::vector<int> rest_index(p_WSupport.cols());
-  std::iota(rest_index.begin(), rest_index.end(), 0);
+  // RANSAC runs on an even subsample of at most ransac_points; a plane's points are then
+  // collected from the whole cloud.
+  const int stride = std::max<int>(1, static_cast<int>(p_WSupport.cols() / params.ransac_points));
+  std::vector<int> rest_index;
+  for (int i = 0; i < p_WSupport.cols(); i += stride) rest_index.push_back(i);
+  Eigen::Matrix3Xd sub(3, static_cast<Eigen::Index>(rest_index.size()));
+  for (size_t k = 0; k < rest_index.size(); ++k) sub.col(static_cast<Eigen::Index>(k)) = p_WSupport.col(rest_index[k]);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr rest = ToPcl(sub, false);
   pcl::SACSegmentation<pcl::PointXYZ> seg;  // deterministic seed (random = false)
   seg.setOptimizeCoefficients(true);
   seg.setModelType(pcl::SACMODEL_PERPENDICULAR_PLANE);
@@ -174,17 +179,26 @@ core::Expected<TopSurface> SolveTopSurface(const PlaceParams& params,
   // Peel horizontal planes off (top, then e.g. a shelf or the floor) and keep the highest.
   TopSurface best;
   bool found = false;
-  const int stop_below = std::max(params.min_surface_points, static_cast<int>(0.1 * p_WSupport.cols()));
+  const int stop_below =
+      std::max(params.min_surface_points / stride, static_cast<int>(0.1 * rest->size()));
   for (int round = 0; round < params.max_planes && static_cast<int>(rest->size()) >= stop_below;
        ++round) {
     pcl::PointIndices inliers;
     pcl::ModelCoefficients coefficients;
     seg.setInputCloud(rest);
     seg.segment(inliers, coefficients);
-    if (static_cast<int>(inliers.indices.size()) < params.min_surface_points) break;
-    Eigen::Matrix3Xd plane(3, static_cast<Eigen::Index>(inliers.indices.size()));
-    for (size_t k = 0; k < inliers.indices.size(); ++k) {
-      plane.col(static_cast<Eigen::Index>(k)) = p_WSupport.col(rest_index[inliers.indices[k]]);
+    if (inliers.indices.size() < 3 || coefficients.values.size() != 4) break;
+    const Vector3d n(coefficients.values[0], coefficients.values[1], coefficients.values[2]);
+    const double d = coefficients.values[3] / n.norm();
+    const Vector3d u = n / n.norm();
+    std::vector<int> members;
+    for (int i = 0; i < p_WSupport.cols(); ++i) {
+      if (std::abs(u.dot(p_WSupport.col(i)) + d) < params.plane_distance) members.push_back(i);
+    }
+    if (static_cast<int>(members.size()) < params.min_surface_points) break;
+    Eigen::Matrix3Xd plane(3, static_cast<Eigen::Index>(members.size()));
+    for (size_t k = 0; k < members.size(); ++k) {
+      plane.col(static_cast<Eigen::Index>(k)) = p_WSupport.col(members[k]);
     }
     const double height = plane.row(2).mean();
     if (!found || height > best.height) {
@@ -227,11 +241,15 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
 
   PlacingPose out;
   out.surface_height = top->height;
-  const Polygon convex = CalcHull2d(top->points, false, 0, params.hull_simplify);
+  // Hulls of the top thinned to one point per hull_grid cell (a camera gives mm spacing).
+  const std::vector<Vector2d> top_xy = ThinXy(top->points, params.hull_grid);
+  Eigen::Matrix3Xd top_thin = Eigen::Matrix3Xd::Zero(3, static_cast<Eigen::Index>(top_xy.size()));
+  for (size_t k = 0; k < top_xy.size(); ++k) top_thin.col(static_cast<Eigen::Index>(k)).head<2>() = top_xy[k];
+  const Polygon convex = CalcHull2d(top_thin, false, 0, params.hull_simplify);
   out.hull = convex;
   if (params.hull != HullKind::kConvex) {
     Polygon concave =
-        CalcHull2d(top->points, true, params.concave_alpha, params.hull_simplify);
+        CalcHull2d(top_thin, true, params.concave_alpha, params.hull_simplify);
     const bool use = params.hull == HullKind::kConcave ||
                      (concave.size() >= 3 &&
                       SignedArea(concave) < params.concavity_ratio * SignedArea(convex));
@@ -287,16 +305,20 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
   const int n = static_cast<int>(q.size());
   for (int s = 0; s < starts; ++s) {
     Candidate c = rotations[s];
-    for (int k = 0; k < params.translation_trials; ++k) {
+    int failures = 0;  // consecutive directions without improvement (erratum 12: stop then)
+    for (int k = 0; k < params.translation_trials && failures < params.climb_patience; ++k) {
       const double a = angle(rng);
       const Vector2d d(std::cos(a), std::sin(a));
+      bool improved = false;
       while (true) {
         const Vector2d t = c.t + params.translation_step * d;
         const Score f = Evaluate(q, c.theta, c_T + t, out.hull, params.edge_margin);
         if (f.value() <= c.score.value()) break;
         c.t = t;
         c.score = f;
+        improved = true;
       }
+      failures = improved ? 0 : failures + 1;
     }
     if (c.score.value() > best.score.value()) best = c;
   }
