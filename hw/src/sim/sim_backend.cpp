@@ -962,7 +962,21 @@ struct SimBackend::Impl {
     }
   }
 
-  std::vector<ExtraBox> RobotBoxes() const {
+  /// The robot's boxes for the camera at X_WC: neutral greys (no scene colour filter picks
+  /// them up); a box that contains the camera (the arm swung through the mount) is left out.
+  std::vector<ExtraBox> RobotBoxes(const Isometry3d& X_WC) const {
+    std::vector<ExtraBox> all = AllRobotBoxes();
+    std::vector<ExtraBox> out;
+    if (!config.render_robot) return out;
+    for (const ExtraBox& e : all) {
+      const Vector3d p_S = e.X_WS.inverse() * X_WC.translation();
+      const bool contains = (p_S.cwiseAbs() - 0.5 * e.size).maxCoeff() < 0.01;
+      if (!contains) out.push_back(e);
+    }
+    return out;
+  }
+
+  std::vector<ExtraBox> AllRobotBoxes() const {
     std::vector<ExtraBox> out;
     const SimTK::State& s = state();
     const Shared& sh = world->shared;
@@ -973,7 +987,7 @@ struct SimBackend::Impl {
       ExtraBox e;
       e.X_WS = X * b.X_BS;
       e.size = b.size;
-      e.colour = b.body < 0 ? Vector3d(0.15, 0.15, 0.15) : Vector3d(0.9, 0.55, 0.1);
+      e.colour = b.body < 0 ? Vector3d(0.15, 0.15, 0.15) : Vector3d(0.3, 0.3, 0.32);
       out.push_back(e);
     }
     const Isometry3d X5 = Link5Pose();
@@ -981,7 +995,7 @@ struct SimBackend::Impl {
       ExtraBox e;
       e.X_WS = X5 * p->X_BS;
       e.size = 2 * p->half;
-      e.colour = Vector3d(0.2, 0.2, 0.2);
+      e.colour = Vector3d(0.1, 0.1, 0.1);
       out.push_back(e);
     }
     return out;
@@ -1103,7 +1117,7 @@ core::Expected<core::RgbdFrame> SimBackend::ReadCamera() {
   if (!m.have_frame || t - m.frame.time >= period - 1e-9) {
     m.UpdateCameraScene();
     const Isometry3d X_WC = CalcCameraPose(m.BasePose(m.state()), m.config.camera_mount);
-    m.frame = m.camera->Render(X_WC, t, m.RobotBoxes());
+    m.frame = m.camera->Render(X_WC, t, m.RobotBoxes(X_WC));
     m.have_frame = true;
     ++m.camera_frames;
   }

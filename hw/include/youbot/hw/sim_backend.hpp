@@ -31,6 +31,7 @@ struct SimConfig {
   int camera_height = 240;        ///< [px]
   CameraMount camera_mount;       ///< pose of the camera on the base
   DepthNoiseModel camera_noise;   ///< Xtion noise model (enabled by default)
+  bool render_robot = true;       ///< the camera sees the chassis, arm links and fingers (greys)
   double max_step = 2e-3;         ///< integrator maximum step [s] (SemiExplicitEuler2)
   double accuracy = 1e-3;         ///< integrator accuracy (relative)
   double control_period = 2e-3;   ///< fingers, grasp, rest locks, odometry updated this often [s]
