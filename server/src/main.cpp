@@ -14,7 +14,9 @@
 #include "youbot/server/api/auth.hpp"
 #include "youbot/server/api/colour_registry.hpp"
 #include "youbot/server/api/services.hpp"
+#include "youbot/server/net/stream_hub.hpp"
 #include "youbot/server/runtime/control_loop.hpp"
+#include "youbot/server/runtime/telemetry.hpp"
 #include "youbot/server/runtime/store.hpp"
 #include "youbot/server/api/codec.hpp"
 #include "youbot/server/api/kinematics_handlers.hpp"
@@ -99,7 +101,24 @@ int main(int argc, char** argv) {
   RegisterCameraRoutes(router, services);
   RegisterColourRoutes(router, services);
   RegisterSimRoutes(router, services);
+
+  // Streaming and operations.
+  auto hub = std::make_shared<StreamHub>();
+  Metrics metrics;
+  loop.set_state_observer([&](const RobotSnapshot& snapshot) {
+    nlohmann::json state = RobotToJson(snapshot, arm, services.backend_name);
+    state["type"] = "state";
+    hub->PublishState(state);
+  });
+  router.Add(http::verb::get, "/metrics", Access::kViewer, [&](const ApiRequest&) {
+    ApiResponse r;
+    r.content_type = "text/plain; version=0.0.4";
+    r.raw = metrics.Render(hub->stats(), loop.Snapshot(), loop.config().period);
+    return r;
+  });
+  CloudStreamer clouds(loop, hub);
   loop.Start();
+  clouds.Start();
 
   net::io_context ioc;
   HttpServerConfig http_config;
@@ -108,6 +127,12 @@ int main(int argc, char** argv) {
   http_config.web_dir = options->web_dir.empty() ? std::string(YOUBOT_WEB_DIR) : options->web_dir;
   http_config.allowed_origins = options->allowed_origins;
   HttpServer server(ioc, http_config, router, auth);
+  server.set_upgrade_handler([hub](boost::beast::tcp_stream&& stream,
+                                   boost::beast::http::request<boost::beast::http::string_body>&& req, Role role) {
+    hub->Accept(std::move(stream), std::move(req), role);
+  });
+  server.set_request_observer([&metrics](const std::string& method, const std::string&, unsigned status,
+                                         double seconds) { metrics.ObserveRequest(method, status, seconds); });
   const auto port = server.Listen();
   if (!port) {
     std::cerr << "youbot-server: " << port.error().message << "\n";
@@ -117,6 +142,7 @@ int main(int argc, char** argv) {
   net::signal_set signals(ioc, SIGINT, SIGTERM);
   signals.async_wait([&](const boost::system::error_code&, int) {
     server.Stop();
+    hub->CloseAll();
     ioc.stop();
   });
 
@@ -126,6 +152,7 @@ int main(int argc, char** argv) {
   std::vector<std::thread> threads;
   for (int i = 0; i < 2; ++i) threads.emplace_back([&] { ioc.run(); });
   for (std::thread& t : threads) t.join();
+  clouds.Stop();
   loop.Stop();  // motion stops; the robot is left at rest
   std::cerr << "{\"level\":\"info\",\"msg\":\"stopped\"}" << std::endl;
   return 0;

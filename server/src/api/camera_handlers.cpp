@@ -9,6 +9,7 @@
 #include "youbot/server/api/codec.hpp"
 #include "youbot/server/api/error_response.hpp"
 #include "youbot/server/api/services.hpp"
+#include "youbot/server/net/stream_hub.hpp"
 
 namespace youbot::server {
 
@@ -68,28 +69,6 @@ tl::expected<perception::ColourFilter, ApiResponse> FilterFromQuery(const ApiReq
     return tl::unexpected(codec::InvalidField("colour", ok.error().message));
   }
   return f;
-}
-
-// Back-projects valid depth pixels into W: p_C = ((u−cx)/fx·z, (v−cy)/fy·z, z).
-struct CloudPoint {
-  float x, y, z;
-  std::uint8_t r, g, b;
-};
-std::vector<CloudPoint> FrameToCloud(const core::RgbdFrame& f, int stride = 1) {
-  std::vector<CloudPoint> out;
-  const auto& K = f.intrinsics;
-  out.reserve(static_cast<size_t>(K.width * K.height / (stride * stride)));
-  for (int v = 0; v < K.height; v += stride) {
-    for (int u = 0; u < K.width; u += stride) {
-      const size_t i = static_cast<size_t>(v) * K.width + u;
-      const double z = f.depth[i];
-      if (!(z > 0) || !std::isfinite(z)) continue;
-      const Eigen::Vector3d p_C((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z);
-      const Eigen::Vector3d p_W = f.X_WC * p_C;
-      out.push_back({float(p_W.x()), float(p_W.y()), float(p_W.z()), f.rgb[3 * i], f.rgb[3 * i + 1], f.rgb[3 * i + 2]});
-    }
-  }
-  return out;
 }
 
 }  // namespace
@@ -163,11 +142,11 @@ void RegisterCameraRoutes(Router& router, Services& sv) {
   router.Add(http::verb::get, "/api/v1/camera/cloud.pcd", Access::kViewer, [&sv](const ApiRequest&) {
     const auto f = LiveFrame(sv);
     if (!f) return f.error();
-    const std::vector<CloudPoint> pts = FrameToCloud(**f);
+    const std::vector<CloudPointRgb> pts = BackProject(**f);
     std::string out = "# .PCD v0.7 - youbot-server camera cloud in world [m]\nVERSION 0.7\nFIELDS x y z rgb\n"
                       "SIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH " + std::to_string(pts.size()) +
                       "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(pts.size()) + "\nDATA binary\n";
-    for (const CloudPoint& p : pts) {
+    for (const CloudPointRgb& p : pts) {
       const std::uint32_t rgb = (std::uint32_t(p.r) << 16) | (std::uint32_t(p.g) << 8) | p.b;
       out.append(reinterpret_cast<const char*>(&p.x), 12);
       out.append(reinterpret_cast<const char*>(&rgb), 4);
@@ -178,12 +157,12 @@ void RegisterCameraRoutes(Router& router, Services& sv) {
   router.Add(http::verb::get, "/api/v1/camera/cloud.ply", Access::kViewer, [&sv](const ApiRequest&) {
     const auto f = LiveFrame(sv);
     if (!f) return f.error();
-    const std::vector<CloudPoint> pts = FrameToCloud(**f);
+    const std::vector<CloudPointRgb> pts = BackProject(**f);
     std::string out = "ply\nformat binary_little_endian 1.0\ncomment youbot-server camera cloud in world [m]\n"
                       "element vertex " + std::to_string(pts.size()) +
                       "\nproperty float x\nproperty float y\nproperty float z\n"
                       "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
-    for (const CloudPoint& p : pts) {
+    for (const CloudPointRgb& p : pts) {
       out.append(reinterpret_cast<const char*>(&p.x), 12);
       out.push_back(static_cast<char>(p.r));
       out.push_back(static_cast<char>(p.g));

@@ -1,0 +1,371 @@
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <deque>
+#include <iostream>
+
+#include <Eigen/Geometry>
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include "youbot/server/net/stream_hub.hpp"
+
+namespace youbot::server {
+
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using nlohmann::json;
+
+std::vector<CloudPointRgb> BackProject(const core::RgbdFrame& f, int stride) {
+  std::vector<CloudPointRgb> out;
+  const auto& K = f.intrinsics;
+  out.reserve(static_cast<size_t>(K.width) * K.height / static_cast<size_t>(stride * stride));
+  for (int v = 0; v < K.height; v += stride) {
+    for (int u = 0; u < K.width; u += stride) {
+      const size_t i = static_cast<size_t>(v) * K.width + u;
+      const double z = f.depth[i];
+      if (!(z > 0) || !std::isfinite(z)) continue;
+      const Eigen::Vector3d p_W = f.X_WC * Eigen::Vector3d((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z);
+      out.push_back({float(p_W.x()), float(p_W.y()), float(p_W.z()), f.rgb[3 * i], f.rgb[3 * i + 1], f.rgb[3 * i + 2]});
+    }
+  }
+  return out;
+}
+
+std::string EncodeCloudFrame(const std::vector<CloudPointRgb>& points, double time, double scale) {
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(0), hi = Eigen::Vector3f::Constant(0);
+  if (!points.empty()) {
+    lo = hi = Eigen::Vector3f(points[0].x, points[0].y, points[0].z);
+    for (const auto& p : points) {
+      lo = lo.cwiseMin(Eigen::Vector3f(p.x, p.y, p.z));
+      hi = hi.cwiseMax(Eigen::Vector3f(p.x, p.y, p.z));
+    }
+  }
+  const Eigen::Vector3f origin = 0.5f * (lo + hi);
+  // Grow the step if the cloud is wider than ±32767 steps.
+  const float extent = (hi - lo).maxCoeff() * 0.5f;
+  const float s = std::max(static_cast<float>(scale), extent / 32000.0f);
+  const std::uint32_t n = static_cast<std::uint32_t>(points.size());
+  std::string out(36 + 9 * static_cast<size_t>(n), '\0');
+  char* b = out.data();
+  std::memcpy(b, "YBC1", 4);
+  std::memcpy(b + 4, &n, 4);
+  std::memcpy(b + 8, &time, 8);
+  std::memcpy(b + 16, &s, 4);
+  std::memcpy(b + 20, origin.data(), 12);
+  const std::uint32_t flags = 0;
+  std::memcpy(b + 32, &flags, 4);
+  std::int16_t* q = reinterpret_cast<std::int16_t*>(b + 36);  // 36 is even: aligned for int16
+  std::uint8_t* c = reinterpret_cast<std::uint8_t*>(b + 36 + 6 * static_cast<size_t>(n));
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const CloudPointRgb& p = points[i];
+    const float v[3] = {p.x, p.y, p.z};
+    for (int k = 0; k < 3; ++k) {
+      const float steps = std::round((v[k] - origin[k]) / s);
+      const std::int16_t qs = static_cast<std::int16_t>(std::clamp(steps, -32767.0f, 32767.0f));
+      std::memcpy(q + 3 * i + k, &qs, 2);
+    }
+    c[3 * i] = p.r;
+    c[3 * i + 1] = p.g;
+    c[3 * i + 2] = p.b;
+  }
+  return out;
+}
+
+class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
+ public:
+  enum class Kind { kState, kControl, kCloud };
+
+  WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<StreamHub> hub, Role role)
+      : ws_(std::move(stream)), hub_(std::move(hub)), role_(role) {}
+
+  void Start(beast::http::request<beast::http::string_body>&& req) {
+    websocket::stream_base::timeout t;
+    t.handshake_timeout = std::chrono::seconds(10);
+    t.idle_timeout = hub_->limits().idle_timeout;  // a ping after half of it; closed at the end
+    t.keep_alive_pings = true;
+    ws_.set_option(t);
+    ws_.read_message_max(64 << 10);
+    ws_.set_option(websocket::stream_base::decorator(
+        [](websocket::response_type& res) { res.set(beast::http::field::server, "youbot-server"); }));
+    auto self = shared_from_this();
+    auto request = std::make_shared<beast::http::request<beast::http::string_body>>(std::move(req));
+    ws_.async_accept(*request, [self, request](beast::error_code ec) {
+      if (ec) return;
+      self->hub_->Join(self);
+      self->Send(Kind::kControl, std::make_shared<const std::string>(
+                                      json{{"type", "hello"},
+                                           {"role", self->role_ == Role::kOperator ? "operator" : "viewer"},
+                                           {"topics", {"state", "tasks", "cloud"}}}
+                                          .dump()),
+                 false);
+      self->Read();
+    });
+  }
+
+  /// Queues a message; the policy depends on its kind (see StreamLimits).
+  void Send(Kind kind, std::shared_ptr<const std::string> payload, bool binary) {
+    net::post(ws_.get_executor(), [self = shared_from_this(), kind, payload = std::move(payload), binary] {
+      self->Enqueue(kind, payload, binary);
+    });
+  }
+
+  bool wants_state() const { return state_; }
+  bool wants_tasks() const { return tasks_; }
+  bool wants_cloud() const { return cloud_hz_ > 0; }
+  double cloud_hz() const { return cloud_hz_; }
+
+  /// Rate gate for clouds (called from any thread).
+  bool CloudDue(std::chrono::steady_clock::time_point now) {
+    const double hz = cloud_hz_;
+    if (hz <= 0) return false;
+    std::lock_guard<std::mutex> lock(gate_);
+    if (now - last_cloud_ < std::chrono::duration<double>(0.95 / hz)) return false;
+    last_cloud_ = now;
+    return true;
+  }
+
+  void Close() {
+    net::post(ws_.get_executor(), [self = shared_from_this()] { self->DoClose(websocket::close_code::going_away); });
+  }
+
+ private:
+  struct Outgoing {
+    Kind kind;
+    std::shared_ptr<const std::string> payload;
+    bool binary;
+  };
+
+  void Enqueue(Kind kind, std::shared_ptr<const std::string> payload, bool binary) {
+    if (closing_) return;
+    const StreamLimits& lim = hub_->limits();
+    // The front element may be in flight; never touch it.
+    const size_t first = writing_ ? 1 : 0;
+    if (kind == Kind::kState) {
+      for (size_t i = first; i < queue_.size(); ++i) {
+        if (queue_[i].kind == Kind::kState) {
+          queued_bytes_ += payload->size() - queue_[i].payload->size();
+          queue_[i].payload = payload;
+          hub_->replaced_states++;
+          return;
+        }
+      }
+    } else if (kind == Kind::kCloud) {
+      size_t clouds = 0;
+      for (size_t i = first; i < queue_.size(); ++i) clouds += queue_[i].kind == Kind::kCloud;
+      while (clouds >= lim.max_queued_clouds) {
+        for (size_t i = first; i < queue_.size(); ++i) {
+          if (queue_[i].kind == Kind::kCloud) {
+            queued_bytes_ -= queue_[i].payload->size();
+            queue_.erase(queue_.begin() + static_cast<long>(i));
+            hub_->dropped_clouds++;
+            --clouds;
+            break;
+          }
+        }
+      }
+    } else {
+      size_t control = 0;
+      for (const Outgoing& o : queue_) control += o.kind == Kind::kControl;
+      if (control >= lim.max_queued_control) {  // never drop a control message: close instead
+        hub_->closed_slow++;
+        return DoClose(websocket::close_code::policy_error);
+      }
+    }
+    queued_bytes_ += payload->size();
+    if (queued_bytes_ > lim.max_queued_bytes) {
+      hub_->closed_slow++;
+      return DoClose(websocket::close_code::policy_error);
+    }
+    queue_.push_back({kind, std::move(payload), binary});
+    if (!writing_) Write();
+  }
+
+  void Write() {
+    writing_ = true;
+    const Outgoing& o = queue_.front();
+    ws_.binary(o.binary);
+    ws_.async_write(net::buffer(*o.payload), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      self->OnWrite(ec);
+    });
+  }
+
+  void OnWrite(beast::error_code ec) {
+    writing_ = false;
+    if (ec) return Fail();
+    queued_bytes_ -= queue_.front().payload->size();
+    queue_.pop_front();
+    hub_->sent_messages++;
+    if (!queue_.empty() && !closing_) Write();
+  }
+
+  void Read() {
+    ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) { self->OnRead(ec); });
+  }
+
+  void OnRead(beast::error_code ec) {
+    if (ec) return Fail();
+    const std::string text = beast::buffers_to_string(buffer_.data());
+    buffer_.consume(buffer_.size());
+    HandleClientMessage(text);
+    Read();
+  }
+
+  void Error(const std::string& code, const std::string& message) {
+    Enqueue(Kind::kControl,
+            std::make_shared<const std::string>(
+                json{{"type", "error"}, {"error", {{"code", code}, {"message", message}, {"details", json::object()}}}}
+                    .dump(-1, ' ', false, json::error_handler_t::replace)),
+            false);
+  }
+
+  void HandleClientMessage(const std::string& text) {
+    const json m = json::parse(text, nullptr, false);
+    if (m.is_discarded() || !m.is_object()) return Error("invalid_json", "client messages are JSON objects");
+    for (const auto& item : m.items()) {
+      if (item.key() != "subscribe" && item.key() != "unsubscribe" && item.key() != "cloud_hz" && item.key() != "id") {
+        return Error("invalid_request", "unknown field " + item.key() + " (expected subscribe, unsubscribe, cloud_hz)");
+      }
+    }
+    double hz = cloud_hz_requested_;
+    if (m.contains("cloud_hz")) {
+      const json& v = m["cloud_hz"];
+      if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() <= 0 ||
+          v.get<double>() > hub_->limits().max_cloud_hz) {
+        return Error("invalid_request", "cloud_hz must be a number in (0, " + std::to_string(hub_->limits().max_cloud_hz) + "]");
+      }
+      hz = v.get<double>();
+    }
+    bool state = state_, tasks = tasks_, cloud = cloud_hz_ > 0;
+    for (const char* key : {"subscribe", "unsubscribe"}) {
+      if (!m.contains(key)) continue;
+      const json& list = m[key];
+      if (!list.is_array()) return Error("invalid_request", std::string(key) + " must be an array of topics");
+      for (const json& t : list) {
+        const bool on = std::string(key) == "subscribe";
+        if (t == "state") state = on;
+        else if (t == "tasks") tasks = on;
+        else if (t == "cloud") cloud = on;
+        else return Error("invalid_request", "unknown topic (expected state, tasks, cloud)");
+      }
+    }
+    state_ = state;
+    tasks_ = tasks;
+    cloud_hz_requested_ = hz;
+    cloud_hz_ = cloud ? hz : 0.0;
+    json ack = {{"type", "subscribed"}, {"state", state_.load()}, {"tasks", tasks_.load()},
+                {"cloud_hz", cloud_hz_.load()}};
+    if (m.contains("id")) ack["id"] = m["id"];
+    Enqueue(Kind::kControl, std::make_shared<const std::string>(ack.dump(-1, ' ', false, json::error_handler_t::replace)),
+            false);
+  }
+
+  void DoClose(websocket::close_code code) {
+    if (closing_) return;
+    closing_ = true;
+    queue_.clear();
+    queued_bytes_ = 0;
+    hub_->Leave(this);
+    ws_.async_close(code, [self = shared_from_this()](beast::error_code) {});
+  }
+
+  void Fail() {
+    if (!closing_) {
+      closing_ = true;
+      hub_->Leave(this);
+    }
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().close(ignored);
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  std::shared_ptr<StreamHub> hub_;
+  Role role_;
+  beast::flat_buffer buffer_;
+  std::deque<Outgoing> queue_;
+  std::size_t queued_bytes_ = 0;
+  bool writing_ = false;
+  bool closing_ = false;
+  std::atomic<bool> state_{false}, tasks_{false};
+  std::atomic<double> cloud_hz_{0};
+  double cloud_hz_requested_ = 5;
+  std::mutex gate_;
+  std::chrono::steady_clock::time_point last_cloud_;
+};
+
+void StreamHub::Accept(beast::tcp_stream&& stream, beast::http::request<beast::http::string_body>&& req, Role role) {
+  std::make_shared<WebSocketSession>(std::move(stream), shared_from_this(), role)->Start(std::move(req));
+}
+
+void StreamHub::Join(const std::shared_ptr<WebSocketSession>& s) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  sessions_.insert(s);
+}
+
+void StreamHub::Leave(WebSocketSession* s) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto it = sessions_.begin(); it != sessions_.end(); ++it) {
+    if (it->get() == s) {
+      sessions_.erase(it);
+      return;
+    }
+  }
+}
+
+void StreamHub::PublishState(const json& message) {
+  auto payload = std::make_shared<const std::string>(message.dump(-1, ' ', false, json::error_handler_t::replace));
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& s : sessions_) {
+    if (s->wants_state()) s->Send(WebSocketSession::Kind::kState, payload, false);
+  }
+}
+
+void StreamHub::PublishEvent(const json& message) {
+  auto payload = std::make_shared<const std::string>(message.dump(-1, ' ', false, json::error_handler_t::replace));
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& s : sessions_) {
+    if (s->wants_tasks()) s->Send(WebSocketSession::Kind::kControl, payload, false);
+  }
+}
+
+void StreamHub::PublishCloud(std::shared_ptr<const std::string> frame) {
+  const auto now = std::chrono::steady_clock::now();
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& s : sessions_) {
+    if (s->CloudDue(now)) s->Send(WebSocketSession::Kind::kCloud, frame, true);
+  }
+}
+
+double StreamHub::WantedCloudHz() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  double hz = 0;
+  for (const auto& s : sessions_) hz = std::max(hz, s->cloud_hz());
+  return hz;
+}
+
+StreamHub::Stats StreamHub::stats() const {
+  Stats st;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    st.clients = sessions_.size();
+  }
+  st.dropped_clouds = dropped_clouds;
+  st.replaced_states = replaced_states;
+  st.closed_slow = closed_slow;
+  st.sent_messages = sent_messages;
+  return st;
+}
+
+void StreamHub::CloseAll() {
+  std::set<std::shared_ptr<WebSocketSession>> all;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    all = sessions_;
+  }
+  for (const auto& s : all) s->Close();
+}
+
+}  // namespace youbot::server

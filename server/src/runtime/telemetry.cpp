@@ -1,0 +1,111 @@
+#include "youbot/server/runtime/telemetry.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace youbot::server {
+
+void Metrics::ObserveRequest(const std::string& method, unsigned status, double seconds) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  requests_[{method, status}]++;
+  for (int i = 0; i < 8; ++i) {
+    if (seconds <= kBuckets[i]) latency_buckets_[i]++;
+  }
+  latency_count_++;
+  latency_sum_ += seconds;
+}
+
+void Metrics::CountTaskOutcome(const std::string& status) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  task_outcomes_[status]++;
+}
+
+std::string Metrics::Render(const StreamHub::Stats& stream, const RobotSnapshot& robot, double loop_period) const {
+  std::ostringstream out;
+  std::lock_guard<std::mutex> lock(mutex_);
+  out << "# HELP youbot_http_requests_total HTTP requests answered, by method and status.\n"
+         "# TYPE youbot_http_requests_total counter\n";
+  for (const auto& [key, n] : requests_) {
+    out << "youbot_http_requests_total{method=\"" << key.first << "\",status=\"" << key.second << "\"} " << n << "\n";
+  }
+  out << "# HELP youbot_http_request_duration_seconds Time to answer a request.\n"
+         "# TYPE youbot_http_request_duration_seconds histogram\n";
+  for (int i = 0; i < 8; ++i) {
+    out << "youbot_http_request_duration_seconds_bucket{le=\"" << kBuckets[i] << "\"} " << latency_buckets_[i] << "\n";
+  }
+  out << "youbot_http_request_duration_seconds_bucket{le=\"+Inf\"} " << latency_count_ << "\n"
+      << "youbot_http_request_duration_seconds_sum " << latency_sum_ << "\n"
+      << "youbot_http_request_duration_seconds_count " << latency_count_ << "\n";
+  out << "# HELP youbot_ws_clients Connected WebSocket stream clients.\n# TYPE youbot_ws_clients gauge\n"
+      << "youbot_ws_clients " << stream.clients << "\n";
+  out << "# HELP youbot_ws_dropped_cloud_frames_total Cloud frames dropped for slow readers.\n"
+         "# TYPE youbot_ws_dropped_cloud_frames_total counter\n"
+      << "youbot_ws_dropped_cloud_frames_total " << stream.dropped_clouds << "\n";
+  out << "# HELP youbot_ws_replaced_states_total State messages replaced by a newer one before sending.\n"
+         "# TYPE youbot_ws_replaced_states_total counter\n"
+      << "youbot_ws_replaced_states_total " << stream.replaced_states << "\n";
+  out << "# HELP youbot_ws_closed_slow_total Clients closed because they stopped reading.\n"
+         "# TYPE youbot_ws_closed_slow_total counter\n"
+      << "youbot_ws_closed_slow_total " << stream.closed_slow << "\n";
+  out << "# HELP youbot_ws_messages_sent_total Messages written to stream clients.\n"
+         "# TYPE youbot_ws_messages_sent_total counter\n"
+      << "youbot_ws_messages_sent_total " << stream.sent_messages << "\n";
+  out << "# HELP youbot_control_loop_period_seconds Robot time per control cycle.\n"
+         "# TYPE youbot_control_loop_period_seconds gauge\n"
+      << "youbot_control_loop_period_seconds " << loop_period << "\n";
+  out << "# HELP youbot_control_loop_cycle_wall_seconds Wall time of the last control cycle.\n"
+         "# TYPE youbot_control_loop_cycle_wall_seconds gauge\n"
+      << "youbot_control_loop_cycle_wall_seconds " << robot.cycle_wall_seconds << "\n";
+  out << "# HELP youbot_control_loop_cycles_total Control cycles run.\n# TYPE youbot_control_loop_cycles_total counter\n"
+      << "youbot_control_loop_cycles_total " << robot.cycle << "\n";
+  out << "# HELP youbot_robot_time_seconds Robot (simulated) time.\n# TYPE youbot_robot_time_seconds gauge\n"
+      << "youbot_robot_time_seconds " << robot.state.time << "\n";
+  out << "# HELP youbot_estop_engaged 1 while the emergency stop is latched.\n# TYPE youbot_estop_engaged gauge\n"
+      << "youbot_estop_engaged " << (robot.estop ? 1 : 0) << "\n";
+  out << "# HELP youbot_tasks_total Tasks finished, by outcome.\n# TYPE youbot_tasks_total counter\n";
+  for (const char* s : {"succeeded", "failed", "cancelled"}) {
+    const auto it = task_outcomes_.find(s);
+    out << "youbot_tasks_total{status=\"" << s << "\"} " << (it == task_outcomes_.end() ? 0 : it->second) << "\n";
+  }
+  return out.str();
+}
+
+CloudStreamer::CloudStreamer(ControlLoop& loop, std::shared_ptr<StreamHub> hub, int stride)
+    : loop_(loop), hub_(std::move(hub)), stride_(stride) {}
+
+CloudStreamer::~CloudStreamer() { Stop(); }
+
+void CloudStreamer::Start() {
+  if (running_.exchange(true)) return;
+  thread_ = std::thread([this] { Run(); });
+}
+
+void CloudStreamer::Stop() {
+  if (!running_.exchange(false)) return;
+  thread_.join();
+}
+
+void CloudStreamer::Run() {
+  using Clock = std::chrono::steady_clock;
+  while (running_) {
+    const double hz = hub_->WantedCloudHz();
+    if (hz <= 0) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      continue;
+    }
+    const auto start = Clock::now();
+    const int stride = stride_;
+    const auto frame = loop_.RunOnLoop<std::shared_ptr<const std::string>>(
+        [stride](hw::RobotBackend& b) -> core::Expected<std::shared_ptr<const std::string>> {
+          const auto f = b.ReadCamera();
+          if (!f) return tl::unexpected(f.error());
+          return std::make_shared<const std::string>(EncodeCloudFrame(BackProject(*f, stride), f->time));
+        },
+        std::chrono::milliseconds(2000));
+    if (frame) hub_->PublishCloud(*frame);
+    const auto next = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
+    while (running_ && Clock::now() < next) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
+}  // namespace youbot::server
