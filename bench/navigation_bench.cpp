@@ -45,6 +45,7 @@ void BM_NavStep1000Perceptions(benchmark::State& st) {
   st.counters["points"] = static_cast<double>(state.memory.points.size());
 }
 BENCHMARK(BM_NavStep1000Perceptions)
+    ->ArgName("method")
     ->Arg(static_cast<int>(AvoidanceMethod::kKhatib))
     ->Arg(static_cast<int>(AvoidanceMethod::kRotational))
     ->Arg(static_cast<int>(AvoidanceMethod::kRotationalWithFallback))
@@ -68,6 +69,8 @@ void BM_NavHarness(benchmark::State& st) {
   std::mt19937 rng(42);
   for (int i = 0; i < 20; ++i) worlds.push_back(test::MakeRandomWorld(&rng, i));
   const engine::NavigatorParams params = test::MakeNavParams(method);
+  test::RaySensorConfig sensors;
+  sensors.rays_per_sensor = static_cast<int>(st.range(1));  // 1 = the seed's six thin rays
   int arrived = 0, collisions = 0, solvable = 0;
   double ratio = 0, time = 0, clearance = std::numeric_limits<double>::infinity();
   for (auto _ : st) {
@@ -75,7 +78,7 @@ void BM_NavHarness(benchmark::State& st) {
     ratio = time = 0;
     for (const test::NavWorld& w : worlds) {
       solvable += test::HasDiscPath(w, params.field.robot_radius + params.field.safety_margin);
-      const test::NavRunResult r = test::RunNavigation(w, params);
+      const test::NavRunResult r = test::RunNavigation(w, params, sensors);
       collisions += r.collisions;
       clearance = std::min(clearance, r.min_clearance);
       if (r.arrived) {
@@ -94,9 +97,8 @@ void BM_NavHarness(benchmark::State& st) {
   st.counters["mean_time_s"] = arrived ? time / arrived : 0;
 }
 BENCHMARK(BM_NavHarness)
-    ->Arg(static_cast<int>(AvoidanceMethod::kKhatib))
-    ->Arg(static_cast<int>(AvoidanceMethod::kRotational))
-    ->Arg(static_cast<int>(AvoidanceMethod::kRotationalWithFallback))
+    ->ArgsProduct({{0, 1, 2}, {7, 1}})
+    ->ArgNames({"method", "rays_per_sensor"})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 
@@ -116,6 +118,7 @@ void BM_NavHarnessWorld(benchmark::State& st) {
 }
 BENCHMARK(BM_NavHarnessWorld)
     ->ArgsProduct({{0, 1, 2}, {0, 1, 2, 3, 4, 5}})
+    ->ArgNames({"method", "world"})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 
