@@ -23,10 +23,15 @@ COPY engine/ engine/
 COPY hw/ hw/
 COPY server/ server/
 COPY tools/ tools/
-COPY api/ api/
 COPY scripts/build.sh scripts/build.sh
 RUN JOBS="${JOBS}" CMAKE_ARGS="-DYOUBOT_BUILD_TESTS=OFF" scripts/build.sh youbot_server \
  && strip build/bin/youbot-server
+
+# The files the runtime takes from the source tree; web/ (the dashboard) may not exist yet in a
+# checkout: then the image gets an empty web/ rather than failing to build.
+FROM debian:bookworm AS assets
+COPY . /src/
+RUN mkdir -p /src/web
 
 FROM debian:bookworm AS runtime
 ENV DEBIAN_FRONTEND=noninteractive
@@ -35,7 +40,7 @@ RUN /tmp/deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/deps.sh \
  && useradd --system --uid 10001 --user-group --home-dir /var/lib/youbot --shell /usr/sbin/nologin youbot \
  && mkdir -p /var/lib/youbot && chown youbot:youbot /var/lib/youbot
 COPY --from=build /opt/youbot/build/bin/youbot-server /opt/youbot/bin/youbot-server
-COPY web/ /opt/youbot/web/
+COPY --from=assets /src/web/ /opt/youbot/web/
 COPY hw/models/ /opt/youbot/hw/models/
 COPY docker/entrypoint.sh /usr/local/bin/youbot-entrypoint
 # Fails the build when scripts/deps.sh --runtime misses a shared library the server needs.

@@ -19,6 +19,11 @@ WORKDIR /opt/youbot
 COPY package.json package-lock.json ./
 RUN npm ci --no-audit --no-fund --ignore-scripts --loglevel=error --cafile=/etc/ssl/certs/ca-certificates.crt
 
+# api/ (the contract, examples) may not exist yet in a checkout: then an empty folder.
+FROM debian:bookworm AS assets
+COPY . /src/
+RUN mkdir -p /src/api
+
 FROM debian:bookworm AS api-tests
 ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -qq \
@@ -28,7 +33,7 @@ RUN apt-get update -qq \
 WORKDIR /opt/youbot
 COPY --from=npm /opt/youbot/node_modules/ node_modules/
 COPY package.json package-lock.json ./
-COPY api/ api/
+COPY --from=assets /src/api/ api/
 COPY hw/models/ hw/models/
 COPY docker/api-tests.sh /usr/local/bin/youbot-api-tests
 COPY tests/api/ tests/api/

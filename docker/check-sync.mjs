@@ -46,6 +46,11 @@ const globRe = (p) => new RegExp('^' + p.replace(/^\*\*\//, '(.*/)?').replace(/[
   .replace(/\*/g, '[^/]*') + '(/.*)?$');
 const ignored = (p) => ignore.some((pat) => globRe(pat).test(p.replace(/\/$/, '')));
 
+// In a git checkout, a COPY source must be tracked: the images are built from fresh clones.
+const tracked = existsSync(join(root, '.git')) && ((src) => {
+  const r = spawnSync('git', ['ls-files', '--', src], { cwd: root, encoding: 'utf8' });
+  return r.status !== 0 || r.stdout.trim() !== '';
+});
 function checkCopies(path) {
   for (const st of stages(path)) {
     for (const ins of st.ins.filter((i) => i.cmd === 'COPY' || i.cmd === 'ADD')) {
@@ -54,6 +59,7 @@ function checkCopies(path) {
       for (const src of words.slice(0, -1)) {
         check(existsSync(join(root, src)), `${path}: COPY source ${src} does not exist`);
         check(!ignored(src), `${path}: COPY source ${src} is excluded by .dockerignore`);
+        check(!tracked || tracked(src), `${path}: COPY source ${src} is not in git (a fresh clone lacks it)`);
       }
     }
   }
@@ -90,7 +96,7 @@ check(/ldd\b/.test(runs(runtime)), 'runtime stage: checks the server binary with
 const rt = (cmd) => runtime.ins.filter((i) => i.cmd === cmd).map((i) => i.args);
 check(rt('USER').length && !/^(root|0)$/.test(rt('USER').at(-1)), 'runtime stage: USER is not root');
 check(/curl\b.*\/api\/v1\/health/.test(rt('HEALTHCHECK').join(' ')), 'runtime stage: HEALTHCHECK curls /api/v1/health');
-check(rt('COPY').some((a) => /^web\/?\s/.test(a)), 'runtime stage: COPY web/');
+check(rt('COPY').some((a) => /(^|\/)web\/?\s/.test(a)), 'runtime stage: COPY web/');
 check(rt('COPY').some((a) => /^hw\/models\/?\s/.test(a)), 'runtime stage: COPY hw/models/ (built-in demo scene)');
 check(existsSync(join(root, 'hw/models/scenes/demo.json')), 'hw/models/scenes/demo.json exists');
 checkCopies('docker/Dockerfile');
