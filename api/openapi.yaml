@@ -1,0 +1,942 @@
+openapi: 3.1.0
+info:
+  title: youbot-server
+  version: 0.1.0
+  summary: REST and WebSocket API of the KUKA youBot pick-and-place server.
+  description: |
+    Units: SI everywhere (m, s, rad, kg, N, N·m), also on the wire; joint angles in the youBot
+    driver / ROS `joint_states` convention (zero at the folded calibration stop). Frames: `world`
+    (on the floor, z up), `base_footprint` (under the chassis centre, x forward).
+
+    Each operation's `x-access` says who may call it: `open` (no token), `viewer` (any valid
+    token), `operator` (the operator token; the viewer token gets 403).
+
+    Auth: `Authorization: Bearer TOKEN`, or `?token=TOKEN` for browsers and the WebSocket. Two
+    roles: the operator token may do everything; the viewer token only reads (and may engage the
+    e-stop). Only `GET /api/v1/health` and the dashboard's static files are open. Browsers: a
+    request with an `Origin` other than the server's own (or one given with `--allow-origin`) is
+    refused with 403 `origin_not_allowed`. After 20 failed logins within 60 s an address gets 429.
+
+    Control: one controller at a time. A direct control command (teleop, arm, gripper) takes a
+    control lease for 2 s, renewed by each command; a different client (header `X-Client-Id`, or
+    `?client=`) gets 409 with `details.condition = "lease_held"` meanwhile. While the e-stop is
+    latched every control command gets 409 `busy` with `condition = "estop"`; while a task runs,
+    409 with `condition = "task_running"`.
+
+    Errors always have the shape `Error`. Bodies larger than 1 MiB → 413 `payload_too_large`,
+    headers larger than 16 KiB → 431 `header_too_large`; a request must arrive whole within 15 s;
+    an idle keep-alive connection is closed after 60 s.
+
+    ## WebSocket stream: `GET /api/v1/stream`
+
+    Upgrade with a valid token (`?token=` or `Authorization`); without one the upgrade is refused
+    with 401 before the handshake completes. The server sends `{"type":"hello","role","topics"}`.
+    Client messages are JSON objects: `{"subscribe":["state","tasks","cloud"],"cloud_hz":5}`,
+    `{"unsubscribe":["cloud"]}` (optional `"id"` echoed in the acknowledgement
+    `{"type":"subscribed","state","tasks","cloud_hz"}`); a bad message gets
+    `{"type":"error","error":{code,message,details}}` (the REST error shape).
+
+    - `state` (JSON text, `{"type":"state", ...Robot}`): at 20 Hz, latest-only — if the previous
+      state message has not been written yet it is replaced by the newer one.
+    - `tasks` (JSON text, `{"type":"task","task":Task}` on every change of a task): never dropped.
+    - `cloud` (binary): the camera's point cloud in `world` at `cloud_hz` (0 < cloud_hz ≤ 15,
+      default 5), every second pixel in u and v. Little-endian frame:
+
+      | offset | type | field |
+      |---|---|---|
+      | 0 | char[4] | magic `YBC1` |
+      | 4 | uint32 | point count N |
+      | 8 | float64 | robot time [s] |
+      | 16 | float32 | scale [m per step] (1 mm unless the cloud is wider than ±32 m) |
+      | 20 | float32[3] | origin x, y, z [m] in `world` |
+      | 32 | uint32 | flags (0) |
+      | 36 | int16[3N] | positions: p = origin + scale · q |
+      | 36 + 6N | uint8[3N] | colours r, g, b |
+
+    Limits per client: at most 2 cloud frames queued (older ones are dropped and counted in
+    `/metrics`), at most 512 queued control messages and 16 MiB in all — beyond that the client has
+    stopped reading and is closed (code 1008), never allowed to grow memory. The server pings an idle
+    client and closes a peer that does not answer within 15 s.
+servers:
+  - url: http://127.0.0.1:8080
+security:
+  - bearer: []
+tags:
+  - name: system
+  - name: kinematics
+  - name: robot
+  - name: camera
+  - name: colours
+  - name: tasks
+  - name: sim
+paths:
+  /api/v1/health:
+    get:
+      tags: [system]
+      operationId: getHealth
+      x-access: open
+      summary: Liveness; open without a token.
+      security: []
+      responses:
+        '200':
+          description: The server runs.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Health'}
+  /metrics:
+    get:
+      tags: [system]
+      operationId: getMetrics
+      x-access: viewer
+      summary: Prometheus text metrics (requests, latencies, WebSocket clients, dropped frames, control loop, tasks).
+      responses:
+        '200':
+          description: Prometheus exposition format 0.0.4.
+          content:
+            text/plain: {schema: {type: string}}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+  /api/v1/kinematics/fk:
+    post:
+      tags: [kinematics]
+      operationId: forwardKinematics
+      x-access: viewer
+      summary: TCP pose in world for joint angles and a base pose (any valid token).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/FkRequest'}
+      responses:
+        '200':
+          description: The TCP (grasp centre between the finger pads) in world.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/FkResponse'}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/v1/kinematics/ik:
+    post:
+      tags: [kinematics]
+      operationId: inverseKinematics
+      x-access: viewer
+      summary: Closed-form whole-robot IK with redundancy parameters (any valid token).
+      description: |
+        `rho2` omitted → chosen by gradient ascent of the seed's objective U (manipulability × joint-limit
+        penalty); `rho4` omitted → aligned with the goal from `base` (the current base pose, default the
+        origin) so that a vertical tool needs the least base motion. Failures: 422 `unreachable` with
+        `details.condition` = `dexterous_workspace` (too high/low for this approach pitch) or `rho2_range`
+        (arm extension outside its admissible range), 422 `joint_limit` (`condition` = `joint_limit`).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/IkRequest'}
+      responses:
+        '200':
+          description: Joints and base pose that realise the pose.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/IkResponse'}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/v1/robot:
+    get:
+      tags: [robot]
+      operationId: getRobot
+      x-access: viewer
+      summary: Base pose (ground truth in sim) and odometry, joints, gripper, e-stop, mode, time.
+      responses:
+        '200':
+          description: The robot now.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Robot'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+  /api/v1/robot/base/velocity:
+    post:
+      tags: [robot]
+      operationId: teleopBase
+      x-access: operator
+      summary: Teleop twist in base_footprint; expires after 0.2 s, the base is at rest within 0.5 s of the last command.
+      description: Bounds (never clamped, 422 beyond them) — |(vx, vy)| ≤ 0.35 m/s, |wz| ≤ 1.0 rad/s.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Twist'}
+      responses:
+        '200':
+          description: Accepted.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Accepted'}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/v1/robot/arm:
+    put:
+      tags: [robot]
+      operationId: moveArm
+      x-access: operator
+      summary: Arm to joint angles, to a TCP pose in base_footprint (base standing still), or to a named pose.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/ArmCommand'}
+      responses:
+        '200':
+          description: Accepted; the arm moves there at ≤ 90°/s per joint.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Accepted'}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/v1/robot/gripper:
+    put:
+      tags: [robot]
+      operationId: setGripper
+      x-access: operator
+      summary: Gripper opening [m] within its range (robot.gripper.range), or "open"/"closed".
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/GripperCommand'}
+      responses:
+        '200':
+          description: Accepted.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Accepted'}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/v1/robot/estop:
+    post:
+      tags: [robot]
+      operationId: engageEstop
+      x-access: viewer
+      summary: Engage the emergency stop (any valid token, idempotent); stops all motion within one control period and cancels tasks.
+      responses:
+        '200':
+          description: Latched.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/EstopState'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+    delete:
+      tags: [robot]
+      operationId: releaseEstop
+      x-access: operator
+      summary: Release the latch (operator); motion does not resume by itself.
+      responses:
+        '200':
+          description: Released (or was not engaged).
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/EstopState'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+  /api/v1/camera/info:
+    get:
+      tags: [camera]
+      operationId: getCameraInfo
+      x-access: viewer
+      summary: Intrinsics [px] and the camera's optical-frame pose in world now.
+      responses:
+        '200':
+          description: Camera model.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/CameraInfo'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+  /api/v1/camera/rgb.jpg:
+    get:
+      tags: [camera]
+      operationId: getCameraRgb
+      x-access: viewer
+      summary: The live colour image.
+      responses:
+        '200':
+          description: JPEG image.
+          content:
+            image/jpeg:
+              schema: {type: string, contentEncoding: binary}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+  /api/v1/camera/depth.png:
+    get:
+      tags: [camera]
+      operationId: getCameraDepth
+      x-access: viewer
+      summary: The live depth image, 16-bit PNG in millimetres along the optical axis (0 = no reading).
+      responses:
+        '200':
+          description: PNG image.
+          content:
+            image/png:
+              schema: {type: string, contentEncoding: binary}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+  /api/v1/camera/mask.png:
+    get:
+      tags: [camera]
+      operationId: getCameraMask
+      x-access: viewer
+      summary: A colour filter applied to the live image (255 = passes).
+      parameters: &maskParams
+        - {name: colour, in: query, schema: {type: string}, description: 'Name of a stored filter.'}
+        - {name: hue_lo, in: query, schema: {type: number, minimum: 0, maximum: 360}, description: 'Explicit range instead of a name [deg].'}
+        - {name: hue_hi, in: query, schema: {type: number, minimum: 0, maximum: 360}}
+        - {name: sat_lo, in: query, schema: {type: number, minimum: 0, maximum: 1}}
+        - {name: sat_hi, in: query, schema: {type: number, minimum: 0, maximum: 1}}
+        - {name: light_lo, in: query, schema: {type: number, minimum: 0, maximum: 1}}
+        - {name: light_hi, in: query, schema: {type: number, minimum: 0, maximum: 1}}
+      responses:
+        '200':
+          description: PNG mask.
+          content:
+            image/png:
+              schema: {type: string, contentEncoding: binary}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+  /api/v1/camera/mask.json:
+    get:
+      tags: [camera]
+      operationId: getCameraMaskStats
+      x-access: viewer
+      summary: Pixel count and centroid of a colour filter on the live image.
+      parameters: *maskParams
+      responses:
+        '200':
+          description: Mask statistics.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/MaskStats'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+  /api/v1/camera/cloud.pcd:
+    get:
+      tags: [camera]
+      operationId: getCameraCloudPcd
+      x-access: viewer
+      summary: The live point cloud in world [m], PCD v0.7 binary, fields x y z rgb.
+      responses:
+        '200':
+          description: PCD file.
+          content:
+            application/octet-stream:
+              schema: {type: string, contentEncoding: binary}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+  /api/v1/camera/cloud.ply:
+    get:
+      tags: [camera]
+      operationId: getCameraCloudPly
+      x-access: viewer
+      summary: The live point cloud in world [m], binary little-endian PLY with colours.
+      responses:
+        '200':
+          description: PLY file.
+          content:
+            application/octet-stream:
+              schema: {type: string, contentEncoding: binary}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+  /api/v1/colours:
+    get:
+      tags: [colours]
+      operationId: listColours
+      x-access: viewer
+      summary: Every named colour filter (persisted).
+      responses:
+        '200':
+          description: Filters by name.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/ColourList'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+  /api/v1/colours/defaults:
+    post:
+      tags: [colours]
+      operationId: restoreDefaultColours
+      x-access: operator
+      summary: Restore the default filters (red, green, blue, yellow, orange); others are kept.
+      responses:
+        '200':
+          description: All filters now.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/ColourList'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+  /api/v1/colours/{name}:
+    parameters:
+      - {name: name, in: path, required: true, schema: {type: string, pattern: '^[a-z0-9_-]{1,32}$'}}
+    get:
+      tags: [colours]
+      operationId: getColour
+      x-access: viewer
+      summary: One filter.
+      responses:
+        '200':
+          description: The filter.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/NamedColourFilter'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+    put:
+      tags: [colours]
+      operationId: putColour
+      x-access: operator
+      summary: Create or replace a filter (acknowledged only after it is on disk).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/ColourFilter'}
+      responses:
+        '200':
+          description: Stored.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/NamedColourFilter'}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+    delete:
+      tags: [colours]
+      operationId: deleteColour
+      x-access: operator
+      summary: Delete a filter.
+      responses:
+        '200':
+          description: Deleted.
+          content:
+            application/json:
+              schema: {type: object, required: [deleted], properties: {deleted: {type: string}}}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /api/v1/colours/{name}/sample:
+    parameters:
+      - {name: name, in: path, required: true, schema: {type: string, pattern: '^[a-z0-9_-]{1,32}$'}}
+    post:
+      tags: [colours]
+      operationId: sampleColour
+      x-access: operator
+      summary: Fit and store a filter from the live image around pixel (u, v).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [u, v]
+              properties:
+                u: {type: number, minimum: 0, description: 'Column [px].'}
+                v: {type: number, minimum: 0, description: 'Row [px].'}
+                radius: {type: number, minimum: 0, maximum: 50, default: 3, description: 'Disc radius [px].'}
+      responses:
+        '200':
+          description: The fitted, stored filter.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/NamedColourFilter'}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+  /api/v1/tasks:
+    get:
+      tags: [tasks]
+      operationId: listTasks
+      x-access: viewer
+      summary: Every task, oldest first (history persists across restarts).
+      responses:
+        '200':
+          description: Tasks.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/TaskList'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+    post:
+      tags: [tasks]
+      operationId: createTask
+      x-access: operator
+      summary: Queue a pick-and-place task; tasks run one at a time, first in first out.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/TaskRequest'}
+      responses:
+        '202':
+          description: Queued.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Task'}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/v1/tasks/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      tags: [tasks]
+      operationId: getTask
+      x-access: viewer
+      summary: One task.
+      responses:
+        '200':
+          description: The task.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Task'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /api/v1/tasks/{id}/cancel:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    post:
+      tags: [tasks]
+      operationId: cancelTask
+      x-access: operator
+      summary: Cancel a queued or running task; the robot is brought to rest.
+      responses:
+        '200':
+          description: The task (status cancelled, or its final status if it had already ended).
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Task'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+  /api/v1/sim/scene:
+    get:
+      tags: [sim]
+      operationId: getScene
+      x-access: viewer
+      summary: The scene with ground-truth object poses now (404 on the real robot).
+      responses:
+        '200':
+          description: Scene JSON (contracts' format) plus `time` [s].
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Scene'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+    put:
+      tags: [sim]
+      operationId: putScene
+      x-access: operator
+      summary: Load a scene (cancels tasks, resets the robot); a scene the simulator cannot build is refused with 422.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Scene'}
+      responses:
+        '200':
+          description: Loaded.
+          content:
+            application/json:
+              schema: {type: object, required: [loaded, objects], properties: {loaded: {type: string}, objects: {type: integer}}}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/v1/sim/reset:
+    post:
+      tags: [sim]
+      operationId: resetSim
+      x-access: operator
+      summary: Back to the loaded scene's start (cancels tasks).
+      responses:
+        '200':
+          description: Reset.
+          content:
+            application/json:
+              schema: {type: object, required: [reset], properties: {reset: {type: boolean}}}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /api/v1/sim/objects/{id}/pose:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    put:
+      tags: [sim]
+      operationId: moveSimObject
+      x-access: operator
+      summary: Teleport a free object (tests, demos).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [pose]
+              properties: {pose: {$ref: '#/components/schemas/Pose'}}
+      responses:
+        '200':
+          description: Moved.
+          content:
+            application/json:
+              schema: {type: object, required: [id, pose], properties: {id: {type: string}, pose: {$ref: '#/components/schemas/PoseOut'}}}
+        '400': {$ref: '#/components/responses/InvalidJson'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+components:
+  securitySchemes:
+    bearer: {type: http, scheme: bearer}
+  responses:
+    InvalidJson:
+      description: 'Malformed JSON, invalid UTF-8 or nesting deeper than 32 (`invalid_json`); malformed HTTP (`bad_request`).'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Unauthorized:
+      description: 'No or invalid token (`unauthorized`).'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Forbidden:
+      description: 'Viewer token on a control endpoint (`forbidden`), or a foreign browser Origin (`origin_not_allowed`).'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    NotFound:
+      description: 'Unknown resource (`not_found`).'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Conflict:
+      description: 'Wrong state (`busy`): details.condition is `estop`, `lease_held` or `task_running`.'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Unprocessable:
+      description: 'Schema violation (`invalid_request`, details.field names the field), or the robot cannot (`unreachable`, `joint_limit`, `no_grasp`, `no_path`; details.condition).'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Unavailable:
+      description: 'Hardware fault or the control loop did not answer (`hardware_fault`).'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+  schemas:
+    Error:
+      type: object
+      additionalProperties: false
+      required: [error]
+      properties:
+        error:
+          type: object
+          additionalProperties: false
+          required: [code, message, details]
+          properties:
+            code: {type: string, pattern: '^[a-z_]+$', description: 'snake_case, e.g. invalid_json, invalid_request, unauthorized, forbidden, not_found, method_not_allowed, busy, unreachable, joint_limit, no_grasp, no_path, payload_too_large, header_too_large, too_many_requests, hardware_fault, internal.'}
+            message: {type: string}
+            details:
+              type: object
+              properties:
+                field: {type: string, description: 'The offending request field (invalid_request).'}
+                condition: {type: string, description: 'The violated condition (unreachable, busy, ...).'}
+    Health:
+      type: object
+      required: [status, backend, version]
+      properties:
+        status: {const: ok}
+        backend: {enum: [sim, ros]}
+        version: {type: string}
+    Vec3:
+      type: array
+      items: {type: number}
+      minItems: 3
+      maxItems: 3
+    Joints:
+      type: array
+      description: Arm joint angles q1..q5 [rad], driver convention.
+      items: {type: number}
+      minItems: 5
+      maxItems: 5
+    Pose2d:
+      type: object
+      additionalProperties: false
+      description: Planar pose of base_footprint in world.
+      properties:
+        x: {type: number, description: '[m]'}
+        y: {type: number, description: '[m]'}
+        yaw: {type: number, description: '[rad]'}
+    Pose:
+      type: object
+      additionalProperties: false
+      required: [position]
+      description: Position [m] and either roll-pitch-yaw [rad] (R = Rz·Ry·Rx) or a rotation matrix (rows).
+      properties:
+        position: {$ref: '#/components/schemas/Vec3'}
+        rpy: {$ref: '#/components/schemas/Vec3'}
+        rotation:
+          type: array
+          minItems: 3
+          maxItems: 3
+          items: {$ref: '#/components/schemas/Vec3'}
+    PoseOut:
+      type: object
+      required: [position, rotation, rpy]
+      properties:
+        position: {$ref: '#/components/schemas/Vec3'}
+        rotation: {type: array, minItems: 3, maxItems: 3, items: {$ref: '#/components/schemas/Vec3'}}
+        rpy: {$ref: '#/components/schemas/Vec3'}
+    FkRequest:
+      type: object
+      additionalProperties: false
+      required: [joints]
+      properties:
+        joints: {$ref: '#/components/schemas/Joints'}
+        base: {$ref: '#/components/schemas/Pose2d'}
+    FkResponse:
+      type: object
+      required: [tcp, frame, within_limits]
+      properties:
+        tcp: {$ref: '#/components/schemas/PoseOut'}
+        frame: {const: world}
+        within_limits: {type: boolean}
+    Redundancy:
+      type: object
+      additionalProperties: false
+      properties:
+        rho1: {type: number, description: 'Arm plane relative to the base x axis [rad] (0 = straight ahead).'}
+        rho2: {type: number, description: 'Arm extension: horizontal joint-2 axis → TCP distance along the arm plane [m]; omitted = optimised.'}
+        rho3: {enum: [1, -1], description: '+1 elbow up, -1 elbow down.'}
+        rho4: {type: number, description: 'Arm plane heading in world for a vertical tool [rad]; omitted = aligned with the goal.'}
+        flipped: {type: boolean, description: 'Approach branch (plane turned by π).'}
+    IkRequest:
+      type: object
+      additionalProperties: false
+      required: [pose]
+      properties:
+        pose: {$ref: '#/components/schemas/Pose'}
+        redundancy: {$ref: '#/components/schemas/Redundancy'}
+        base: {$ref: '#/components/schemas/Pose2d'}
+    IkResponse:
+      type: object
+      required: [joints, base, redundancy, rho2_optimised, manipulability, objective, tcp]
+      properties:
+        joints: {$ref: '#/components/schemas/Joints'}
+        base: {$ref: '#/components/schemas/Pose2d'}
+        redundancy: {$ref: '#/components/schemas/Redundancy'}
+        rho2_optimised: {type: boolean}
+        manipulability: {type: number, description: 'Whole-robot translational manipulability (3.4).'}
+        objective: {type: number, description: 'U (3.11).'}
+        tcp: {$ref: '#/components/schemas/PoseOut'}
+    Twist:
+      type: object
+      additionalProperties: false
+      properties:
+        vx: {type: number, description: '[m/s] forward'}
+        vy: {type: number, description: '[m/s] left'}
+        wz: {type: number, description: '[rad/s] counter-clockwise'}
+    ArmCommand:
+      type: object
+      additionalProperties: false
+      minProperties: 1
+      maxProperties: 1
+      properties:
+        joints: {$ref: '#/components/schemas/Joints'}
+        pose: {$ref: '#/components/schemas/Pose'}
+        named: {enum: [folded, candle, camera_clear, home]}
+    GripperCommand:
+      type: object
+      additionalProperties: false
+      minProperties: 1
+      maxProperties: 1
+      properties:
+        opening: {type: number, description: 'Distance between the finger pads [m].'}
+        state: {enum: [open, closed]}
+    Accepted:
+      type: object
+      required: [accepted]
+      properties:
+        accepted: {const: true}
+        expires_in: {type: number, description: '[s]'}
+        joints: {$ref: '#/components/schemas/Joints'}
+        opening: {type: number}
+    EstopState:
+      type: object
+      required: [estop]
+      properties:
+        estop: {type: boolean}
+        already_engaged: {type: boolean}
+        was_engaged: {type: boolean}
+    Robot:
+      type: object
+      required: [backend, time, mode, estop, base, arm, gripper, fault]
+      properties:
+        type: {const: state, description: 'Only in stream messages.'}
+        backend: {enum: [sim, ros]}
+        time: {type: number, description: 'Robot time [s].'}
+        mode: {enum: [starting, idle, teleop, direct, task, estop, fault]}
+        estop: {type: boolean}
+        base:
+          type: object
+          required: [pose, pose_source, odometry, velocity]
+          properties:
+            pose: {$ref: '#/components/schemas/Pose2d'}
+            pose_source: {enum: [ground_truth, odometry]}
+            odometry: {$ref: '#/components/schemas/Pose2d'}
+            velocity: {$ref: '#/components/schemas/Twist'}
+        arm:
+          type: object
+          required: [joints, velocities, torques, tcp]
+          properties:
+            joints: {$ref: '#/components/schemas/Joints'}
+            velocities: {type: array, items: {type: number}, minItems: 5, maxItems: 5, description: '[rad/s]'}
+            torques: {type: array, items: {type: number}, minItems: 5, maxItems: 5, description: '[N·m]'}
+            tcp: {$ref: '#/components/schemas/PoseOut'}
+        gripper:
+          type: object
+          required: [opening, holding, range]
+          properties:
+            opening: {type: number, description: '[m]'}
+            holding: {type: boolean}
+            range: {type: array, items: {type: number}, minItems: 2, maxItems: 2, description: '[m]'}
+        fault:
+          oneOf:
+            - {type: 'null'}
+            - {type: object, required: [message], properties: {message: {type: string}}}
+        lease_holder: {type: [string, 'null']}
+    CameraInfo:
+      type: object
+      required: [time, width, height, fx, fy, cx, cy, pose, frame]
+      properties:
+        time: {type: number}
+        width: {type: integer}
+        height: {type: integer}
+        fx: {type: number}
+        fy: {type: number}
+        cx: {type: number}
+        cy: {type: number}
+        pose: {$ref: '#/components/schemas/PoseOut'}
+        frame: {const: world}
+    ColourFilter:
+      type: object
+      additionalProperties: false
+      required: [hue, saturation, lightness]
+      description: HSL ranges; hue in degrees 0–360 (lo > hi wraps through 0), the others 0–1.
+      properties:
+        hue: {type: array, items: {type: number, minimum: 0, maximum: 360}, minItems: 2, maxItems: 2}
+        saturation: {type: array, items: {type: number, minimum: 0, maximum: 1}, minItems: 2, maxItems: 2}
+        lightness: {type: array, items: {type: number, minimum: 0, maximum: 1}, minItems: 2, maxItems: 2}
+    NamedColourFilter:
+      allOf:
+        - {$ref: '#/components/schemas/ColourFilterOut'}
+        - type: object
+          required: [name]
+          properties:
+            name: {type: string}
+            samples: {type: integer}
+    ColourFilterOut:
+      type: object
+      required: [hue, saturation, lightness]
+      properties:
+        hue: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        saturation: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        lightness: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+    ColourList:
+      type: object
+      required: [colours]
+      properties:
+        colours:
+          type: object
+          additionalProperties: {$ref: '#/components/schemas/ColourFilterOut'}
+    MaskStats:
+      type: object
+      required: [pixels, fraction, width, height, centroid, filter]
+      properties:
+        pixels: {type: integer}
+        fraction: {type: number}
+        width: {type: integer}
+        height: {type: integer}
+        centroid:
+          oneOf:
+            - {type: 'null'}
+            - {type: object, required: [u, v], properties: {u: {type: number}, v: {type: number}}}
+        filter: {$ref: '#/components/schemas/ColourFilterOut'}
+    TaskRequest:
+      type: object
+      additionalProperties: false
+      required: [object_colour, release_colour]
+      properties:
+        object_colour: {type: string, description: 'Name of a stored colour filter.'}
+        release_colour: {type: string, description: 'Name of a stored colour filter.'}
+    Task:
+      type: object
+      required: [id, object_colour, release_colour, status, step, step_name, created_at, started_at, finished_at, error, events]
+      properties:
+        id: {type: [string, integer]}
+        object_colour: {type: string}
+        release_colour: {type: string}
+        status: {enum: [queued, running, succeeded, failed, cancelled]}
+        step: {type: integer, minimum: 0, maximum: 12, description: 'Seed section 6.2: 0 start, 1–6 pick, 7–12 place.'}
+        step_name: {type: string}
+        created_at: {type: [number, string]}
+        started_at: {type: [number, string, 'null']}
+        finished_at: {type: [number, string, 'null']}
+        error:
+          oneOf:
+            - {type: 'null'}
+            - {type: object, required: [code, message], properties: {code: {type: string}, message: {type: string}}}
+        events:
+          type: array
+          items:
+            type: object
+            required: [time, step, message]
+            properties:
+              time: {type: number}
+              step: {type: integer}
+              message: {type: string}
+        result: {type: [object, 'null'], description: 'Duration (simulated s), base travel [m], admissible grasps, chosen grasp, placing pose.'}
+    TaskList:
+      type: object
+      required: [tasks]
+      properties:
+        tasks: {type: array, items: {$ref: '#/components/schemas/Task'}}
+    Scene:
+      type: object
+      description: The contracts' scene JSON (robot, objects with shapes box/sphere/cylinder/prism/compound, lighting, floor).
+      required: [objects]
+      properties:
+        name: {type: string}
+        robot: {type: object}
+        objects: {type: array, items: {type: object}}
+        lighting: {type: object}
+        floor: {type: object}
+        time: {type: number}
