@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <ctime>
 
 #include <benchmark/benchmark.h>
 
@@ -11,6 +12,12 @@
 
 namespace youbot::hw {
 namespace {
+
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 SimConfig DemoConfig() {
   SimConfig config;
@@ -52,14 +59,18 @@ void RunCycles(SimBackend* sim, double seconds, bool moving, double t0, bool cam
 void RealTimeFactor(benchmark::State& state, bool moving, bool camera = true) {
   SimBackend sim(DemoConfig());
   RunCycles(&sim, 1.0, moving, 0.0, camera);  // settle (rest locks engage)
-  double simulated = 0, wall = 0;
+  double simulated = 0, wall = 0, cpu = 0;
   for (auto _ : state) {
     const auto start = std::chrono::steady_clock::now();
+    const double cpu_start = ThreadCpuSeconds();
     RunCycles(&sim, 1.0, moving, sim.time(), camera);
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    cpu += ThreadCpuSeconds() - cpu_start;
     simulated += 1.0;
   }
+  // Wall-clock factor, and the factor on one core's CPU time (meaningful on a shared machine).
   state.counters["real_time_factor"] = simulated / wall;
+  state.counters["real_time_factor_cpu"] = simulated / cpu;
   state.counters["steps_per_sim_s"] =
       static_cast<double>(sim.stats().steps) / std::max(sim.time(), 1e-9);
   state.counters["locked_objects"] = sim.stats().locked_objects;

@@ -33,7 +33,7 @@ struct SimConfig {
   DepthNoiseModel camera_noise;   ///< Xtion noise model (enabled by default)
   bool render_robot = true;       ///< the camera sees the chassis, arm links and fingers (greys)
   double max_step = 2e-3;         ///< integrator maximum step [s] (SemiExplicitEuler2)
-  double accuracy = 1e-3;         ///< integrator accuracy (relative)
+  double accuracy = 1e-2;         ///< integrator accuracy (relative)
   double control_period = 2e-3;   ///< fingers, grasp, rest locks, odometry updated this often [s]
   double base_max_speed = 0.8;         ///< [m/s] set-points are clamped to it
   double base_max_yaw_rate = 1.5;      ///< [rad/s]
