@@ -1,7 +1,7 @@
 // Gravity compensation (appendix D). Run: build-nav/bin/youbot-bench --benchmark_filter=Dynamics
-#include <random>
-
 #include <benchmark/benchmark.h>
+
+#include <random>
 
 #include "youbot/engine/dynamics/arm_dynamics.hpp"
 

@@ -1,11 +1,11 @@
 // Navigation benchmarks: one control step with 1,000 remembered perceptions (aim < 50 µs), an
 // A* fallback plan, and the 2-D harness (tests/support/nav_worlds.hpp) side by side for the
 // three avoidance methods. Run: build-nav/bin/youbot-bench --benchmark_filter=Nav
+#include <benchmark/benchmark.h>
+
 #include <cmath>
 #include <limits>
 #include <random>
-
-#include <benchmark/benchmark.h>
 
 #include "support/nav_worlds.hpp"
 #include "youbot/engine/navigation/navigator.hpp"
@@ -22,7 +22,8 @@ Eigen::Matrix2Xd ThousandPoints() {
   Eigen::Matrix2Xd p(2, 1000);
   for (int i = 0; i < 1000; ++i) {
     Eigen::Vector2d q;
-    do q = Eigen::Vector2d(u(rng), u(rng)); while (q.norm() < 0.6);
+    do q = Eigen::Vector2d(u(rng), u(rng));
+    while (q.norm() < 0.6);
     p.col(i) = q;
   }
   return p;

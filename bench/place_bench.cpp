@@ -15,8 +15,10 @@ Eigen::Isometry3d TopDown(const Eigen::Vector3d& p) {
 }
 
 void BM_PlaceCubeOnBox(benchmark::State& st) {
-  const Eigen::Matrix3Xd object = test::SampleBoxes({{{1.0, 0.0, 0.02}, {0.04, 0.04, 0.04}, 0.2}}, 0.005);
-  const Eigen::Matrix3Xd support = test::SampleBoxes({{{2.0, 1.0, 0.06}, {0.30, 0.20, 0.12}, 0.3}}, 0.01);
+  const Eigen::Matrix3Xd object =
+      test::SampleBoxes({{{1.0, 0.0, 0.02}, {0.04, 0.04, 0.04}, 0.2}}, 0.005);
+  const Eigen::Matrix3Xd support =
+      test::SampleBoxes({{{2.0, 1.0, 0.06}, {0.30, 0.20, 0.12}, 0.3}}, 0.01);
   for (auto _ : st) {
     auto pose = perception::SolvePlacingPose({}, object, TopDown({1, 0, 0.025}), support);
     if (!pose) st.SkipWithError(pose.error().message.c_str());
@@ -28,7 +30,8 @@ void BM_PlaceCubeOnBox(benchmark::State& st) {
 BENCHMARK(BM_PlaceCubeOnBox)->Unit(benchmark::kMillisecond);
 
 void BM_PlaceCubeOnLShape(benchmark::State& st) {
-  const Eigen::Matrix3Xd object = test::SampleBoxes({{{-1.0, 0.0, 0.03}, {0.06, 0.06, 0.06}, 0.4}}, 0.005);
+  const Eigen::Matrix3Xd object =
+      test::SampleBoxes({{{-1.0, 0.0, 0.03}, {0.06, 0.06, 0.06}, 0.4}}, 0.005);
   const Eigen::Matrix3Xd support = test::SampleBoxes(
       {{{0.3, 0.1, 0.05}, {0.6, 0.2, 0.10}, 0.0}, {{0.1, 0.4, 0.05}, {0.2, 0.4, 0.10}, 0.0}}, 0.01);
   for (auto _ : st) {

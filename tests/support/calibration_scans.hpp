@@ -2,13 +2,12 @@
 // Synthetic depth scans of a floor with boxes on it, seen by a camera at a known pose, for the
 // calibration tests and benchmark (appendix C). Noise: σ = 1.6e-3·z² m along the depth
 // (youbot-reference.md), readings outside 0.5–3.5 m dropped.
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "youbot/engine/calibration/floor_calibration.hpp"
 

@@ -4,6 +4,7 @@
 // issue 4 (U-trap, concave obstacle, narrow passages, clutter, a moving obstacle, seeded random
 // clutter) and the metrics (success, collisions, path length ratio, min clearance, time).
 // Geometry here is written independently of engine/src/navigation (exact polygon distances).
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -11,8 +12,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "youbot/core/frames.hpp"
 #include "youbot/core/types.hpp"
@@ -104,8 +103,14 @@ inline bool ConvexOverlap(const Polygon& a, const Polygon& b) {
       const Eigen::Vector2d e = (*p)[(i + 1) % p->size()] - (*p)[i];
       const Eigen::Vector2d n(-e.y(), e.x());
       double amin = 1e18, amax = -1e18, bmin = 1e18, bmax = -1e18;
-      for (const Eigen::Vector2d& v : a) { amin = std::min(amin, n.dot(v)); amax = std::max(amax, n.dot(v)); }
-      for (const Eigen::Vector2d& v : b) { bmin = std::min(bmin, n.dot(v)); bmax = std::max(bmax, n.dot(v)); }
+      for (const Eigen::Vector2d& v : a) {
+        amin = std::min(amin, n.dot(v));
+        amax = std::max(amax, n.dot(v));
+      }
+      for (const Eigen::Vector2d& v : b) {
+        bmin = std::min(bmin, n.dot(v));
+        bmax = std::max(bmax, n.dot(v));
+      }
       if (amax < bmin || bmax < amin) return false;
     }
   }
@@ -160,7 +165,8 @@ inline std::vector<engine::RayPerception> SenseRays(const RaySensorConfig& confi
       const double angle = X_WB.yaw + 2 * core::kPi * s / config.sensors + offset;
       const Eigen::Vector2d u(std::cos(angle), std::sin(angle));
       // Sensor on the chassis edge: where the ray from the centre leaves the footprint.
-      const double cb = std::abs(std::cos(angle - X_WB.yaw)), sb = std::abs(std::sin(angle - X_WB.yaw));
+      const double cb = std::abs(std::cos(angle - X_WB.yaw)),
+                   sb = std::abs(std::sin(angle - X_WB.yaw));
       const double edge = std::min(cb > 1e-9 ? 0.285 / cb : 1e9, sb > 1e-9 ? 0.1785 / sb : 1e9);
       engine::RayPerception ray;
       ray.p_WS = p_WB + edge * u;
@@ -176,13 +182,13 @@ inline std::vector<engine::RayPerception> SenseRays(const RaySensorConfig& confi
 
 struct NavRunResult {
   bool arrived = false;
-  bool trapped = false;     ///< the navigator returned kNoPathFound
-  int collisions = 0;       ///< control steps with the footprint overlapping an obstacle
-  double path_length = 0;   ///< [m]
-  double straight = 0;      ///< start-goal distance [m]
+  bool trapped = false;    ///< the navigator returned kNoPathFound
+  int collisions = 0;      ///< control steps with the footprint overlapping an obstacle
+  double path_length = 0;  ///< [m]
+  double straight = 0;     ///< start-goal distance [m]
   double min_clearance = std::numeric_limits<double>::infinity();  ///< footprint ↔ obstacles [m]
-  double time = 0;          ///< until arrival or the limit [s]
-  int plans = 0;            ///< A* plans made
+  double time = 0;  ///< until arrival or the limit [s]
+  int plans = 0;    ///< A* plans made
   core::Pose2d final_pose;
   std::vector<core::Pose2d> trajectory;  ///< every 10th step
 };
@@ -298,10 +304,10 @@ inline NavWorld MakeClutterWorld() {
   w.name = "clutter";
   w.start = {0, 0, 0};
   w.goal = {7, 0.5, 0};
-  w.obstacles = {MakeBox(1.8, 0.1, 0.5, 0.5, 0.3),  MakeBox(2.6, -1.4, 0.6, 0.4),
-                 MakeBox(2.9, 1.3, 0.4, 0.7, 0.5),  MakeBox(3.8, -0.2, 0.5, 0.6, -0.2),
-                 MakeBox(4.6, 1.6, 0.6, 0.5),       MakeBox(4.9, -1.5, 0.4, 0.4, 0.7),
-                 MakeBox(5.6, 0.4, 0.5, 0.5, 0.1),  MakeBox(1.0, -1.9, 0.4, 0.4),
+  w.obstacles = {MakeBox(1.8, 0.1, 0.5, 0.5, 0.3), MakeBox(2.6, -1.4, 0.6, 0.4),
+                 MakeBox(2.9, 1.3, 0.4, 0.7, 0.5), MakeBox(3.8, -0.2, 0.5, 0.6, -0.2),
+                 MakeBox(4.6, 1.6, 0.6, 0.5),      MakeBox(4.9, -1.5, 0.4, 0.4, 0.7),
+                 MakeBox(5.6, 0.4, 0.5, 0.5, 0.1), MakeBox(1.0, -1.9, 0.4, 0.4),
                  MakeBox(6.2, -0.9, 0.4, 0.6)};
   AddArena(-1.5, 8.5, -3.5, 3.5, &w.obstacles);
   return w;
@@ -325,8 +331,8 @@ inline NavWorld MakeMovingObstacleWorld() {
 }
 
 inline std::vector<NavWorld> MakeScenarioWorlds() {
-  return {MakeUTrapWorld(), MakeDeepUTrapWorld(), MakeConcaveWorld(), MakeNarrowPassageWorld(), MakeClutterWorld(),
-          MakeMovingObstacleWorld()};
+  return {MakeUTrapWorld(),         MakeDeepUTrapWorld(), MakeConcaveWorld(),
+          MakeNarrowPassageWorld(), MakeClutterWorld(),   MakeMovingObstacleWorld()};
 }
 
 /// Seeded random cluttered world: 6–12 boxes of 0.2–0.9 m between start (0, 0) and goal (8, y)
@@ -358,8 +364,10 @@ inline bool HasDiscPath(const NavWorld& world, double radius, double resolution 
   double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
   for (const Polygon& p : world.obstacles) {
     for (const Eigen::Vector2d& v : p) {
-      x0 = std::min(x0, v.x()); y0 = std::min(y0, v.y());
-      x1 = std::max(x1, v.x()); y1 = std::max(y1, v.y());
+      x0 = std::min(x0, v.x());
+      y0 = std::min(y0, v.y());
+      x1 = std::max(x1, v.x());
+      y1 = std::max(y1, v.y());
     }
   }
   const int nx = static_cast<int>((x1 - x0) / resolution) + 1;
@@ -372,10 +380,13 @@ inline bool HasDiscPath(const NavWorld& world, double radius, double resolution 
     return true;
   };
   auto cell = [&](double x, double y) {
-    return Eigen::Vector2i(static_cast<int>((x - x0) / resolution), static_cast<int>((y - y0) / resolution));
+    return Eigen::Vector2i(static_cast<int>((x - x0) / resolution),
+                           static_cast<int>((y - y0) / resolution));
   };
-  const Eigen::Vector2i s = cell(world.start.x, world.start.y), g = cell(world.goal.x, world.goal.y);
-  std::vector<signed char> state(static_cast<size_t>(nx) * ny, -1);  // -1 unknown, 0 blocked, 1 seen
+  const Eigen::Vector2i s = cell(world.start.x, world.start.y),
+                        g = cell(world.goal.x, world.goal.y);
+  std::vector<signed char> state(static_cast<size_t>(nx) * ny,
+                                 -1);  // -1 unknown, 0 blocked, 1 seen
   std::queue<Eigen::Vector2i> open;
   open.push(s);
   state[s.x() + nx * s.y()] = 1;

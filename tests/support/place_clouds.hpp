@@ -1,9 +1,8 @@
 #pragma once
 // Synthetic clouds of boxes for the placing tests and benchmarks.
+#include <Eigen/Geometry>
 #include <random>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 namespace youbot::test {
 
@@ -16,8 +15,8 @@ struct Box {
 
 // Points on the top and the four sides of a box every `spacing` m, with seeded 1 mm noise:
 // what a few camera views of it give.
-inline void SampleBox(const Box& box, double spacing, std::mt19937* rng, std::vector<Eigen::Vector3d>* out,
-               bool sides = true) {
+inline void SampleBox(const Box& box, double spacing, std::mt19937* rng,
+                      std::vector<Eigen::Vector3d>* out, bool sides = true) {
   std::normal_distribution<double> noise(0, 0.001);
   const Eigen::Matrix3d R = Eigen::AngleAxisd(box.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const Eigen::Vector3d h = box.size / 2;
@@ -46,7 +45,8 @@ inline Eigen::Matrix3Xd ToMatrix(const std::vector<Eigen::Vector3d>& v) {
   return m;
 }
 
-inline Eigen::Matrix3Xd SampleBoxes(const std::vector<Box>& boxes, double spacing, unsigned seed = 42) {
+inline Eigen::Matrix3Xd SampleBoxes(const std::vector<Box>& boxes, double spacing,
+                                    unsigned seed = 42) {
   std::mt19937 rng(seed);
   std::vector<Eigen::Vector3d> pts;
   for (const Box& b : boxes) SampleBox(b, spacing, &rng, &pts);

@@ -1,11 +1,10 @@
 #include "youbot/engine/calibration/floor_calibration.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
-
-#include <Eigen/Eigenvalues>
 
 namespace youbot::engine {
 namespace {
@@ -53,11 +52,11 @@ Eigen::Matrix3d CalcOpticalToBodyRotation() {
 
 Eigen::Isometry3d CalcCameraPose(const FloorCalibration& c, double x, double y, double yaw) {
   Eigen::Isometry3d X_BC = Eigen::Isometry3d::Identity();
-  X_BC.linear() = (Eigen::AngleAxisd(yaw, Vector3d::UnitZ()) *
-                   Eigen::AngleAxisd(c.pitch, Vector3d::UnitY()) *
-                   Eigen::AngleAxisd(c.roll, Vector3d::UnitX()))
-                      .toRotationMatrix() *
-                  CalcOpticalToBodyRotation();
+  X_BC.linear() =
+      (Eigen::AngleAxisd(yaw, Vector3d::UnitZ()) * Eigen::AngleAxisd(c.pitch, Vector3d::UnitY()) *
+       Eigen::AngleAxisd(c.roll, Vector3d::UnitX()))
+          .toRotationMatrix() *
+      CalcOpticalToBodyRotation();
   X_BC.translation() = Vector3d(x, y, c.height);
   return X_BC;
 }

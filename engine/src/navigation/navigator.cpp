@@ -46,7 +46,8 @@ PathProjection ProjectOnPath(const std::vector<Vector2d>& path, int from, const 
     return best;
   }
   best.remaining = (path[best.segment + 1] - best.point).norm();
-  for (size_t s = best.segment + 1; s + 1 < path.size(); ++s) best.remaining += (path[s + 1] - path[s]).norm();
+  for (size_t s = best.segment + 1; s + 1 < path.size(); ++s)
+    best.remaining += (path[s + 1] - path[s]).norm();
   return best;
 }
 
@@ -129,7 +130,8 @@ core::Expected<NavigationStep> SolveNavigationStep(const NavigatorParams& params
     return step;
   };
 
-  if ((p_WGoal - p_WB).norm() < params.goal_tolerance && std::abs(yaw_error) < params.yaw_tolerance) {
+  if ((p_WGoal - p_WB).norm() < params.goal_tolerance &&
+      std::abs(yaw_error) < params.yaw_tolerance) {
     state->mode = NavigationMode::kArrived;
     return finish(core::BaseTwist{});
   }

@@ -31,7 +31,8 @@ OccupancyGrid MakeOccupancyGrid(const OccupancyGridParams& params,
   grid.resolution = params.resolution;
   grid.near_cost = params.near_cost;
   const Eigen::Vector2d extent = hi - lo;
-  while ((extent.x() / grid.resolution + 1) * (extent.y() / grid.resolution + 1) > params.max_cells) {
+  while ((extent.x() / grid.resolution + 1) * (extent.y() / grid.resolution + 1) >
+         params.max_cells) {
     grid.resolution *= 1.25;
   }
   grid.origin = lo;
@@ -122,8 +123,9 @@ core::Expected<std::vector<Eigen::Vector2d>> SolveGridPath(const OccupancyGrid& 
         if (!grid.Contains(jx, jy)) continue;
         const int j = jx + grid.nx * jy;
         if (closed[j] || !passable(j, i)) continue;
-        const double step = grid.resolution * ((dx != 0 && dy != 0) ? std::sqrt(2.0) : 1.0) *
-                            (grid.cells[static_cast<size_t>(j)] == OccupancyGrid::kFree ? 1.0 : near_cost);
+        const double step =
+            grid.resolution * ((dx != 0 && dy != 0) ? std::sqrt(2.0) : 1.0) *
+            (grid.cells[static_cast<size_t>(j)] == OccupancyGrid::kFree ? 1.0 : near_cost);
         if (cost[i] + step < cost[j]) {
           cost[j] = cost[i] + step;
           parent[j] = i;
@@ -138,7 +140,8 @@ core::Expected<std::vector<Eigen::Vector2d>> SolveGridPath(const OccupancyGrid& 
                            "goal_enclosed");
   }
   std::vector<Eigen::Vector2d> cells_path;
-  for (int i = goal; i != -1; i = parent[i]) cells_path.push_back(grid.CentreOf(i % grid.nx, i / grid.nx));
+  for (int i = goal; i != -1; i = parent[i])
+    cells_path.push_back(grid.CentreOf(i % grid.nx, i / grid.nx));
   std::reverse(cells_path.begin(), cells_path.end());
   cells_path.front() = p_WStart;
   cells_path.back() = p_WGoal;

@@ -37,6 +37,38 @@ void EraseAt(const PerceptionMemoryParams& params, int i, PerceptionMemory* memo
 
 }  // namespace
 
+std::vector<RayPerception> ToRayPerceptions(const std::vector<core::ProximityReading>& readings,
+                                            const core::Pose2d& X_WB) {
+  const double c = std::cos(X_WB.yaw), s = std::sin(X_WB.yaw);
+  std::vector<RayPerception> rays;
+  rays.reserve(readings.size());
+  for (const core::ProximityReading& r : readings) {
+    RayPerception ray;
+    ray.p_WS = Eigen::Vector2d(X_WB.x + c * r.p_BS.x() - s * r.p_BS.y(),
+                               X_WB.y + s * r.p_BS.x() + c * r.p_BS.y());
+    const Eigen::Vector2d u(c * r.u_B.x() - s * r.u_B.y(), s * r.u_B.x() + c * r.u_B.y());
+    const double horizontal = u.norm();  // a ray tilted out of the floor plane is shortened
+    if (horizontal < 1e-9) continue;
+    ray.u_W = u / horizontal;
+    ray.range = r.range * horizontal;
+    ray.hit = r.hit && r.range < r.max_range;
+    rays.push_back(ray);
+  }
+  return rays;
+}
+
+Eigen::Matrix2Xd CalcObstaclePoints2d(const Eigen::Matrix3Xd& p_W, double z_min, double z_max) {
+  Eigen::Matrix2Xd out(2, p_W.cols());
+  Eigen::Index n = 0;
+  for (int i = 0; i < p_W.cols(); ++i) {
+    if (p_W(2, i) >= z_min && p_W(2, i) <= z_max && p_W.col(i).allFinite()) {
+      out.col(n++) = p_W.col(i).head<2>();
+    }
+  }
+  out.conservativeResize(2, n);
+  return out;
+}
+
 void RememberPoints(const PerceptionMemoryParams& params, double time,
                     const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
                     const std::optional<ExclusionDisc>& exclude, PerceptionMemory* memory) {

@@ -56,7 +56,8 @@ Vector2d CalcRotationalCorrection(const PotentialFieldParams& params, const Vect
   if (!any_active) return Vector2d::Zero();
   Eigen::Matrix2Xd p_near;
   p_near.resize(2, static_cast<Eigen::Index>(near.size()));
-  for (size_t k = 0; k < near.size(); ++k) p_near.col(static_cast<Eigen::Index>(k)) = p_WO.col(near[k]);
+  for (size_t k = 0; k < near.size(); ++k)
+    p_near.col(static_cast<Eigen::Index>(k)) = p_WO.col(near[k]);
   int count = 0;
   const std::vector<int> cluster = CalcClusters(p_near, params.d_max, &count);
   // Direction of rotation per cluster (4.9)–(4.10), erratum 5: signed angle in the plane.
@@ -85,7 +86,7 @@ Vector2d CalcRotationalCorrection(const PotentialFieldParams& params, const Vect
     if (d >= params.d_rot || d <= 1e-9) continue;
     Vector2d force;
     if (d < params.d_rep) {
-      const Vector2d f_rep = -p_BO / d * speed;  // (4.7)
+      const Vector2d f_rep = -p_BO / d * speed;                          // (4.7)
       const double cos_alpha = v_g.dot(f_rep) / (speed * f_rep.norm());  // (4.13), erratum 7
       force = std::abs(cos_alpha) * f_rep;
     } else if (params.rotate_ahead_only && p_BO.dot(v_g) <= 0) {

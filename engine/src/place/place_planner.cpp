@@ -1,13 +1,5 @@
 #include "youbot/perception/place/place_planner.hpp"
 
-#include <algorithm>
-#include <cmath>
-#include <limits>
-#include <numeric>
-#include <random>
-#include <string>
-#include <unordered_set>
-
 #include <pcl/ModelCoefficients.h>
 #include <pcl/PointIndices.h>
 #include <pcl/Vertices.h>
@@ -20,6 +12,14 @@
 #include <pcl/segmentation/sac_segmentation.h>
 #include <pcl/surface/concave_hull.h>
 #include <pcl/surface/convex_hull.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <string>
+#include <unordered_set>
 
 namespace youbot::perception {
 namespace {
@@ -79,8 +79,8 @@ std::vector<Vector2d> ThinXy(const Eigen::Matrix3Xd& p, double cell) {
 }
 
 struct Score {
-  int inside = 0;          // points at least edge_margin inside
-  double clearance = 0;    // smallest signed distance of any point [m]
+  int inside = 0;        // points at least edge_margin inside
+  double clearance = 0;  // smallest signed distance of any point [m]
   double value() const { return inside + 0.4 * std::clamp(clearance, -1.0, 1.0); }
 };
 
@@ -141,7 +141,8 @@ std::vector<Vector2d> CalcHull2d(const Eigen::Matrix3Xd& p_W, bool concave, doub
   if (simplify > 0 && best.size() > 4) {
     // Douglas–Peucker (PCL): noise and sampling put hundreds of vertices on straight edges.
     pcl::PointCloud<pcl::PointXYZ>::VectorType in, out;
-    for (const Vector2d& v : best) in.emplace_back(static_cast<float>(v.x()), static_cast<float>(v.y()), 0.0f);
+    for (const Vector2d& v : best)
+      in.emplace_back(static_cast<float>(v.x()), static_cast<float>(v.y()), 0.0f);
     pcl::approximatePolygon2D<pcl::PointXYZ>(in, out, static_cast<float>(simplify), false, true);
     if (out.size() >= 3) {
       Polygon simplified;
@@ -156,9 +157,9 @@ std::vector<Vector2d> CalcHull2d(const Eigen::Matrix3Xd& p_W, bool concave, doub
 core::Expected<TopSurface> SolveTopSurface(const PlaceParams& params,
                                            const Eigen::Matrix3Xd& p_WSupport) {
   if (p_WSupport.cols() < params.min_surface_points || !AllFinite(p_WSupport)) {
-    return core::MakeError(core::ErrorCode::kInvalidArgument,
-                           "support cloud has " + std::to_string(p_WSupport.cols()) +
-                               " points or non-finite ones");
+    return core::MakeError(
+        core::ErrorCode::kInvalidArgument,
+        "support cloud has " + std::to_string(p_WSupport.cols()) + " points or non-finite ones");
   }
   // RANSAC runs on an even subsample of at most ransac_points; a plane's points are then
   // collected from the whole cloud.
@@ -166,7 +167,8 @@ core::Expected<TopSurface> SolveTopSurface(const PlaceParams& params,
   std::vector<int> rest_index;
   for (int i = 0; i < p_WSupport.cols(); i += stride) rest_index.push_back(i);
   Eigen::Matrix3Xd sub(3, static_cast<Eigen::Index>(rest_index.size()));
-  for (size_t k = 0; k < rest_index.size(); ++k) sub.col(static_cast<Eigen::Index>(k)) = p_WSupport.col(rest_index[k]);
+  for (size_t k = 0; k < rest_index.size(); ++k)
+    sub.col(static_cast<Eigen::Index>(k)) = p_WSupport.col(rest_index[k]);
   pcl::PointCloud<pcl::PointXYZ>::Ptr rest = ToPcl(sub, false);
   pcl::SACSegmentation<pcl::PointXYZ> seg;  // deterministic seed (random = false)
   seg.setOptimizeCoefficients(true);
@@ -244,15 +246,15 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
   // Hulls of the top thinned to one point per hull_grid cell (a camera gives mm spacing).
   const std::vector<Vector2d> top_xy = ThinXy(top->points, params.hull_grid);
   Eigen::Matrix3Xd top_thin = Eigen::Matrix3Xd::Zero(3, static_cast<Eigen::Index>(top_xy.size()));
-  for (size_t k = 0; k < top_xy.size(); ++k) top_thin.col(static_cast<Eigen::Index>(k)).head<2>() = top_xy[k];
+  for (size_t k = 0; k < top_xy.size(); ++k)
+    top_thin.col(static_cast<Eigen::Index>(k)).head<2>() = top_xy[k];
   const Polygon convex = CalcHull2d(top_thin, false, 0, params.hull_simplify);
   out.hull = convex;
   if (params.hull != HullKind::kConvex) {
-    Polygon concave =
-        CalcHull2d(top_thin, true, params.concave_alpha, params.hull_simplify);
-    const bool use = params.hull == HullKind::kConcave ||
-                     (concave.size() >= 3 &&
-                      SignedArea(concave) < params.concavity_ratio * SignedArea(convex));
+    Polygon concave = CalcHull2d(top_thin, true, params.concave_alpha, params.hull_simplify);
+    const bool use =
+        params.hull == HullKind::kConcave ||
+        (concave.size() >= 3 && SignedArea(concave) < params.concavity_ratio * SignedArea(convex));
     if (use && concave.size() >= 3) {
       out.hull = std::move(concave);
       out.concave = true;
@@ -292,7 +294,8 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
   std::vector<Candidate> rotations;
   for (int k = 0; k < params.rotation_samples; ++k) {
     const double theta = 2 * kPi * k / params.rotation_samples;
-    rotations.push_back({theta, Vector2d::Zero(), Evaluate(q, theta, c_T, out.hull, params.edge_margin)});
+    rotations.push_back(
+        {theta, Vector2d::Zero(), Evaluate(q, theta, c_T, out.hull, params.edge_margin)});
   }
   std::stable_sort(rotations.begin(), rotations.end(), [](const Candidate& a, const Candidate& b) {
     return a.score.value() > b.score.value();

@@ -1,9 +1,9 @@
 #include "youbot/engine/calibration/floor_calibration.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "support/calibration_scans.hpp"
 

@@ -1,11 +1,11 @@
 #include "youbot/engine/dynamics/arm_dynamics.hpp"
 
-#include <cmath>
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <kdl/chainidsolver_recursive_newton_euler.hpp>
 #include <kdl/rigidbodyinertia.hpp>
+#include <random>
 
 #include "support/kdl_youbot_chain.hpp"
 
@@ -37,7 +37,8 @@ TEST(CalcGravityTorques, IsTheGradientOfThePotentialEnergy) {
       qp[i] += h;
       qm[i] -= h;
       numeric[i] = (CalcPotentialEnergy(model, dyn, qp, payload) -
-                    CalcPotentialEnergy(model, dyn, qm, payload)) / (2 * h);
+                    CalcPotentialEnergy(model, dyn, qm, payload)) /
+                   (2 * h);
     }
     ASSERT_TRUE(g.isApprox(numeric, 1e-6) || (g - numeric).norm() < 1e-7)
         << "q [rad] = " << q.transpose() << "\n g = " << g.transpose()
@@ -57,7 +58,8 @@ TEST(CalcGravityTorques, VerticalJointOneAndTheWristRollCarryNoGravityTorque) {
   }
 }
 
-TEST(CalcGravityTorques, StretchedOutArmNeedsMoreShoulderTorqueThanTheCandleButWithinTheMotorLimit) {
+TEST(CalcGravityTorques,
+     StretchedOutArmNeedsMoreShoulderTorqueThanTheCandleButWithinTheMotorLimit) {
   const ArmModel model = MakeYoubotArmModel();
   const ArmDynamicsModel dyn = MakeYoubotArmDynamics();
   ArmVector q_c_up = ArmVector::Zero();
@@ -97,8 +99,8 @@ TEST(MakeYoubotArmDynamics, CentresOfMassMatchTheSeedsDhFramesOnTheUrdfChain) {
   const double offset[5] = {170 * deg, 155 * deg, -146 * deg, 192.5 * deg, 167.5 * deg};
   const double d[5] = {0.147, 0, 0, 0, 0.187}, a[5] = {0.033, 0.155, 0.135, 0, 0},
                alpha[5] = {M_PI / 2, 0, 0, M_PI / 2, 0};
-  const Eigen::Vector3d com_dh[5] = {{-0.016, -0.0735, 0}, {-0.077, 0, 0}, {-0.067, 0, 0},
-                                     {0, 0, 0.062}, {0, 0, -0.062}};
+  const Eigen::Vector3d com_dh[5] = {
+      {-0.016, -0.0735, 0}, {-0.077, 0, 0}, {-0.067, 0, 0}, {0, 0, 0.062}, {0, 0, -0.062}};
   std::mt19937 rng(42);
   for (int trial = 0; trial < 50; ++trial) {
     const ArmVector q = RandomQ(model, &rng);
@@ -133,9 +135,9 @@ KDL::Chain MakeKdlChainWithInertia(const ArmDynamicsModel& dyn) {
     const Eigen::Matrix3d& I = l.I_Cm_L;
     chain.addSegment(KDL::Segment(
         s.getJoint(), s.getFrameToTip(),
-        KDL::RigidBodyInertia(l.mass, KDL::Vector(l.p_LCm.x(), l.p_LCm.y(), l.p_LCm.z()),
-                              KDL::RotationalInertia(I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2),
-                                                     I(1, 2)))));
+        KDL::RigidBodyInertia(
+            l.mass, KDL::Vector(l.p_LCm.x(), l.p_LCm.y(), l.p_LCm.z()),
+            KDL::RotationalInertia(I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2), I(1, 2)))));
   }
   return chain;
 }

@@ -1,10 +1,10 @@
 #include "youbot/engine/navigation/navigator.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "support/nav_worlds.hpp"
 
@@ -18,9 +18,12 @@ using test::RunNavigation;
 
 const char* Name(AvoidanceMethod m) {
   switch (m) {
-    case AvoidanceMethod::kKhatib: return "khatib";
-    case AvoidanceMethod::kRotational: return "seed_rotational";
-    case AvoidanceMethod::kRotationalWithFallback: return "rotational_with_fallback";
+    case AvoidanceMethod::kKhatib:
+      return "khatib";
+    case AvoidanceMethod::kRotational:
+      return "seed_rotational";
+    case AvoidanceMethod::kRotationalWithFallback:
+      return "rotational_with_fallback";
   }
   return "?";
 }
@@ -127,8 +130,8 @@ TEST(SolveNavigationStep, RespectsSpeedAndAccelerationLimitsInFreeSpace) {
     if (!arrived) {
       // In B; the base turns by at most wz·dt in between, which adds |v|·wz·dt.
       const double dv = std::hypot(v.vx - last.vx, v.vy - last.vy);
-      EXPECT_LE(dv, params.field.max_acceleration * dt + params.field.max_speed *
-                                                              params.field.max_yaw_rate * dt + 1e-9);
+      EXPECT_LE(dv, params.field.max_acceleration * dt +
+                        params.field.max_speed * params.field.max_yaw_rate * dt + 1e-9);
     }
     last = v;
     const double c = std::cos(X_WB.yaw), s = std::sin(X_WB.yaw);

@@ -1,8 +1,8 @@
 #include "youbot/engine/navigation/occupancy_grid.hpp"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace youbot::engine {
 namespace {

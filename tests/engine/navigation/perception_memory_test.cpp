@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace youbot::engine {
 namespace {
 
@@ -21,7 +23,8 @@ TEST(PerceptionMemory, ForgetsPointsAfterTheirTimeToLive) {
   PerceptionMemory memory;
   RememberPoints(params, 0.0, OnePoint(1, 0), std::nullopt, &memory);
   RememberPoints(params, 5.0, OnePoint(2, 0), std::nullopt, &memory);
-  EXPECT_EQ(CalcRecentPoints(memory, 5.5, params.reactive_ttl).cols(), 1) << "old point no longer acts";
+  EXPECT_EQ(CalcRecentPoints(memory, 5.5, params.reactive_ttl).cols(), 1)
+      << "old point no longer acts";
   EXPECT_EQ(CalcRecentPoints(memory, 5.5, params.map_ttl).cols(), 2) << "but is still mapped";
   ForgetExpired(params, 10.5, &memory);
   ASSERT_EQ(memory.points.size(), 1u);
@@ -81,6 +84,30 @@ TEST(PerceptionMemory, RayDoesNotEraseTheObstacleItHits) {
   ray.hit = true;
   for (int k = 0; k < 10; ++k) RememberRays(params, 0.05 * k, {ray}, std::nullopt, &memory);
   EXPECT_EQ(memory.points.size(), 1u);
+}
+
+TEST(ToRayPerceptions, ExpressesTheBaseSensorsInWorld) {
+  core::ProximityReading front;
+  front.p_BS = Eigen::Vector3d(0.3, 0, 0.05);
+  front.u_B = Eigen::Vector3d::UnitX();
+  front.range = 0.8;
+  front.hit = true;
+  const std::vector<RayPerception> rays = ToRayPerceptions({front}, {1, 2, M_PI / 2});
+  ASSERT_EQ(rays.size(), 1u);
+  EXPECT_TRUE(rays[0].p_WS.isApprox(Vector2d(1, 2.3)));
+  EXPECT_TRUE(rays[0].u_W.isApprox(Vector2d(0, 1)));
+  const Vector2d hit = rays[0].p_WS + rays[0].range * rays[0].u_W;
+  EXPECT_TRUE(hit.isApprox(Vector2d(1, 3.1)));
+}
+
+TEST(CalcObstaclePoints2d, KeepsPointsTheBaseWouldHitOnly) {
+  Eigen::Matrix3Xd p(3, 3);
+  p << 1, 2, 3,         //
+      0, 0, 0,          //
+      0.005, 0.3, 1.2;  // floor, box, overhang above the base
+  const Matrix2Xd q = CalcObstaclePoints2d(p);
+  ASSERT_EQ(q.cols(), 1);
+  EXPECT_DOUBLE_EQ(q(0, 0), 2.0);
 }
 
 }  // namespace

@@ -1,10 +1,10 @@
 #include "youbot/engine/navigation/potential_field.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
 #include <set>
-
-#include <gtest/gtest.h>
 
 #include "youbot/core/frames.hpp"
 
@@ -72,7 +72,8 @@ TEST(CalcClusters, ChainsPointsTransitivelyLikeBruteForceSingleLinkage) {
     ASSERT_EQ(count, expected) << "trial " << trial;
     for (int i = 0; i < p.cols(); ++i) {
       for (int j = i + 1; j < p.cols(); ++j) {
-        ASSERT_EQ(c[i] == c[j], label[i] == label[j]) << "trial " << trial << " points " << i << ", " << j;
+        ASSERT_EQ(c[i] == c[j], label[i] == label[j])
+            << "trial " << trial << " points " << i << ", " << j;
       }
     }
   }
@@ -152,8 +153,8 @@ TEST(CalcAvoidanceVelocity, NeverExceedsTheSpeedLimit) {
       Matrix2Xd p(2, 30);
       for (int i = 0; i < p.cols(); ++i) p.col(i) = Vector2d(u(rng), u(rng));
       const Vector2d p_WB(u(rng), u(rng)), p_WGoal(u(rng), u(rng));
-      const Vector2d v = CalcAvoidanceVelocity(params, p_WB, p_WGoal,
-                                               CalcGoalVelocity(params, p_WB, p_WGoal), p);
+      const Vector2d v =
+          CalcAvoidanceVelocity(params, p_WB, p_WGoal, CalcGoalVelocity(params, p_WB, p_WGoal), p);
       ASSERT_LE(v.norm(), params.max_speed + 1e-9) << "trial " << trial;
     }
   }
@@ -170,7 +171,8 @@ TEST(CalcSafeVelocity, RobotDiscNeverEntersTheMarginWhateverTheCommand) {
     Matrix2Xd p(2, 20);
     for (int i = 0; i < p.cols(); ++i) {
       Vector2d q;
-      do q = Vector2d(u(rng), u(rng)); while (q.norm() < d_safe + 0.05);
+      do q = Vector2d(u(rng), u(rng));
+      while (q.norm() < d_safe + 0.05);
       p.col(i) = q;
     }
     Vector2d p_WB(0, 0);

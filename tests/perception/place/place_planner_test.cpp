@@ -1,23 +1,23 @@
 #include "youbot/perception/place/place_planner.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "support/place_clouds.hpp"
 
 namespace youbot::perception {
 namespace {
 
-using test::Box;
-using test::SampleBoxes;
-using test::ToMatrix;
 using Eigen::Isometry3d;
 using Eigen::Matrix3Xd;
 using Eigen::Vector2d;
 using Eigen::Vector3d;
+using test::Box;
+using test::SampleBoxes;
+using test::ToMatrix;
 
 // A top-down grasp of an object centred at p: TCP at p, approach −z.
 Isometry3d TopDownGrasp(const Vector3d& p) {
@@ -53,8 +53,8 @@ TEST(SolvePlacingPose, BoxOnALargerBoxLandsFullyInsideItsTop) {
   const Box object{{1.0, 0.0, 0.02}, {0.04, 0.04, 0.04}, 0.2};
   const Box support{{2.0, 1.0, 0.06}, {0.30, 0.20, 0.12}, 0.3};
   const Isometry3d X_WE_grasp = TopDownGrasp({1.0, 0.0, 0.025});
-  const auto pose = SolvePlacingPose({}, SampleBoxes({object}, 0.005),
-                                     X_WE_grasp, SampleBoxes({support}, 0.01));
+  const auto pose =
+      SolvePlacingPose({}, SampleBoxes({object}, 0.005), X_WE_grasp, SampleBoxes({support}, 0.01));
   ASSERT_TRUE(pose.has_value()) << pose.error().message;
   EXPECT_FALSE(pose->concave) << "a box top is convex";
   for (const Vector3d& c : PlacedCorners(object, *pose)) {
@@ -71,8 +71,8 @@ TEST(SolvePlacingPose, BoxOnALargerBoxLandsFullyInsideItsTop) {
 TEST(SolvePlacingPose, ElongatedObjectIsAlignedWithAnElongatedSurface) {
   const Box bar{{0.5, -0.5, 0.02}, {0.20, 0.04, 0.04}, 0.0};
   const Box shelf{{1.5, 0.5, 0.10}, {0.50, 0.12, 0.20}, 1.0};
-  const auto pose = SolvePlacingPose({}, SampleBoxes({bar}, 0.005),
-                                     TopDownGrasp({0.5, -0.5, 0.03}), SampleBoxes({shelf}, 0.01));
+  const auto pose = SolvePlacingPose({}, SampleBoxes({bar}, 0.005), TopDownGrasp({0.5, -0.5, 0.03}),
+                                     SampleBoxes({shelf}, 0.01));
   ASSERT_TRUE(pose.has_value()) << pose.error().message;
   const Vector3d bar_axis = pose->X_WWp.linear() * Vector3d::UnitX();
   const double angle = std::atan2(bar_axis.y(), bar_axis.x());
@@ -88,9 +88,9 @@ TEST(SolvePlacingPose, OnAnLShapedSurfaceTheObjectLandsInsideTheLNotInItsNotch) 
   const Box arm_y{{0.1, 0.4, 0.05}, {0.2, 0.4, 0.10}, 0.0};
   const Box notch{{0.4, 0.4, 0.05}, {0.4, 0.4, 0.10}, 0.0};
   const Box cube{{-1.0, 0.0, 0.03}, {0.06, 0.06, 0.06}, 0.4};
-  const auto pose = SolvePlacingPose({}, SampleBoxes({cube}, 0.005),
-                                     TopDownGrasp({-1.0, 0.0, 0.04}),
-                                     SampleBoxes({arm_x, arm_y}, 0.01));
+  const auto pose =
+      SolvePlacingPose({}, SampleBoxes({cube}, 0.005), TopDownGrasp({-1.0, 0.0, 0.04}),
+                       SampleBoxes({arm_x, arm_y}, 0.01));
   ASSERT_TRUE(pose.has_value()) << pose.error().message;
   EXPECT_TRUE(pose->concave) << "the L's convex hull would include the notch";
   for (const Vector3d& c : PlacedCorners(cube, *pose)) {

@@ -8,26 +8,26 @@ namespace youbot::engine {
 
 /// Tuning of the camera calibration from a floor scan (seed appendix C, with roll and RANSAC).
 struct FloorCalibrationParams {
-  double inlier_distance = 0.015;    ///< RANSAC inlier band around a candidate floor plane [m]
-  double refine_sigmas = 3.0;        ///< refit on points within this many RMS of the plane
+  double inlier_distance = 0.015;  ///< RANSAC inlier band around a candidate floor plane [m]
+  double refine_sigmas = 3.0;      ///< refit on points within this many RMS of the plane
   int refine_rounds = 3;
-  int max_iterations = 500;          ///< RANSAC samples (fewer when the inlier ratio is high)
-  double confidence = 0.999;         ///< RANSAC stops when a better plane is this unlikely
-  double nominal_pitch = 0.61;       ///< mount prior: pitch down [rad] (35°) …
-  double max_deviation = 0.52;       ///< … candidate floors whose normal is further than this
-                                     ///< from the prior's are rejected (walls) [rad]
+  int max_iterations = 500;     ///< RANSAC samples (fewer when the inlier ratio is high)
+  double confidence = 0.999;    ///< RANSAC stops when a better plane is this unlikely
+  double nominal_pitch = 0.61;  ///< mount prior: pitch down [rad] (35°) …
+  double max_deviation = 0.52;  ///< … candidate floors whose normal is further than this
+                                ///< from the prior's are rejected (walls) [rad]
   int min_inliers = 200;
   unsigned seed = 42;
 };
 
 /// The camera's pose relative to the floor: what a floor scan can observe.
 struct FloorCalibration {
-  double height = 0;   ///< optical centre above the floor [m] (the seed's z_C)
-  double pitch = 0;    ///< rotation about the base's +y: positive looks down [rad] (β_C)
-  double roll = 0;     ///< rotation about the base's +x (the forward axis) [rad]
+  double height = 0;  ///< optical centre above the floor [m] (the seed's z_C)
+  double pitch = 0;   ///< rotation about the base's +y: positive looks down [rad] (β_C)
+  double roll = 0;    ///< rotation about the base's +x (the forward axis) [rad]
   Eigen::Vector3d n_C = -Eigen::Vector3d::UnitY();  ///< floor normal (up), in C
-  int inliers = 0;     ///< floor points used
-  double rms = 0;      ///< RMS distance of those points from the plane [m]
+  int inliers = 0;                                  ///< floor points used
+  double rms = 0;  ///< RMS distance of those points from the plane [m]
 };
 
 /// Height, pitch and roll of a depth camera from points of a scan in its optical frame C

@@ -1,7 +1,6 @@
 #pragma once
-#include <array>
-
 #include <Eigen/Core>
+#include <array>
 
 #include "youbot/core/types.hpp"
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
@@ -10,9 +9,9 @@ namespace youbot::engine {
 
 /// Mass properties of one arm link, in its URDF link frame L_i (the frame CalcLinkPoses gives).
 struct LinkInertia {
-  double mass = 0;                                      ///< [kg]
-  Eigen::Vector3d p_LCm = Eigen::Vector3d::Zero();      ///< centre of mass in L_i [m]
-  Eigen::Matrix3d I_Cm_L = Eigen::Matrix3d::Zero();     ///< inertia about the CoM, axes of L_i [kg·m²]
+  double mass = 0;                                  ///< [kg]
+  Eigen::Vector3d p_LCm = Eigen::Vector3d::Zero();  ///< centre of mass in L_i [m]
+  Eigen::Matrix3d I_Cm_L = Eigen::Matrix3d::Zero();  ///< inertia about the CoM, axes of L_i [kg·m²]
 };
 
 /// Constant dynamic parameters of the arm (Model half), links 1..5.

@@ -1,8 +1,7 @@
 #pragma once
+#include <Eigen/Core>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "youbot/core/error.hpp"
 #include "youbot/core/types.hpp"
@@ -16,14 +15,14 @@ namespace youbot::engine {
 struct NavigatorParams {
   PotentialFieldParams field;
   PerceptionMemoryParams memory;
-  OccupancyGridParams grid;        ///< hard_radius should be field.robot_radius + safety_margin
-  double goal_tolerance = 0.05;    ///< arrived within this distance [m] …
-  double yaw_tolerance = 0.05;     ///< … and this heading error [rad]
-  double stall_time = 4.0;         ///< stalled when the best progress has not improved by …
-  double stall_progress = 0.15;    ///< … this much [m] for stall_time [s]
-  double lookahead = 0.6;          ///< path following: carrot this far along the path [m]
-  double replan_period = 2.0;      ///< while following a path, re-plan this often [s]
-  double nominal_period = 0.05;    ///< control period assumed on the first call [s]
+  OccupancyGridParams grid;      ///< hard_radius should be field.robot_radius + safety_margin
+  double goal_tolerance = 0.05;  ///< arrived within this distance [m] …
+  double yaw_tolerance = 0.05;   ///< … and this heading error [rad]
+  double stall_time = 4.0;       ///< stalled when the best progress has not improved by …
+  double stall_progress = 0.15;  ///< … this much [m] for stall_time [s]
+  double lookahead = 0.6;        ///< path following: carrot this far along the path [m]
+  double replan_period = 2.0;    ///< while following a path, re-plan this often [s]
+  double nominal_period = 0.05;  ///< control period assumed on the first call [s]
 };
 
 /// What the navigator is doing.
@@ -35,10 +34,10 @@ enum class NavigationMode {
 
 /// The goal of one navigation.
 struct NavigationGoal {
-  core::Pose2d X_WGoal;                             ///< base pose to reach in W
+  core::Pose2d X_WGoal;                               ///< base pose to reach in W
   Eigen::Vector2d v_WGoal = Eigen::Vector2d::Zero();  ///< feed-forward velocity of (4.2) [m/s]
-  std::optional<ExclusionDisc> target;              ///< perceptions here are the target object,
-                                                    ///< not obstacles
+  std::optional<ExclusionDisc> target;                ///< perceptions here are the target object,
+                                                      ///< not obstacles
 };
 
 /// Data half: everything the navigator carries from one control cycle to the next. Start with
@@ -46,26 +45,26 @@ struct NavigationGoal {
 struct NavigationState {
   PerceptionMemory memory;
   bool started = false;
-  double last_time = 0;           ///< time of the previous step [s]
-  core::BaseTwist last_twist;     ///< previous command (B) for the acceleration limit
+  double last_time = 0;        ///< time of the previous step [s]
+  core::BaseTwist last_twist;  ///< previous command (B) for the acceleration limit
   NavigationMode mode = NavigationMode::kReactive;
-  double best_progress = 0;       ///< smallest distance-to-go since best_time [m]
-  double best_time = 0;           ///< [s]
-  bool stalled = false;           ///< a stall was detected (kKhatib / kRotational keep going)
+  double best_progress = 0;           ///< smallest distance-to-go since best_time [m]
+  double best_time = 0;               ///< [s]
+  bool stalled = false;               ///< a stall was detected (kKhatib / kRotational keep going)
   std::vector<Eigen::Vector2d> path;  ///< A* waypoints in W [m] (kGlobalPath)
-  int path_segment = 0;           ///< segment of `path` the robot is on
-  double plan_time = 0;           ///< when `path` was planned [s]
-  OccupancyGrid grid;             ///< the grid `path` was planned on
-  int plans = 0;                  ///< number of A* plans made so far
+  int path_segment = 0;               ///< segment of `path` the robot is on
+  double plan_time = 0;               ///< when `path` was planned [s]
+  OccupancyGrid grid;                 ///< the grid `path` was planned on
+  int plans = 0;                      ///< number of A* plans made so far
 };
 
 /// Result of one control step.
 struct NavigationStep {
-  core::BaseTwist twist;          ///< command: twist of B expressed in B [m/s, rad/s]
+  core::BaseTwist twist;  ///< command: twist of B expressed in B [m/s, rad/s]
   NavigationMode mode = NavigationMode::kReactive;
-  bool stalled = false;           ///< no progress for stall_time (only meaningful without fallback)
-  double clearance = 0;           ///< distance from the robot disc to the nearest remembered
-                                  ///< point (negative = inside the disc) [m]
+  bool stalled = false;  ///< no progress for stall_time (only meaningful without fallback)
+  double clearance = 0;  ///< distance from the robot disc to the nearest remembered
+                         ///< point (negative = inside the disc) [m]
   Eigen::Vector2d p_WCarrot = Eigen::Vector2d::Zero();  ///< point the field is attracted to [m]
 };
 

@@ -1,8 +1,7 @@
 #pragma once
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "youbot/core/error.hpp"
 
@@ -13,9 +12,10 @@ namespace youbot::engine {
 /// `hard_radius` to a point, kNear when closer than `soft_radius` (allowed, at a cost).
 struct OccupancyGrid {
   enum Cell : std::uint8_t { kFree = 0, kNear = 1, kBlocked = 2 };
-  Eigen::Vector2d origin = Eigen::Vector2d::Zero();  ///< W position of the corner of cell (0, 0) [m]
-  double resolution = 0.05;                          ///< cell side [m]
-  double near_cost = 4.0;                            ///< path cost factor of a kNear cell
+  Eigen::Vector2d origin =
+      Eigen::Vector2d::Zero();  ///< W position of the corner of cell (0, 0) [m]
+  double resolution = 0.05;     ///< cell side [m]
+  double near_cost = 4.0;       ///< path cost factor of a kNear cell
   int nx = 0, ny = 0;
   std::vector<std::uint8_t> cells;  ///< row-major, index ix + nx·iy
 
@@ -28,12 +28,12 @@ struct OccupancyGrid {
 };
 
 struct OccupancyGridParams {
-  double resolution = 0.05;   ///< [m]
-  double hard_radius = 0.386; ///< robot radius + safety margin [m]
-  double soft_radius = 0.50;  ///< cells closer than this to a point are kNear [m]
-  double near_cost = 4.0;     ///< path cost factor of a kNear cell (1 = no penalty)
-  double border = 2.0;        ///< the grid spans start, goal and points plus this border [m]
-  int max_cells = 250000;     ///< cap on nx·ny (resolution is coarsened to fit)
+  double resolution = 0.05;    ///< [m]
+  double hard_radius = 0.386;  ///< robot radius + safety margin [m]
+  double soft_radius = 0.50;   ///< cells closer than this to a point are kNear [m]
+  double near_cost = 4.0;      ///< path cost factor of a kNear cell (1 = no penalty)
+  double border = 2.0;         ///< the grid spans start, goal and points plus this border [m]
+  int max_cells = 250000;      ///< cap on nx·ny (resolution is coarsened to fit)
 };
 
 /// Grid covering p_WStart, p_WGoal and the points (2×N in W [m]), inflated as described above.

@@ -1,7 +1,6 @@
 #pragma once
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "youbot/core/types.hpp"
 
@@ -19,23 +18,23 @@ enum class AvoidanceMethod {
 /// base centre (origin of base_footprint B) to a perceived point, as in errata 6 and 13.
 struct PotentialFieldParams {
   AvoidanceMethod method = AvoidanceMethod::kRotationalWithFallback;
-  double position_gain = 1.0;      ///< K_p of (4.2) [1/s]
-  double yaw_gain = 1.5;           ///< heading gain [1/s]
-  double max_speed = 0.4;          ///< translational speed limit [m/s] (hardware: 0.8)
-  double max_acceleration = 1.0;   ///< translational acceleration limit [m/s²]
-  double max_yaw_rate = 1.0;       ///< [rad/s]
+  double position_gain = 1.0;         ///< K_p of (4.2) [1/s]
+  double yaw_gain = 1.5;              ///< heading gain [1/s]
+  double max_speed = 0.4;             ///< translational speed limit [m/s] (hardware: 0.8)
+  double max_acceleration = 1.0;      ///< translational acceleration limit [m/s²]
+  double max_yaw_rate = 1.0;          ///< [rad/s]
   double max_yaw_acceleration = 3.0;  ///< [rad/s²]
-  double robot_radius = 0.336;     ///< circumscribed radius of the 0.570 × 0.357 m footprint [m]
-  double safety_margin = 0.05;     ///< the robot disc never comes closer than this to a point [m]
-  double safety_gain = 2.0;        ///< approach speed to a point ≤ gain × clearance [1/s]
-  double d_rep = 0.50;             ///< repulsive field below this distance [m]
-  double d_rot = 1.70;             ///< rotational field between d_rep and d_rot [m]
-  bool rotate_ahead_only = true;   ///< the rotational band ignores points behind the robot
-                                   ///< (p_BO · v_g ≤ 0); false = the seed's formula as printed
-  double d_max = 0.672;            ///< clustering distance (4.11): robot's max encumbrance [m]
-  double cluster_range = 3.0;      ///< only points this close to the base are clustered [m]
-  double khatib_gain = 0.02;       ///< η of the classic repulsive potential [m³/s]
-  double khatib_range = 0.8;       ///< ρ0: clearance beyond which Khatib's field vanishes [m]
+  double robot_radius = 0.336;    ///< circumscribed radius of the 0.570 × 0.357 m footprint [m]
+  double safety_margin = 0.05;    ///< the robot disc never comes closer than this to a point [m]
+  double safety_gain = 2.0;       ///< approach speed to a point ≤ gain × clearance [1/s]
+  double d_rep = 0.50;            ///< repulsive field below this distance [m]
+  double d_rot = 1.70;            ///< rotational field between d_rep and d_rot [m]
+  bool rotate_ahead_only = true;  ///< the rotational band ignores points behind the robot
+                                  ///< (p_BO · v_g ≤ 0); false = the seed's formula as printed
+  double d_max = 0.672;           ///< clustering distance (4.11): robot's max encumbrance [m]
+  double cluster_range = 3.0;     ///< only points this close to the base are clustered [m]
+  double khatib_gain = 0.02;      ///< η of the classic repulsive potential [m³/s]
+  double khatib_range = 0.8;      ///< ρ0: clearance beyond which Khatib's field vanishes [m]
 };
 
 /// Single-linkage clusters of perceived points (4.11): two points closer than `d_max` share a

@@ -1,8 +1,7 @@
 #pragma once
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <vector>
 
 #include "youbot/core/error.hpp"
 
@@ -19,20 +18,20 @@ enum class HullKind {
 /// Tuning of the placing algorithm (seed 6.4).
 struct PlaceParams {
   HullKind hull = HullKind::kAuto;
-  double concave_alpha = 0.03;      ///< alpha of the concave hull [m] (≈ 2–3 × point spacing)
-  double concavity_ratio = 0.92;    ///< kAuto: concave when area_concave < ratio · area_convex
-  double hull_grid = 0.012;         ///< top points thinned to one per cell of this for the hulls [m]
-  double hull_simplify = 0.003;     ///< Douglas–Peucker tolerance of the hull [m]
-  double plane_distance = 0.006;    ///< RANSAC inlier distance of the top plane [m]
-  double max_surface_tilt = 0.17;   ///< top plane normal within this of +z [rad]
-  int min_surface_points = 30;      ///< fewer inliers is no surface
-  int ransac_iterations = 200;      ///< per plane
-  int ransac_points = 1000;         ///< RANSAC on an even subsample of this many points
-  int max_planes = 3;               ///< horizontal planes peeled off before the highest is taken
-  double object_grid = 0.01;        ///< object points are thinned to one per cell of this [m]
-  int rotation_samples = 72;        ///< θ_max: rotations tried over 2π
-  int translation_trials = 200;     ///< K_max: random directions of the hill climb at most …
-  int climb_patience = 24;          ///< … it stops after this many directions in a row fail
+  double concave_alpha = 0.03;     ///< alpha of the concave hull [m] (≈ 2–3 × point spacing)
+  double concavity_ratio = 0.92;   ///< kAuto: concave when area_concave < ratio · area_convex
+  double hull_grid = 0.012;        ///< top points thinned to one per cell of this for the hulls [m]
+  double hull_simplify = 0.003;    ///< Douglas–Peucker tolerance of the hull [m]
+  double plane_distance = 0.006;   ///< RANSAC inlier distance of the top plane [m]
+  double max_surface_tilt = 0.17;  ///< top plane normal within this of +z [rad]
+  int min_surface_points = 30;     ///< fewer inliers is no surface
+  int ransac_iterations = 200;     ///< per plane
+  int ransac_points = 1000;        ///< RANSAC on an even subsample of this many points
+  int max_planes = 3;              ///< horizontal planes peeled off before the highest is taken
+  double object_grid = 0.01;       ///< object points are thinned to one per cell of this [m]
+  int rotation_samples = 72;       ///< θ_max: rotations tried over 2π
+  int translation_trials = 200;    ///< K_max: random directions of the hill climb at most …
+  int climb_patience = 24;         ///< … it stops after this many directions in a row fail
   double translation_step = 0.005;  ///< ε of the hill climb [m]
   double edge_margin = 0.01;        ///< every object point at least this far inside the hull [m]
   double release_height = 0.005;    ///< object bottom this far above the surface at release [m]
@@ -41,17 +40,17 @@ struct PlaceParams {
 
 /// Result: where the grasped object goes and where the gripper opens.
 struct PlacingPose {
-  Eigen::Isometry3d X_WO;       ///< object frame at release (O at grasp: the object cloud's
-                                ///< centroid, axes of W)
-  Eigen::Isometry3d X_WE;       ///< TCP (gripper) pose at release
-  Eigen::Isometry3d X_WWp;      ///< the rigid motion applied to the object (rotation about z
-                                ///< + translation): X_WE = X_WWp · X_WE_grasp
-  double theta = 0;             ///< θ_T [rad]
+  Eigen::Isometry3d X_WO;   ///< object frame at release (O at grasp: the object cloud's
+                            ///< centroid, axes of W)
+  Eigen::Isometry3d X_WE;   ///< TCP (gripper) pose at release
+  Eigen::Isometry3d X_WWp;  ///< the rigid motion applied to the object (rotation about z
+                            ///< + translation): X_WE = X_WWp · X_WE_grasp
+  double theta = 0;         ///< θ_T [rad]
   Eigen::Vector2d p_WT = Eigen::Vector2d::Zero();  ///< object centroid on the surface, W [m]
-  double surface_height = 0;    ///< z_T of the top plane [m]
-  double inside_fraction = 0;   ///< share of object points inside the hull (1 when returned)
-  double clearance = 0;         ///< smallest distance from an object point to the hull edge [m]
-  bool concave = false;         ///< the concave hull was used
+  double surface_height = 0;                       ///< z_T of the top plane [m]
+  double inside_fraction = 0;  ///< share of object points inside the hull (1 when returned)
+  double clearance = 0;        ///< smallest distance from an object point to the hull edge [m]
+  bool concave = false;        ///< the concave hull was used
   std::vector<Eigen::Vector2d> hull;  ///< the surface polygon in W (x, y) [m]
 };
 
