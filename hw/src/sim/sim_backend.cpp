@@ -912,24 +912,25 @@ struct SimBackend::Impl {
     return {};
   }
 
-  void Pace() {
-    if (config.speed <= 0) return;
+  /// Wall-clock time until which Spin() should sleep to keep the speed factor (now if none).
+  std::chrono::steady_clock::time_point PaceTarget() {
     const auto now = std::chrono::steady_clock::now();
+    if (config.speed <= 0) return now;
     const double t = integ().getTime();
     if (!paced) {
       paced = true;
       wall_ref = now;
       sim_ref = t;
-      return;
+      return now;
     }
     const auto target = wall_ref + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                        std::chrono::duration<double>((t - sim_ref) / config.speed));
-    if (now < target) {
-      std::this_thread::sleep_until(target);
-    } else if (now - target > std::chrono::milliseconds(200)) {
+    if (now - target > std::chrono::milliseconds(200)) {
       wall_ref = now;  // fell behind: do not try to catch up
       sim_ref = t;
+      return now;
     }
+    return target;
   }
 
   void SetCurrentArmSetpointAsStart(double t) {
@@ -1015,13 +1016,18 @@ SimBackend::SimBackend(const SimConfig& config) : impl_(std::make_unique<Impl>(c
 SimBackend::~SimBackend() = default;
 
 core::Expected<void> SimBackend::Spin(double dt) {
-  std::lock_guard<std::mutex> lock(impl_->mutex);
   if (!std::isfinite(dt) || dt < 0) {
     return core::MakeError(core::ErrorCode::kInvalidArgument,
                            "dt = " + std::to_string(dt) + " s: must be finite and >= 0");
   }
-  core::Expected<void> r = impl_->Step(dt);
-  impl_->Pace();
+  core::Expected<void> r;
+  std::chrono::steady_clock::time_point wake;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    r = impl_->Step(dt);
+    wake = impl_->PaceTarget();
+  }
+  std::this_thread::sleep_until(wake);  // outside the lock: readers are not held up
   return r;
 }
 
