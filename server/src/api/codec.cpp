@@ -73,7 +73,7 @@ std::optional<ApiResponse> RejectUnknownKeys(const json& object, const std::stri
 Read<double> ReadNumber(const json& object, const std::string& key, std::optional<double> fallback,
                         double lo, double hi, const std::string& where) {
   const auto it = object.find(key);
-  if (it == object.end() || it->is_null()) {
+  if (it == object.end()) {
     if (fallback) return *fallback;
     return tl::unexpected(InvalidField(Join(where, key), "required"));
   }
@@ -143,7 +143,7 @@ Read<Eigen::Isometry3d> ReadPose(const json& object, const std::string& key) {
 
 Read<core::Pose2d> ReadPose2d(const json& object, const std::string& key) {
   const auto it = object.find(key);
-  if (it == object.end() || it->is_null()) return core::Pose2d{};
+  if (it == object.end()) return core::Pose2d{};
   if (!it->is_object()) return tl::unexpected(InvalidField(key, "must be an object {x, y, yaw}"));
   if (auto bad = RejectUnknownKeys(*it, key, {"x", "y", "yaw"})) return tl::unexpected(*bad);
   core::Pose2d p;

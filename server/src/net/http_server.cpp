@@ -295,14 +295,18 @@ http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::s
   const auto now = std::chrono::steady_clock::now();
   const std::string token = BearerToken(req, api.query);
   if (!token.empty()) {
-    if (auth.IsThrottled(client, now)) {
-      ApiResponse r = ErrorResponse(http::status::too_many_requests, "too_many_requests",
-                                    "too many failed logins from this address; retry later");
-      r.headers.push_back({"Retry-After", std::to_string(Auth::kWindow.count())});
-      return ToBeast(r, req.version(), false);
-    }
     api.role = auth.Authenticate(token);
-    if (api.role == Role::kNone) auth.RecordFailure(client, now);
+    if (api.role == Role::kNone) {
+      // A throttled address gets 429 for every wrong token; a right one still passes, so that
+      // a misbehaving script on the same host cannot lock the operator out of the e-stop.
+      if (auth.IsThrottled(client, now)) {
+        ApiResponse r = ErrorResponse(http::status::too_many_requests, "too_many_requests",
+                                      "too many failed logins from this address; retry later");
+        r.headers.push_back({"Retry-After", std::to_string(Auth::kWindow.count())});
+        return ToBeast(r, req.version(), false);
+      }
+      auth.RecordFailure(client, now);
+    }
   }
   if (!token.empty() && api.role == Role::kNone && api.path != "/api/v1/health") {
     ApiResponse r = ErrorResponse(http::status::unauthorized, "unauthorized", "the token is not valid");

@@ -1,0 +1,87 @@
+// Scripted calls against the live server; every response is validated against api/openapi.yaml.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { startServer, call } from './harness.mjs';
+import { assertConforms, spec } from './spec.mjs';
+import { Validator } from '@seriousme/openapi-schema-validator';
+
+let server;
+before(async () => { server = await startServer(); });
+after(async () => {
+  if (server) await call(server, 'DELETE', '/api/v1/robot/estop');
+  await server?.stop();
+});
+
+async function checked(method, path, options) {
+  const r = await call(server, method, path, options);
+  assertConforms(method, path, r);
+  return r;
+}
+
+test('the spec is a valid OpenAPI 3.1 document', async () => {
+  const result = await new Validator().validate(spec);
+  assert.equal(result.valid, true, JSON.stringify(result.errors));
+  assert.equal(spec.openapi, '3.1.0');
+});
+
+test('system and kinematics responses match the spec', async () => {
+  await checked('GET', '/api/v1/health', { token: null });
+  const metrics = await checked('GET', '/metrics');
+  assert.match(metrics.text, /youbot_http_requests_total/);
+  await checked('POST', '/api/v1/kinematics/fk', { body: { joints: [1, 1, -1, 1, 1] } });
+  await checked('POST', '/api/v1/kinematics/ik', { body: { pose: { position: [1, 0, 0.05], rpy: [0, Math.PI, 0] } } });
+  await checked('POST', '/api/v1/kinematics/ik', { body: { pose: { position: [1, 0, 3], rpy: [0, 0, 0] } } });
+  await checked('POST', '/api/v1/kinematics/fk', { body: { joints: [1, 1] } });
+  await checked('POST', '/api/v1/kinematics/fk', { raw: '{', headers: { 'content-type': 'application/json' } });
+  await checked('POST', '/api/v1/kinematics/fk', { body: { joints: [1, 1, -1, 1, 1] }, token: null });
+});
+
+test('robot, camera and colour responses match the spec', async () => {
+  const robot = await checked('GET', '/api/v1/robot');
+  assert.equal(robot.json.backend, 'sim');
+  await checked('GET', '/api/v1/camera/info');
+  const jpg = await checked('GET', '/api/v1/camera/rgb.jpg');
+  assert.equal(jpg.headers.get('content-type'), 'image/jpeg');
+  await checked('GET', '/api/v1/camera/depth.png');
+  await checked('GET', '/api/v1/camera/mask.png?colour=green');
+  const stats = await checked('GET', '/api/v1/camera/mask.json?colour=green');
+  assert.ok(stats.json.pixels > 0, 'the demo scene has a green cube in view');
+  await checked('GET', '/api/v1/camera/mask.json?colour=nosuchcolour');
+  await checked('GET', '/api/v1/camera/mask.json?hue_lo=abc');
+  await checked('GET', '/api/v1/camera/cloud.pcd');
+  await checked('GET', '/api/v1/camera/cloud.ply');
+  await checked('GET', '/api/v1/colours');
+  await checked('GET', '/api/v1/colours/green');
+  await checked('GET', '/api/v1/colours/mauve');
+  await checked('PUT', '/api/v1/colours/mauve', { body: { hue: [280, 300], saturation: [0.2, 1], lightness: [0.2, 0.8] } });
+  await checked('PUT', '/api/v1/colours/mauve', { body: { hue: [280, 400], saturation: [0.2, 1], lightness: [0.2, 0.8] } });
+  await checked('POST', '/api/v1/colours/picked/sample', { body: { u: stats.json.centroid.u, v: stats.json.centroid.v, radius: 2 } });
+  await checked('DELETE', '/api/v1/colours/mauve');
+  await checked('DELETE', '/api/v1/colours/mauve');
+  await checked('POST', '/api/v1/colours/defaults');
+});
+
+test('control responses match the spec', async () => {
+  await checked('POST', '/api/v1/robot/base/velocity', { body: { vx: 0.1 } });
+  await checked('POST', '/api/v1/robot/base/velocity', { body: { vx: 5 } });
+  await checked('PUT', '/api/v1/robot/arm', { body: { named: 'home' } });
+  await checked('PUT', '/api/v1/robot/arm', { body: { joints: [9, 1, -1, 1, 1] } });
+  await checked('PUT', '/api/v1/robot/gripper', { body: { state: 'open' } });
+  await checked('PUT', '/api/v1/robot/gripper', { body: { opening: 1 } });
+  await checked('POST', '/api/v1/robot/estop', { token: server.viewerToken });
+  await checked('POST', '/api/v1/robot/base/velocity', { body: { vx: 0.1 } });  // 409 estop
+  await checked('DELETE', '/api/v1/robot/estop', { token: server.viewerToken });  // 403
+  await checked('DELETE', '/api/v1/robot/estop');
+});
+
+test('sim responses match the spec', async () => {
+  const scene = await checked('GET', '/api/v1/sim/scene');
+  assert.ok(scene.json.objects.length > 0);
+  const cube = scene.json.objects.find((o) => !o.fixed);
+  await checked('PUT', `/api/v1/sim/objects/${cube.id}/pose`, { body: { pose: { position: [1.1, 0.1, 0.05], rpy: [0, 0, 0] } } });
+  await checked('PUT', '/api/v1/sim/objects/nope/pose', { body: { pose: { position: [1, 0, 0.05], rpy: [0, 0, 0] } } });
+  await checked('PUT', '/api/v1/sim/scene', { body: { objects: [{ shape: 'blob', position: [1, 0, 0] }] } });
+  const { time, ...original } = scene.json;
+  await checked('PUT', '/api/v1/sim/scene', { body: original });
+  await checked('POST', '/api/v1/sim/reset');
+});
