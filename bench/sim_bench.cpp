@@ -7,6 +7,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "youbot/engine/kinematics/youbot_kinematics.hpp"
 #include "youbot/hw/scene_json.hpp"
 #include "youbot/hw/sim_backend.hpp"
 
@@ -93,6 +94,76 @@ void BM_SimRealTimeFactorMovingNoCamera(benchmark::State& state) {
   RealTimeFactor(state, true, false);
 }
 BENCHMARK(BM_SimRealTimeFactorMovingNoCamera)->Unit(benchmark::kMillisecond)->Iterations(5);
+
+/// A pick and place as the task machine would drive it (camera at 10 Hz throughout): arm over
+/// a 3 cm cube, down, close, lift 10 cm, drive 1 m, put it down, open, lift. ~17 s simulated.
+void BM_SimRealTimeFactorPickAndPlace(benchmark::State& state) {
+  const engine::ArmModel model = engine::MakeYoubotArmModel();
+  const auto solve = [&](const Eigen::Vector3d& p_W) {
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() << -1, 0, 0, 0, 1, 0, 0, 0, -1;  // pointing down, fingers along y
+    X.translation() = p_W;
+    engine::Redundancy r;
+    r.rho2 = 0.24;
+    return *engine::SolveWholeBodyIk(model, X, r);
+  };
+  const engine::WholeBodyConfiguration grasp = solve({0.5, 0, 0.035});
+  const engine::WholeBodyConfiguration pre = solve({0.5, 0, 0.135});
+  core::Scene scene = MakeDemoScene();
+  scene.robot = grasp.base;
+  for (core::SceneObject& o : scene.objects) {
+    if (o.id == "cube") o.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.5, 0, 0.015));
+  }
+  SimConfig config = DemoConfig();
+  config.scene = scene;
+  double simulated = 0, cpu = 0, wall = 0;
+  for (auto _ : state) {
+    SimBackend sim(config);
+    const auto start = std::chrono::steady_clock::now();
+    const double cpu_start = ThreadCpuSeconds();
+    const auto cycle = [&](const core::RobotCommand& c) {
+      sim.Send(c);
+      sim.Spin(0.01);
+      benchmark::DoNotOptimize(sim.ReadState());
+      benchmark::DoNotOptimize(sim.ReadCamera());
+    };
+    const auto move = [&](const core::ArmVector& q, double T) {
+      const core::ArmVector q0 = sim.ReadState()->q;
+      const int n = static_cast<int>(T / 0.01);
+      for (int k = 1; k <= n + 30; ++k) {
+        core::RobotCommand c;
+        c.arm_mode = core::ArmMode::kPosition;
+        c.arm = q0 + (0.5 - 0.5 * std::cos(3.14159265358979 * std::min(k, n) / n)) * (q - q0);
+        cycle(c);
+      }
+    };
+    const auto gripper = [&](double opening) {
+      core::RobotCommand c;
+      c.has_gripper = true;
+      c.gripper_opening = opening;
+      for (int k = 0; k < 150; ++k) cycle(c);
+    };
+    move(pre.q, 3.0);
+    move(grasp.q, 2.0);
+    gripper(0.0);
+    move(pre.q, 2.0);
+    core::RobotCommand drive;
+    drive.has_base = true;
+    drive.base = {0.3, 0, 0};
+    for (int k = 0; k < 330; ++k) cycle(drive);
+    drive.base = {0, 0, 0};
+    for (int k = 0; k < 100; ++k) cycle(drive);
+    move(grasp.q, 2.0);
+    gripper(1.0);
+    move(pre.q, 2.0);
+    wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    cpu += ThreadCpuSeconds() - cpu_start;
+    simulated += sim.time();
+  }
+  state.counters["real_time_factor"] = simulated / wall;
+  state.counters["real_time_factor_cpu"] = simulated / cpu;
+}
+BENCHMARK(BM_SimRealTimeFactorPickAndPlace)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 /// One rendered RGB-D frame of the demo scene (with noise), width × height from the args.
 void BM_SimCameraFrame(benchmark::State& state) {
