@@ -61,34 +61,49 @@ struct Generator {
     return CheckLocalPlane(index, p, n, d, params.plane_tolerance);
   }
 
-  // Tests common to both phases for a grasp frame: the algorithm's own (fingers + palm) and the
-  // approach path of both fingers.
-  bool Admissible(const Eigen::Isometry3d& X_WG, double l1) const {
+  // One finger (side sign: +1 = +y) of a grasp frame: the algorithm's own test (its pad plane,
+  // or its cuboid), its path back along −a, and the contact test.
+  bool FingerOk(const Eigen::Isometry3d& X_WG, double l1, double sign) const {
     const GripperParams& g = params.gripper;
     const Vector3d a = X_WG.linear().col(2), s = X_WG.linear().col(1);
     const GripperCuboids cub = MakeGripperCuboids(g, X_WG, l1);
+    const Cuboid& finger = sign > 0 ? cub.finger_pos : cub.finger_neg;
     if (params.algorithm == GraspAlgorithm::kApproximated) {
-      const Vector3d pad_pos = X_WG * Vector3d(0, 0.5 * l1, g.pad_centre());
-      const Vector3d pad_neg = X_WG * Vector3d(0, -0.5 * l1, g.pad_centre());
-      const Vector3d palm = X_WG * Vector3d(0, 0, g.finger_root());
       // The pads and the palm are hard plates: no tolerance in front of them (5.10 as printed;
       // phase I keeps contact_clearance between its pad and p_i's face instead).
-      if (!CheckLocalPlane(index, pad_pos, s, 0.5 * g.finger_length, 0.0)) return false;
-      if (!CheckLocalPlane(index, pad_neg, -s, 0.5 * g.finger_length, 0.0)) return false;
-      if (!CheckLocalPlane(index, palm, -a, 0.5 * g.max_opening(), 0.0)) return false;
-    } else {
-      if (!CheckCuboid(index, cub.finger_pos) || !CheckCuboid(index, cub.finger_neg) ||
-          !CheckCuboid(index, cub.palm)) {
-        return false;
-      }
+      const Vector3d pad = X_WG * Vector3d(0, sign * 0.5 * l1, g.pad_centre());
+      if (!CheckLocalPlane(index, pad, sign * s, 0.5 * g.finger_length, 0.0)) return false;
+    } else if (!CheckCuboid(index, finger)) {
+      return false;
     }
-    if (params.approach_clearance > 0) {
-      if (!CheckCuboid(index, SweepBack(cub.finger_pos, a, params.approach_clearance)) ||
-          !CheckCuboid(index, SweepBack(cub.finger_neg, a, params.approach_clearance))) {
-        return false;
-      }
+    if (params.approach_clearance > 0 &&
+        !CheckCuboid(index, SweepBack(finger, a, params.approach_clearance))) {
+      return false;
     }
-    return true;
+    return Contacts(X_WG, l1, sign);
+  }
+
+  bool PalmOk(const Eigen::Isometry3d& X_WG, double l1) const {
+    const GripperParams& g = params.gripper;
+    if (params.algorithm == GraspAlgorithm::kApproximated) {
+      const Vector3d palm = X_WG * Vector3d(0, 0, g.finger_root());
+      return CheckLocalPlane(index, palm, -X_WG.linear().col(2), 0.5 * g.max_opening(), 0.0);
+    }
+    return CheckCuboid(index, MakeGripperCuboids(g, X_WG, l1).palm);
+  }
+
+  // The pad on side `sign` (+1 = +y) faces object points whose mean normal is ≈ sign·s.
+  bool Contacts(const Eigen::Isometry3d& X_WG, double l1, double sign) const {
+    const GripperParams& g = params.gripper;
+    Cuboid zone;
+    zone.X_WK = X_WG;
+    zone.X_WK.translation() =
+        X_WG * Vector3d(0, sign * (0.5 * l1 - 0.5 * params.contact_depth), g.pad_centre());
+    zone.half = Vector3d(0.5 * g.finger_width, 0.5 * params.contact_depth, 0.5 * g.finger_length);
+    Vector3d sum = Vector3d::Zero();
+    for (int j : index.FindInside(zone)) sum += cloud.normals.col(j);
+    if (sum.norm() < 1e-9) return false;
+    return sum.normalized().dot(sign * X_WG.linear().col(1)) >= std::cos(params.friction_angle);
   }
 
   void Add(const Eigen::Isometry3d& X_WG, double l1, int phase, int point, bool vertical) {
@@ -117,13 +132,17 @@ struct Generator {
       Vector3d a = Rotate(a0, n, 2 * kPi * k / samples);
       Vector3d s = n;
       const bool vertical = Snap(params.vertical_snap, &a, &s);
+      // Finger +y faces p_i with its pad centre, contact_clearance off the surface:
+      // p_G = p_i − (l1/2 − c)·s − pad_centre·a. That finger does not depend on l1.
+      auto frame = [&](double l1) {
+        return MakeGraspFrame(p - (0.5 * l1 - params.contact_clearance) * s - g.pad_centre() * a,
+                              a, s);
+      };
+      if (!FingerOk(frame(openings.front()), openings.front(), 1.0)) continue;
       for (double l1 : openings) {
-        // Finger +y faces p_i with its pad centre, contact_clearance off the surface:
-        // p_G = p_i − (l1/2 − c)·s − pad_centre·a.
         if (0.5 * l1 <= params.contact_clearance) continue;
-        const Vector3d p_G = p - (0.5 * l1 - params.contact_clearance) * s - g.pad_centre() * a;
-        const Eigen::Isometry3d X_WG = MakeGraspFrame(p_G, a, s);
-        if (Admissible(X_WG, l1)) Add(X_WG, l1, 1, i, vertical);
+        const Eigen::Isometry3d X_WG = frame(l1);
+        if (PalmOk(X_WG, l1) && FingerOk(X_WG, l1, -1.0)) Add(X_WG, l1, 1, i, vertical);
       }
     }
   }
@@ -151,8 +170,12 @@ struct Generator {
         const double z_s = g.finger_root() + f * g.finger_length;  // z_G of p_i
         const Vector3d p_G = p - z_s * a;
         const Eigen::Isometry3d X_WG = MakeGraspFrame(p_G, a, s);
+        // The approximated palm test does not depend on l1 here.
+        if (params.algorithm == GraspAlgorithm::kApproximated && !PalmOk(X_WG, 0)) continue;
         for (double l1 : openings) {
-          if (Admissible(X_WG, l1)) Add(X_WG, l1, 2, i, vertical);
+          if (FingerOk(X_WG, l1, 1.0) && FingerOk(X_WG, l1, -1.0) && PalmOk(X_WG, l1)) {
+            Add(X_WG, l1, 2, i, vertical);
+          }
         }
       }
     }

@@ -69,6 +69,25 @@ int PointIndex::CountInside(const Cuboid& box, double margin) const {
   return count;
 }
 
+std::vector<int> PointIndex::FindInside(const Cuboid& box, double margin) const {
+  std::vector<int> out;
+  if (tree_) {
+    pcl::PointXYZ q;
+    q.getVector3fMap() = box.X_WK.translation().cast<float>();
+    tree_->kdtree.radiusSearch(q, box.BoundingRadius() + kSlack, tree_->indices,
+                               tree_->distances);
+    for (int i : tree_->indices) {
+      if (box.Contains(points_.col(i), margin)) out.push_back(i);
+    }
+    std::sort(out.begin(), out.end());
+  } else {
+    for (int i = 0; i < points_.cols(); ++i) {
+      if (box.Contains(points_.col(i), margin)) out.push_back(i);
+    }
+  }
+  return out;
+}
+
 bool PointIndex::AnyInside(const Cuboid& box, double margin) const {
   if (tree_) {
     pcl::PointXYZ q;

@@ -6,8 +6,10 @@
 #include <pcl/point_types.h>
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/icp.h>
+#include <pcl/registration/transformation_estimation_2D.h>
 
 #include "youbot/perception/cloud/acquisition.hpp"
+#include "youbot/perception/cloud/preprocessing.hpp"
 
 namespace youbot::perception {
 namespace {
@@ -19,7 +21,9 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const Eigen::Matrix3Xd& points) {
   return cloud;
 }
 
-Eigen::Matrix3Xd Downsample(const Eigen::Matrix3Xd& points, double voxel) {
+Eigen::Matrix3Xd Downsample(const Eigen::Matrix3Xd& input, double voxel, int outlier_k) {
+  Eigen::Matrix3Xd points = input;
+  if (outlier_k > 0) points = input(Eigen::all, CalcDensityFilter(input, outlier_k, 3.0));
   if (voxel <= 0) return points;
   PointCloud c;
   c.points = points;
@@ -43,8 +47,8 @@ core::Expected<Registration> RegisterClouds(const Eigen::Matrix3Xd& reference,
   const Eigen::Vector3d c = reference.rowwise().mean();
   Eigen::Isometry3d T_c = Eigen::Isometry3d::Identity();
   T_c.translation() = -c;
-  const Eigen::Matrix3Xd ref = Downsample(reference, params.voxel).colwise() - c;
-  const Eigen::Matrix3Xd src = Downsample(source, params.voxel).colwise() - c;
+  const Eigen::Matrix3Xd ref = Downsample(reference, params.voxel, params.outlier_k).colwise() - c;
+  const Eigen::Matrix3Xd src = Downsample(source, params.voxel, params.outlier_k).colwise() - c;
   const Eigen::Isometry3d initial_c = T_c * initial * T_c.inverse();
   pcl::PointCloud<pcl::PointXYZ> aligned;
   Eigen::Matrix4f T = initial_c.matrix().cast<float>();
@@ -65,8 +69,15 @@ core::Expected<Registration> RegisterClouds(const Eigen::Matrix3Xd& reference,
     fitness = reg.getFitnessScore(max_correspondence);
     if (converged) T = reg.getFinalTransformation();
   };
-  for (double corr : {params.max_correspondence, params.fine_correspondence}) {
-    if (params.generalized) {
+  for (int pass = 0; pass < 2; ++pass) {
+    const double corr = pass == 0 ? params.max_correspondence : params.fine_correspondence;
+    if (params.planar) {
+      pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+      icp.setTransformationEstimation(
+          pcl::make_shared<pcl::registration::TransformationEstimation2D<pcl::PointXYZ,
+                                                                         pcl::PointXYZ>>());
+      run(icp, corr);
+    } else if (pass == 0 ? params.generalized : params.fine_generalized) {
       pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
       run(gicp, corr);
     } else {

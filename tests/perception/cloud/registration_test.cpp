@@ -28,12 +28,16 @@ TEST(RegisterClouds, RecoversAKnownObjectMotionWithinTwoMillimetresAndHalfADegre
   }
   const auto after = test::AcquireViews(scene, poses, 2);
   ASSERT_TRUE(after);
+  RegistrationParams params;
+  params.planar = true;  // the object slid on the floor
   const auto reg = RegisterClouds(before->target.points, after->target.points,
-                                  Eigen::Isometry3d::Identity());
+                                  Eigen::Isometry3d::Identity(), params);
   ASSERT_TRUE(reg) << reg.error().message;
   // reference ≈ T · source, source = moved: T ≈ T_move⁻¹.
+  // Error measured at the object (a rotation error about the world origin 0.9 m away would
+  // otherwise read as translation).
   const Eigen::Isometry3d error = reg->T * T_move;
-  EXPECT_LT(error.translation().norm(), 0.002) << error.translation().transpose();
+  EXPECT_LT((error * p_WO - p_WO).norm(), 0.002);
   EXPECT_LT(AngleOf(error.linear()), 0.5 * kDeg);
   // And the chosen grasp follows the object (6.3).
   const Eigen::Isometry3d X_WG(Eigen::Translation3d(p_WO + Eigen::Vector3d(0, 0, 0.05)));
@@ -55,7 +59,7 @@ TEST(RegisterClouds, GeneralizedIcpAlsoRecoversAnOdometryError) {
   const auto reg = RegisterClouds(views->target.points, shifted, Eigen::Isometry3d::Identity(), params);
   ASSERT_TRUE(reg) << reg.error().message;
   const Eigen::Isometry3d error = reg->T * T_odo;
-  EXPECT_LT(error.translation().norm(), 0.002);
+  EXPECT_LT((error * p_WO - p_WO).norm(), 0.002);
   EXPECT_LT(AngleOf(error.linear()), 0.5 * kDeg);
 }
 
@@ -68,9 +72,9 @@ TEST(RegisterClouds, RejectsTooFewPoints) {
 }
 
 TEST(MergeViews, AppendsRegisteredViewsWithTheirViewpoints) {
-  const core::Scene scene = test::LoadTestScene("grasp_small_cube");
+  const core::Scene scene = test::LoadTestScene("grasp_bar");
   const Eigen::Vector3d p_WO = test::FindObject(scene, "target").X_WO.translation();
-  const auto poses = test::ViewPoses(scene, p_WO, 3);
+  const auto poses = test::ViewPoses(scene, p_WO, 3, 1.0);
   std::vector<PointCloud> views;
   for (const auto& pose : poses) {
     auto v = test::AcquireViews(scene, {pose}, 5);
@@ -82,7 +86,8 @@ TEST(MergeViews, AppendsRegisteredViewsWithTheirViewpoints) {
   EXPECT_EQ(merged->cloud.viewpoints.size(), 3u);
   EXPECT_EQ(merged->corrections.size(), 3u);
   EXPECT_EQ(merged->cloud.size(), views[0].size() + views[1].size() + views[2].size());
-  for (const auto& T : merged->corrections) EXPECT_LT(T.translation().norm(), 0.005);
+  // The views are in W already (exact poses): every correction is small where the object is.
+  for (const auto& T : merged->corrections) EXPECT_LT((T * p_WO - p_WO).norm(), 0.004);
 }
 
 }  // namespace

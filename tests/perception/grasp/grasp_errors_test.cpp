@@ -10,6 +10,12 @@ TEST(GraspPipeline, ObjectWiderThanTheGripperGivesNoGraspError) {
   for (GraspAlgorithm algorithm : {GraspAlgorithm::kApproximated, GraspAlgorithm::kExact}) {
     const test::PipelineRun run = test::RunGraspPipeline(scene, algorithm);
     ASSERT_GT(run.target.size(), 50) << "the object must be seen";
+    if (run.grasps) {
+      const ScoredGrasp& b = run.grasps->front();
+      std::cout << "unexpected: " << run.grasps->size() << " phase " << b.grasp.phase << " p "
+                << b.grasp.position.transpose() << " a " << b.grasp.approach.transpose() << " s "
+                << b.grasp.closing.transpose() << " l1 " << b.grasp.opening << "\n";
+    }
     ASSERT_FALSE(run.grasps);
     EXPECT_EQ(run.grasps.error().code, core::ErrorCode::kNoGraspFound);
     EXPECT_EQ(core::to_string(run.grasps.error().code), "no_grasp");

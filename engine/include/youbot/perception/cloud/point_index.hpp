@@ -28,6 +28,9 @@ class PointIndex {
   /// returns the negation.
   bool AnyInside(const Cuboid& box, double margin = 0) const;
 
+  /// Indices of the points inside `box`, ascending.
+  std::vector<int> FindInside(const Cuboid& box, double margin = 0) const;
+
   /// Number of points inside `box` (S_CONTACT, 5.16–5.17).
   int CountInside(const Cuboid& box, double margin = 0) const;
 

@@ -10,12 +10,18 @@ namespace youbot::perception {
 
 /// Tuning of the point-cloud registration of seed 6.3 (PCL ICP / GICP).
 struct RegistrationParams {
-  bool generalized = false;           ///< GICP instead of point-to-point ICP
+  bool generalized = false;           ///< GICP instead of point-to-point ICP in the coarse pass
+  bool fine_generalized = true;       ///< GICP (plane-to-plane) in the fine pass
+  /// Planar motion only (x, y, yaw: odometry errors, objects sliding on a support), PCL's
+  /// TransformationEstimation2D; overrides `generalized` for both passes.
+  bool planar = false;
   double max_correspondence = 0.05;   ///< first (coarse) pass [m]
   double fine_correspondence = 0.008; ///< second pass, from the first's result [m]
   int max_iterations = 80;            ///< per pass
   double transformation_epsilon = 1e-10;
   double voxel = 0.0;                 ///< down-sample both clouds first [m] (0 = no)
+  int outlier_k = 10;                 ///< density filter (5.4) on both clouds first (0 = no):
+                                      ///< flying pixels at edges bias the fit
   double max_fitness = 1e-4;          ///< mean squared correspondence distance accepted [m²]
   /// Plausibility (MergeViews): a correction that moves the source centroid farther than this,
   /// or rotates by more, is an ICP mismatch (symmetric objects, little overlap) [m], [rad].

@@ -39,6 +39,11 @@ struct GenerationParams {
   double contact_clearance = 0.004; ///< phase I: the pad stands this far off p_i, so the
                                     ///< opening exceeds the object by about twice this [m]
   double approach_clearance = 0.05; ///< fingers swept back this far must be free [m]
+  /// Contact test (both algorithms): each pad must face object points within contact_depth of
+  /// its face whose mean normal is within friction_angle of the pad's normal, i.e. the fingers
+  /// close on two roughly antipodal faces (no pinching across an edge) [m], [rad].
+  double contact_depth = 0.008;
+  double friction_angle = 0.44;     ///< ≈ 25°, friction coefficient ≈ 0.47
   double vertical_snap = 0.1745;    ///< approaches within this of straight down are snapped
                                     ///< to exactly vertical (W of 5.20 needs a_G ∥ z) [rad]
   bool use_spatial_index = true;    ///< false: linear scans (exhaustive reference)
@@ -54,8 +59,8 @@ bool CheckCuboid(const PointIndex& index, const Cuboid& cuboid);
 
 /// Every admissible grasp of both phases of the chosen algorithm. Besides the seed's tests,
 /// both algorithms demand that the fingers' paths back along −a_G (approach_clearance) are free
-/// of points: without it an object wider than the gripper seen from one side passes the local
-/// tests with one finger inside the object.
+/// of points (without it an object wider than the gripper seen from one side passes the local
+/// tests with one finger inside the object) and the contact test of GenerationParams.
 std::vector<GraspCandidate> GenerateGrasps(const OrientedCloud& cloud,
                                            const GenerationParams& params = {});
 

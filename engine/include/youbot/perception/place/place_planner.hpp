@@ -9,8 +9,8 @@ namespace youbot::perception {
 
 /// Which polygon approximates the top surface (seed 6.4, erratum 12).
 enum class HullKind {
-  kAuto,     ///< convex, unless the surface is clearly not convex (concave/convex area below
-             ///< concavity_ratio): then concave
+  kAuto,     ///< convex, unless the surface is clearly not convex (the area its points occupy
+             ///< and the concave hull's both below concavity_ratio × the convex hull's)
   kConvex,   ///< PCL ConvexHull (2-D)
   kConcave,  ///< PCL ConcaveHull (2-D, alpha shape)
 };
