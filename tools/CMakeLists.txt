@@ -9,3 +9,8 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/youbot_grasp.cpp)
   find_package(PCL 1.12 REQUIRED COMPONENTS io)
   target_link_libraries(youbot_grasp PRIVATE ${PCL_IO_LIBRARIES})
 endif()
+
+# http-baseline: the minimal Beast server of scripts/bench/http-load.sh (the benchmark's baseline).
+add_executable(http_baseline http_baseline.cpp)
+set_target_properties(http_baseline PROPERTIES OUTPUT_NAME http-baseline RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+target_link_libraries(http_baseline PRIVATE Threads::Threads)

@@ -14,6 +14,7 @@
 #include "youbot/server/api/auth.hpp"
 #include "youbot/server/api/colour_registry.hpp"
 #include "youbot/server/api/services.hpp"
+#include "youbot/server/api/task_handlers.hpp"
 #include "youbot/server/net/stream_hub.hpp"
 #include "youbot/server/runtime/control_loop.hpp"
 #include "youbot/server/runtime/telemetry.hpp"
@@ -91,6 +92,17 @@ int main(int argc, char** argv) {
 
   ControlLoop loop(*backend, arm, gripper_offset, gripper_offset + 0.023);
   Services services{arm, loop, colours, sim, backend->name(), nullptr};
+  TaskRunnerConfig task_config;  // pick-and-place tasks (docs/autonomy.md)
+  task_config.task.arm = arm;
+  task_config.task.gripper_min = gripper_offset;
+  task_config.task.gripper_max = gripper_offset + 0.023;
+  TaskRunner tasks(loop, **store, colours, task_config);
+  if (auto ok = tasks.Load(); !ok) {
+    std::cerr << "youbot-server: " << ok.error().message << "\n";
+    return 2;
+  }
+  tasks.Attach();
+  services.cancel_tasks = [&tasks](const std::string& reason) { tasks.CancelAll(reason); };
 
   Router router;
   router.Add(http::verb::get, "/api/v1/health", Access::kOpen, [&](const ApiRequest&) {
@@ -101,6 +113,7 @@ int main(int argc, char** argv) {
   RegisterCameraRoutes(router, services);
   RegisterColourRoutes(router, services);
   RegisterSimRoutes(router, services);
+  RegisterTaskRoutes(router, tasks);
 
   // Streaming and operations.
   auto hub = std::make_shared<StreamHub>();
@@ -119,6 +132,24 @@ int main(int argc, char** argv) {
   CloudStreamer clouds(loop, hub);
   loop.Start();
   clouds.Start();
+  if (!options->run_task.empty()) {  // headless batch: one task, its object as the last line
+    const std::string& spec = options->run_task;
+    const auto colon = spec.find(':');
+    auto task = colon == std::string::npos
+                    ? core::Expected<nlohmann::json>(core::MakeError(core::ErrorCode::kInvalidArgument, "--run-task wants OBJECT:RELEASE"))
+                    : tasks.Submit(spec.substr(0, colon), spec.substr(colon + 1));
+    std::optional<nlohmann::json> done;
+    if (task) done = tasks.WaitFinished(task->at("id").get<long long>(), std::chrono::hours(24));
+    clouds.Stop();
+    loop.Stop();
+    tasks.Shutdown();
+    if (!task) {
+      std::cerr << "youbot-server: --run-task " << spec << ": " << task.error().message << "\n";
+      return 2;
+    }
+    std::cout << (done ? *done : *task).dump() << std::endl;
+    return done && done->value("status", "") == "succeeded" ? 0 : 3;
+  }
 
   net::io_context ioc;
   HttpServerConfig http_config;
@@ -131,8 +162,17 @@ int main(int argc, char** argv) {
                                    boost::beast::http::request<boost::beast::http::string_body>&& req, Role role) {
     hub->Accept(std::move(stream), std::move(req), role);
   });
-  server.set_request_observer([&metrics](const std::string& method, const std::string&, unsigned status,
-                                         double seconds) { metrics.ObserveRequest(method, status, seconds); });
+  server.set_request_observer([&metrics](const std::string& method, const std::string& path, unsigned status,
+                                         double seconds) {
+    metrics.ObserveRequest(method, status, seconds);
+    // Structured access log of refusals and slow answers (the path has no query: tokens stay out).
+    if (status >= 400 || seconds > 0.25) {
+      std::cerr << nlohmann::json{{"level", status >= 500 ? "error" : "info"}, {"msg", "request"}, {"method", method},
+                                  {"path", path}, {"status", status}, {"ms", seconds * 1000}}
+                       .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
+                << std::endl;
+    }
+  });
   const auto port = server.Listen();
   if (!port) {
     std::cerr << "youbot-server: " << port.error().message << "\n";
@@ -154,6 +194,7 @@ int main(int argc, char** argv) {
   for (std::thread& t : threads) t.join();
   clouds.Stop();
   loop.Stop();  // motion stops; the robot is left at rest
+  tasks.Shutdown();  // a task still queued or running ends as cancelled
   std::cerr << "{\"level\":\"info\",\"msg\":\"stopped\"}" << std::endl;
   return 0;
 }

@@ -1,0 +1,147 @@
+// The control loop's safety behaviour measured on the Simbody simulation (robot time).
+#include "youbot/server/runtime/control_loop.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <random>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "youbot/hw/sim_backend.hpp"
+
+namespace youbot::server {
+namespace {
+
+struct Sample {
+  double time;
+  double speed;  // |base velocity| [m/s]
+  bool estop;
+};
+
+class ControlLoopTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    hw::SimConfig config;
+    config.speed = 0;  // as fast as possible
+    sim_ = std::make_unique<hw::SimBackend>(config);
+    loop_ = std::make_unique<ControlLoop>(*sim_, arm_, 0.02, 0.043);
+    loop_->set_cycle_hook([this](hw::RobotBackend&, const RobotSnapshot& s) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      samples_.push_back({s.state.time, std::hypot(s.state.base_velocity.vx, s.state.base_velocity.vy), s.estop});
+    });
+    loop_->Start();
+  }
+  void TearDown() override { loop_->Stop(); }
+
+  double Now() const { return loop_->Snapshot().state.time; }
+  void WaitUntil(double t) {
+    while (Now() < t) std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  std::vector<Sample> SamplesAfter(double t) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<Sample> out;
+    for (const Sample& s : samples_) {
+      if (s.time >= t) out.push_back(s);
+    }
+    return out;
+  }
+  // Drives with teleop for `duration` [s] of robot time, commanding every `every` [s].
+  double Drive(const core::BaseTwist& t, double duration, double every = 0.05) {
+    const double start = Now();
+    double last = start;
+    while (Now() < start + duration) {
+      EXPECT_TRUE(loop_->Teleop(t, "test").has_value());
+      last = Now();
+      WaitUntil(last + every);
+    }
+    return last;
+  }
+
+  const engine::ArmModel arm_ = engine::MakeYoubotArmModel();
+  std::unique_ptr<hw::SimBackend> sim_;
+  std::unique_ptr<ControlLoop> loop_;
+  std::mutex mutex_;
+  std::vector<Sample> samples_;
+};
+
+TEST_F(ControlLoopTest, BaseIsAtRestWithinHalfASecondOfTheLastTeleopCommand) {
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<double> angle(-M_PI, M_PI);
+  double worst = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const double a = angle(rng);
+    const double speed = loop_->config().teleop_max_speed;
+    const double last = Drive({speed * std::cos(a), speed * std::sin(a), 0.0}, 0.6);
+    WaitUntil(last + 0.8);
+    double rest_at = -1;
+    for (const Sample& s : SamplesAfter(last)) {
+      if (s.speed < 0.005) {
+        rest_at = s.time;
+        break;
+      }
+    }
+    ASSERT_GT(rest_at, 0) << "trial " << trial << ": never came to rest";
+    worst = std::max(worst, rest_at - last);
+    WaitUntil(Now() + 0.3);
+  }
+  RecordProperty("worst_teleop_stop_s", std::to_string(worst));
+  std::cout << "teleop expiry: at rest " << worst << " s after the last command (worst of 12)\n";
+  EXPECT_LT(worst, 0.5);
+}
+
+TEST_F(ControlLoopTest, EStopStopsMotionWithinOneCycleAndNeverResumesByItself) {
+  std::mt19937 rng(42);
+  double worst_latch = 0, worst_rest = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    Drive({loop_->config().teleop_max_speed, 0, 0}, 0.5 + 0.1 * (rng() % 5));
+    const double engaged_at = Now();
+    loop_->EngageEStop();
+    WaitUntil(engaged_at + 0.6);
+    double latched_at = -1, rest_at = -1;
+    for (const Sample& s : SamplesAfter(engaged_at)) {
+      if (latched_at < 0 && s.estop) latched_at = s.time;
+      if (rest_at < 0 && s.speed < 0.005) rest_at = s.time;
+    }
+    ASSERT_GT(latched_at, 0);
+    ASSERT_GT(rest_at, 0);
+    worst_latch = std::max(worst_latch, latched_at - engaged_at);
+    worst_rest = std::max(worst_rest, rest_at - engaged_at);
+    // While latched, teleop is refused; after a release nothing moves until a new command.
+    const auto refused = loop_->Teleop({0.1, 0, 0}, "test");
+    ASSERT_FALSE(refused.has_value());
+    EXPECT_EQ(refused.error().condition, "estop");
+    EXPECT_TRUE(loop_->ReleaseEStop());
+    const double released_at = Now();
+    WaitUntil(released_at + 0.5);
+    for (const Sample& s : SamplesAfter(released_at)) EXPECT_LT(s.speed, 0.005);
+  }
+  std::cout << "e-stop: latched after " << worst_latch << " s, base at rest after " << worst_rest
+            << " s (worst of 8, period " << loop_->config().period << " s)\n";
+  EXPECT_LE(worst_latch, loop_->config().period + 1e-9);
+  EXPECT_LT(worst_rest, 0.5);
+}
+
+TEST_F(ControlLoopTest, OneControllerAtATime) {
+  ASSERT_TRUE(loop_->Teleop({0.1, 0, 0}, "alice").has_value());
+  const auto bob = loop_->Teleop({0.1, 0, 0}, "bob");
+  ASSERT_FALSE(bob.has_value());
+  EXPECT_EQ(bob.error().code, core::ErrorCode::kBusy);
+  EXPECT_EQ(bob.error().condition, "lease_held");
+  EXPECT_TRUE(loop_->Teleop({0.1, 0, 0}, "alice").has_value());
+}
+
+TEST_F(ControlLoopTest, RefusesTeleopBeyondItsBoundsInsteadOfClamping) {
+  const auto fast = loop_->Teleop({1.0, 0, 0}, "test");
+  ASSERT_FALSE(fast.has_value());
+  EXPECT_EQ(fast.error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_FALSE(loop_->Teleop({std::nan(""), 0, 0}, "test").has_value());
+  core::ArmVector outside = arm_.q_min;
+  outside[2] -= 0.1;
+  EXPECT_EQ(loop_->MoveArm(outside, "test").error().code, core::ErrorCode::kJointLimit);
+}
+
+}  // namespace
+}  // namespace youbot::server

@@ -1,0 +1,89 @@
+// What a user stored survives a restart, and a kill -9 in the middle of writes loses nothing
+// that was acknowledged.
+#include <signal.h>
+
+#include <atomic>
+#include <filesystem>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "support/server_process.hpp"
+
+namespace youbot::server {
+namespace {
+
+std::string Filter(int i) {
+  return nlohmann::json{{"hue", {double(i % 360), double((i + 20) % 360)}}, {"saturation", {0.2, 1.0}},
+                        {"lightness", {0.1, 0.9}}}
+      .dump();
+}
+
+TEST(Persistence, ColoursSurviveARestart) {
+  const std::string dir = test::MakeTempDir("youbot-persist");
+  {
+    test::ServerProcess s;
+    ASSERT_TRUE(s.Start({"--data-dir", dir, "--speed", "0"}));
+    EXPECT_EQ(test::Request(s.port(), "PUT", "/api/v1/colours/teal", Filter(170), s.token()).status, 200u);
+    EXPECT_EQ(test::Request(s.port(), "DELETE", "/api/v1/colours/red", "", s.token()).status, 200u);
+    EXPECT_EQ(s.Stop(SIGTERM), 0);
+  }
+  test::ServerProcess s;
+  ASSERT_TRUE(s.Start({"--data-dir", dir, "--speed", "0"}));
+  const auto teal = test::Request(s.port(), "GET", "/api/v1/colours/teal", "", s.token());
+  EXPECT_EQ(teal.status, 200u);
+  EXPECT_EQ(teal.json()["hue"][0], 170.0);
+  // A deleted default stays deleted: the defaults are installed once, not on every start.
+  EXPECT_EQ(test::Request(s.port(), "GET", "/api/v1/colours/red", "", s.token()).status, 404u);
+  EXPECT_EQ(test::Request(s.port(), "GET", "/api/v1/colours/green", "", s.token()).status, 200u);
+  s.Stop(SIGTERM);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Persistence, KillNineDuringWritesLosesNothingAcknowledged) {
+  const std::string dir = test::MakeTempDir("youbot-kill9");
+  std::vector<int> acknowledged;
+  {
+    test::ServerProcess s;
+    ASSERT_TRUE(s.Start({"--data-dir", dir, "--speed", "0"}));
+    std::atomic<bool> stop{false};
+    std::mutex mutex;
+    std::thread writer([&] {
+      for (int i = 0; i < 100000 && !stop; ++i) {
+        try {
+          const auto r = test::Request(s.port(), "PUT", "/api/v1/colours/c" + std::to_string(i), Filter(i), s.token());
+          if (r.status == 200) {
+            std::lock_guard<std::mutex> lock(mutex);
+            acknowledged.push_back(i);
+          }
+        } catch (const std::exception&) {
+          return;  // the server died mid-request: not acknowledged
+        }
+      }
+    });
+    while (true) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (acknowledged.size() >= 60) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ::kill(s.pid(), SIGKILL);
+    stop = true;
+    writer.join();
+    s.Stop(SIGKILL);
+  }
+  ASSERT_GE(acknowledged.size(), 60u);
+  test::ServerProcess s;
+  ASSERT_TRUE(s.Start({"--data-dir", dir, "--speed", "0"}));
+  const auto all = test::Request(s.port(), "GET", "/api/v1/colours", "", s.token()).json();
+  for (const int i : acknowledged) {
+    EXPECT_TRUE(all["colours"].contains("c" + std::to_string(i))) << "acknowledged colour c" << i << " was lost";
+  }
+  s.Stop(SIGTERM);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace youbot::server
