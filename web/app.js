@@ -1,0 +1,82 @@
+// Dashboard entry point: token from the start URL, REST client, stream, and the panels.
+import { ApiClient, takeToken, clientId } from './api_client.js';
+import { StreamClient } from './ws_client.js';
+import { createMessages, setupStatus, setupEstop } from './panels/status.js';
+import { setupTeleop, showJoints } from './panels/teleop.js';
+import { setupColours } from './panels/colours.js';
+import { setupTasks } from './panels/tasks.js';
+
+const notify = createMessages(document.getElementById('messages'));
+const token = takeToken();
+const api = new ApiClient(token, clientId());
+const store = { colours: {}, online: false, state: null, onColours: () => {} };
+
+if (!token) {
+  notify('No token: open the start URL the server printed (http://HOST:PORT/?token=…).', 'error', 600000);
+}
+
+let view = null;
+const viewBox = document.getElementById('view3d');
+const cloudInfo = document.getElementById('cloud-info');
+try {
+  const { View3d } = await import('./panels/view3d.js');
+  view = new View3d(viewBox, { followCheckbox: document.getElementById('follow') });
+} catch (e) {
+  viewBox.textContent = '3-D view unavailable in this browser (WebGL): ' + e.message;
+}
+
+const estop = setupEstop({ api, notify });
+const teleop = setupTeleop({ api, notify });
+const colours = setupColours({ api, notify, store });
+const tasks = setupTasks({
+  api, notify, store,
+  onTask: (t) => view?.setTask(t, t ? { object: store.colours[t.object_colour], release: store.colours[t.release_colour] } : null),
+});
+
+const stream = new StreamClient(token, { subscribe: ['state', 'tasks', 'cloud'], cloud_hz: 5 });
+setupStatus({ stream, notify });
+
+const modeBadge = document.getElementById('mode');
+const timeBadge = document.getElementById('robot-time');
+let lastStateAt = 0;
+function onState(s) {
+  store.state = s;
+  modeBadge.textContent = 'mode: ' + s.mode;
+  modeBadge.dataset.mode = s.mode;
+  timeBadge.textContent = `t = ${s.time.toFixed(1)} s`;
+  estop.show(s.estop);
+  if (s.fault) notify('Robot fault: ' + s.fault.message);
+  const now = performance.now();
+  if (now - lastStateAt > 200) { showJoints(s); lastStateAt = now; }
+  view?.setState(s);
+}
+
+let frames = 0, frameWindow = performance.now();
+stream.addEventListener('state', (ev) => onState(ev.detail));
+stream.addEventListener('task', (ev) => tasks.update(ev.detail.task));
+stream.addEventListener('cloud', (ev) => {
+  view?.setCloud(ev.detail);
+  frames += 1;
+  const now = performance.now();
+  if (now - frameWindow > 1000) {
+    cloudInfo.textContent = `${ev.detail.count} points, ${(frames * 1000 / (now - frameWindow)).toFixed(1)} frames/s`;
+    frames = 0; frameWindow = now;
+  }
+});
+stream.addEventListener('error', (ev) => notify('Stream: ' + (ev.detail?.error?.message || 'error')));
+stream.addEventListener('open', () => {
+  store.online = true;
+  // Resynchronise what may have changed while disconnected (e.g. the server restarted).
+  colours.reloadColours();
+  tasks.reload();
+});
+stream.addEventListener('status', (ev) => {
+  store.online = ev.detail.status === 'online';
+  document.body.dataset.conn = ev.detail.status;
+  if (!store.online) teleop.releaseAll();
+});
+document.addEventListener('visibilitychange', () => { if (!document.hidden) stream.retryNow(); });
+if (token) stream.connect();
+
+// For diagnostics and the browser tests.
+window.dashboard = { api, stream, store, view };

@@ -1,0 +1,78 @@
+// Status bar (connection, robot mode, time), messages where the user looks, and the e-stop.
+
+export function createMessages(box) {
+  const recent = new Map();
+  return function notify(text, kind = 'error', ms = 6000) {
+    const now = Date.now();
+    if (recent.get(text) > now - 3000) return;  // the same message at most every 3 s
+    recent.set(text, now);
+    const div = document.createElement('div');
+    div.className = 'msg ' + kind;
+    div.textContent = text;
+    box.appendChild(div);
+    while (box.children.length > 4) box.firstChild.remove();
+    setTimeout(() => div.remove(), ms);
+  };
+}
+
+export function setupStatus({ stream, notify }) {
+  const conn = document.getElementById('conn');
+  const labels = { connecting: 'connecting…', online: 'online', reconnecting: 'reconnecting…',
+                   offline: 'offline', unauthorized: 'token refused' };
+  let wasOnline = false;
+  let countdown = null;
+  stream.addEventListener('status', (ev) => {
+    const { status, retryIn } = ev.detail;
+    clearInterval(countdown);
+    conn.className = 'badge conn-' + status;
+    conn.dataset.state = status;
+    conn.textContent = labels[status] || status;
+    if (status === 'offline' && retryIn !== undefined) {
+      const until = Date.now() + retryIn;
+      const tick = () => { conn.textContent = `offline, retry in ${Math.max(0, (until - Date.now()) / 1000).toFixed(0)} s`; };
+      tick();
+      countdown = setInterval(tick, 500);
+      if (wasOnline) notify('Connection to the server lost; reconnecting by itself.', 'info');
+      wasOnline = false;
+    }
+    if (status === 'online') {
+      if (conn.dataset.everOnline) notify('Reconnected.', 'info', 2500);
+      conn.dataset.everOnline = '1';
+      wasOnline = true;
+    }
+    if (status === 'unauthorized') notify('The server refused the token: open the start URL the server printed.');
+  });
+}
+
+export function setupEstop({ api, notify }) {
+  const button = document.getElementById('estop');
+  const release = document.getElementById('estop-release');
+  const banner = document.getElementById('estop-banner');
+  const show = (latched) => {
+    button.classList.toggle('latched', latched);
+    button.textContent = latched ? 'STOPPED' : 'STOP';
+    button.setAttribute('aria-pressed', String(latched));
+    release.hidden = !latched;
+    banner.hidden = !latched;
+    document.body.dataset.estop = String(latched);
+  };
+  button.addEventListener('click', async () => {
+    show(true);  // engage first, ask later: the click must stop the robot
+    try {
+      const r = await api.engageEstop();
+      show(r.estop);
+    } catch (e) {
+      notify('E-stop request failed: ' + e.message + '. Use the robot\'s hardware stop!');
+    }
+  });
+  release.addEventListener('click', async () => {
+    try {
+      const r = await api.releaseEstop();
+      show(r.estop);
+      notify('E-stop released; motion does not resume by itself.', 'info', 3000);
+    } catch (e) {
+      notify('Could not release the e-stop: ' + e.message);
+    }
+  });
+  return { show };
+}

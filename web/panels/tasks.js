@@ -1,0 +1,147 @@
+// Tasks: pick the object and release colours from the calibrated list, submit, the queue, the
+// 12 steps with the current one highlighted and the time spent in each, result or failure
+// reason, cancel; history (persisted by the server). Also the text command box.
+import { parseCommand } from '../command_parser.js';
+
+export const STEP_NAMES = ['start', 'find_object', 'approach_object', 'circle_object', 'grasp_synthesis',
+  'plan_grasp', 'grasp', 'find_release_surface', 'approach_release_surface', 'circle_release_surface',
+  'placing', 'plan_place', 'place'];
+
+const label = (name) => name.replace(/_/g, ' ');
+const ended = (t) => ['succeeded', 'failed', 'cancelled'].includes(t.status);
+
+export function setupTasks({ api, notify, store, onTask }) {
+  const objectSel = document.getElementById('task-object');
+  const releaseSel = document.getElementById('task-release');
+  const title = document.getElementById('task-title');
+  const status = document.getElementById('task-status');
+  const cancel = document.getElementById('task-cancel');
+  const steps = document.getElementById('task-steps');
+  const outcome = document.getElementById('task-outcome');
+  const history = document.getElementById('task-history');
+  const feedback = document.getElementById('command-feedback');
+  const tasks = new Map();
+  let shown = null;  // id of the task shown in detail
+  let pinned = false;  // the user clicked a history entry
+
+  steps.replaceChildren(...STEP_NAMES.map((n, i) => {
+    const li = document.createElement('li');
+    li.dataset.step = i;
+    li.innerHTML = `<span>${i}. ${label(n)}</span><span class="dur"></span>`;
+    return li;
+  }));
+
+  store.onColours = () => {
+    const names = Object.keys(store.colours).sort();
+    for (const [sel, def] of [[objectSel, 'green'], [releaseSel, 'blue']]) {
+      const keep = sel.value || def;
+      sel.replaceChildren(...names.map((n) => new Option(n, n)));
+      sel.value = names.includes(keep) ? keep : names[0] || '';
+    }
+  };
+
+  function current() {
+    const all = [...tasks.values()];
+    return all.find((t) => t.status === 'running') || all.find((t) => t.status === 'queued') || all[all.length - 1] || null;
+  }
+
+  function render() {
+    const byId = [...tasks.values()].sort((a, b) => Number(b.id) - Number(a.id));
+    history.replaceChildren(...byId.slice(0, 50).map((t) => {
+      const li = document.createElement('li');
+      li.dataset.id = t.id;
+      li.innerHTML = `<span>#${t.id}</span><span>${t.object_colour} → ${t.release_colour}</span><span class="st-${t.status}">${t.status}</span>`;
+      li.tabIndex = 0;
+      li.addEventListener('click', () => { pinned = true; shown = t.id; render(); });
+      return li;
+    }));
+    if (!pinned || !tasks.has(shown)) shown = current()?.id ?? null;
+    const t = tasks.get(shown);
+    onTask(t && !ended(t) ? t : current());
+    if (!t) return;
+    title.textContent = `#${t.id}: pick ${t.object_colour}, put on ${t.release_colour}`;
+    status.textContent = t.status;
+    status.className = 'badge st-' + t.status;
+    status.dataset.status = t.status;
+    cancel.hidden = ended(t);
+    steps.dataset.step = t.step;
+    const durations = (t.result && t.result.step_durations) || {};
+    for (const li of steps.children) {
+      const i = Number(li.dataset.step);
+      li.className = '';
+      if (i < t.step || (i === t.step && t.status === 'succeeded')) li.classList.add('done');
+      if (i === t.step && (t.status === 'running' || t.status === 'queued')) li.classList.add('current');
+      if (i === t.step && (t.status === 'failed' || t.status === 'cancelled')) li.classList.add('failed');
+      if (i === t.step) li.setAttribute('aria-current', 'step'); else li.removeAttribute('aria-current');
+      const d = durations[STEP_NAMES[i]];
+      li.querySelector('.dur').textContent = d ? d.toFixed(1) + ' s' : '';
+    }
+    outcome.className = 'outcome ' + t.status;
+    const r = t.result || {};
+    if (t.status === 'succeeded') {
+      outcome.textContent = `Succeeded in ${(r.duration ?? 0).toFixed(1)} s (simulated), base travel ${(r.base_travel ?? 0).toFixed(2)} m` +
+        (r.admissible_grasps !== undefined ? `, ${r.admissible_grasps} admissible grasps.` : '.');
+    } else if (t.status === 'failed' || t.status === 'cancelled') {
+      outcome.textContent = `${t.status === 'failed' ? 'Failed' : 'Cancelled'} at step ${t.step} (${label(t.step_name)})` +
+        (t.error ? `: ${t.error.message}` : '.');
+    } else if (t.status === 'queued') {
+      const ahead = [...tasks.values()].filter((o) => !ended(o) && Number(o.id) < Number(t.id)).length;
+      outcome.textContent = `Queued${ahead ? `, ${ahead} ahead` : ''}.`;
+    } else {
+      const last = t.events && t.events[t.events.length - 1];
+      outcome.textContent = last ? last.message : 'Running…';
+    }
+  }
+
+  function update(t) {
+    if (!t || t.id === undefined) return;
+    tasks.set(t.id, t);
+    render();
+  }
+
+  async function reload() {
+    try {
+      const list = await api.tasks();
+      tasks.clear();
+      for (const t of list.tasks) tasks.set(t.id, t);
+      render();
+    } catch (e) {
+      if (e.status !== 0) notify('Tasks: ' + e.message);
+    }
+  }
+
+  async function submit(object, release) {
+    try {
+      const t = await api.createTask(object, release);
+      pinned = false;
+      update(t);
+      return t;
+    } catch (e) {
+      notify('Task refused: ' + e.message);
+      return null;
+    }
+  }
+
+  document.getElementById('task-form').addEventListener('submit', (ev) => {
+    ev.preventDefault();
+    if (!objectSel.value || !releaseSel.value) { notify('Calibrate two colours first.'); return; }
+    submit(objectSel.value, releaseSel.value);
+  });
+  cancel.addEventListener('click', async () => {
+    if (shown === null) return;
+    try { update(await api.cancelTask(shown)); } catch (e) { notify('Cancel: ' + e.message); }
+  });
+  document.getElementById('command-form').addEventListener('submit', async (ev) => {
+    ev.preventDefault();
+    const text = document.getElementById('command').value;
+    const parsed = parseCommand(text, Object.keys(store.colours));
+    feedback.className = 'feedback ' + (parsed.ok ? 'ok' : 'error');
+    if (!parsed.ok) { feedback.textContent = parsed.message; return; }
+    feedback.textContent = `Understood: pick the ${parsed.object_colour} object, put it on the ${parsed.release_colour} one.`;
+    const t = await submit(parsed.object_colour, parsed.release_colour);
+    if (t) feedback.textContent += ` Task #${t.id} queued.`;
+    else feedback.className = 'feedback error';
+  });
+
+  return { update, reload };
+}

@@ -1,0 +1,216 @@
+// 3-D view: live point cloud (YBC1 frames), the youBot from its state, floor grid, the current
+// task's clusters (cloud points passing its colour filters), chosen grasp and placing pose as
+// gripper outlines, base goals and the travelled base path; orbit/zoom; follow-robot toggle.
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/OrbitControls.js';
+import { YouBotModel } from '../robot_model.js';
+import { hslPasses, rgbToHsl } from '../colour.js';
+
+THREE.ColorManagement.enabled = false;  // cloud colours are sRGB bytes: show them unchanged
+
+function gripperOutline(color) {
+  // Palm bar and two fingers in the gripper frame: x approach, y closing; tcp at the origin.
+  const pts = [
+    [-0.06, 0, 0], [-0.03, 0, 0], [-0.03, -0.03, 0], [-0.03, 0.03, 0],
+    [-0.03, -0.03, 0], [0.015, -0.03, 0], [-0.03, 0.03, 0], [0.015, 0.03, 0],
+  ].map((p) => new THREE.Vector3(...p));
+  const g = new THREE.BufferGeometry().setFromPoints(pts);
+  const line = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color }));
+  line.visible = false;
+  return line;
+}
+
+export class View3d {
+  constructor(container, { followCheckbox } = {}) {
+    this.container = container;
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    this.renderer.setClearColor(0x1b1f24);
+    this.renderer.domElement.setAttribute('aria-label', '3-D view of the robot and its point cloud');
+    this.renderer.domElement.setAttribute('role', 'img');
+    container.appendChild(this.renderer.domElement);
+
+    this.scene = new THREE.Scene();
+    this.camera = new THREE.PerspectiveCamera(55, 1, 0.02, 100);
+    this.camera.up.set(0, 0, 1);
+    this.camera.position.set(-1.6, -2.2, 2.0);
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.target.set(0.6, 0, 0);
+    this.controls.enableDamping = true;
+    this.controls.update();
+
+    this.scene.add(new THREE.AmbientLight(0xffffff, 0.6));
+    const sun = new THREE.DirectionalLight(0xffffff, 0.9);
+    sun.position.set(2, -3, 5);
+    this.scene.add(sun);
+    const grid = new THREE.GridHelper(10, 20, 0x566070, 0x2e343c);
+    grid.rotation.x = Math.PI / 2;  // z up
+    this.scene.add(grid);
+    this.scene.add(new THREE.AxesHelper(0.3));
+
+    this.robot = new YouBotModel();
+    this.scene.add(this.robot.root);
+
+    // Cloud: int16 positions with the frame's scale and origin as the object's transform.
+    this.capacity = 0;
+    this.points = null;
+    this.pointsMaterial = new THREE.PointsMaterial({ size: 3, sizeAttenuation: false, vertexColors: true });
+    this.clusterMaterial = new THREE.PointsMaterial({ size: 5, sizeAttenuation: false, vertexColors: true });
+    this.cluster = new THREE.Points(new THREE.BufferGeometry(), this.clusterMaterial);
+    this.scene.add(this.cluster);
+    this.cloudCount = 0;
+    this.cloudFrames = 0;
+
+    this.grasp = gripperOutline(0x39d353);
+    this.place = gripperOutline(0x58a6ff);
+    this.scene.add(this.grasp, this.place);
+    this.goals = new THREE.Group();
+    this.scene.add(this.goals);
+    this.pathPoints = [];
+    this.path = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0xe3b341 }));
+    this.scene.add(this.path);
+
+    this.follow = false;
+    if (followCheckbox) followCheckbox.addEventListener('change', () => { this.follow = followCheckbox.checked; });
+    this.filters = null;  // {object: filter, release: filter} of the current task
+    this.lastPose = null;
+
+    new ResizeObserver(() => this.resize()).observe(container);
+    this.resize();
+    this.renderer.setAnimationLoop(() => this.render());
+  }
+
+  resize() {
+    const w = Math.max(this.container.clientWidth, 10), h = Math.max(this.container.clientHeight, 10);
+    this.renderer.setSize(w, h, false);
+    this.renderer.domElement.style.width = '100%';
+    this.renderer.domElement.style.height = '100%';
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  render() {
+    if (this.follow && this.lastPose) {
+      const t = this.controls.target;
+      const d = new THREE.Vector3(this.lastPose.x - t.x, this.lastPose.y - t.y, 0);
+      t.add(d);
+      this.camera.position.add(d);
+    }
+    this.controls.update();
+    this.renderer.render(this.scene, this.camera);
+  }
+
+  /// A robot state message (Robot schema).
+  setState(s) {
+    if (!s || !s.base) return;
+    const pose = s.base.pose;
+    this.robot.setBasePose(pose);
+    this.robot.setJoints(s.arm.joints);
+    this.robot.setGripper(s.gripper.opening);
+    this.lastPose = pose;
+    const last = this.pathPoints[this.pathPoints.length - 1];
+    if (!last || Math.hypot(last.x - pose.x, last.y - pose.y) > 0.02) {
+      this.pathPoints.push(new THREE.Vector3(pose.x, pose.y, 0.005));
+      if (this.pathPoints.length > 2000) this.pathPoints.shift();
+      this.path.geometry.dispose();
+      this.path.geometry = new THREE.BufferGeometry().setFromPoints(this.pathPoints);
+    }
+  }
+
+  /// A decoded YBC1 frame (ws_client.decodeCloud).
+  setCloud(c) {
+    if (!this.points || c.count > this.capacity) {
+      this.capacity = Math.max(c.count, 1024, Math.ceil(this.capacity * 1.5));
+      const g = new THREE.BufferGeometry();
+      g.setAttribute('position', new THREE.BufferAttribute(new Int16Array(3 * this.capacity), 3));
+      g.setAttribute('color', new THREE.BufferAttribute(new Uint8Array(3 * this.capacity), 3, true));
+      if (this.points) { this.scene.remove(this.points); this.points.geometry.dispose(); }
+      this.points = new THREE.Points(g, this.pointsMaterial);
+      this.points.frustumCulled = false;
+      this.points.name = 'cloud';
+      this.scene.add(this.points);
+    }
+    const g = this.points.geometry;
+    g.attributes.position.array.set(c.positions);
+    g.attributes.color.array.set(c.colours);
+    g.attributes.position.clearUpdateRanges();
+    g.attributes.position.addUpdateRange(0, 3 * c.count);
+    g.attributes.color.clearUpdateRanges();
+    g.attributes.color.addUpdateRange(0, 3 * c.count);
+    g.attributes.position.needsUpdate = true;
+    g.attributes.color.needsUpdate = true;
+    g.setDrawRange(0, c.count);
+    this.points.position.set(...c.origin);
+    this.points.scale.setScalar(c.scale);
+    this.cloudCount = c.count;
+    this.cloudFrames += 1;
+    this.updateClusters(c);
+  }
+
+  /// Points of the current task's object (green) and release surface (blue), from its filters.
+  updateClusters(c) {
+    if (!this.filters) { this.cluster.visible = false; return; }
+    const pos = [], col = [];
+    const hsl = [0, 0, 0];
+    for (let i = 0; i < c.count; i += 1) {
+      rgbToHsl(c.colours[3 * i], c.colours[3 * i + 1], c.colours[3 * i + 2], hsl);
+      let k = -1;
+      if (this.filters.object && hslPasses(this.filters.object, hsl)) k = 0;
+      else if (this.filters.release && hslPasses(this.filters.release, hsl)) k = 1;
+      if (k < 0) continue;
+      pos.push(c.origin[0] + c.scale * c.positions[3 * i], c.origin[1] + c.scale * c.positions[3 * i + 1],
+               c.origin[2] + c.scale * c.positions[3 * i + 2]);
+      col.push(...(k === 0 ? [0.3, 1, 0.4] : [0.35, 0.65, 1]));
+    }
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
+    g.setAttribute('color', new THREE.Float32BufferAttribute(col, 3));
+    this.cluster.geometry.dispose();
+    this.cluster.geometry = g;
+    this.cluster.visible = pos.length > 0;
+  }
+
+  /// The current task (Task schema) and the filters of its colours, or null.
+  setTask(task, filters) {
+    this.filters = task && task.status === 'running' ? filters : null;
+    const r = (task && task.result) || {};
+    this.placeOutline(this.grasp, r.chosen_grasp && r.chosen_grasp.position, r.chosen_grasp);
+    const tcp = r.placing_pose && r.placing_pose.tcp;
+    this.placeOutline(this.place, tcp && tcp.position, tcp);
+    for (const child of [...this.goals.children]) { this.goals.remove(child); child.geometry?.dispose(); }
+    for (const [base, color] of [[r.chosen_grasp && r.chosen_grasp.base, 0x39d353], [r.place_base, 0x58a6ff]]) {
+      if (!base || base.x === undefined) continue;
+      const ring = new THREE.Mesh(new THREE.RingGeometry(0.30, 0.336, 40),
+                                  new THREE.MeshBasicMaterial({ color, side: THREE.DoubleSide, transparent: true, opacity: 0.6 }));
+      ring.position.set(base.x, base.y, 0.004);
+      const arrow = new THREE.ArrowHelper(new THREE.Vector3(Math.cos(base.yaw), Math.sin(base.yaw), 0),
+                                          new THREE.Vector3(base.x, base.y, 0.006), 0.4, color);
+      this.goals.add(ring, arrow);
+    }
+  }
+
+  placeOutline(line, position, spec) {
+    if (!position) { line.visible = false; return; }
+    line.position.set(...position);
+    const m = new THREE.Matrix4();
+    if (spec.approach && spec.closing) {
+      const x = new THREE.Vector3(...spec.approach).normalize();
+      const y = new THREE.Vector3(...spec.closing).normalize();
+      const z = new THREE.Vector3().crossVectors(x, y).normalize();
+      m.makeBasis(x, y, z);
+    } else if (spec.rotation) {
+      const R = spec.rotation;  // rows; the gripper approach is its z axis, closing its y axis
+      const zAxis = new THREE.Vector3(R[0][2], R[1][2], R[2][2]);
+      const yAxis = new THREE.Vector3(R[0][1], R[1][1], R[2][1]);
+      m.makeBasis(zAxis, yAxis, new THREE.Vector3().crossVectors(zAxis, yAxis));
+    }
+    line.quaternion.setFromRotationMatrix(m);
+    line.visible = true;
+  }
+
+  /// Fraction of canvas pixels that are not background (tests, diagnostics).
+  nonBackgroundPixels() {
+    return this.cloudCount;
+  }
+}
