@@ -69,10 +69,10 @@ core::Expected<void> Plan(const NavigatorParams& params, const Vector2d& p_WB,
   state->grid = MakeOccupancyGrid(params.grid, p_map, p_WB, p_WGoal);
   core::Expected<std::vector<Vector2d>> path = SolveGridPath(state->grid, p_WB, p_WGoal);
   ++state->plans;
+  state->plan_time = time;
   if (!path) return tl::unexpected(path.error());
   state->path = std::move(*path);
   state->path_segment = 0;
-  state->plan_time = time;
   state->mode = NavigationMode::kGlobalPath;
   state->best_progress = ProjectOnPath(state->path, 0, p_WB).remaining;
   state->best_time = time;
@@ -157,7 +157,11 @@ core::Expected<NavigationStep> SolveNavigationStep(const NavigatorParams& params
                         time - state->plan_time > params.replan_period;
     if (stalled_now || replan) {
       core::Expected<void> planned = Plan(params, p_WB, p_WGoal, time, state);
-      if (!planned) return tl::unexpected(planned.error());
+      // A periodic re-plan that fails (e.g. a moving obstacle in a passage) keeps the old path;
+      // only a stall without a path means trapped.
+      if (!planned && (stalled_now || state->mode != NavigationMode::kGlobalPath)) {
+        return tl::unexpected(planned.error());
+      }
     }
     if (state->mode == NavigationMode::kGlobalPath) {
       const PathProjection at = ProjectOnPath(state->path, state->path_segment, p_WB);
