@@ -1,11 +1,11 @@
 // Real-time factor of the simulated youBot and the cost of one camera frame.
 //   build-sim/bin/youbot-bench --benchmark_filter=Sim
+#include <benchmark/benchmark.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <ctime>
-
-#include <benchmark/benchmark.h>
 
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
 #include "youbot/hw/scene_json.hpp"

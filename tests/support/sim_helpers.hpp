@@ -1,9 +1,9 @@
 #pragma once
 // Helpers for tests of the simulated youBot (hw::SimBackend).
 
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "youbot/hw/scene_json.hpp"
 #include "youbot/hw/sim_backend.hpp"

@@ -1,6 +1,5 @@
-#include "youbot/hw/scene_json.hpp"
-
 #include "youbot/core/error.hpp"
+#include "youbot/hw/scene_json.hpp"
 
 namespace youbot::hw {
 namespace {

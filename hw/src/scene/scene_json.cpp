@@ -5,14 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <utility>
 
-#include <nlohmann/json.hpp>
-
-#include "youbot/core/frames.hpp"
 #include "scene_overlap.hpp"
+#include "youbot/core/frames.hpp"
 
 namespace youbot::hw {
 namespace {
@@ -36,11 +35,12 @@ std::string Num(double x) {
   return os.str();
 }
 
-Ex<void> CheckKeys(const json& j, const std::string& where, std::initializer_list<const char*> allowed) {
+Ex<void> CheckKeys(const json& j, const std::string& where,
+                   std::initializer_list<const char*> allowed) {
   if (!j.is_object()) return Invalid(where + ": must be a JSON object");
   for (auto it = j.begin(); it != j.end(); ++it) {
-    const bool known = std::any_of(allowed.begin(), allowed.end(),
-                                   [&](const char* k) { return it.key() == k; });
+    const bool known =
+        std::any_of(allowed.begin(), allowed.end(), [&](const char* k) { return it.key() == k; });
     if (!known) return Invalid(where + "." + it.key() + ": unknown key");
   }
   return {};
@@ -104,11 +104,16 @@ Ex<core::ShapeKind> ReadShape(const json& j, const std::string& where, bool allo
 
 const char* ShapeName(core::ShapeKind kind) {
   switch (kind) {
-    case core::ShapeKind::kBox: return "box";
-    case core::ShapeKind::kSphere: return "sphere";
-    case core::ShapeKind::kCylinder: return "cylinder";
-    case core::ShapeKind::kPrism: return "prism";
-    case core::ShapeKind::kCompound: return "compound";
+    case core::ShapeKind::kBox:
+      return "box";
+    case core::ShapeKind::kSphere:
+      return "sphere";
+    case core::ShapeKind::kCylinder:
+      return "cylinder";
+    case core::ShapeKind::kPrism:
+      return "prism";
+    case core::ShapeKind::kCompound:
+      return "compound";
   }
   return "box";
 }
@@ -163,18 +168,24 @@ Ex<void> ReadPrimitiveSize(const json& j, const std::string& where, core::ShapeP
       part->length = *l;
       return {};
     }
-    case core::ShapeKind::kCompound: break;
+    case core::ShapeKind::kCompound:
+      break;
   }
   return Invalid(where + ": compound has no size");
 }
 
 double Volume(const core::ShapePart& p) {
   switch (p.kind) {
-    case core::ShapeKind::kBox: return p.size.prod();
-    case core::ShapeKind::kPrism: return 0.5 * p.size.prod();
-    case core::ShapeKind::kSphere: return 4.0 / 3.0 * core::kPi * std::pow(p.radius, 3);
-    case core::ShapeKind::kCylinder: return core::kPi * p.radius * p.radius * p.length;
-    case core::ShapeKind::kCompound: return 0;
+    case core::ShapeKind::kBox:
+      return p.size.prod();
+    case core::ShapeKind::kPrism:
+      return 0.5 * p.size.prod();
+    case core::ShapeKind::kSphere:
+      return 4.0 / 3.0 * core::kPi * std::pow(p.radius, 3);
+    case core::ShapeKind::kCylinder:
+      return core::kPi * p.radius * p.radius * p.length;
+    case core::ShapeKind::kCompound:
+      return 0;
   }
   return 0;
 }
@@ -195,10 +206,14 @@ std::initializer_list<const char*> PrimitiveKeys(core::ShapeKind kind, bool is_p
                                                               "position", "rpy"};
   switch (kind) {
     case core::ShapeKind::kBox:
-    case core::ShapeKind::kPrism: return is_part ? kPartBox : kObjBox;
-    case core::ShapeKind::kSphere: return is_part ? kPartSphere : kObjSphere;
-    case core::ShapeKind::kCylinder: return is_part ? kPartCyl : kObjCyl;
-    case core::ShapeKind::kCompound: return kObjCompound;
+    case core::ShapeKind::kPrism:
+      return is_part ? kPartBox : kObjBox;
+    case core::ShapeKind::kSphere:
+      return is_part ? kPartSphere : kObjSphere;
+    case core::ShapeKind::kCylinder:
+      return is_part ? kPartCyl : kObjCyl;
+    case core::ShapeKind::kCompound:
+      return kObjCompound;
   }
   return kObjBox;
 }
@@ -309,13 +324,18 @@ nlohmann::ordered_json ToJson(const Eigen::Vector3d& v) {
 void WriteSize(const core::ShapePart& p, nlohmann::ordered_json* j) {
   switch (p.kind) {
     case core::ShapeKind::kBox:
-    case core::ShapeKind::kPrism: (*j)["size"] = ToJson(p.size); break;
-    case core::ShapeKind::kSphere: (*j)["radius"] = p.radius; break;
+    case core::ShapeKind::kPrism:
+      (*j)["size"] = ToJson(p.size);
+      break;
+    case core::ShapeKind::kSphere:
+      (*j)["radius"] = p.radius;
+      break;
     case core::ShapeKind::kCylinder:
       (*j)["radius"] = p.radius;
       (*j)["length"] = p.length;
       break;
-    case core::ShapeKind::kCompound: break;
+    case core::ShapeKind::kCompound:
+      break;
   }
 }
 

@@ -17,10 +17,14 @@ struct Obb {
 Eigen::Vector3d HalfExtents(const core::ShapePart& p) {
   switch (p.kind) {
     case core::ShapeKind::kBox:
-    case core::ShapeKind::kPrism: return 0.5 * p.size;
-    case core::ShapeKind::kSphere: return Eigen::Vector3d::Constant(p.radius);
-    case core::ShapeKind::kCylinder: return Eigen::Vector3d(p.radius, p.radius, 0.5 * p.length);
-    case core::ShapeKind::kCompound: break;
+    case core::ShapeKind::kPrism:
+      return 0.5 * p.size;
+    case core::ShapeKind::kSphere:
+      return Eigen::Vector3d::Constant(p.radius);
+    case core::ShapeKind::kCylinder:
+      return Eigen::Vector3d(p.radius, p.radius, 0.5 * p.length);
+    case core::ShapeKind::kCompound:
+      break;
   }
   return Eigen::Vector3d::Zero();
 }
@@ -71,7 +75,8 @@ double LowestPointOfPart(const core::ShapePart& p, const Eigen::Isometry3d& X_WS
   const Eigen::Matrix3d R = X_WS.linear();
   const double z = X_WS.translation().z();
   switch (p.kind) {
-    case core::ShapeKind::kSphere: return z - p.radius;
+    case core::ShapeKind::kSphere:
+      return z - p.radius;
     case core::ShapeKind::kCylinder: {
       const Eigen::Vector3d a = R.col(2);  // axis in W
       const double radial = p.radius * std::sqrt(std::max(0.0, 1 - a.z() * a.z()));
@@ -89,7 +94,8 @@ double LowestPointOfPart(const core::ShapePart& p, const Eigen::Isometry3d& X_WS
       return lo;
     }
     case core::ShapeKind::kBox:
-    case core::ShapeKind::kCompound: break;
+    case core::ShapeKind::kCompound:
+      break;
   }
   const Eigen::Vector3d h = 0.5 * p.size;
   return z - R.row(2).cwiseAbs().dot(h);

@@ -100,7 +100,8 @@ ContactShape MakeContactShape(const core::ShapePart& part, double spacing) {
       s.samples_S = CylinderSamples(s.radius, s.half_length, spacing);
       s.bound_radius = std::hypot(s.radius, s.half_length);
       break;
-    case core::ShapeKind::kCompound: break;
+    case core::ShapeKind::kCompound:
+      break;
   }
   return s;
 }
@@ -174,7 +175,8 @@ double CalcSignedDistance(const ContactShape& s, const Vector3d& p, Vector3d* n)
       }
       return best;
     }
-    case core::ShapeKind::kCompound: break;
+    case core::ShapeKind::kCompound:
+      break;
   }
   *n = Vector3d::UnitZ();
   return std::numeric_limits<double>::infinity();
@@ -196,8 +198,7 @@ void CalcContacts(const ContactShape& a, const Eigen::Isometry3d& X_WA, const Co
     const double d = CalcSignedDistance(other, c_O, &n_S);
     if (d < sphere.radius) {
       const Vector3d n_W = X_WO.linear() * n_S;  // pushes the sphere out of `other`
-      ContactPoint c{c_W - sphere.radius * n_W, a_sphere ? n_W : Vector3d(-n_W),
-                     sphere.radius - d};
+      ContactPoint c{c_W - sphere.radius * n_W, a_sphere ? n_W : Vector3d(-n_W), sphere.radius - d};
       out->push_back(c);
     }
     return;

@@ -8,9 +8,8 @@
 // centre closer than its radius). That gives multi-point manifolds for resting contact and is
 // deterministic and cheap for the few primitives of a scene.
 
-#include <vector>
-
 #include <Eigen/Geometry>
+#include <vector>
 
 #include "youbot/core/scene.hpp"
 
@@ -18,10 +17,10 @@ namespace youbot::hw::internal {
 
 /// One convex primitive fixed in a body.
 struct ContactShape {
-  core::ShapeKind kind = core::ShapeKind::kBox;  ///< never kCompound
-  Eigen::Vector3d half = Eigen::Vector3d::Zero();  ///< box/prism half extents [m]
-  double radius = 0;       ///< sphere/cylinder [m]
-  double half_length = 0;  ///< cylinder [m]
+  core::ShapeKind kind = core::ShapeKind::kBox;            ///< never kCompound
+  Eigen::Vector3d half = Eigen::Vector3d::Zero();          ///< box/prism half extents [m]
+  double radius = 0;                                       ///< sphere/cylinder [m]
+  double half_length = 0;                                  ///< cylinder [m]
   Eigen::Isometry3d X_BS = Eigen::Isometry3d::Identity();  ///< shape S in its body B
   std::vector<Eigen::Vector3d> samples_S;  ///< surface points in S (empty for a sphere)
   double bound_radius = 0;                 ///< bounding sphere about S's origin [m]

@@ -1,5 +1,7 @@
 #include "youbot/hw/sim_backend.hpp"
 
+#include <Simbody.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -8,8 +10,6 @@
 #include <random>
 #include <thread>
 #include <utility>
-
-#include <Simbody.h>
 
 #include "contact_geometry.hpp"
 #include "youbot/core/frames.hpp"
@@ -28,24 +28,24 @@ using internal::ContactShape;
 
 // ---------------------------------------------------------------- constants of the model
 
-constexpr double kGravity = 9.81;          // [m/s²], along -z of W
-constexpr double kContactOmega = 200.0;    // [rad/s] natural frequency of a contact pair
-constexpr double kContactZeta = 0.5;       // damping ratio of a contact pair
-constexpr double kFrictionSlip = 0.01;     // [m/s] regularisation speed of Coulomb friction
+constexpr double kGravity = 9.81;        // [m/s²], along -z of W
+constexpr double kContactOmega = 200.0;  // [rad/s] natural frequency of a contact pair
+constexpr double kContactZeta = 0.5;     // damping ratio of a contact pair
+constexpr double kFrictionSlip = 0.01;   // [m/s] regularisation speed of Coulomb friction
 constexpr double kFloorFriction = 0.6;
-constexpr double kRobotFriction = 0.9;     // rubber pads, plastic links
-constexpr double kJointDamping = 0.05;     // [N·m·s/rad] viscous friction of every arm joint
-constexpr double kLimitMargin = 0.005;     // [rad] set-points stay this far inside the limits
-constexpr double kBaseVelocityTau = 0.05;  // [s] time constant of the base velocity loop
-constexpr double kRestSpeed = 0.005;       // [m/s] below this a free body counts as resting
-constexpr double kRestAngularSpeed = 0.05; // [rad/s]
-constexpr double kRestTime = 0.3;          // [s] resting this long locks the mobiliser
-constexpr double kWakeMargin = 0.04;       // [m] robot/moving body this close unlocks it
-constexpr double kGripperStroke = 0.023;   // [m] opening range above the finger offset
-constexpr double kPadContactDepth = 2e-4;  // [m] a pad deeper than this is stopped by the object
+constexpr double kRobotFriction = 0.9;      // rubber pads, plastic links
+constexpr double kJointDamping = 0.05;      // [N·m·s/rad] viscous friction of every arm joint
+constexpr double kLimitMargin = 0.005;      // [rad] set-points stay this far inside the limits
+constexpr double kBaseVelocityTau = 0.05;   // [s] time constant of the base velocity loop
+constexpr double kRestSpeed = 0.005;        // [m/s] below this a free body counts as resting
+constexpr double kRestAngularSpeed = 0.05;  // [rad/s]
+constexpr double kRestTime = 0.3;           // [s] resting this long locks the mobiliser
+constexpr double kWakeMargin = 0.04;        // [m] robot/moving body this close unlocks it
+constexpr double kGripperStroke = 0.023;    // [m] opening range above the finger offset
+constexpr double kPadContactDepth = 2e-4;   // [m] a pad deeper than this is stopped by the object
 
 const ArmVector kKp = (ArmVector() << 250, 250, 150, 60, 15).finished();  // [N·m/rad]
-const ArmVector kKd = (ArmVector() << 15, 15, 8, 2.5, 0.5).finished();      // [N·m·s/rad]
+const ArmVector kKd = (ArmVector() << 15, 15, 8, 2.5, 0.5).finished();    // [N·m·s/rad]
 
 SimTK::Vec3 ToVec3(const Vector3d& v) { return SimTK::Vec3(v.x(), v.y(), v.z()); }
 Vector3d ToEigen(const SimTK::Vec3& v) { return Vector3d(v[0], v[1], v[2]); }
@@ -82,11 +82,20 @@ SimTK::MassProperties CalcObjectMassProperties(const core::SceneObject& object) 
   for (const core::ShapePart& p : object.parts) {
     double vi = 0;
     switch (p.kind) {
-      case core::ShapeKind::kBox: vi = p.size.prod(); break;
-      case core::ShapeKind::kPrism: vi = 0.5 * p.size.prod(); break;
-      case core::ShapeKind::kSphere: vi = 4.0 / 3.0 * core::kPi * std::pow(p.radius, 3); break;
-      case core::ShapeKind::kCylinder: vi = core::kPi * p.radius * p.radius * p.length; break;
-      case core::ShapeKind::kCompound: break;
+      case core::ShapeKind::kBox:
+        vi = p.size.prod();
+        break;
+      case core::ShapeKind::kPrism:
+        vi = 0.5 * p.size.prod();
+        break;
+      case core::ShapeKind::kSphere:
+        vi = 4.0 / 3.0 * core::kPi * std::pow(p.radius, 3);
+        break;
+      case core::ShapeKind::kCylinder:
+        vi = core::kPi * p.radius * p.radius * p.length;
+        break;
+      case core::ShapeKind::kCompound:
+        break;
     }
     v.push_back(vi);
     volume += vi;
@@ -99,17 +108,20 @@ SimTK::MassProperties CalcObjectMassProperties(const core::SceneObject& object) 
     Vector3d c_S = Vector3d::Zero();
     Vector3d diag;
     switch (p.kind) {
-      case core::ShapeKind::kSphere: diag.setConstant(0.4 * m * p.radius * p.radius); break;
+      case core::ShapeKind::kSphere:
+        diag.setConstant(0.4 * m * p.radius * p.radius);
+        break;
       case core::ShapeKind::kCylinder: {
         const double r2 = p.radius * p.radius, l2 = p.length * p.length;
         diag << m * (3 * r2 + l2) / 12, m * (3 * r2 + l2) / 12, 0.5 * m * r2;
         break;
       }
-      case core::ShapeKind::kPrism: c_S.z() = -p.size.z() / 6; [[fallthrough]];
+      case core::ShapeKind::kPrism:
+        c_S.z() = -p.size.z() / 6;
+        [[fallthrough]];
       default: {
         const Vector3d s2 = p.size.cwiseProduct(p.size);
-        diag << m * (s2.y() + s2.z()) / 12, m * (s2.x() + s2.z()) / 12,
-            m * (s2.x() + s2.y()) / 12;
+        diag << m * (s2.y() + s2.z()) / 12, m * (s2.x() + s2.z()) / 12, m * (s2.x() + s2.y()) / 12;
       }
     }
     const Vector3d c_O = p.X_OS * c_S;
@@ -136,12 +148,12 @@ struct ArmCommandState {
   ArmVector v_cmd = ArmVector::Zero();     // velocity
   ArmVector tau_cmd = ArmVector::Zero();   // torque
   double t_start = 0;
-  double duration = 0;                     // position: time to reach the target at ≤ v_max
+  double duration = 0;  // position: time to reach the target at ≤ v_max
 };
 
 struct Inputs {
-  core::BaseTwist base;        // twist set-point of B in B
-  double base_expires = -1;    // [s] sim time after which the set-point is zero
+  core::BaseTwist base;      // twist set-point of B in B
+  double base_expires = -1;  // [s] sim time after which the set-point is zero
   ArmCommandState arm;
 };
 
@@ -155,7 +167,7 @@ struct ContactBody {
   double mass = 0;                  // for the contact stiffness (kGround: infinite)
   double friction = 0.6;
   std::vector<ContactShape> shapes;
-  bool is_link5 = false;            // carries the pads
+  bool is_link5 = false;  // carries the pads
 };
 
 /// Everything the Simbody force elements read. Owned by World, declared before the system.
@@ -167,9 +179,9 @@ struct Shared {
   std::vector<ContactBody> bodies;
   std::array<ContactShape, 2> pads;  // in link-5 frame, updated with the opening
   ContactShape palm;
-  std::vector<bool> locked;          // per scene object: mobiliser locked at rest
-  int held = -1;                     // scene object welded to the anchor, or -1
-  std::vector<int> object_body;      // scene object → index in `bodies`, or -1 (fixed)
+  std::vector<bool> locked;      // per scene object: mobiliser locked at rest
+  int held = -1;                 // scene object welded to the anchor, or -1
+  std::vector<int> object_body;  // scene object → index in `bodies`, or -1 (fixed)
   mutable int last_contacts = 0;
   double robot_mass = 0;
   double robot_yaw_inertia = 1.2;
@@ -239,8 +251,8 @@ class ControllerForce : public SimTK::Force::Custom::Implementation {
     const double vx = c * vx_G + s * vy_G, vy = -s * vx_G + c * vy_G;
     core::BaseTwist target;
     if (state.getTime() <= sh.inputs.base_expires) target = sh.inputs.base;
-    Eigen::Vector2d F_B = sh.robot_mass / kBaseVelocityTau *
-                          Eigen::Vector2d(target.vx - vx, target.vy - vy);
+    Eigen::Vector2d F_B =
+        sh.robot_mass / kBaseVelocityTau * Eigen::Vector2d(target.vx - vx, target.vy - vy);
     const double F_max = sh.robot_mass * sh.config.base_max_acceleration;
     if (F_B.norm() > F_max) F_B *= F_max / F_B.norm();
     const double T_max = sh.robot_yaw_inertia * sh.config.base_max_yaw_acceleration;
@@ -282,15 +294,16 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
       const SimTK::SpatialVec& V = mb.getBodyVelocity(state);
       w_[i] = ToEigen(V[0]);
       v_[i] = ToEigen(V[1]);
-      static_[i] = b.kind == BodyKind::kGround ||
-                   (b.kind == BodyKind::kFree && sh.locked[b.object]);
+      static_[i] =
+          b.kind == BodyKind::kGround || (b.kind == BodyKind::kFree && sh.locked[b.object]);
     }
     int count = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const ContactBody& a = sh.bodies[i];
       if (a.kind == BodyKind::kGround) continue;
       // Floor: free bodies and the arm (the chassis rides on its wheels).
-      const bool a_chassis = a.kind == BodyKind::kRobot && a.index == world_->base.getMobilizedBodyIndex();
+      const bool a_chassis =
+          a.kind == BodyKind::kRobot && a.index == world_->base.getMobilizedBodyIndex();
       if (!static_[i] && !a_chassis) {
         contacts_.clear();
         for (const ContactShape& s : a.shapes) {
@@ -331,8 +344,8 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
           for (ContactPoint& c : flipped) contacts_.push_back({c.p_W, -c.n_W, c.depth});
         }
         const double m_eff = b.kind == BodyKind::kGround ? a.mass : std::min(a.mass, b.mass);
-        count += Apply(i, static_cast<int>(k), std::min(a.friction, b.friction), m_eff,
-                       body_forces);
+        count +=
+            Apply(i, static_cast<int>(k), std::min(a.friction, b.friction), m_eff, body_forces);
       }
     }
     sh.last_contacts = count;
@@ -382,12 +395,12 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
       const Vector3d v_t = v_rel - vn * c.n_W;
       const double slip = std::max(v_t.norm(), kFrictionSlip);
       const Vector3d f = fn * c.n_W - (mu * fn / slip) * v_t;
-      body_forces[ia] += SimTK::SpatialVec(
-          ToVec3((c.p_W - poses_[i].translation()).cross(f)), ToVec3(f));
+      body_forces[ia] +=
+          SimTK::SpatialVec(ToVec3((c.p_W - poses_[i].translation()).cross(f)), ToVec3(f));
       if (k >= 0) {
         const SimTK::MobilizedBodyIndex ib = sh.bodies[k].index;
-        body_forces[ib] -= SimTK::SpatialVec(
-            ToVec3((c.p_W - poses_[k].translation()).cross(f)), ToVec3(f));
+        body_forces[ib] -=
+            SimTK::SpatialVec(ToVec3((c.p_W - poses_[k].translation()).cross(f)), ToVec3(f));
       }
     }
     return static_cast<int>(contacts_.size());
@@ -435,8 +448,8 @@ World::World(const SimConfig& config, const core::Scene& scene) {
       for (int c = 0; c < 3; ++c) I(r, c) = li.I_Cm_L(r, c);
     }
     SimTK::Inertia I_cm(I);
-    SimTK::Body::Rigid link(SimTK::MassProperties(
-        m, ToVec3(li.p_LCm), I_cm.shiftFromMassCenter(ToVec3(li.p_LCm), m)));
+    SimTK::Body::Rigid link(
+        SimTK::MassProperties(m, ToVec3(li.p_LCm), I_cm.shiftFromMassCenter(ToVec3(li.p_LCm), m)));
     joints[i] = SimTK::MobilizedBody::Pin(parent, ToTransform(X_PF * R_a), link, ToTransform(R_a));
     SimTK::Force::MobilityLinearStop(forces, joints[i], SimTK::MobilizerQIndex(0), 200.0, 1.0,
                                      shared.arm.q_min[i], shared.arm.q_max[i]);
@@ -446,8 +459,8 @@ World::World(const SimConfig& config, const core::Scene& scene) {
   // Anchor for the grasp weld: a tiny body on link 5, always locked (its pose is set per grasp).
   SimTK::Body::Rigid anchor_body(
       SimTK::MassProperties(1e-3, SimTK::Vec3(0), SimTK::UnitInertia(1e-5)));
-  anchor = SimTK::MobilizedBody::Free(joints[4], SimTK::Transform(), anchor_body,
-                                      SimTK::Transform());
+  anchor =
+      SimTK::MobilizedBody::Free(joints[4], SimTK::Transform(), anchor_body, SimTK::Transform());
 
   // Contact bodies of the robot.
   ContactBody base_cb;
@@ -501,8 +514,8 @@ World::World(const SimConfig& config, const core::Scene& scene) {
       continue;
     }
     SimTK::Body::Rigid body(CalcObjectMassProperties(o));
-    objects[i] = SimTK::MobilizedBody::Free(matter.Ground(), SimTK::Transform(), body,
-                                            SimTK::Transform());
+    objects[i] =
+        SimTK::MobilizedBody::Free(matter.Ground(), SimTK::Transform(), body, SimTK::Transform());
     welds[i] = SimTK::Constraint::Weld(anchor, SimTK::Transform(), objects[i], SimTK::Transform());
     welds[i].setDisabledByDefault(true);
     cb.kind = BodyKind::kFree;
@@ -525,7 +538,8 @@ World::World(const SimConfig& config, const core::Scene& scene) {
   base.setOneQ(state, 2, scene.robot.y);
   for (int i = 0; i < 5; ++i) joints[i].setOneQ(state, 0, config.initial_arm_q[i]);
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-    if (!scene.objects[i].fixed) objects[i].setQToFitTransform(state, ToTransform(scene.objects[i].X_WO));
+    if (!scene.objects[i].fixed)
+      objects[i].setQToFitTransform(state, ToTransform(scene.objects[i].X_WO));
   }
   anchor.lock(state, SimTK::Motion::Position);
   system.realize(state, SimTK::Stage::Position);
@@ -555,7 +569,8 @@ World::World(const SimConfig& config, const core::Scene& scene) {
 }
 
 ArmVector World::CalcGravityHoldTorques(const SimTK::State& state) const {
-  SimTK::Vector_<SimTK::SpatialVec> F_G(matter.getNumBodies(), SimTK::SpatialVec(SimTK::Vec3(0), SimTK::Vec3(0)));
+  SimTK::Vector_<SimTK::SpatialVec> F_G(matter.getNumBodies(),
+                                        SimTK::SpatialVec(SimTK::Vec3(0), SimTK::Vec3(0)));
   for (int i = 0; i < 5; ++i) {
     const SimTK::Vec3 f(0, 0, -kGravity * shared.inertia[i].mass);
     const SimTK::Vec3 r = joints[i].getBodyRotation(state) * ToVec3(shared.inertia[i].p_LCm);
@@ -710,9 +725,7 @@ struct SimBackend::Impl {
     return ToIsometry(world->objects[i].getBodyTransform(state()));
   }
 
-  Isometry3d Link5Pose() const {
-    return ToIsometry(world->joints[4].getBodyTransform(state()));
-  }
+  Isometry3d Link5Pose() const { return ToIsometry(world->joints[4].getBodyTransform(state())); }
 
   /// Depth [m] by which pad `side` (0: +y, 1: −y) at `open` penetrates scene object i (0: none).
   double PadDepth(int side, double open, std::size_t i) const {
@@ -815,7 +828,8 @@ struct SimBackend::Impl {
       std::vector<std::pair<Vector3d, double>> movers;
       for (const ContactBody& b : sh.bodies) {
         if (b.kind != BodyKind::kRobot) continue;
-        const Isometry3d X = ToIsometry(world->matter.getMobilizedBody(b.index).getBodyTransform(s));
+        const Isometry3d X =
+            ToIsometry(world->matter.getMobilizedBody(b.index).getBodyTransform(s));
         for (const ContactShape& sh_ : b.shapes) {
           movers.emplace_back((X * sh_.X_BS).translation(), sh_.bound_radius);
         }
@@ -894,8 +908,8 @@ struct SimBackend::Impl {
           integ().stepTo(t_next);
           if (integ().isSimulationOver()) {
             faulted = true;
-            fault_message = "simulation: integrator stopped at t = " +
-                            std::to_string(integ().getTime()) + " s";
+            fault_message =
+                "simulation: integrator stopped at t = " + std::to_string(integ().getTime()) + " s";
             return core::MakeError(core::ErrorCode::kHardwareFault, fault_message);
           }
         }
@@ -1082,7 +1096,8 @@ core::Expected<void> SimBackend::Send(const core::RobotCommand& command) {
   const ArmVector lo = sh.arm.q_min.array() + kLimitMargin;
   const ArmVector hi = sh.arm.q_max.array() - kLimitMargin;
   switch (command.arm_mode) {
-    case core::ArmMode::kNone: break;
+    case core::ArmMode::kNone:
+      break;
     case core::ArmMode::kPosition: {
       m.SetCurrentArmSetpointAsStart(t);
       arm.mode = core::ArmMode::kPosition;
@@ -1146,8 +1161,8 @@ core::Expected<std::vector<core::ProximityReading>> SimBackend::ReadProximity() 
                                    std::abs(r.u_B.y()) > 1e-9 ? hy / std::abs(r.u_B.y()) : 1e9);
     r.p_BS = t_edge * r.u_B + Vector3d(0, 0, height);
     r.max_range = 1.5;
-    const std::optional<RayHit> hit = m.camera->CastRay(X_WB * r.p_BS, X_WB.linear() * r.u_B,
-                                                        r.max_range, {}, false);
+    const std::optional<RayHit> hit =
+        m.camera->CastRay(X_WB * r.p_BS, X_WB.linear() * r.u_B, r.max_range, {}, false);
     r.hit = hit.has_value();
     r.range = hit ? hit->distance : r.max_range;
     out.push_back(r);

@@ -48,8 +48,8 @@ std::array<LinkInertia, 5> MakeArmLinkInertias(const engine::ArmModel& model) {
                                {0.0017276, 0.0004196, 0.0018468},
                                {0.006764, 0.0010573, 0.000661},
                                {0.001934, 0.001602, 0.00689}};
-  const Vector3d com[5] = {{-0.016, -0.0735, 0}, {-0.077, 0, 0}, {-0.067, 0, 0},
-                           {0, 0, 0.062}, {0, 0, -0.062}};
+  const Vector3d com[5] = {
+      {-0.016, -0.0735, 0}, {-0.077, 0, 0}, {-0.067, 0, 0}, {0, 0, 0.062}, {0, 0, -0.062}};
   const core::ArmVector q = 0.5 * (model.q_min + model.q_max);
   const std::array<Isometry3d, 5> X_AD = CalcDhFrames(model, q);
   const std::array<Isometry3d, 7> X_WL = engine::CalcLinkPoses(model, core::Pose2d{}, q);
@@ -82,7 +82,7 @@ std::vector<RobotBox> MakeRobotBoxes(const engine::ArmModel& model) {
   };
   add(-1, Vector3d(0.570, 0.357, 0.122), Vector3d(0, 0, 0.015 + 0.061));  // chassis
   // Links in their URDF frames: link i+1's joint origin is X_PJ[i+1].translation().
-  add(0, Vector3d(0.09, 0.09, 0.09), Vector3d(0.0, 0, -0.04));              // turret
+  add(0, Vector3d(0.09, 0.09, 0.09), Vector3d(0.0, 0, -0.04));  // turret
   const double l2 = model.X_PJ[2].translation().z(), l3 = model.X_PJ[3].translation().z();
   add(1, Vector3d(0.05, 0.07, l2 + 0.05), Vector3d(0, 0, 0.5 * l2));
   add(2, Vector3d(0.05, 0.06, l3 + 0.04), Vector3d(0, 0, 0.5 * l3));
@@ -91,8 +91,8 @@ std::vector<RobotBox> MakeRobotBoxes(const engine::ArmModel& model) {
 }
 
 Isometry3d CalcPadPose(int side, double opening) {
-  return Isometry3d(Eigen::Translation3d(0, side * (0.5 * opening + 0.5 * kPadSize.y()),
-                                         kPadCentreZ));
+  return Isometry3d(
+      Eigen::Translation3d(0, side * (0.5 * opening + 0.5 * kPadSize.y()), kPadCentreZ));
 }
 
 }  // namespace youbot::hw::internal

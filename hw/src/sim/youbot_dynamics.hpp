@@ -1,10 +1,9 @@
 #pragma once
 // Private to hw/src/sim: the youBot's dynamic parameters and collision boxes, Simbody-free.
 
+#include <Eigen/Geometry>
 #include <array>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
 
@@ -12,9 +11,9 @@ namespace youbot::hw::internal {
 
 /// Mass properties of one arm link in its URDF link frame L (the frame CalcLinkPoses gives).
 struct LinkInertia {
-  double mass = 0;                                    ///< [kg]
-  Eigen::Vector3d p_LCm = Eigen::Vector3d::Zero();    ///< centre of mass in L [m]
-  Eigen::Matrix3d I_Cm_L = Eigen::Matrix3d::Zero();   ///< inertia about the CoM, in L [kg m²]
+  double mass = 0;                                   ///< [kg]
+  Eigen::Vector3d p_LCm = Eigen::Vector3d::Zero();   ///< centre of mass in L [m]
+  Eigen::Matrix3d I_Cm_L = Eigen::Matrix3d::Zero();  ///< inertia about the CoM, in L [kg m²]
 };
 
 /// Seed table D.1 (mass, principal inertias, CoM in the seed's Denavit–Hartenberg frame D_i,

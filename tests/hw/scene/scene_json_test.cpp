@@ -1,8 +1,8 @@
 #include "youbot/hw/scene_json.hpp"
 
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "youbot/core/frames.hpp"
 
@@ -31,9 +31,7 @@ constexpr const char* kContractExample = R"json({
 })json";
 
 /// A scene with one object given as JSON text.
-std::string WithObject(const std::string& object) {
-  return R"({"objects": [)" + object + "]}";
-}
+std::string WithObject(const std::string& object) { return R"({"objects": [)" + object + "]}"; }
 
 void ExpectInvalid(const std::string& json, const std::string& field) {
   const core::Expected<core::Scene> scene = ParseScene(json);
@@ -98,14 +96,19 @@ TEST(ParseScene, RefusesUnknownShape) {
 }
 
 TEST(ParseScene, RefusesNonPositiveSizes) {
-  ExpectInvalid(WithObject(R"({"shape": "box", "size": [0.1, -0.1, 0.1], "position": [1, 0, 0.05]})"),
-                "objects[0].size[1]");
+  ExpectInvalid(
+      WithObject(R"({"shape": "box", "size": [0.1, -0.1, 0.1], "position": [1, 0, 0.05]})"),
+      "objects[0].size[1]");
   ExpectInvalid(WithObject(R"({"shape": "sphere", "radius": 0, "position": [1, 0, 0.05]})"),
                 "objects[0].radius");
-  ExpectInvalid(WithObject(R"({"shape": "cylinder", "radius": 0.02, "length": -1, "position": [1, 0, 0.05]})"),
-                "objects[0].length");
-  ExpectInvalid(WithObject(R"({"shape": "box", "size": [0.1, 0.1, 0.1], "position": [1, 0, 0.05], "mass": 0})"),
-                "objects[0].mass");
+  ExpectInvalid(
+      WithObject(
+          R"({"shape": "cylinder", "radius": 0.02, "length": -1, "position": [1, 0, 0.05]})"),
+      "objects[0].length");
+  ExpectInvalid(
+      WithObject(
+          R"({"shape": "box", "size": [0.1, 0.1, 0.1], "position": [1, 0, 0.05], "mass": 0})"),
+      "objects[0].mass");
 }
 
 TEST(ParseScene, RefusesNonFiniteAndNonNumericValues) {
@@ -119,18 +122,26 @@ TEST(ParseScene, RefusesNonFiniteAndNonNumericValues) {
 }
 
 TEST(ParseScene, RefusesBadColour) {
-  ExpectInvalid(WithObject(R"({"shape": "sphere", "radius": 0.02, "position": [1, 0, 0.02], "colour": "green"})"),
-                "objects[0].colour");
-  ExpectInvalid(WithObject(R"({"shape": "sphere", "radius": 0.02, "position": [1, 0, 0.02], "colour": "#12345g"})"),
-                "objects[0].colour");
+  ExpectInvalid(
+      WithObject(
+          R"({"shape": "sphere", "radius": 0.02, "position": [1, 0, 0.02], "colour": "green"})"),
+      "objects[0].colour");
+  ExpectInvalid(
+      WithObject(
+          R"({"shape": "sphere", "radius": 0.02, "position": [1, 0, 0.02], "colour": "#12345g"})"),
+      "objects[0].colour");
   ExpectInvalid(R"({"floor": {"colour": "#fff"}})", "floor.colour");
 }
 
 TEST(ParseScene, RefusesUnknownKeys) {
-  ExpectInvalid(WithObject(R"({"shape": "sphere", "radius": 0.02, "position": [1, 0, 0.02], "colour_": "#ffffff"})"),
-                "objects[0].colour_");
-  ExpectInvalid(WithObject(R"({"shape": "sphere", "radius": 0.02, "size": [1, 1, 1], "position": [1, 0, 0.02]})"),
-                "objects[0].size");
+  ExpectInvalid(
+      WithObject(
+          R"({"shape": "sphere", "radius": 0.02, "position": [1, 0, 0.02], "colour_": "#ffffff"})"),
+      "objects[0].colour_");
+  ExpectInvalid(
+      WithObject(
+          R"({"shape": "sphere", "radius": 0.02, "size": [1, 1, 1], "position": [1, 0, 0.02]})"),
+      "objects[0].size");
   ExpectInvalid(R"({"robot": {"theta": 1}})", "robot.theta");
   ExpectInvalid(R"({"gravity": -9.81})", "scene.gravity");
 }
@@ -147,8 +158,10 @@ TEST(ParseScene, RefusesOverlappingStartPoses) {
 }
 
 TEST(ParseScene, RefusesRobotInsideAnObject) {
-  ExpectInvalid(WithObject(R"({"id": "crate", "shape": "box", "size": [0.2, 0.2, 0.2], "position": [0.2, 0, 0.1]})"),
-                "robot");
+  ExpectInvalid(
+      WithObject(
+          R"({"id": "crate", "shape": "box", "size": [0.2, 0.2, 0.2], "position": [0.2, 0, 0.1]})"),
+      "robot");
   ExpectInvalid(R"({"robot": {"x": 1, "y": 0, "yaw": 0}, "objects": [
       {"id": "ball", "shape": "sphere", "radius": 0.03, "position": [1.25, 0.1, 0.06]}]})",
                 "robot");

@@ -1,7 +1,7 @@
 // Objects dropped on the floor and on tables come to rest on them, not through them.
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "support/sim_helpers.hpp"
 #include "youbot/hw/sim_backend.hpp"
@@ -25,7 +25,8 @@ TEST_P(DropOnTableTest, ComesToRestOnTheTable) {
       R"({"robot": {"x": -1}, "objects": [
           {"id": "table", "shape": "box", "size": [0.4, 0.4, 0.12], "position": [1, 0, 0.06],
            "fixed": true},
-          )" + c.object_json + "]}");
+          )" +
+      c.object_json + "]}");
   SimBackend sim(test::FastSimConfig(scene));
   test::SpinFor(&sim, 2.0);
   const Eigen::Isometry3d X_WO = test::ObjectPose(sim, "obj");
@@ -40,15 +41,19 @@ TEST_P(DropOnTableTest, ComesToRestOnTheTable) {
 
 INSTANTIATE_TEST_SUITE_P(
     Shapes, DropOnTableTest,
-    ::testing::Values(
-        DropCase{"box", R"({"id": "obj", "shape": "box", "size": [0.05, 0.05, 0.05],
-                           "position": [1, 0, 0.195], "rpy": [0, 0, 0.3]})", 0.145},
-        DropCase{"sphere", R"({"id": "obj", "shape": "sphere", "radius": 0.03,
-                              "position": [1, 0, 0.2]})", 0.15},
-        DropCase{"cylinder", R"({"id": "obj", "shape": "cylinder", "radius": 0.025,
-                                "length": 0.08, "position": [1, 0, 0.21]})", 0.16},
-        DropCase{"prism", R"({"id": "obj", "shape": "prism", "size": [0.06, 0.04, 0.05],
-                             "position": [1, 0, 0.195]})", 0.145}),
+    ::testing::Values(DropCase{"box", R"({"id": "obj", "shape": "box", "size": [0.05, 0.05, 0.05],
+                           "position": [1, 0, 0.195], "rpy": [0, 0, 0.3]})",
+                               0.145},
+                      DropCase{"sphere", R"({"id": "obj", "shape": "sphere", "radius": 0.03,
+                              "position": [1, 0, 0.2]})",
+                               0.15},
+                      DropCase{"cylinder", R"({"id": "obj", "shape": "cylinder", "radius": 0.025,
+                                "length": 0.08, "position": [1, 0, 0.21]})",
+                               0.16},
+                      DropCase{"prism",
+                               R"({"id": "obj", "shape": "prism", "size": [0.06, 0.04, 0.05],
+                             "position": [1, 0, 0.195]})",
+                               0.145}),
     [](const ::testing::TestParamInfo<DropCase>& info) { return info.param.name; });
 
 TEST(SimBackendContact, DemoSceneObjectsStayWhereTheyAre) {

@@ -1,8 +1,8 @@
 // The gripper holds what it grasps: lift a 3 cm cube by 10 cm, carry it 1 m, put it down.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "support/sim_helpers.hpp"
 #include "youbot/core/frames.hpp"
@@ -63,8 +63,7 @@ class GripperTest : public ::testing::Test {
     const std::string robot = "{\"x\": " + std::to_string(grasp_.base.x) +
                               ", \"y\": " + std::to_string(grasp_.base.y) +
                               ", \"yaw\": " + std::to_string(grasp_.base.yaw) + "}";
-    const core::Scene scene = test::SceneFromJson(
-        R"({"robot": )" + robot + R"(, "objects": [
+    const core::Scene scene = test::SceneFromJson(R"({"robot": )" + robot + R"(, "objects": [
             {"id": "cube", "shape": "box", "size": [0.03, 0.03, 0.03], "position": [0.5, 0, 0.015],
              "colour": "#22aa44", "mass": 0.05}]})");
     sim_ = std::make_unique<SimBackend>(test::FastSimConfig(scene));

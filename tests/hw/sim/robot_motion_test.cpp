@@ -1,7 +1,7 @@
 // Base and arm motion of the simulated youBot: tracking, limits, walls, e-stop, timeouts.
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "support/sim_helpers.hpp"
 #include "youbot/core/frames.hpp"
@@ -160,7 +160,8 @@ TEST(SimBackendArm, GravityTorquesHoldTheArmInTorqueMode) {
 
 TEST(CalcSimGravityTorques, IsZeroForTheUprightArmAndLargestForShoulderOutstretched) {
   const engine::ArmModel model = engine::MakeYoubotArmModel();
-  const core::ArmVector candle = (core::ArmVector() << 2.96706, 1.13446, -2.54818, 1.78896, 2.92343).finished();
+  const core::ArmVector candle =
+      (core::ArmVector() << 2.96706, 1.13446, -2.54818, 1.78896, 2.92343).finished();
   const core::ArmVector tau_candle = CalcSimGravityTorques(candle);
   // Straight up: only the CoM offsets of the seed's table remain; far below the 9.5 N·m motors.
   EXPECT_LT(std::abs(tau_candle[1]), 0.6);

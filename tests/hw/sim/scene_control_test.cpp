@@ -1,7 +1,7 @@
 // The sim endpoints' calls: current scene, load, reset, teleport.
-#include <chrono>
-
 #include <gtest/gtest.h>
+
+#include <chrono>
 
 #include "support/sim_helpers.hpp"
 #include "youbot/hw/sim_backend.hpp"
@@ -25,7 +25,9 @@ TEST(SimBackendScene, CurrentSceneReportsGroundTruthPosesNow) {
   test::SpinFor(&sim, 0.5);
   const core::Scene now = sim.CurrentScene();
   for (const core::SceneObject& o : now.objects) {
-    if (o.id == "cube") EXPECT_NEAR((o.X_WO.translation() - X.translation()).norm(), 0, 2e-3);
+    if (o.id == "cube") {
+      EXPECT_NEAR((o.X_WO.translation() - X.translation()).norm(), 0, 2e-3);
+    }
   }
   // It is a valid scene again (it can be PUT back).
   EXPECT_TRUE(ParseScene(SceneToJson(now)).has_value());
@@ -100,7 +102,8 @@ TEST(SimBackendPacing, SpeedOneRunsInRealTime) {
   SimBackend sim(config);
   const auto start = std::chrono::steady_clock::now();
   test::SpinFor(&sim, 0.3);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_GE(wall, 0.25) << "paced to the wall clock";
 }
 

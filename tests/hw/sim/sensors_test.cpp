@@ -1,7 +1,7 @@
 // What the simulated sensors see: camera, proximity rays; and runs are reproducible.
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "support/sim_helpers.hpp"
 #include "youbot/hw/sim_backend.hpp"

@@ -1,11 +1,10 @@
 #pragma once
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "youbot/core/error.hpp"
 #include "youbot/core/scene.hpp"
@@ -24,22 +23,22 @@ struct OdometryNoise {
 /// Everything the simulated youBot can be configured with (docs/simulation.md).
 struct SimConfig {
   std::optional<core::Scene> scene;  ///< validated scene (hw::ParseScene); empty: MakeDemoScene()
-  double speed = 1.0;             ///< 1 = real time, 0 = as fast as possible, 2 = twice real time
-  std::uint64_t seed = 1;         ///< every random number (camera noise, odometry drift)
-  double camera_rate = 10.0;      ///< [Hz] frames are rendered on demand, at most this often
-  int camera_width = 320;         ///< [px] (640 × 480 also available)
-  int camera_height = 240;        ///< [px]
-  CameraMount camera_mount;       ///< pose of the camera on the base
-  DepthNoiseModel camera_noise;   ///< Xtion noise model (enabled by default)
-  bool render_robot = true;       ///< the camera sees the chassis, arm links and fingers (greys)
-  double max_step = 2e-3;         ///< integrator maximum step [s] (SemiExplicitEuler2)
-  double accuracy = 1e-2;         ///< integrator accuracy (relative)
-  double control_period = 2e-3;   ///< fingers, grasp, rest locks, odometry updated this often [s]
-  double base_max_speed = 0.8;         ///< [m/s] set-points are clamped to it
-  double base_max_yaw_rate = 1.5;      ///< [rad/s]
-  double base_max_acceleration = 1.5;  ///< [m/s²] drive force limit = total mass × this
+  double speed = 1.0;              ///< 1 = real time, 0 = as fast as possible, 2 = twice real time
+  std::uint64_t seed = 1;          ///< every random number (camera noise, odometry drift)
+  double camera_rate = 10.0;       ///< [Hz] frames are rendered on demand, at most this often
+  int camera_width = 320;          ///< [px] (640 × 480 also available)
+  int camera_height = 240;         ///< [px]
+  CameraMount camera_mount;        ///< pose of the camera on the base
+  DepthNoiseModel camera_noise;    ///< Xtion noise model (enabled by default)
+  bool render_robot = true;        ///< the camera sees the chassis, arm links and fingers (greys)
+  double max_step = 2e-3;          ///< integrator maximum step [s] (SemiExplicitEuler2)
+  double accuracy = 1e-2;          ///< integrator accuracy (relative)
+  double control_period = 2e-3;    ///< fingers, grasp, rest locks, odometry updated this often [s]
+  double base_max_speed = 0.8;     ///< [m/s] set-points are clamped to it
+  double base_max_yaw_rate = 1.5;  ///< [rad/s]
+  double base_max_acceleration = 1.5;      ///< [m/s²] drive force limit = total mass × this
   double base_max_yaw_acceleration = 3.0;  ///< [rad/s²]
-  double gripper_speed = 0.02;    ///< opening rate of the coupled fingers [m/s]
+  double gripper_speed = 0.02;             ///< opening rate of the coupled fingers [m/s]
   OdometryNoise odometry;
   /// Arm joint angles q_u at start [rad]: the folded rest pose (inside the limits).
   core::ArmVector initial_arm_q = (core::ArmVector() << 0.02, 0.02, -0.03, 0.04, 0.12).finished();
@@ -47,10 +46,10 @@ struct SimConfig {
 
 /// Counters for benchmarks and tests.
 struct SimStats {
-  std::uint64_t steps = 0;             ///< integrator steps taken
-  std::uint64_t camera_frames = 0;     ///< frames rendered
-  int locked_objects = 0;              ///< free objects at rest whose mobiliser is locked now
-  int contact_points = 0;              ///< contact points in the last force evaluation
+  std::uint64_t steps = 0;          ///< integrator steps taken
+  std::uint64_t camera_frames = 0;  ///< frames rendered
+  int locked_objects = 0;           ///< free objects at rest whose mobiliser is locked now
+  int contact_points = 0;           ///< contact points in the last force evaluation
 };
 
 /// The simulated youBot (seed appendix B, JyouBot) on Simbody 3.7: planar base under
