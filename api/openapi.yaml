@@ -931,8 +931,7 @@ components:
         tasks: {type: array, items: {$ref: '#/components/schemas/Task'}}
     Scene:
       type: object
-      description: The contracts' scene JSON (robot, objects with shapes box/sphere/cylinder/prism/compound, lighting, floor).
-      required: [objects]
+      description: The contracts' scene JSON (robot, objects with shapes box/sphere/cylinder/prism/compound, lighting, floor); no objects = an empty floor.
       properties:
         name: {type: string}
         robot: {type: object}

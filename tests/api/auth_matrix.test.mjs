@@ -39,6 +39,9 @@ for (const [who, token, expected] of callers) {
       const want = expected(op.access);
       if (want === 'in') {
         assert.ok(r.status !== 401 && r.status !== 403, `${who}: ${op.method} ${path} got ${r.status} ${r.text.slice(0, 200)}`);
+      } else if (who === 'bad token' && r.status === 429) {
+        // After 20 wrong tokens the address is throttled: still refused, with 429.
+        assert.equal(r.json?.error?.code, 'too_many_requests');
       } else {
         assert.equal(r.status, want, `${who}: ${op.method} ${path} got ${r.status} ${r.text.slice(0, 200)}`);
         assert.equal(r.json?.error?.code, want === 401 ? 'unauthorized' : 'forbidden');

@@ -20,7 +20,7 @@ export async function startServer(extraArgs = []) {
   const viewerToken = 'viewer-token-for-tests';
   const child = spawn(bin, ['--port', '0', '--data-dir', dataDir, '--speed', '0',
                             '--viewer-token', viewerToken, ...extraArgs],
-                      { stdio: ['ignore', 'pipe', 'inherit'] });
+                      { stdio: ['ignore', 'pipe', process.env.YOUBOT_SERVER_LOG ? 'inherit' : 'ignore'] });
   const lines = createInterface({ input: child.stdout });
   const first = await new Promise((resolve, reject) => {
     const timer = setTimeout(() => reject(new Error('server did not start within 60 s')), 60000);

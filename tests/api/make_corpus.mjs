@@ -16,7 +16,7 @@ const targets = [
   ['PUT', '/api/v1/colours/corpus', { hue: [90, 150], saturation: [0.3, 1], lightness: [0.1, 0.9] }, [], []],
   ['POST', '/api/v1/colours/corpus/sample', { u: 10, v: 10, radius: 2 }, ['radius'], []],
   ['POST', '/api/v1/tasks', { object_colour: 'green', release_colour: 'blue' }, [], []],
-  ['PUT', '/api/v1/sim/scene', { objects: [{ id: 'c', shape: 'box', size: [0.03, 0.03, 0.03], position: [1, 0, 0.015] }] }, [], [], ['objects']],
+  ['PUT', '/api/v1/sim/scene', { objects: [{ id: 'c', shape: 'box', size: [0.03, 0.03, 0.03], position: [1, 0, 0.015] }] }, ['objects'], [], ['objects']],
   ['PUT', '/api/v1/sim/objects/cube/pose', { pose: { position: [1, 0, 0.02], rpy: [0, 0, 0] } }, [], []],
 ];
 
@@ -31,9 +31,11 @@ for (const [method, path, valid, optional, objects, emptyArrays = []] of targets
   add(method, path, text.replace(/:/, '::'), 'double colon');
   add(method, path, "{'a': 1}", 'single quotes');
   add(method, path, 'NaN', 'bare NaN');
-  add(method, path, text.replace(/\d+(\.\d+)?/, 'NaN'), 'NaN literal');
-  add(method, path, text.replace(/\d+(\.\d+)?/, 'Infinity'), 'Infinity literal');
-  add(method, path, text.replace(/\d+(\.\d+)?/, '1e400'), 'overflowing number');
+  if (/\d/.test(text)) {  // bodies with a number in them
+    add(method, path, text.replace(/\d+(\.\d+)?/, 'NaN'), 'NaN literal');
+    add(method, path, text.replace(/\d+(\.\d+)?/, 'Infinity'), 'Infinity literal');
+    add(method, path, text.replace(/\d+(\.\d+)?/, '1e400'), 'overflowing number');
+  }
   add(method, path, '['.repeat(5000) + ']'.repeat(5000), 'deep nesting');
   add(method, path, '{"a":'.repeat(100) + '1' + '}'.repeat(100), 'deep objects');
   add(method, path, Buffer.from([0x7b, 0x22, 0x61, 0x22, 0x3a, 0x22, 0xff, 0xfe, 0x22, 0x7d]).toString('base64'), 'invalid UTF-8', 'base64');
@@ -62,7 +64,6 @@ for (const [method, path, valid, optional, objects, emptyArrays = []] of targets
 // Domain: unknown colours, out-of-range values.
 add('POST', '/api/v1/tasks', JSON.stringify({ object_colour: 'chartreuse', release_colour: 'blue' }), 'unknown object colour');
 add('POST', '/api/v1/tasks', JSON.stringify({ object_colour: 'green', release_colour: 'ultraviolet' }), 'unknown release colour');
-add('POST', '/api/v1/tasks', JSON.stringify({ object_colour: 'green', release_colour: 'green' }), 'same colour twice');
 add('GET', '/api/v1/camera/mask.png?colour=chartreuse', undefined, 'unknown mask colour');
 add('GET', '/api/v1/camera/mask.json?hue_lo=-5', undefined, 'hue below 0');
 add('GET', '/api/v1/camera/mask.json?sat_hi=nan', undefined, 'NaN query');

@@ -47,7 +47,8 @@ export function assertConforms(method, path, reply) {
   if (type === 'application/json') {
     const media = content['application/json'];
     if (!media) throw new Error(`${method} ${path} ${reply.status}: JSON body not documented`);
-    const schema = media.schema.$ref ? { $ref: `openapi${media.schema.$ref}` } : media.schema;
+    // Inline schemas may hold local references: point them at the registered spec.
+    const schema = JSON.parse(JSON.stringify(media.schema).replaceAll('"$ref":"#/', '"$ref":"openapi#/'));
     const validate = ajv.compile(schema);
     if (!validate(reply.json)) {
       throw new Error(`${method} ${path} ${reply.status}: body does not match the spec: ${ajv.errorsText(validate.errors)}\n${reply.text.slice(0, 500)}`);
