@@ -1,5 +1,6 @@
 #include "youbot/perception/grasp/grasp_generation.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Eigenvalues>
@@ -37,80 +38,149 @@ bool Snap(double tolerance, Vector3d* a, Vector3d* s) {
   return true;
 }
 
+// A neighbour of the generating point in the frame F of one direction (axes of G, origin O).
+struct Local {
+  double x, y, z;  // [m]
+  Vector3d n;      // normal in F
+};
+
+// All tests of one grasp, written in the grasp frame G (x = s × a, y = s, z = a, origin p_G):
+// the same regions as MakeGripperCuboids / SweepBack / CheckLocalPlane, so that one k-d tree
+// query per direction serves every opening (y_G = y_F + shift).
+class Tester {
+ public:
+  Tester(const GenerationParams& params) : p_(params), g_(params.gripper) {}
+
+  enum Side { kPos = 1, kNeg = 2, kPalm = 4 };
+
+  // True when the tests of `sides` pass for opening l1 over the neighbours.
+  bool Pass(const std::vector<Local>& nb, double shift, double l1, int sides) const {
+    const double hl = 0.5 * l1;
+    const double r_pad2 = 0.25 * g_.finger_length * g_.finger_length;
+    const double r_palm2 = 0.25 * g_.max_opening() * g_.max_opening();
+    const double root = g_.finger_root(), tip = g_.tip_ahead, pad = g_.pad_centre();
+    const double z_back = p_.approach_clearance > 0 ? root - p_.approach_clearance : root;
+    const double hw = 0.5 * g_.finger_width, L4 = g_.finger_thickness;
+    const bool approx = p_.algorithm == GraspAlgorithm::kApproximated;
+    Vector3d contact_pos = Vector3d::Zero(), contact_neg = Vector3d::Zero();
+    for (const Local& q : nb) {
+      const double x = q.x, y = q.y + shift, z = q.z;
+      const bool in_width = std::abs(x) < hw;
+      for (int side = 0; side < 2; ++side) {
+        if (!(sides & (side == 0 ? kPos : kNeg))) continue;
+        const double ys = side == 0 ? y : -y;  // mirrored: the finger at +hl
+        if (approx) {  // CheckLocalPlane on the pad, no tolerance: (q − pad)·(±s) ≥ 0 fails
+          const double dy = ys - hl, dz = z - pad;
+          if (x * x + dy * dy + dz * dz < r_pad2 && dy >= 0) return false;
+        }
+        // Finger cuboid swept back along −a (the exact algorithm's C1/C2 is part of it).
+        const double z_lo = approx ? z_back : std::min(z_back, root);
+        if (in_width && ys > hl && ys < hl + L4 && z > z_lo && z < tip &&
+            (approx ? p_.approach_clearance > 0 : true)) {
+          return false;
+        }
+        if (in_width && ys > hl - p_.contact_depth && ys < hl && z > root && z < tip) {
+          (side == 0 ? contact_pos : contact_neg) += q.n;
+        }
+      }
+      if (sides & kPalm) {
+        if (approx) {
+          const double dz = z - root;
+          if (x * x + y * y + dz * dz < r_palm2 && root - z >= 0) return false;
+        } else if (std::abs(x) < 0.5 * g_.palm_width && std::abs(y) < hl + L4 &&
+                   z > root - g_.palm_thickness && z < root) {
+          return false;
+        }
+      }
+    }
+    const double c = std::cos(p_.friction_angle);
+    if ((sides & kPos) && !(contact_pos.norm() > 1e-9 && contact_pos.y() >= c * contact_pos.norm())) {
+      return false;
+    }
+    if ((sides & kNeg) && !(contact_neg.norm() > 1e-9 && -contact_neg.y() >= c * contact_neg.norm())) {
+      return false;
+    }
+    return true;
+  }
+
+  // Box in F (lo, hi) that holds every region for every opening.
+  void Bounds(bool phase_one, Vector3d* lo, Vector3d* hi) const {
+    const double ym = std::max({g_.finger_thickness, 0.5 * g_.finger_length, p_.contact_depth});
+    const double xm = std::max({0.5 * g_.finger_width, 0.5 * g_.palm_width,
+                                0.5 * g_.finger_length, 0.5 * g_.max_opening()});
+    const double root = g_.finger_root();
+    const double z_lo = std::min({root - g_.palm_thickness, root - p_.approach_clearance,
+                                  g_.pad_centre() - 0.5 * g_.finger_length,
+                                  root - 0.5 * g_.max_opening()});
+    const double z_hi = std::max({g_.tip_ahead, g_.pad_centre() + 0.5 * g_.finger_length,
+                                  root + 0.5 * g_.max_opening()});
+    const double half_open = 0.5 * g_.max_opening();
+    const double y_lo = phase_one ? -(g_.max_opening() + ym) : -(half_open + ym);
+    const double y_hi = phase_one ? ym : half_open + ym;
+    *lo = Vector3d(-xm, y_lo, z_lo) - Vector3d::Constant(1e-6);
+    *hi = Vector3d(xm, y_hi, z_hi) + Vector3d::Constant(1e-6);
+  }
+
+ private:
+  const GenerationParams& p_;
+  const GripperParams& g_;
+};
+
 struct Generator {
   const OrientedCloud& cloud;
   const GenerationParams& params;
   PointIndex index;
   std::vector<double> openings;
   std::vector<GraspCandidate> out;
-
   Eigen::Matrix3d axes;  // principal axes of the whole object, largest variance first
+  Tester tester;
+  std::vector<Local> nb;  // scratch
 
   Generator(const OrientedCloud& c, const GenerationParams& p)
-      : cloud(c), params(p), index(c.points, p.use_spatial_index) {
-    const Eigen::Matrix3Xd centred = c.points.colwise() - c.points.rowwise().mean();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(centred * centred.transpose());
-    axes = eig.eigenvectors().rowwise().reverse();
+      : cloud(c), params(p), index(c.points, p.use_spatial_index), tester(p) {
     const GripperParams& g = params.gripper;
     const int steps = static_cast<int>(std::floor((g.max_opening() - g.min_opening()) /
                                                   g.opening_step + 1e-9));
     for (int k = 0; k <= steps; ++k) openings.push_back(g.min_opening() + k * g.opening_step);
+    const Eigen::Matrix3Xd centred = c.points.colwise() - c.points.rowwise().mean();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(centred * centred.transpose());
+    axes = eig.eigenvectors().rowwise().reverse();
+    tester.Bounds(true, &box_lo[0], &box_hi[0]);
+    tester.Bounds(false, &box_lo[1], &box_hi[1]);
   }
 
-  bool Clp(const Vector3d& p, const Vector3d& n, double d) const {
-    return CheckLocalPlane(index, p, n, d, params.plane_tolerance);
+  // The points any direction of generating point i can test: one k-d tree query, a sphere
+  // about p_i holding the F box of every direction (F's origin is within `offset` of p_i).
+  std::vector<int> local;
+  Vector3d box_lo[2], box_hi[2];  // [phase one, phase two]
+
+  void GatherPoint(int i, bool phase_one, double offset) {
+    const Vector3d& lo = box_lo[phase_one ? 0 : 1];
+    const Vector3d& hi = box_hi[phase_one ? 0 : 1];
+    const double reach = lo.cwiseAbs().cwiseMax(hi.cwiseAbs()).norm() + offset + 1e-6;
+    local = index.FindWithin(cloud.points.col(i), reach);
   }
 
-  // One finger (side sign: +1 = +y) of a grasp frame: the algorithm's own test (its pad plane,
-  // or its cuboid), its path back along −a, and the contact test.
-  bool FingerOk(const Eigen::Isometry3d& X_WG, double l1, double sign) const {
-    const GripperParams& g = params.gripper;
-    const Vector3d a = X_WG.linear().col(2), s = X_WG.linear().col(1);
-    const GripperCuboids cub = MakeGripperCuboids(g, X_WG, l1);
-    const Cuboid& finger = sign > 0 ? cub.finger_pos : cub.finger_neg;
-    if (params.algorithm == GraspAlgorithm::kApproximated) {
-      // The pads and the palm are hard plates: no tolerance in front of them (5.10 as printed;
-      // phase I keeps contact_clearance between its pad and p_i's face instead).
-      const Vector3d pad = X_WG * Vector3d(0, sign * 0.5 * l1, g.pad_centre());
-      if (!CheckLocalPlane(index, pad, sign * s, 0.5 * g.finger_length, 0.0)) return false;
-    } else if (!CheckCuboid(index, finger)) {
-      return false;
+  // Neighbours of a direction's frame F (axes R = [s×a, s, a], origin O) in F coordinates,
+  // only those inside the F box.
+  void Gather(const Eigen::Matrix3d& R, const Vector3d& O, bool phase_one) {
+    const Vector3d& lo = box_lo[phase_one ? 0 : 1];
+    const Vector3d& hi = box_hi[phase_one ? 0 : 1];
+    const Eigen::Matrix3d Rt = R.transpose();
+    nb.clear();
+    for (int j : local) {
+      const Vector3d q = Rt * (cloud.points.col(j) - O);
+      if ((q.array() < lo.array()).any() || (q.array() > hi.array()).any()) continue;
+      nb.push_back({q.x(), q.y(), q.z(), Rt * cloud.normals.col(j)});
     }
-    if (params.approach_clearance > 0 &&
-        !CheckCuboid(index, SweepBack(finger, a, params.approach_clearance))) {
-      return false;
-    }
-    return Contacts(X_WG, l1, sign);
   }
 
-  bool PalmOk(const Eigen::Isometry3d& X_WG, double l1) const {
-    const GripperParams& g = params.gripper;
-    if (params.algorithm == GraspAlgorithm::kApproximated) {
-      const Vector3d palm = X_WG * Vector3d(0, 0, g.finger_root());
-      return CheckLocalPlane(index, palm, -X_WG.linear().col(2), 0.5 * g.max_opening(), 0.0);
-    }
-    return CheckCuboid(index, MakeGripperCuboids(g, X_WG, l1).palm);
-  }
-
-  // The pad on side `sign` (+1 = +y) faces object points whose mean normal is ≈ sign·s.
-  bool Contacts(const Eigen::Isometry3d& X_WG, double l1, double sign) const {
-    const GripperParams& g = params.gripper;
-    Cuboid zone;
-    zone.X_WK = X_WG;
-    zone.X_WK.translation() =
-        X_WG * Vector3d(0, sign * (0.5 * l1 - 0.5 * params.contact_depth), g.pad_centre());
-    zone.half = Vector3d(0.5 * g.finger_width, 0.5 * params.contact_depth, 0.5 * g.finger_length);
-    Vector3d sum = Vector3d::Zero();
-    for (int j : index.FindInside(zone)) sum += cloud.normals.col(j);
-    if (sum.norm() < 1e-9) return false;
-    return sum.normalized().dot(sign * X_WG.linear().col(1)) >= std::cos(params.friction_angle);
-  }
-
-  void Add(const Eigen::Isometry3d& X_WG, double l1, int phase, int point, bool vertical) {
+  void Add(const Eigen::Matrix3d& R, const Vector3d& p_G, double l1, int phase, int point,
+           bool vertical) {
     GraspCandidate c;
-    c.position = X_WG.translation();
-    c.approach = X_WG.linear().col(2);
-    c.closing = X_WG.linear().col(1);
+    c.position = p_G;
+    c.approach = R.col(2);
+    c.closing = R.col(1);
     c.opening = l1;
     c.phase = phase;
     c.point = point;
@@ -118,31 +188,41 @@ struct Generator {
     out.push_back(c);
   }
 
-  // Phase I: a finger pad on p_i, sliding axis = n_i; approach directions around n_i.
+  static Eigen::Matrix3d Axes(const Vector3d& a, const Vector3d& s) {
+    Eigen::Matrix3d R;
+    R.col(0) = s.cross(a);
+    R.col(1) = s;
+    R.col(2) = a;
+    return R;
+  }
+
+  // Phase I: a finger pad faces p_i (contact_clearance off it), sliding axis = n_i; approach
+  // directions around n_i. G(l1) = O − (l1/2)·s with O = p_i + c·s − pad_centre·a.
   void PhaseOne(int i) {
     const GripperParams& g = params.gripper;
     const Vector3d p = cloud.points.col(i);
     const Vector3d n = cloud.normals.col(i);
-    if (params.algorithm == GraspAlgorithm::kApproximated && !Clp(p, n, 0.5 * g.finger_length)) {
+    if (params.algorithm == GraspAlgorithm::kApproximated &&
+        !CheckLocalPlane(index, p, n, 0.5 * g.finger_length, params.plane_tolerance)) {
       return;
     }
+    GatherPoint(i, true, params.contact_clearance + std::abs(g.pad_centre()));
     const Vector3d a0 = Perpendicular(n, -Vector3d::UnitZ());
     const int samples = std::max(1, params.approach_samples);
     for (int k = 0; k < samples; ++k) {
       Vector3d a = Rotate(a0, n, 2 * kPi * k / samples);
       Vector3d s = n;
       const bool vertical = Snap(params.vertical_snap, &a, &s);
-      // Finger +y faces p_i with its pad centre, contact_clearance off the surface:
-      // p_G = p_i − (l1/2 − c)·s − pad_centre·a. That finger does not depend on l1.
-      auto frame = [&](double l1) {
-        return MakeGraspFrame(p - (0.5 * l1 - params.contact_clearance) * s - g.pad_centre() * a,
-                              a, s);
-      };
-      if (!FingerOk(frame(openings.front()), openings.front(), 1.0)) continue;
+      const Eigen::Matrix3d R = Axes(a, s);
+      const Vector3d O = p + params.contact_clearance * s - g.pad_centre() * a;
+      Gather(R, O, true);
+      // The +y finger does not depend on l1 (y_G − l1/2 = y_F).
+      if (!tester.Pass(nb, 0.5 * openings.front(), openings.front(), Tester::kPos)) continue;
       for (double l1 : openings) {
         if (0.5 * l1 <= params.contact_clearance) continue;
-        const Eigen::Isometry3d X_WG = frame(l1);
-        if (PalmOk(X_WG, l1) && FingerOk(X_WG, l1, -1.0)) Add(X_WG, l1, 1, i, vertical);
+        if (tester.Pass(nb, 0.5 * l1, l1, Tester::kNeg | Tester::kPalm)) {
+          Add(R, O - 0.5 * l1 * s, l1, 1, i, vertical);
+        }
       }
     }
   }
@@ -152,9 +232,15 @@ struct Generator {
     const GripperParams& g = params.gripper;
     const Vector3d p = cloud.points.col(i);
     const Vector3d n = cloud.normals.col(i);
-    if (params.algorithm == GraspAlgorithm::kApproximated && !Clp(p, n, 0.5 * g.max_opening())) {
+    if (params.algorithm == GraspAlgorithm::kApproximated &&
+        !CheckLocalPlane(index, p, n, 0.5 * g.max_opening(), params.plane_tolerance)) {
       return;
     }
+    double depth = 0;
+    for (double f : params.palm_depths) {
+      depth = std::max(depth, std::abs(g.finger_root() + f * g.finger_length));
+    }
+    GatherPoint(i, false, depth);
     const Vector3d a_raw = -n;
     // The sliding samples start from the object's principal axis (projected ⊥ a), so that a
     // box's face normals are among them whatever its yaw.
@@ -166,16 +252,19 @@ struct Generator {
       Vector3d a = a_raw;
       Vector3d s = Rotate(s0, a_raw, kPi * k / samples);
       const bool vertical = Snap(params.vertical_snap, &a, &s);
+      const Eigen::Matrix3d R = Axes(a, s);
       for (double f : params.palm_depths) {
         const double z_s = g.finger_root() + f * g.finger_length;  // z_G of p_i
         const Vector3d p_G = p - z_s * a;
-        const Eigen::Isometry3d X_WG = MakeGraspFrame(p_G, a, s);
-        // The approximated palm test does not depend on l1 here.
-        if (params.algorithm == GraspAlgorithm::kApproximated && !PalmOk(X_WG, 0)) continue;
+        Gather(R, p_G, false);
+        int sides = Tester::kPos | Tester::kNeg | Tester::kPalm;
+        if (params.algorithm == GraspAlgorithm::kApproximated) {
+          // The approximated palm test does not depend on l1 here.
+          if (!tester.Pass(nb, 0, 0, Tester::kPalm)) continue;
+          sides &= ~Tester::kPalm;
+        }
         for (double l1 : openings) {
-          if (FingerOk(X_WG, l1, 1.0) && FingerOk(X_WG, l1, -1.0) && PalmOk(X_WG, l1)) {
-            Add(X_WG, l1, 2, i, vertical);
-          }
+          if (tester.Pass(nb, 0, l1, sides)) Add(R, p_G, l1, 2, i, vertical);
         }
       }
     }
