@@ -54,7 +54,11 @@ void SetGripper(SimBackend* sim, double opening) {
 
 class GripperTest : public ::testing::Test {
  protected:
-  void SetUp() override {
+  void SetUp() override { Build(0.03, 0.02); }
+
+  /// A cube of edge `size` [m] on the floor at (0.5, 0) and the robot placed so that the
+  /// gripper reaches it pointing down; fingers mounted at `gripper_offset` [m].
+  void Build(double size, double gripper_offset) {
     // Grasp centre 3.5 cm above the floor so that the fingertips (3 cm past it) clear the floor.
     const Eigen::Vector3d p_grasp(0.5, 0.0, 0.035);
     grasp_ = Solve(model_, p_grasp);
@@ -63,9 +67,13 @@ class GripperTest : public ::testing::Test {
     const std::string robot = "{\"x\": " + std::to_string(grasp_.base.x) +
                               ", \"y\": " + std::to_string(grasp_.base.y) +
                               ", \"yaw\": " + std::to_string(grasp_.base.yaw) + "}";
-    const core::Scene scene = test::SceneFromJson(R"({"robot": )" + robot + R"(, "objects": [
-            {"id": "cube", "shape": "box", "size": [0.03, 0.03, 0.03], "position": [0.5, 0, 0.015],
-             "colour": "#22aa44", "mass": 0.05}]})");
+    const std::string s = std::to_string(size);
+    const core::Scene scene = test::SceneFromJson(
+        R"({"robot": )" + robot.substr(0, robot.size() - 1) +
+        ", \"gripper_offset\": " + std::to_string(gripper_offset) + R"(}, "objects": [
+            {"id": "cube", "shape": "box", "size": [)" +
+        s + ", " + s + ", " + s + R"(], "position": [0.5, 0, )" + std::to_string(size / 2) +
+        R"(], "colour": "#22aa44", "mass": 0.05}]})");
     sim_ = std::make_unique<SimBackend>(test::FastSimConfig(scene));
   }
 
@@ -125,6 +133,17 @@ TEST_F(GripperTest, OpeningReleasesTheCubeOntoTheFloor) {
   MoveArm(sim_.get(), pre_.q, 2.0);
   EXPECT_NEAR(test::ObjectPose(*sim_, "cube").translation().z(), 0.015, 0.002)
       << "the cube stays on the floor when the open gripper leaves";
+}
+
+TEST_F(GripperTest, WideFingerMountingHoldsALargerCube) {
+  Build(0.05, 0.04);  // opening 40–63 mm: a 5 cm cube does not fit the standard mounting
+  MoveArm(sim_.get(), pre_.q, 3.0);
+  MoveArm(sim_.get(), grasp_.q, 2.0);
+  SetGripper(sim_.get(), 0.0);
+  ASSERT_TRUE(sim_->ReadState()->gripper_holding);
+  EXPECT_NEAR(sim_->ReadState()->gripper_opening, 0.05, 0.002);
+  MoveArm(sim_.get(), pre_.q, 2.0);
+  EXPECT_NEAR(test::ObjectPose(*sim_, "cube").translation().z(), 0.125, 0.005) << "lifted 10 cm";
 }
 
 TEST_F(GripperTest, ClosingOnNothingDoesNotHold) {
