@@ -143,5 +143,19 @@ export function setupTasks({ api, notify, store, onTask }) {
     else feedback.className = 'feedback error';
   });
 
+  // Tasks that have not ended are also polled, so the view advances even if the stream's task
+  // topic is late or missing.
+  let polling = false;
+  setInterval(async () => {
+    if (polling || !store.online) return;
+    const open = [...tasks.values()].filter((t) => !ended(t));
+    if (open.length === 0) return;
+    polling = true;
+    try {
+      for (const t of open) update(await api.get('/tasks/' + encodeURIComponent(t.id)));
+    } catch { /* the stream status shows connection problems */ }
+    polling = false;
+  }, 500);
+
   return { update, reload };
 }

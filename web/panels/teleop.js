@@ -5,7 +5,7 @@
 const PERIOD_MS = 100;
 const MAX_WZ = 0.8;  // [rad/s] at full deflection (spec bound 1.0)
 
-export function setupTeleop({ api, notify }) {
+export function setupTeleop({ api, notify, store }) {
   const speed = document.getElementById('speed');
   const speedValue = document.getElementById('speed-value');
   const keys = new Set();
@@ -35,6 +35,10 @@ export function setupTeleop({ api, notify }) {
 
   async function send(t) {
     if (sending) return;
+    if (document.body.dataset.estop === 'true') {
+      if (t.vx || t.vy || t.wz) notify('E-stop latched: release it to drive.');
+      return;
+    }
     sending = true;
     try {
       await api.teleop(t.vx, t.vy, t.wz);

@@ -1,0 +1,239 @@
+// End-to-end: the dashboard in headless Chromium against a live youbot-server on the simulation.
+// Screenshots of each state go to tests/artifacts/web/.
+import { describe, it, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { startServer, launchBrowser, watchConsole, shot, waitFor } from './harness.mjs';
+
+// Tasks end to end (issue 8 asks for success in the fast simulation); see the skip reason.
+const TASK_SUCCESS_SKIP = process.env.YOUBOT_WEB_TASK_SKIP || false;
+
+let server, browser, page, errors;
+
+const robot = async () => (await server.api('GET', '/robot')).json;
+const connState = () => page.getAttribute('#conn', 'data-state');
+
+/// Pixels of the 3-D canvas that change when the point cloud is hidden.
+function cloudPixels() {
+  return page.evaluate(() => {
+    const v = window.dashboard.view;
+    const grab = () => {
+      v.render();
+      const c = v.renderer.domElement;
+      const o = document.createElement('canvas');
+      o.width = c.width; o.height = c.height;
+      const g = o.getContext('2d');
+      g.drawImage(c, 0, 0);
+      return g.getImageData(0, 0, o.width, o.height).data;
+    };
+    const withCloud = grab();
+    v.points.visible = false;
+    const without = grab();
+    v.points.visible = true;
+    let n = 0;
+    for (let i = 0; i < withCloud.length; i += 4) {
+      const d = Math.abs(withCloud[i] - without[i]) + Math.abs(withCloud[i + 1] - without[i + 1]) +
+                Math.abs(withCloud[i + 2] - without[i + 2]);
+      if (d > 24) n += 1;
+    }
+    return { changed: n, total: withCloud.length / 4 };
+  });
+}
+
+async function releaseEstopIfLatched() {
+  if ((await robot()).estop) await server.api('DELETE', '/robot/estop');
+}
+
+describe('dashboard', { timeout: 170000 }, () => {
+  before(async () => {
+    server = await startServer();
+    browser = await launchBrowser();
+    page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
+    errors = watchConsole(page);
+  });
+  after(async () => {
+    await browser?.close();
+    await server?.stop({ remove: true });
+  });
+
+  it('loads with no console error, takes the token out of the address bar and goes online', async () => {
+    await page.goto(server.startUrl);
+    await waitFor(async () => (await connState()) === 'online', { what: 'stream online' });
+    assert.equal(new URL(page.url()).search, '', 'token stripped from the URL');
+    assert.equal(await page.evaluate(() => sessionStorage.getItem('youbot.token')), server.token);
+    await waitFor(async () => (await page.textContent('#mode')) !== 'mode: –', { what: 'robot state' });
+    await waitFor(() => page.evaluate(() => document.getElementById('camera-rgb').naturalWidth > 0), { what: 'camera image' });
+    await waitFor(() => page.evaluate(() => document.getElementById('task-object').options.length > 0), { what: 'colours' });
+    await page.waitForTimeout(1500);
+    await shot(page, '01-loaded');
+    assert.deepEqual(errors, [], 'no console errors');
+  });
+
+  it('renders non-empty point-cloud pixels in the 3-D canvas', async () => {
+    await waitFor(() => page.evaluate(() => window.dashboard.view.cloudFrames >= 2), { what: 'cloud frames' });
+    const px = await cloudPixels();
+    assert.ok(px.changed > 2000, `cloud pixels: ${px.changed} of ${px.total}`);
+    assert.match(await page.textContent('#cloud-info'), /\d+ points/);
+    await shot(page, '02-cloud', { clip: await page.locator('.view3d').boundingBox() });
+  });
+
+  it('calibrates a colour by clicking the camera image, and the mask changes', async () => {
+    // The default colour with the most pixels in view, and where it is in the image.
+    let red = null;
+    for (const c of ['green', 'red', 'orange', 'yellow', 'blue']) {
+      const m = (await server.api('GET', `/camera/mask.json?colour=${c}`)).json;
+      if (m.centroid && (!red || m.pixels > red.pixels)) red = { ...m, colour: c };
+    }
+    assert.ok(red, 'a coloured object is in view');
+    await page.selectOption('#colour-select', 'blue');
+    await waitFor(async () => (await page.getAttribute('#mask-pixels', 'data-pixels')) !== null, { what: 'mask stats' });
+    const before = { px: await page.getAttribute('#mask-pixels', 'data-pixels'), src: await page.getAttribute('#camera-mask', 'src'),
+                     params: await page.getAttribute('#camera-mask', 'data-params') };
+    await page.fill('#colour-name', 'picked');
+    await page.evaluate(() => document.getElementById('camera-rgb').scrollIntoView({ block: 'center' }));
+    const box = await page.locator('#camera-rgb').boundingBox();
+    const nat = await page.evaluate(() => { const i = document.getElementById('camera-rgb'); return [i.naturalWidth, i.naturalHeight]; });
+    const s = Math.min(box.width / nat[0], box.height / nat[1]);
+    const x = box.x + (box.width - nat[0] * s) / 2 + (red.centroid.u + 0.5) * s;
+    const y = box.y + (box.height - nat[1] * s) / 2 + (red.centroid.v + 0.5) * s;
+    await page.mouse.click(x, y);
+    const stored = await waitFor(async () => { const r = await server.api('GET', '/colours/picked'); return r.status === 200 && r.json; },
+                                 { what: 'colour "picked" stored' });
+    assert.ok(stored.hue.length === 2, `fitted around the ${red.colour} object: ${JSON.stringify(stored)}`);
+    await waitFor(async () => (await page.inputValue('#colour-select')) === 'picked', { what: 'picked selected' });
+    await waitFor(async () => {
+      const p = await page.getAttribute('#camera-mask', 'data-params');
+      return p !== before.params && Number(await page.getAttribute('#mask-pixels', 'data-pixels')) > 20;
+    }, { what: 'mask of the fitted filter' });
+    assert.notEqual(await page.getAttribute('#camera-mask', 'src'), before.src, 'mask image replaced');
+    assert.notEqual(await page.getAttribute('#mask-pixels', 'data-pixels'), before.px, 'mask pixel count changed');
+    await shot(page, '03-calibrated');
+  });
+
+  it('submits a task from the text box and shows its steps advancing to success',
+     { skip: TASK_SUCCESS_SKIP }, async () => {
+    await page.fill('#command', 'pick the green object and put it on the blue one');
+    await page.press('#command', 'Enter');
+    await waitFor(async () => /Understood/.test(await page.textContent('#command-feedback')), { what: 'command understood' });
+    const seen = new Set();
+    let shotTaken = false;
+    const status = await waitFor(async () => {
+      const step = await page.getAttribute('#task-steps', 'data-step');
+      if (step !== null) seen.add(Number(step));
+      if (!shotTaken && Number(step) >= 3) { shotTaken = true; await shot(page, '04-task-running'); }
+      const st = await page.getAttribute('#task-status', 'data-status');
+      return ['succeeded', 'failed', 'cancelled'].includes(st) && st;
+    }, { timeout: 120000, interval: 100, what: 'task end' });
+    await shot(page, '05-task-ended');
+    assert.ok(seen.size >= 3, `steps seen: ${[...seen]}`);
+    assert.equal(status, 'succeeded', await page.textContent('#task-outcome'));
+    assert.match(await page.textContent('#task-outcome'), /Succeeded/);
+  });
+
+  it('e-stop button stops a running task, latches, and is released explicitly', async () => {
+    await releaseEstopIfLatched();
+    await page.selectOption('#task-object', 'green');
+    await page.selectOption('#task-release', 'blue');
+    await page.click('#task-submit');
+    const id = await waitFor(async () => {
+      const r = (await server.api('GET', '/tasks')).json;
+      const t = r.tasks.find((k) => k.status === 'running' && k.step >= 1);
+      return t && t.id;
+    }, { interval: 50, what: 'task running' });
+    await page.click('#estop');
+    await waitFor(async () => (await page.getAttribute('#estop', 'aria-pressed')) === 'true', { what: 'latched shown' });
+    await waitFor(async () => (await robot()).estop, { what: 'robot e-stop' });
+    const task = await waitFor(async () => {
+      const t = (await server.api('GET', `/tasks/${id}`)).json;
+      return ['cancelled', 'failed'].includes(t.status) && t;
+    }, { what: 'task stopped' });
+    assert.ok(task.status === 'cancelled' || /estop|e-stop/i.test(JSON.stringify(task.error)), JSON.stringify(task.error));
+    const r = await robot();
+    assert.equal(r.estop, true);
+    await waitFor(async () => (await page.getAttribute('#estop', 'aria-pressed')) === 'true', { what: 'latched shown' });
+    assert.equal(await page.isVisible('#estop-banner'), true);
+    assert.equal(await page.isVisible('#estop-release'), true);
+    await shot(page, '06-estop-latched');
+    await page.click('#estop-release');
+    await waitFor(async () => !(await robot()).estop, { what: 'released' });
+    await waitFor(async () => (await page.getAttribute('#estop', 'aria-pressed')) === 'false', { what: 'released shown' });
+  });
+
+  it('drives with a held key (dead-man) and the e-stop stops the motion', async () => {
+    await releaseEstopIfLatched();
+    await page.locator('body').click({ position: { x: 5, y: 300 } });
+    const x0 = (await robot()).base.pose;
+    await page.keyboard.down('w');
+    const moving = await waitFor(async () => {
+      const p = (await robot()).base.pose;
+      return Math.hypot(p.x - x0.x, p.y - x0.y) > 0.05 && p;
+    }, { timeout: 15000, what: 'base moving' });
+    assert.ok(moving);
+    await page.click('#estop');
+    await waitFor(async () => (await robot()).estop, { what: 'estop' });
+    await page.waitForTimeout(600);
+    const a = (await robot()).base.pose;
+    await page.waitForTimeout(1000);
+    const b = (await robot()).base.pose;
+    await page.keyboard.up('w');
+    assert.ok(Math.hypot(b.x - a.x, b.y - a.y) < 0.01, `base still moving after e-stop: ${JSON.stringify([a, b])}`);
+    await page.click('#estop-release');
+    await waitFor(async () => !(await robot()).estop, { what: 'released' });
+    // Dead-man: after the key is released the base comes to rest by itself.
+    await page.keyboard.down('w');
+    await page.waitForTimeout(800);
+    await page.keyboard.up('w');
+    await page.waitForTimeout(1000);
+    const c = (await robot()).base.pose;
+    await page.waitForTimeout(1000);
+    const d = (await robot()).base.pose;
+    assert.ok(Math.hypot(d.x - c.x, d.y - c.y) < 0.01, 'base at rest after key release');
+  });
+
+  it('reconnects by itself after a server restart (same port and data dir)', async () => {
+    const before = errors.length;
+    const { port, dataDir } = server;
+    await server.stop();
+    await waitFor(async () => ['offline', 'reconnecting'].includes(await connState()), { what: 'offline shown' });
+    await shot(page, '07-offline');
+    server = await startServer({ port, dataDir });
+    await waitFor(async () => (await connState()) === 'online', { timeout: 30000, what: 'online again' });
+    const t0 = await page.textContent('#robot-time');
+    await waitFor(async () => (await page.textContent('#robot-time')) !== t0, { what: 'state flowing again' });
+    await waitFor(() => page.evaluate(() => document.getElementById('colour-select').options.length > 0), { what: 'colours' });
+    await shot(page, '08-reconnected');
+    errors.splice(before);  // refused connections while the server is down are expected
+  });
+
+  it('has no console errors over the whole session (except while the server was down)', () => {
+    assert.deepEqual(errors, []);
+  });
+
+  it('works at phone width (390 x 844)', async () => {
+    const ctx = await browser.newContext({ viewport: { width: 390, height: 844 }, isMobile: true, hasTouch: true, deviceScaleFactor: 1 });
+    const phone = await ctx.newPage();
+    const phoneErrors = watchConsole(phone);
+    await phone.goto(server.startUrl);
+    await waitFor(async () => (await phone.getAttribute('#conn', 'data-state')) === 'online', { what: 'phone online' });
+    await phone.waitForTimeout(2000);
+    const layout = await phone.evaluate(() => {
+      const r = (sel) => document.querySelector(sel).getBoundingClientRect().toJSON();
+      return { scrollWidth: document.documentElement.scrollWidth, estop: r('#estop'), canvas: r('#view3d canvas'),
+               joystick: r('#joystick'), command: r('#command'), camera: r('#camera-rgb') };
+    });
+    assert.ok(layout.scrollWidth <= 390, `no horizontal scrolling: ${layout.scrollWidth}`);
+    assert.ok(layout.estop.top >= 0 && layout.estop.bottom <= 844 && layout.estop.right <= 390, 'e-stop visible');
+    assert.ok(layout.estop.width >= 44 && layout.estop.height >= 44, 'e-stop is a big touch target');
+    for (const k of ['canvas', 'joystick', 'command', 'camera']) {
+      assert.ok(layout[k].width > 100 && layout[k].right <= 390, `${k} fits: ${JSON.stringify(layout[k])}`);
+    }
+    await shot(phone, '09-phone');
+    await shot(phone, '10-phone-full', { fullPage: true });
+    // The e-stop stays on screen while scrolling.
+    await phone.evaluate(() => window.scrollTo(0, document.body.scrollHeight));
+    const e = await phone.evaluate(() => document.querySelector('#estop').getBoundingClientRect().toJSON());
+    assert.ok(e.top >= 0 && e.bottom <= 844, 'e-stop visible after scrolling');
+    await shot(phone, '11-phone-scrolled');
+    assert.deepEqual(phoneErrors, []);
+    await ctx.close();
+  });
+});
