@@ -62,3 +62,12 @@ if(NODE_EXECUTABLE)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(docker_files_in_sync PROPERTIES LABELS unit)
 endif()
+
+# The dashboard in a real browser (tests/web, Playwright + Debian's Chromium) against a live
+# youbot-server built here; screenshots in tests/artifacts/web/.
+if(NODE_EXECUTABLE)
+  add_test(NAME web_suite COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/web/
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(web_suite PROPERTIES LABELS integration TIMEOUT 300
+    ENVIRONMENT "YOUBOT_SERVER_BIN=${PROJECT_BINARY_DIR}/bin/youbot-server")
+endif()
