@@ -8,14 +8,15 @@
 # What it does, each step only if needed:
 #   1. installs Debian's docker.io (dockerd + CLI), docker-compose (Compose 1.29; Debian 12 has no
 #      compose plugin) and debootstrap;
-#   2. starts a Docker engine if none answers: dockerd --iptables=false --ip6tables=false
+#   2. starts a Docker engine if none answers: nice -n 19 dockerd --iptables=false --ip6tables=false
 #      --bridge=none (no NAT/bridge in this sandbox, so every build and container uses the host
-#      network); an engine this script started is stopped again at the end, unless
+#      network; the builds inherit the engine's niceness, YOUBOT_DOCKERD_NICE, default 19, not the
+#      client's); an engine this script started is stopped again at the end, unless
 #      YOUBOT_KEEP_DOCKERD=1 (images and the build cache stay in /var/lib/docker either way);
 #   3. builds the base image debian:bookworm with debootstrap --variant=minbase from the machine's
 #      own apt mirror, if no such image exists (YOUBOT_REBUILD_BASE=1 forces it);
 #   4. builds youbot-server:local (docker/Dockerfile) and youbot-api-tests:local
-#      (docker/api-tests.Dockerfile) with `docker build --network host` under nice -n 19, JOBS=2;
+#      (docker/api-tests.Dockerfile) with `docker build --network host`, JOBS=2;
 #   5. runs `compose up --abort-on-container-exit --exit-code-from api-tests`, then removes the
 #      containers and the test's data volume;
 #   6. prints the image sizes and the timings, and exits with the suite's exit code.
@@ -78,7 +79,9 @@ stop_dockerd() {
 trap stop_dockerd EXIT
 if ! "${DOCKER[@]}" info >/dev/null 2>&1; then
   log "starting dockerd (log: $DOCKERD_LOG)"
-  $SUDO sh -c "setsid dockerd --iptables=false --ip6tables=false --bridge=none \
+  # Under nice: the build containers (and the test's) inherit the engine's niceness, not the
+  # docker client's, and this machine is shared.
+  $SUDO sh -c "setsid nice -n ${YOUBOT_DOCKERD_NICE:-19} dockerd --iptables=false --ip6tables=false --bridge=none \
     >>'$DOCKERD_LOG' 2>&1 </dev/null & echo \$! >/run/youbot-dockerd.pid"
   started_dockerd=$($SUDO cat /run/youbot-dockerd.pid)
   for _ in $(seq 60); do
@@ -88,6 +91,7 @@ if ! "${DOCKER[@]}" info >/dev/null 2>&1; then
   done
   "${DOCKER[@]}" info >/dev/null 2>&1 || { tail -20 "$DOCKERD_LOG" >&2; log "dockerd did not answer in 60 s"; exit 1; }
 fi
+[ -n "$started_dockerd" ] || log "using the running engine (builds run at its priority, not niced by this script)"
 log "engine: $("${DOCKER[@]}" version --format 'server {{.Server.Version}}, client {{.Client.Version}}'); compose: $("${COMPOSE[@]}" version --short 2>/dev/null || "${COMPOSE[@]}" version | head -1)"
 
 # --- 3. base image -----------------------------------------------------------------------------
@@ -131,7 +135,7 @@ build() {  # build IMAGE DOCKERFILE [docker build options]: shows the steps, log
   local image=$1 file=$2 logf; shift 2
   logf=$(mktemp /tmp/youbot-docker-build.XXXXXX.log)
   log "building $image from $file (log: $logf)"
-  if ! nice -n 19 "${DOCKER[@]}" build --network host "$@" -f "$file" -t "$image" . 2>&1 |
+  if ! "${DOCKER[@]}" build --network host "$@" -f "$file" -t "$image" . 2>&1 |
        tee "$logf" | { grep -E --line-buffered '^(Step [0-9]+/[0-9]+ : [A-Z]+|Successfully tagged)' || true; }; then
     tail -40 "$logf" >&2
     log "building $image failed (full log: $logf)"
