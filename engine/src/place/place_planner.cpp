@@ -250,11 +250,11 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
     top_thin.col(static_cast<Eigen::Index>(k)).head<2>() = top_xy[k];
   const Polygon convex = CalcHull2d(top_thin, false, 0, params.hull_simplify);
   out.hull = convex;
-  // kAuto: a cheap test first. The area of the cells (2 × hull_grid) the top's points occupy,
+  // kAuto: a cheap test first. The area of the cells (occupancy_cell) the top's points occupy,
   // against the convex hull's: a convex top fills its hull (edge cells even overfill it).
   bool maybe_concave = params.hull == HullKind::kConcave;
   if (params.hull == HullKind::kAuto) {
-    const double cell = 2 * params.hull_grid;
+    const double cell = params.occupancy_cell;
     const double occupied = static_cast<double>(ThinXy(top->points, cell).size()) * cell * cell;
     maybe_concave = occupied < params.concavity_ratio * SignedArea(convex);
   }

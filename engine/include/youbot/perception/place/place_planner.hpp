@@ -18,9 +18,10 @@ enum class HullKind {
 /// Tuning of the placing algorithm (seed 6.4).
 struct PlaceParams {
   HullKind hull = HullKind::kAuto;
-  double concave_alpha = 0.03;     ///< alpha of the concave hull [m] (≈ 2–3 × point spacing)
+  double concave_alpha = 0.05;     ///< alpha of the concave hull [m] (≈ 2–3 × point spacing)
   double concavity_ratio = 0.92;   ///< kAuto: concave when area_concave < ratio · area_convex
-  double hull_grid = 0.012;        ///< top points thinned to one per cell of this for the hulls [m]
+  double occupancy_cell = 0.025;   ///< kAuto: cells of the occupied-area test [m]
+  double hull_grid = 0.02;         ///< top points thinned to one per cell of this for the hulls [m]
   double hull_simplify = 0.003;    ///< Douglas–Peucker tolerance of the hull [m]
   double plane_distance = 0.006;   ///< RANSAC inlier distance of the top plane [m]
   double max_surface_tilt = 0.17;  ///< top plane normal within this of +z [rad]
