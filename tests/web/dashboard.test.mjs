@@ -86,7 +86,7 @@ describe('dashboard', { timeout: 170000 }, () => {
     assert.ok(red, 'a coloured object is in view');
     await page.selectOption('#colour-select', 'blue');
     await waitFor(async () => (await page.getAttribute('#mask-pixels', 'data-pixels')) !== null, { what: 'mask stats' });
-    const before = { px: await page.getAttribute('#mask-pixels', 'data-pixels'), src: await page.getAttribute('#camera-mask', 'src'),
+    const before = { px: await page.getAttribute('#mask-pixels', 'data-pixels'), src: await page.getAttribute('#camera-mask', 'data-url'),
                      params: await page.getAttribute('#camera-mask', 'data-params') };
     await page.fill('#colour-name', 'picked');
     await page.evaluate(() => document.getElementById('camera-rgb').scrollIntoView({ block: 'center' }));
@@ -104,7 +104,7 @@ describe('dashboard', { timeout: 170000 }, () => {
       const p = await page.getAttribute('#camera-mask', 'data-params');
       return p !== before.params && Number(await page.getAttribute('#mask-pixels', 'data-pixels')) > 20;
     }, { what: 'mask of the fitted filter' });
-    assert.notEqual(await page.getAttribute('#camera-mask', 'src'), before.src, 'mask image replaced');
+    assert.notEqual(await page.getAttribute('#camera-mask', 'data-url'), before.src, 'mask image replaced');
     assert.notEqual(await page.getAttribute('#mask-pixels', 'data-pixels'), before.px, 'mask pixel count changed');
     await shot(page, '03-calibrated');
   });

@@ -59,3 +59,15 @@ test('HSL filters match the server convention (hue in degrees, wrapping)', () =>
   const [h, s, l] = rgbToHsl(0, 0, 255);
   assert.equal(h, 240); assert.equal(s, 1); assert.equal(l, 0.5);
 });
+
+test('the drawn youBot puts its tcp where the server FK does (URDF chain)', async () => {
+  const { YouBotModel } = await import('../../web/robot_model.js');
+  const m = new YouBotModel();
+  m.setJoints([0, 0, 0, 0, 0]);
+  const p = m.tcpWorld();
+  // POST /api/v1/kinematics/fk {"joints":[0,0,0,0,0]} (and GET /robot at rest) give this tcp.
+  for (const [a, b] of [[p.x, 0.2108597], [p.y, -0.0077337], [p.z, 0.5048796]]) assert.ok(Math.abs(a - b) < 1e-5, `${a} vs ${b}`);
+  m.setJoints([2.96706, 1.13446, -2.54818, 1.78896, 2.92343]);  // candle: straight up
+  const c = m.tcpWorld();
+  assert.ok(Math.abs(c.y) < 1e-4 && c.z > 0.72 && c.z < 0.73, JSON.stringify(c));
+});

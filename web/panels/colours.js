@@ -137,7 +137,8 @@ export function setupColours({ api, notify, store }) {
   // Live images: one request at a time each; object URLs revoked when replaced.
   function swap(img, url) {
     const old = img.dataset.url;
-    img.src = url;
+    if (img.tagName === 'IMG') img.src = url;
+    else { img.style.maskImage = `url(${url})`; img.style.webkitMaskImage = `url(${url})`; }
     img.dataset.url = url;
     if (old) setTimeout(() => URL.revokeObjectURL(old), 1000);
   }

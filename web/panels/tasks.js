@@ -24,6 +24,7 @@ export function setupTasks({ api, notify, store, onTask }) {
   let shown = null;  // id of the task shown in detail
   let pinned = false;  // the user clicked a history entry
 
+  status.hidden = true;
   steps.replaceChildren(...STEP_NAMES.map((n, i) => {
     const li = document.createElement('li');
     li.dataset.step = i;
@@ -60,6 +61,7 @@ export function setupTasks({ api, notify, store, onTask }) {
     onTask(t && !ended(t) ? t : current());
     if (!t) return;
     title.textContent = `#${t.id}: pick ${t.object_colour}, put on ${t.release_colour}`;
+    status.hidden = false;
     status.textContent = t.status;
     status.className = 'badge st-' + t.status;
     status.dataset.status = t.status;
