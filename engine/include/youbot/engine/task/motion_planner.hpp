@@ -1,0 +1,47 @@
+#pragma once
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "youbot/core/error.hpp"
+#include "youbot/core/types.hpp"
+#include "youbot/engine/kinematics/youbot_kinematics.hpp"
+
+namespace youbot::engine {
+
+/// Pose at s ∈ [0, 1] of the straight Cartesian segment from X_WFrom to X_WTo (translation
+/// linear, rotation by slerp); s is clamped.
+Eigen::Isometry3d CalcLinePose(const Eigen::Isometry3d& X_WFrom, const Eigen::Isometry3d& X_WTo,
+                               double s);
+
+/// Arm set-point q_u [rad] that puts the TCP at X_WE with the base standing at X_WB (the
+/// closed-form arm IK, elbow up, forward reach, limits shrunk by `limit_margin` [rad]).
+/// @returns the errors of SolveArmIk (kUnreachable, kJointLimit, kInvalidArgument).
+core::Expected<core::ArmVector> SolveArmSetpoint(const ArmModel& model, const core::Pose2d& X_WB,
+                                                 const Eigen::Isometry3d& X_WE,
+                                                 double limit_margin = 0.02);
+
+/// Twist of B in B that drives the omnidirectional base straight to X_WGoal: P control on the
+/// position error in W and on the yaw error, limited to `speed` [m/s] and `yaw_rate` [rad/s].
+core::BaseTwist CalcBaseApproachTwist(const core::Pose2d& X_WB, const core::Pose2d& X_WGoal,
+                                      double gain, double speed, double yaw_rate);
+
+/// True when the chassis footprint (0.570 × 0.357 m, grown by `clearance` [m]) of a base at
+/// X_WB contains none of the points p_W (2×N, in W).
+bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                      double clearance);
+
+/// Whole-robot configuration for a TCP pose next to a support (steps 11 and 5): scans ρ2 over
+/// its admissible range and, for a vertical tool, ρ4 around the heading from the current base
+/// X_WB_now to the target; keeps the solutions within the joint limits (limit_margin) whose
+/// footprint stays `clearance` [m] off `keepout` (2×N, W) and from whose base the arm alone
+/// also reaches every pose of `also_reach` (pre-place, retreat), and returns the one whose base
+/// is nearest X_WB_now (position plus 0.3 m per radian of yaw).
+/// @returns kUnreachable when no scanned solution qualifies.
+core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
+    const ArmModel& model, const Eigen::Isometry3d& X_WE, const core::Pose2d& X_WB_now,
+    const Eigen::Ref<const Eigen::Matrix2Xd>& keepout, double clearance = 0.04,
+    double limit_margin = 0.05, const std::vector<Eigen::Isometry3d>& also_reach = {});
+
+}  // namespace youbot::engine

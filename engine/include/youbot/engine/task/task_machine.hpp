@@ -1,0 +1,209 @@
+#pragma once
+#include <array>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "youbot/core/error.hpp"
+#include "youbot/core/types.hpp"
+#include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/engine/navigation/navigator.hpp"
+
+namespace youbot::engine {
+
+/// Steps of the seed's sequential function chart (section 6.2): 0 = start, 1–6 pick, 7–12 place.
+inline constexpr int kNumTaskSteps = 13;
+/// "start", "find_object", "approach_object", "circle_object", "grasp_synthesis", "plan_grasp",
+/// "grasp", "find_release_surface", "approach_release_surface", "circle_release_surface",
+/// "placing", "plan_place", "place" (step outside 0..12: "unknown").
+std::string_view TaskStepName(int step);
+
+enum class TaskOutcome { kRunning, kSucceeded, kFailed, kCancelled };
+
+/// Why a task ended without success (the task object's error.code).
+enum class FailureReason {
+  kNone,
+  kObjectNotFound,          ///< the object's colour was not seen in a full turn
+  kReleaseSurfaceNotFound,  ///< the release colour was not seen, or it has no horizontal top
+  kNoGrasp,                 ///< grasp synthesis left no admissible, feasible grasp
+  kUnreachable,             ///< the arm cannot reach the grasp / the placing pose
+  kGraspFailed,             ///< the gripper closed on nothing (or lost the object), retries spent
+  kNoPath,                  ///< navigation trapped or timed out
+  kCancelled,               ///< cancelled by an operator or a scene reset
+  kEStop,                   ///< the emergency stop was latched
+};
+std::string_view to_string(FailureReason reason);
+
+/// What the machine asks the perception side (server/runtime/task_runner) to compute. The
+/// answer comes back as one of the events below, in a later call.
+enum class PerceptionRequest {
+  kNone,
+  kLookForObject,    ///< one frame, object colour → TargetSighted
+  kAddObjectView,    ///< one frame, object colour, kept for the merged model → TargetSighted
+  kSynthesiseGrasps, ///< merge the views, pre-process, generate and select → GraspsSynthesised
+  kTrackObject,      ///< one frame registered (ICP) onto the merged model → ObjectTracked
+  kLookForSurface,   ///< one frame, release colour → TargetSighted
+  kAddSurfaceView,   ///< one frame, release colour, kept → TargetSighted
+  kSolvePlacing,     ///< seed 6.4 placing pose → PlacingSolved
+  kPlanPlace,        ///< base + arm configuration for the placing pose → PlaceMotionPlanned
+};
+
+/// Everything constant about a task (Params half). Times in seconds of robot time.
+struct TaskConfig {
+  ArmModel arm = MakeYoubotArmModel();
+  NavigatorParams navigator;
+  double gripper_min = 0.02;        ///< opening range [m]
+  double gripper_max = 0.043;
+  core::ArmVector camera_clear_q = (core::ArmVector() << 0.02, 0.02, -0.03, 0.04, 0.12).finished();
+  ///< folded arm, out of the camera's view (START) [rad]
+  core::ArmVector carry_q = core::ArmVector::Zero();  ///< arm pose while carrying; Zero() →
+                                                      ///< the candle pose (arm straight up)
+  double search_yaw_rate = 0.6;     ///< steps 1, 7: turning speed [rad/s]
+  double search_angle = 6.6;        ///< give up after turning this far [rad]
+  double look_period = 0.2;         ///< a new camera look at most this often [s]
+  double object_standoff = 0.65;    ///< step 2: base centre this far from the object [m]
+  double surface_standoff = 0.62;   ///< step 8: base centre this far from the nearest surface point
+  int object_views = 4;             ///< step 3: views evenly spread over an arc around the
+  double object_view_arc = 4.712;   ///< object, the first where the robot arrived, this far
+                                    ///< round counter-clockwise (3π/2: every side face is seen) [rad]
+  int surface_views = 1;            ///< step 9 (the top face is seen from one side)
+  double surface_view_arc = 0.6;    ///< [rad]
+  double base_gain = 1.2;           ///< direct base moves: P gain [1/s]
+  double base_speed = 0.25;         ///< direct base moves: speed limit [m/s]
+  double base_yaw_rate = 0.6;       ///< [rad/s]
+  double base_tolerance = 0.01;     ///< arrived within [m] …
+  double base_yaw_tolerance = 0.02; ///< … and [rad]
+  double arm_tolerance = 0.015;     ///< joint moves converged within [rad]
+  double cartesian_speed = 0.05;    ///< TCP speed of the straight-line segments [m/s]
+  double lift_height = 0.10;        ///< grasp → lift [m]
+  double preplace_height = 0.05;    ///< pre-place above the placing pose [m] (a vertical
+                                    ///< tool reaches less far the higher it is)
+  double retreat_height = 0.05;     ///< after release [m]
+  double gripper_settle = 1.6;      ///< closing / opening takes at most this [s]
+  double empty_margin = 0.004;      ///< closed within this of gripper_min = closed on nothing [m]
+  int max_grasp_attempts = 3;       ///< grasps tried (re-synthesised) before grasp_failed
+  double navigation_timeout = 90;   ///< steps 2, 8 [s]
+  double motion_timeout = 30;       ///< any other phase [s]
+};
+
+/// The grasp chosen by synthesis (step 4), in W (odometry frame of the task).
+struct GraspPlan {
+  Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();          ///< TCP at the grasp
+  Eigen::Isometry3d X_WE_pregrasp = Eigen::Isometry3d::Identity(); ///< before closing in
+  core::Pose2d base;                 ///< base pose of the chosen whole-body configuration
+  Redundancy redundancy;
+  double opening = 0.03;             ///< l1 [m]
+  int admissible = 0;                ///< admissible grasps generated
+  int feasible = 0;                  ///< feasible after selection
+  double score = 0;
+};
+
+/// Placing motion (steps 10–11).
+struct PlacePlan {
+  Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();           ///< TCP at release
+  Eigen::Isometry3d X_WE_preplace = Eigen::Isometry3d::Identity();  ///< above it
+  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();           ///< object at release
+  core::Pose2d base;
+  core::ArmVector q = core::ArmVector::Zero();
+};
+
+/// Data half: everything the machine carries from one call to the next.
+struct TaskState {
+  int step = 0;
+  int phase = 0;
+  TaskOutcome outcome = TaskOutcome::kRunning;
+  FailureReason failure = FailureReason::kNone;
+  std::string message;
+  bool started = false;
+  double time = 0;                  ///< time of the last cycle [s]
+  double step_start = 0, phase_start = 0;
+  bool awaiting = false;            ///< a perception request is outstanding
+  double last_look = -1e9;
+  double searched = 0;              ///< yaw turned in this search [rad]
+  double last_yaw = 0;
+  bool target_known = false;
+  Eigen::Vector3d p_WTarget = Eigen::Vector3d::Zero();   ///< centroid of what is sought [m]
+  Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< its point nearest the robot [m]
+  NavigationState navigation;
+  int view = 0;                     ///< views taken in steps 3 / 9
+  core::Pose2d view_pose;           ///< where the current view is taken
+  double view_radius = 0;
+  double view_heading = 0;
+  GraspPlan grasp;
+  PlacePlan place;
+  int attempt = 0;                  ///< grasp attempts made
+  core::Pose2d pose;                ///< last measured base pose (odometry)
+  core::ArmVector q = core::ArmVector::Zero();  ///< last measured arm joints
+  core::ArmVector q_target = core::ArmVector::Zero();
+  Eigen::Isometry3d line_from = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d line_to = Eigen::Isometry3d::Identity();
+  double base_travel = 0;           ///< path length of the base [m]
+  std::array<double, kNumTaskSteps> step_seconds{};  ///< time spent per step [s]
+  double tracking_correction = 0;   ///< |translation| of the ICP correction of step 5 [m]
+};
+
+// ---- events ----
+/// Started once, with the first measurement.
+struct TaskStarted {
+  double time = 0;
+  core::RobotState state;
+};
+/// Every control cycle.
+struct CycleMeasured {
+  double time = 0;
+  core::RobotState state;                 ///< odometry is the pose used
+  std::vector<RayPerception> rays;        ///< proximity rays in W
+};
+/// Answer to kLookFor* / kAdd*View.
+struct TargetSighted {
+  bool found = false;
+  Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();
+  Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< nearest to the base centre (x, y)
+  int points = 0;
+};
+struct GraspsSynthesised {
+  bool ok = false;
+  GraspPlan plan;
+  FailureReason reason = FailureReason::kNoGrasp;
+  std::string message;
+};
+struct ObjectTracked {
+  bool ok = false;
+  Eigen::Isometry3d X_motion = Eigen::Isometry3d::Identity();  ///< object now = X_motion · before
+};
+struct PlacingSolved {
+  bool ok = false;
+  Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+  FailureReason reason = FailureReason::kReleaseSurfaceNotFound;
+  std::string message;
+};
+struct PlaceMotionPlanned {
+  bool ok = false;
+  PlacePlan plan;
+  std::string message;
+};
+struct CancelRequested {};
+struct EStopLatched {};
+using TaskEvent = std::variant<TaskStarted, CycleMeasured, TargetSighted, GraspsSynthesised,
+                               ObjectTracked, PlacingSolved, PlaceMotionPlanned, CancelRequested,
+                               EStopLatched>;
+
+/// One transition's output: the next state, robot set-points (applied in order), at most one
+/// perception request, and human-readable event messages for the task log.
+struct TaskTransition {
+  TaskState next;
+  std::vector<core::RobotCommand> commands;
+  PerceptionRequest request = PerceptionRequest::kNone;
+  std::vector<std::string> messages;
+};
+
+/// All task logic, with no clock, thread or I/O. An event the state cannot accept (a perception
+/// answer nobody asked for, anything after the task ended) returns kBusy.
+core::Expected<TaskTransition> Transition(const TaskState& state, const TaskEvent& event,
+                                          const TaskConfig& config);
+
+}  // namespace youbot::engine

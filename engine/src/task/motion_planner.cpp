@@ -1,0 +1,103 @@
+#include "youbot/engine/task/motion_planner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "youbot/core/frames.hpp"
+
+namespace youbot::engine {
+
+Eigen::Isometry3d CalcLinePose(const Eigen::Isometry3d& X_WFrom, const Eigen::Isometry3d& X_WTo,
+                               double s) {
+  s = std::clamp(s, 0.0, 1.0);
+  const Eigen::Quaterniond q0(X_WFrom.linear()), q1(X_WTo.linear());
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = q0.slerp(s, q1).normalized().toRotationMatrix();
+  X.translation() = (1 - s) * X_WFrom.translation() + s * X_WTo.translation();
+  return X;
+}
+
+core::Expected<core::ArmVector> SolveArmSetpoint(const ArmModel& model, const core::Pose2d& X_WB,
+                                                 const Eigen::Isometry3d& X_WE,
+                                                 double limit_margin) {
+  const Eigen::Isometry3d X_BE = core::ToIsometry(X_WB).inverse() * X_WE;
+  IkOptions options;
+  options.limit_margin = limit_margin;
+  auto solution = SolveArmIk(model, X_BE, 1, false, options);
+  if (!solution) return tl::unexpected(solution.error());
+  return solution->q;
+}
+
+core::BaseTwist CalcBaseApproachTwist(const core::Pose2d& X_WB, const core::Pose2d& X_WGoal,
+                                      double gain, double speed, double yaw_rate) {
+  Eigen::Vector2d v_W(gain * (X_WGoal.x - X_WB.x), gain * (X_WGoal.y - X_WB.y));
+  if (v_W.norm() > speed) v_W *= speed / v_W.norm();
+  const double c = std::cos(X_WB.yaw), s = std::sin(X_WB.yaw);
+  core::BaseTwist twist;
+  twist.vx = c * v_W.x() + s * v_W.y();
+  twist.vy = -s * v_W.x() + c * v_W.y();
+  twist.wz = std::clamp(gain * core::WrapAngle(X_WGoal.yaw - X_WB.yaw), -yaw_rate, yaw_rate);
+  return twist;
+}
+
+bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                      double clearance) {
+  const double hx = 0.285 + clearance, hy = 0.1785 + clearance;
+  const double c = std::cos(X_WB.yaw), s = std::sin(X_WB.yaw);
+  for (Eigen::Index i = 0; i < p_W.cols(); ++i) {
+    const double dx = p_W(0, i) - X_WB.x, dy = p_W(1, i) - X_WB.y;
+    const double bx = c * dx + s * dy, by = -s * dx + c * dy;
+    if (std::abs(bx) < hx && std::abs(by) < hy) return false;
+  }
+  return true;
+}
+
+core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
+    const ArmModel& model, const Eigen::Isometry3d& X_WE, const core::Pose2d& X_WB_now,
+    const Eigen::Ref<const Eigen::Matrix2Xd>& keepout, double clearance, double limit_margin,
+    const std::vector<Eigen::Isometry3d>& also_reach) {
+  IkOptions options;
+  options.limit_margin = limit_margin;
+  const Eigen::Vector3d p = X_WE.translation();
+  const double heading = std::atan2(p.y() - X_WB_now.y, p.x() - X_WB_now.x);
+  const Eigen::Vector3d approach = X_WE.linear().col(2);
+  const bool vertical = approach.head<2>().norm() < 1e-6;
+  double best_cost = std::numeric_limits<double>::infinity();
+  WholeBodyConfiguration best;
+  const int rho4_samples = vertical ? 13 : 1;
+  for (int k = 0; k < rho4_samples; ++k) {
+    Redundancy r;
+    r.rho4 = vertical ? core::WrapAngle(heading + 0.15 * (k - rho4_samples / 2)) : 0.0;
+    auto range = CalcRho2Range(model, X_WE, r, options);
+    if (!range) continue;
+    constexpr int kRho2Samples = 16;
+    for (int j = 0; j <= kRho2Samples; ++j) {
+      r.rho2 = range->lo + (range->hi - range->lo) * j / kRho2Samples;
+      if (!range->Contains(r.rho2)) continue;
+      auto config = SolveWholeBodyIk(model, X_WE, r, options);
+      if (!config) continue;
+      if (!IsFootprintClear(config->base, keepout, clearance)) continue;
+      bool reaches = true;
+      for (const Eigen::Isometry3d& X : also_reach) {
+        reaches = reaches && SolveArmSetpoint(model, config->base, X, 0.5 * limit_margin).has_value();
+      }
+      if (!reaches) continue;
+      const double cost = std::hypot(config->base.x - X_WB_now.x, config->base.y - X_WB_now.y) +
+                          0.3 * std::abs(core::WrapAngle(config->base.yaw - X_WB_now.yaw));
+      if (cost < best_cost) {
+        best_cost = cost;
+        best = *config;
+      }
+    }
+  }
+  if (!std::isfinite(best_cost)) {
+    return core::MakeError(core::ErrorCode::kUnreachable,
+                           "no whole-robot configuration reaches the TCP pose with the chassis "
+                           "clear of the support",
+                           "support_configuration");
+  }
+  return best;
+}
+
+}  // namespace youbot::engine

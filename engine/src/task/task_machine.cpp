@@ -1,0 +1,605 @@
+#include "youbot/engine/task/task_machine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "youbot/core/frames.hpp"
+#include "youbot/engine/task/motion_planner.hpp"
+
+namespace youbot::engine {
+
+std::string_view TaskStepName(int step) {
+  switch (step) {
+    case 0: return "start";
+    case 1: return "find_object";
+    case 2: return "approach_object";
+    case 3: return "circle_object";
+    case 4: return "grasp_synthesis";
+    case 5: return "plan_grasp";
+    case 6: return "grasp";
+    case 7: return "find_release_surface";
+    case 8: return "approach_release_surface";
+    case 9: return "circle_release_surface";
+    case 10: return "placing";
+    case 11: return "plan_place";
+    case 12: return "place";
+    default: return "unknown";
+  }
+}
+
+std::string_view to_string(FailureReason reason) {
+  switch (reason) {
+    case FailureReason::kNone: return "none";
+    case FailureReason::kObjectNotFound: return "object_not_found";
+    case FailureReason::kReleaseSurfaceNotFound: return "release_surface_not_found";
+    case FailureReason::kNoGrasp: return "no_grasp";
+    case FailureReason::kUnreachable: return "unreachable";
+    case FailureReason::kGraspFailed: return "grasp_failed";
+    case FailureReason::kNoPath: return "no_path";
+    case FailureReason::kCancelled: return "cancelled";
+    case FailureReason::kEStop: return "estop";
+  }
+  return "none";
+}
+
+namespace {
+
+using core::ArmVector;
+using core::Pose2d;
+using core::RobotCommand;
+
+// Phases of step 6 (grasp) and step 12 (place).
+enum GraspPhase {
+  kToGraspBase = 0, kToPregrasp, kCloseIn, kClosing, kVerify, kLift, kToCarry, kBackOff, kRefold
+};
+enum PlacePhase { kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold };
+
+RobotCommand BaseCommand(const core::BaseTwist& twist) {
+  RobotCommand c;
+  c.has_base = true;
+  c.base = twist;
+  return c;
+}
+RobotCommand StopBase() { return BaseCommand({}); }
+RobotCommand ArmCommand(const ArmVector& q) {
+  RobotCommand c;
+  c.arm_mode = core::ArmMode::kPosition;
+  c.arm = q;
+  return c;
+}
+RobotCommand GripperCommand(double opening) {
+  RobotCommand c;
+  c.has_gripper = true;
+  c.gripper_opening = opening;
+  return c;
+}
+
+double Distance(const Pose2d& a, const Pose2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+bool Arrived(const Pose2d& a, const Pose2d& goal, double tol, double yaw_tol) {
+  return Distance(a, goal) < tol && std::abs(core::WrapAngle(a.yaw - goal.yaw)) < yaw_tol;
+}
+ArmVector CarryPose(const TaskConfig& config) {
+  return config.carry_q.isZero() ? FromCandle(config.arm, ArmVector::Zero()) : config.carry_q;
+}
+std::string Fmt(double v) {
+  std::ostringstream s;
+  s.precision(3);
+  s << std::fixed << v;
+  return s.str();
+}
+
+class Machine {
+ public:
+  Machine(const TaskState& state, const TaskConfig& config) : config_(config) { out_.next = state; }
+
+  core::Expected<TaskTransition> operator()(const TaskStarted& e) {
+    if (s().started) return Busy("the task has already started");
+    s().started = true;
+    s().time = e.time;
+    s().step_start = s().phase_start = e.time;
+    s().pose = e.state.odometry;
+    s().q = e.state.q;
+    s().last_yaw = e.state.odometry.yaw;
+    s().step = 0;
+    s().q_target = config_.camera_clear_q;
+    Emit(StopBase());
+    Emit(ArmCommand(config_.camera_clear_q));
+    Emit(GripperCommand(config_.gripper_max));
+    Say("task started: arm out of the camera's view, gripper open");
+    return Done();
+  }
+
+  core::Expected<TaskTransition> operator()(const CycleMeasured& e) {
+    if (!s().started) return Busy("the task has not started");
+    const Pose2d& pose = e.state.odometry;
+    s().base_travel += Distance(s().pose, pose);
+    s().pose = pose;
+    s().q = e.state.q;
+    s().time = e.time;
+    if (s().awaiting) return Done();  // the runner answers before the next cycle
+    const double in_phase = e.time - s().phase_start;
+    const bool navigation = s().step == 1 || s().step == 2 || s().step == 7 || s().step == 8;
+    if (!navigation && in_phase > config_.motion_timeout) {
+      return Fail(FailureReason::kUnreachable, "motion of step " + std::to_string(s().step) +
+                                                   " phase " + std::to_string(s().phase) +
+                                                   " did not complete in time");
+    }
+    switch (s().step) {
+      case 0: return Start(e);
+      case 1: return Search(e, PerceptionRequest::kLookForObject, FailureReason::kObjectNotFound);
+      case 2: return Approach(e, false);
+      case 3: return Circle(e, PerceptionRequest::kAddObjectView);
+      case 4: return Ask(PerceptionRequest::kSynthesiseGrasps);
+      case 5: return Ask(PerceptionRequest::kTrackObject);
+      case 6: return Grasp(e);
+      case 7:
+        return Search(e, PerceptionRequest::kLookForSurface, FailureReason::kReleaseSurfaceNotFound);
+      case 8: return Approach(e, true);
+      case 9: return Circle(e, PerceptionRequest::kAddSurfaceView);
+      case 10: return Ask(PerceptionRequest::kSolvePlacing);
+      case 11: return Ask(PerceptionRequest::kPlanPlace);
+      case 12: return Place(e);
+      default: return Busy("invalid step");
+    }
+  }
+
+  core::Expected<TaskTransition> operator()(const TargetSighted& e) {
+    if (!s().awaiting) return Busy("no camera look was requested");
+    s().awaiting = false;
+    const int step = s().step;
+    if (e.found) {
+      s().target_known = true;
+      s().p_WTarget = e.p_WCentroid;
+      s().p_WNearest = e.p_WNearest;
+    }
+    if ((step == 1 || step == 7) && e.found) {
+      Emit(StopBase());
+      Say(std::string(step == 1 ? "object" : "release surface") + " found at (" +
+          Fmt(e.p_WCentroid.x()) + ", " + Fmt(e.p_WCentroid.y()) + ", " + Fmt(e.p_WCentroid.z()) +
+          ") m, " + std::to_string(e.points) + " points");
+      EnterStep(step + 1);
+    } else if (step == 3 || step == 9) {
+      ++s().view;
+      Say("view " + std::to_string(s().view) + ": " + std::to_string(e.points) + " points");
+      const int views = step == 3 ? config_.object_views : config_.surface_views;
+      if (s().view >= views) {
+        EnterStep(step + 1);
+      } else {
+        EnterPhase(0);
+      }
+    }
+    return Done();
+  }
+
+  core::Expected<TaskTransition> operator()(const GraspsSynthesised& e) {
+    if (!s().awaiting || s().step != 4) return Busy("no grasp synthesis was requested");
+    s().awaiting = false;
+    if (!e.ok) return Fail(e.reason, e.message);
+    s().grasp = e.plan;
+    Say(std::to_string(e.plan.admissible) + " admissible grasps, " +
+        std::to_string(e.plan.feasible) + " feasible; chosen score " + Fmt(e.plan.score) +
+        ", opening " + Fmt(e.plan.opening) + " m");
+    EnterStep(5);
+    return Done();
+  }
+
+  core::Expected<TaskTransition> operator()(const ObjectTracked& e) {
+    if (!s().awaiting || s().step != 5) return Busy("no tracking was requested");
+    s().awaiting = false;
+    if (e.ok) {
+      GraspPlan& g = s().grasp;
+      g.X_WE = e.X_motion * g.X_WE;
+      g.X_WE_pregrasp = e.X_motion * g.X_WE_pregrasp;
+      IkOptions options;
+      options.limit_margin = 0.02;
+      if (auto c = SolveWholeBodyIk(config_.arm, g.X_WE, g.redundancy, options)) g.base = c->base;
+      s().tracking_correction = e.X_motion.translation().norm();
+      Say("grasp updated by registration: " + Fmt(s().tracking_correction) + " m");
+    } else {
+      Say("registration failed: grasp kept as synthesised");
+    }
+    EnterStep(6);
+    return Done();
+  }
+
+  core::Expected<TaskTransition> operator()(const PlacingSolved& e) {
+    if (!s().awaiting || s().step != 10) return Busy("no placing was requested");
+    s().awaiting = false;
+    if (!e.ok) return Fail(e.reason, e.message);
+    s().place.X_WE = e.X_WE;
+    s().place.X_WO = e.X_WO;
+    Say("placing pose at (" + Fmt(e.X_WO.translation().x()) + ", " +
+        Fmt(e.X_WO.translation().y()) + ", " + Fmt(e.X_WO.translation().z()) + ") m");
+    EnterStep(11);
+    return Done();
+  }
+
+  core::Expected<TaskTransition> operator()(const PlaceMotionPlanned& e) {
+    if (!s().awaiting || s().step != 11) return Busy("no place planning was requested");
+    s().awaiting = false;
+    if (!e.ok) return Fail(FailureReason::kUnreachable, e.message);
+    const Eigen::Isometry3d X_WO = s().place.X_WO;
+    s().place = e.plan;
+    s().place.X_WO = X_WO;
+    Say("place base pose (" + Fmt(e.plan.base.x) + ", " + Fmt(e.plan.base.y) + ", " +
+        Fmt(e.plan.base.yaw) + ")");
+    EnterStep(12);
+    return Done();
+  }
+
+  core::Expected<TaskTransition> operator()(const CancelRequested&) {
+    s().outcome = TaskOutcome::kCancelled;
+    s().failure = FailureReason::kCancelled;
+    s().message = "cancelled in step " + std::to_string(s().step);
+    Close();
+    Emit(StopBase());
+    Emit(ArmCommand(s().q));  // hold where it is
+    Say(s().message);
+    return Done();
+  }
+
+  core::Expected<TaskTransition> operator()(const EStopLatched&) {
+    s().outcome = TaskOutcome::kFailed;
+    s().failure = FailureReason::kEStop;
+    s().message = "emergency stop in step " + std::to_string(s().step);
+    Close();
+    Say(s().message);
+    return Done();  // no commands: the e-stop holds the robot
+  }
+
+ private:
+  TaskState& s() { return out_.next; }
+  core::Expected<TaskTransition> Done() { return std::move(out_); }
+  core::Expected<TaskTransition> Busy(const std::string& why) {
+    return core::MakeError(core::ErrorCode::kBusy, why);
+  }
+  void Emit(const RobotCommand& c) { out_.commands.push_back(c); }
+  void Say(const std::string& m) { out_.messages.push_back(m); }
+
+  void Close() { s().step_seconds[s().step] += s().time - s().step_start; }
+
+  core::Expected<TaskTransition> Fail(FailureReason reason, const std::string& message) {
+    s().outcome = TaskOutcome::kFailed;
+    s().failure = reason;
+    s().message = message;
+    Close();
+    Emit(StopBase());
+    Emit(ArmCommand(s().q));
+    Say(std::string(to_string(reason)) + ": " + message);
+    return Done();
+  }
+
+  void EnterStep(int step) {
+    Close();
+    s().step = step;
+    s().step_start = s().time;
+    s().awaiting = false;
+    s().searched = 0;
+    s().last_yaw = s().pose.yaw;
+    s().navigation = NavigationState{};
+    s().view = 0;
+    if (step == 3 || step == 9) {
+      const Eigen::Vector2d d(s().pose.x - s().p_WTarget.x(), s().pose.y - s().p_WTarget.y());
+      s().view_radius = d.norm();
+      s().view_heading = std::atan2(d.y(), d.x());
+    }
+    Say(std::string("step ") + std::to_string(step) + " " + std::string(TaskStepName(step)));
+    EnterPhase(0);
+  }
+  void EnterPhase(int phase) {
+    s().phase = phase;
+    s().phase_start = s().time;
+  }
+  bool ArmAt(const ArmVector& q) const {
+    return (out_.next.q - q).cwiseAbs().maxCoeff() < config_.arm_tolerance;
+  }
+  void MoveArm(const ArmVector& q) {
+    s().q_target = q;
+    Emit(ArmCommand(q));
+  }
+  // Seconds a straight segment takes at cartesian_speed.
+  double LineDuration() const {
+    const double d = (out_.next.line_to.translation() - out_.next.line_from.translation()).norm();
+    return std::max(0.5, d / config_.cartesian_speed);
+  }
+  void StartLine(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to, int phase) {
+    s().line_from = from;
+    s().line_to = to;
+    EnterPhase(phase);
+  }
+
+  core::Expected<TaskTransition> Ask(PerceptionRequest request) {
+    Emit(StopBase());
+    s().awaiting = true;
+    out_.request = request;
+    return Done();
+  }
+
+  core::Expected<TaskTransition> Start(const CycleMeasured& e) {
+    Emit(StopBase());
+    if (ArmAt(config_.camera_clear_q) && e.time - s().phase_start > 0.3) EnterStep(1);
+    return Done();
+  }
+
+  core::Expected<TaskTransition> Search(const CycleMeasured& e, PerceptionRequest look,
+                                        FailureReason reason) {
+    s().searched += std::abs(core::WrapAngle(e.state.odometry.yaw - s().last_yaw));
+    s().last_yaw = e.state.odometry.yaw;
+    if (s().searched > config_.search_angle) {
+      return Fail(reason, "not seen in a full turn (" + Fmt(s().searched) + " rad)");
+    }
+    core::BaseTwist turn;
+    turn.wz = config_.search_yaw_rate;
+    // Look while standing first, then turn between looks.
+    Emit(BaseCommand(e.time - s().step_start < 0.2 ? core::BaseTwist{} : turn));
+    if (e.time - s().last_look >= config_.look_period) {
+      s().last_look = e.time;
+      s().awaiting = true;
+      out_.request = look;
+    }
+    return Done();
+  }
+
+  core::Expected<TaskTransition> Approach(const CycleMeasured& e, bool surface) {
+    if (e.time - s().step_start > config_.navigation_timeout) {
+      return Fail(FailureReason::kNoPath, "approach did not arrive within " +
+                                              Fmt(config_.navigation_timeout) + " s");
+    }
+    const Pose2d& pose = e.state.odometry;
+    const Eigen::Vector2d p_target = surface ? s().p_WNearest.head<2>() : s().p_WTarget.head<2>();
+    Eigen::Vector2d d = p_target - Eigen::Vector2d(pose.x, pose.y);
+    if (d.norm() < 1e-6) d = Eigen::Vector2d(std::cos(pose.yaw), std::sin(pose.yaw));
+    const Eigen::Vector2d dir = d.normalized();
+    const double standoff = surface ? config_.surface_standoff : config_.object_standoff;
+    const Eigen::Vector2d p_goal = p_target - standoff * dir;
+    const Eigen::Vector2d look = s().p_WTarget.head<2>() - p_goal;
+    NavigationGoal goal;
+    goal.X_WGoal = {p_goal.x(), p_goal.y(), std::atan2(look.y(), look.x())};
+    if (!surface) goal.target = ExclusionDisc{p_target, 0.15};
+    UpdatePerceptions(config_.navigator, goal, e.time, e.rays, &s().navigation);
+    auto step = SolveNavigationStep(config_.navigator, goal, pose, e.time, &s().navigation);
+    if (!step) {
+      if (step.error().code == core::ErrorCode::kNoPathFound) {
+        return Fail(FailureReason::kNoPath, step.error().message);
+      }
+      return Fail(FailureReason::kNoPath, "navigation: " + step.error().message);
+    }
+    if (step->mode == NavigationMode::kArrived || Arrived(pose, goal.X_WGoal, 0.05, 0.05)) {
+      Emit(StopBase());
+      Say("arrived " + Fmt(d.norm()) + " m from the " + (surface ? "surface" : "object"));
+      EnterStep(s().step + 1);
+      return Done();
+    }
+    Emit(BaseCommand(step->twist));
+    if (e.time - s().last_look >= config_.look_period) {  // track it with the camera
+      s().last_look = e.time;
+      s().awaiting = true;
+      out_.request = surface ? PerceptionRequest::kLookForSurface : PerceptionRequest::kLookForObject;
+    }
+    return Done();
+  }
+
+  Pose2d ViewPose(int k, int views, double arc) const {
+    const double offset = views <= 1 ? 0.0 : arc * k / (views - 1);
+    const double angle = out_.next.view_heading + offset;
+    const Eigen::Vector3d& c = out_.next.p_WTarget;
+    return {c.x() + out_.next.view_radius * std::cos(angle),
+            c.y() + out_.next.view_radius * std::sin(angle), core::WrapAngle(angle + core::kPi)};
+  }
+
+  core::Expected<TaskTransition> Circle(const CycleMeasured& e, PerceptionRequest add) {
+    const bool object = add == PerceptionRequest::kAddObjectView;
+    const Pose2d goal = ViewPose(s().view, object ? config_.object_views : config_.surface_views,
+                                 object ? config_.object_view_arc : config_.surface_view_arc);
+    const Pose2d& pose = e.state.odometry;
+    if (s().phase == 0) {
+      if (Arrived(pose, goal, 0.02, 0.03)) {
+        Emit(StopBase());
+        EnterPhase(1);
+      } else {
+        Emit(BaseCommand(CalcBaseApproachTwist(pose, goal, config_.base_gain, config_.base_speed,
+                                               config_.base_yaw_rate)));
+      }
+      return Done();
+    }
+    Emit(StopBase());
+    if (e.time - s().phase_start > 0.4) {
+      s().awaiting = true;
+      out_.request = add;
+    }
+    return Done();
+  }
+
+  // Drives along the current Cartesian segment with the base at `pose`.
+  core::Expected<TaskTransition> Line(const CycleMeasured& e, int next_phase, bool* done) {
+    *done = false;
+    const double sline = (e.time - s().phase_start) / LineDuration();
+    const Eigen::Isometry3d X_WE = CalcLinePose(s().line_from, s().line_to, sline);
+    auto q = SolveArmSetpoint(config_.arm, e.state.odometry, X_WE);
+    if (!q) return Fail(FailureReason::kUnreachable, "arm IK on the segment: " + q.error().message);
+    Emit(StopBase());
+    if (sline < 1.0 || !ArmAt(*q)) {
+      MoveArm(*q);
+      return Done();
+    }
+    *done = true;
+    (void)next_phase;
+    return Done();
+  }
+
+  core::Expected<TaskTransition> Retry(const std::string& why) {
+    ++s().attempt;
+    Emit(GripperCommand(config_.gripper_max));
+    if (s().attempt >= config_.max_grasp_attempts) {
+      return Fail(FailureReason::kGraspFailed,
+                  why + " (" + std::to_string(s().attempt) + " attempts)");
+    }
+    Say(why + ": retrying (attempt " + std::to_string(s().attempt + 1) + ")");
+    Eigen::Isometry3d X_WE = CalcTcpPose(config_.arm, s().pose, s().q);
+    Eigen::Isometry3d up = X_WE;
+    up.translation().z() += config_.lift_height;
+    StartLine(X_WE, up, kBackOff);
+    return Done();
+  }
+
+  core::Expected<TaskTransition> Grasp(const CycleMeasured& e) {
+    const Pose2d& pose = e.state.odometry;
+    const GraspPlan& g = s().grasp;
+    const double in_phase = e.time - s().phase_start;
+    bool done = false;
+    switch (s().phase) {
+      case kToGraspBase: {
+        if (!Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance)) {
+          Emit(BaseCommand(CalcBaseApproachTwist(pose, g.base, config_.base_gain,
+                                                 config_.base_speed, config_.base_yaw_rate)));
+          return Done();
+        }
+        Emit(StopBase());
+        auto q = SolveArmSetpoint(config_.arm, pose, g.X_WE_pregrasp);
+        if (!q) return Fail(FailureReason::kUnreachable, "pre-grasp: " + q.error().message);
+        MoveArm(*q);
+        Emit(GripperCommand(std::clamp(g.opening + 0.012, config_.gripper_min, config_.gripper_max)));
+        EnterPhase(kToPregrasp);
+        return Done();
+      }
+      case kToPregrasp:
+        Emit(StopBase());
+        if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(g.X_WE_pregrasp, g.X_WE, kCloseIn);
+        return Done();
+      case kCloseIn: {
+        auto r = Line(e, kClosing, &done);
+        if (!r || !done) return r;
+        out_ = std::move(*r);
+        Emit(GripperCommand(config_.gripper_min));
+        EnterPhase(kClosing);
+        return Done();
+      }
+      case kClosing: {
+        Emit(StopBase());
+        if (in_phase < config_.gripper_settle) return Done();
+        const bool held = e.state.gripper_holding &&
+                          e.state.gripper_opening > config_.gripper_min + config_.empty_margin;
+        if (!held) {
+          return Retry("the gripper closed on nothing (opening " + Fmt(e.state.gripper_opening) +
+                       " m)");
+        }
+        Say("grasp verified: holding at opening " + Fmt(e.state.gripper_opening) + " m");
+        Eigen::Isometry3d up = g.X_WE;
+        up.translation().z() += config_.lift_height;
+        StartLine(g.X_WE, up, kLift);
+        return Done();
+      }
+      case kLift: {
+        auto r = Line(e, kToCarry, &done);
+        if (!r || !done) return r;
+        out_ = std::move(*r);
+        if (!e.state.gripper_holding) return Retry("the object slipped out while lifting");
+        MoveArm(CarryPose(config_));
+        EnterPhase(kToCarry);
+        return Done();
+      }
+      case kToCarry:
+        Emit(StopBase());
+        if (ArmAt(s().q_target) && in_phase > 0.3) {
+          if (!e.state.gripper_holding) return Retry("the object was lost on the way to carrying");
+          EnterStep(7);
+        }
+        return Done();
+      case kBackOff: {
+        auto r = Line(e, kRefold, &done);
+        if (!r || !done) return r;
+        out_ = std::move(*r);
+        MoveArm(config_.camera_clear_q);
+        EnterPhase(kRefold);
+        return Done();
+      }
+      case kRefold:
+        Emit(StopBase());
+        if (ArmAt(s().q_target)) EnterStep(2);  // re-approach, re-view, re-synthesise
+        return Done();
+      default:
+        return Busy("invalid grasp phase");
+    }
+  }
+
+  core::Expected<TaskTransition> Place(const CycleMeasured& e) {
+    const Pose2d& pose = e.state.odometry;
+    const PlacePlan& p = s().place;
+    const double in_phase = e.time - s().phase_start;
+    bool done = false;
+    switch (s().phase) {
+      case kToPlaceBase: {
+        if (!Arrived(pose, p.base, config_.base_tolerance, config_.base_yaw_tolerance)) {
+          Emit(BaseCommand(CalcBaseApproachTwist(pose, p.base, config_.base_gain,
+                                                 config_.base_speed, config_.base_yaw_rate)));
+          return Done();
+        }
+        Emit(StopBase());
+        auto q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace);
+        if (!q) return Fail(FailureReason::kUnreachable, "pre-place: " + q.error().message);
+        MoveArm(*q);
+        EnterPhase(kToPreplace);
+        return Done();
+      }
+      case kToPreplace:
+        Emit(StopBase());
+        if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(p.X_WE_preplace, p.X_WE, kLower);
+        return Done();
+      case kLower: {
+        auto r = Line(e, kOpening, &done);
+        if (!r || !done) return r;
+        out_ = std::move(*r);
+        Emit(GripperCommand(config_.gripper_max));
+        EnterPhase(kOpening);
+        return Done();
+      }
+      case kOpening: {
+        Emit(StopBase());
+        if (in_phase < config_.gripper_settle) return Done();
+        Eigen::Isometry3d up = p.X_WE;
+        up.translation().z() += config_.retreat_height;
+        StartLine(p.X_WE, up, kRetreat);
+        return Done();
+      }
+      case kRetreat: {
+        auto r = Line(e, kFold, &done);
+        if (!r || !done) return r;
+        out_ = std::move(*r);
+        MoveArm(config_.camera_clear_q);
+        EnterPhase(kFold);
+        return Done();
+      }
+      case kFold:
+        Emit(StopBase());
+        if (!ArmAt(s().q_target)) return Done();
+        if (e.state.gripper_holding) {
+          return Fail(FailureReason::kGraspFailed, "the object is still in the gripper after release");
+        }
+        Close();
+        s().step_start = s().time;  // closed: no double counting
+        s().outcome = TaskOutcome::kSucceeded;
+        s().message = "object placed";
+        Say("object placed; arm folded");
+        return Done();
+      default:
+        return Busy("invalid place phase");
+    }
+  }
+
+  const TaskConfig& config_;
+  TaskTransition out_;
+};
+
+}  // namespace
+
+core::Expected<TaskTransition> Transition(const TaskState& state, const TaskEvent& event,
+                                          const TaskConfig& config) {
+  if (state.outcome != TaskOutcome::kRunning) {
+    return core::MakeError(core::ErrorCode::kBusy, "the task has ended");
+  }
+  Machine machine(state, config);
+  return std::visit([&machine](const auto& e) { return machine(e); }, event);
+}
+
+}  // namespace youbot::engine

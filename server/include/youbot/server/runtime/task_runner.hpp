@@ -1,0 +1,107 @@
+#pragma once
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "youbot/core/error.hpp"
+#include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/engine/task/task_machine.hpp"
+#include "youbot/hw/raycast_camera.hpp"
+#include "youbot/hw/robot_backend.hpp"
+#include "youbot/perception/cloud/colour_filter.hpp"
+#include "youbot/server/api/colour_registry.hpp"
+#include "youbot/server/runtime/control_loop.hpp"
+#include "youbot/server/runtime/store.hpp"
+
+namespace youbot::server {
+
+/// Tuning of the runner (the machine's own constants are engine::TaskConfig).
+struct TaskRunnerConfig {
+  engine::TaskConfig task;          ///< arm, gripper range and motion constants
+  int camera_stride = 1;            ///< pixels used per look (every stride-th in u and v)
+  double obstacle_radius = 1.0;     ///< obstacle points farther than this from the object are
+                                    ///< ignored by grasp selection [m]
+  double own_body_radius = 0.5;     ///< obstacle points this close to the capturing base centre
+                                    ///< are the robot itself [m]
+  double place_band = 0.12;         ///< placing uses the surface points within this of the
+                                    ///< nearest one (what the arm reaches from the near side) [m]
+  double chassis_clearance = 0.025; ///< place base pose: chassis this far off the support [m]
+  hw::CameraMount camera_mount;     ///< X_BC: frames are re-expressed through odometry
+};
+
+/// The pick-and-place task queue and its driver (contracts: task object, /api/v1/tasks).
+/// Tasks run first in, first out, one at a time, inside the control loop's cycle hook: each
+/// cycle it reads the proximity rays, runs engine::Transition, answers the machine's perception
+/// requests (camera frames → perception / grasp / placing, synchronously) and sends the
+/// set-points. Every change of status or step is persisted through the Store.
+/// Thread-safe: HTTP handlers call Submit/List/Get/Cancel; OnCycle runs on the loop thread.
+class TaskRunner {
+ public:
+  TaskRunner(ControlLoop& loop, Store& store, ColourRegistry& colours,
+             TaskRunnerConfig config = {});
+  ~TaskRunner();
+  TaskRunner(const TaskRunner&) = delete;
+  TaskRunner& operator=(const TaskRunner&) = delete;
+
+  /// Restores the task history from the Store; tasks left queued or running by an earlier
+  /// process end as cancelled ("interrupted").
+  core::Expected<void> Load();
+
+  /// Installs OnCycle as the loop's cycle hook.
+  void Attach();
+
+  /// Queues a task. kNotFound (condition "object_colour" / "release_colour") for a colour that is
+  /// not a named filter. @returns the task object (status "queued").
+  core::Expected<nlohmann::json> Submit(const std::string& object_colour,
+                                        const std::string& release_colour);
+
+  /// Every task, oldest first.
+  std::vector<nlohmann::json> List() const;
+  /// kNotFound for an unknown id.
+  core::Expected<nlohmann::json> Get(long long id) const;
+  /// Cancels a queued task at once, a running one within a cycle (the robot is brought to
+  /// rest). kNotFound for an unknown id; kBusy (condition "task_finished") when it has ended.
+  core::Expected<nlohmann::json> Cancel(long long id);
+  /// Cancels every queued and running task and waits (≤ 5 s) until none runs.
+  void CancelAll(const std::string& reason);
+  /// Waits until task `id` has ended; its object, or nullopt on timeout.
+  std::optional<nlohmann::json> WaitFinished(long long id, std::chrono::milliseconds timeout);
+  /// After the control loop stopped: marks queued/running tasks cancelled ("shutdown").
+  void Shutdown();
+
+  /// The cycle hook (loop thread only).
+  void OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snapshot);
+
+ private:
+  struct Record;
+  struct Active;
+  void Persist(const Record& record);
+  void Apply(Active& active, engine::TaskTransition transition, hw::RobotBackend& backend);
+  std::optional<engine::TaskEvent> Perceive(Active& active, engine::PerceptionRequest request,
+                                            hw::RobotBackend& backend);
+
+  ControlLoop& loop_;
+  Store& store_;
+  ColourRegistry& colours_;
+  TaskRunnerConfig config_;
+
+  mutable std::mutex mutex_;  // guards records_, queue_, next_id_, cancel flags
+  std::condition_variable changed_;
+  std::map<long long, std::unique_ptr<Record>> records_;
+  std::deque<long long> queue_;
+  long long next_id_ = 1;
+  long long running_id_ = 0;
+  std::map<long long, bool> cancel_requested_;
+
+  std::unique_ptr<Active> active_;  // loop thread only
+};
+
+}  // namespace youbot::server

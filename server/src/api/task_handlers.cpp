@@ -1,0 +1,84 @@
+#include "youbot/server/api/task_handlers.hpp"
+
+#include <string>
+
+#include "youbot/server/api/codec.hpp"
+#include "youbot/server/api/error_response.hpp"
+
+namespace youbot::server {
+
+using nlohmann::json;
+
+namespace {
+
+// "12" → 12; anything else → nullopt (an unknown id reads as 404).
+std::optional<long long> ParseId(const std::string& text) {
+  if (text.empty() || text.size() > 18) return std::nullopt;
+  for (char c : text) {
+    if (c < '0' || c > '9') return std::nullopt;
+  }
+  return std::stoll(text);
+}
+
+ApiResponse NoTask(const std::string& id) {
+  return ErrorResponse(http::status::not_found, "not_found", "no task " + id);
+}
+
+}  // namespace
+
+void RegisterTaskRoutes(Router& router, TaskRunner& runner) {
+  router.Add(http::verb::post, "/api/v1/tasks", Access::kOperator, [&runner](const ApiRequest& r) {
+    const auto body = codec::ParseObject(r.body);
+    if (!body) return body.error();
+    if (auto bad = codec::RejectUnknownKeys(*body, "", {"object_colour", "release_colour"})) {
+      return *bad;
+    }
+    for (const char* key : {"object_colour", "release_colour"}) {
+      if (!body->contains(key) || !(*body)[key].is_string()) {
+        return codec::InvalidField(key, std::string(key) + " must be a colour name (string)");
+      }
+    }
+    const std::string object = (*body)["object_colour"].get<std::string>();
+    const std::string release = (*body)["release_colour"].get<std::string>();
+    auto task = runner.Submit(object, release);
+    if (!task) {
+      if (task.error().code == core::ErrorCode::kNotFound) {
+        return codec::InvalidField(task.error().condition, task.error().message);
+      }
+      return ErrorResponse(task.error());
+    }
+    ApiResponse response = codec::Ok(*task, http::status::accepted);
+    response.headers.emplace_back("Location", "/api/v1/tasks/" + std::to_string(task->at("id").get<long long>()));
+    return response;
+  });
+
+  router.Add(http::verb::get, "/api/v1/tasks", Access::kViewer, [&runner](const ApiRequest&) {
+    json list = json::array();
+    for (json& t : runner.List()) list.push_back(std::move(t));
+    return codec::Ok({{"tasks", list}});
+  });
+
+  router.Add(http::verb::get, "/api/v1/tasks/{id}", Access::kViewer, [&runner](const ApiRequest& r) {
+    const std::string text = r.path_params.at("id");
+    const auto id = ParseId(text);
+    if (!id) return NoTask(text);
+    auto task = runner.Get(*id);
+    if (!task) return NoTask(text);
+    return codec::Ok(*task);
+  });
+
+  router.Add(http::verb::post, "/api/v1/tasks/{id}/cancel", Access::kOperator,
+             [&runner](const ApiRequest& r) {
+               const std::string text = r.path_params.at("id");
+               const auto id = ParseId(text);
+               if (!id) return NoTask(text);
+               auto task = runner.Cancel(*id);
+               if (!task) {
+                 if (task.error().code == core::ErrorCode::kNotFound) return NoTask(text);
+                 return ErrorResponse(http::status::conflict, "task_finished", task.error().message);
+               }
+               return codec::Ok(*task);
+             });
+}
+
+}  // namespace youbot::server

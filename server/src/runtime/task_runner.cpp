@@ -1,0 +1,660 @@
+#include "youbot/server/runtime/task_runner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <iostream>
+#include <limits>
+
+#include "youbot/core/frames.hpp"
+#include "youbot/engine/task/motion_planner.hpp"
+#include "youbot/hw/raycast_camera.hpp"
+#include "youbot/perception/cloud/acquisition.hpp"
+#include "youbot/perception/cloud/preprocessing.hpp"
+#include "youbot/perception/cloud/registration.hpp"
+#include "youbot/perception/grasp/grasp_generation.hpp"
+#include "youbot/perception/grasp/grasp_selection.hpp"
+#include "youbot/perception/place/place_planner.hpp"
+#include "youbot/server/api/codec.hpp"
+
+namespace youbot::server {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::string NowIso() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t t = std::chrono::system_clock::to_time_t(now);
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
+                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
+  return buf;
+}
+
+bool Ended(const std::string& status) {
+  return status == "succeeded" || status == "failed" || status == "cancelled";
+}
+
+json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+}  // namespace
+
+struct TaskRunner::Record {
+  json object;  // the task object of the contracts
+  perception::ColourFilter object_filter, release_filter;
+};
+
+struct TaskRunner::Active {
+  long long id = 0;
+  perception::ColourFilter object_filter, release_filter;
+  engine::TaskState state;
+  bool cancel_sent = false;
+  std::deque<std::pair<double, core::Pose2d>> odometry;
+  std::vector<perception::PointCloud> object_views, surface_views;
+  std::vector<core::Pose2d> object_view_poses;
+  perception::PointCloud object_model;
+  Eigen::Matrix3Xd obstacles = Eigen::Matrix3Xd(3, 0);
+  Eigen::Matrix3Xd support = Eigen::Matrix3Xd(3, 0);
+  double start_time = 0;
+  Clock::time_point wall_start = Clock::now();
+  double perception_wall = 0;
+  int last_step = -1;
+  json events = json::array();
+  json result = json::object();
+};
+
+TaskRunner::TaskRunner(ControlLoop& loop, Store& store, ColourRegistry& colours,
+                       TaskRunnerConfig config)
+    : loop_(loop), store_(store), colours_(colours), config_(std::move(config)) {}
+
+TaskRunner::~TaskRunner() { loop_.set_cycle_hook(nullptr); }
+
+core::Expected<void> TaskRunner::Load() {
+  auto tasks = store_.Tasks();
+  if (!tasks) return tl::unexpected(tasks.error());
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& [id, text] : *tasks) {
+    json j = json::parse(text, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) continue;
+    auto record = std::make_unique<Record>();
+    record->object = j;
+    if (!Ended(j.value("status", ""))) {
+      record->object["status"] = "cancelled";
+      record->object["finished_at"] = NowIso();
+      record->object["error"] = {{"code", "cancelled"},
+                                 {"message", "interrupted: the server stopped while it ran"}};
+      store_.PutTask(id, record->object.dump());
+    }
+    next_id_ = std::max(next_id_, id + 1);
+    records_[id] = std::move(record);
+  }
+  return {};
+}
+
+void TaskRunner::Attach() {
+  loop_.set_cycle_hook(
+      [this](hw::RobotBackend& backend, const RobotSnapshot& snap) { OnCycle(backend, snap); });
+}
+
+core::Expected<json> TaskRunner::Submit(const std::string& object_colour,
+                                        const std::string& release_colour) {
+  auto object_filter = colours_.Get(object_colour);
+  if (!object_filter) {
+    return core::MakeError(core::ErrorCode::kNotFound, "no colour named '" + object_colour + "'",
+                           "object_colour");
+  }
+  auto release_filter = colours_.Get(release_colour);
+  if (!release_filter) {
+    return core::MakeError(core::ErrorCode::kNotFound, "no colour named '" + release_colour + "'",
+                           "release_colour");
+  }
+  std::unique_lock<std::mutex> lock(mutex_);
+  const long long id = next_id_++;
+  auto record = std::make_unique<Record>();
+  record->object_filter = *object_filter;
+  record->release_filter = *release_filter;
+  record->object = {{"id", id},
+                    {"object_colour", object_colour},
+                    {"release_colour", release_colour},
+                    {"status", "queued"},
+                    {"step", 0},
+                    {"step_name", std::string(engine::TaskStepName(0))},
+                    {"created_at", NowIso()},
+                    {"started_at", nullptr},
+                    {"finished_at", nullptr},
+                    {"error", nullptr},
+                    {"events", json::array()},
+                    {"result", json::object()}};
+  const json object = record->object;
+  records_[id] = std::move(record);
+  queue_.push_back(id);
+  lock.unlock();
+  if (auto ok = store_.PutTask(id, object.dump()); !ok) return tl::unexpected(ok.error());
+  changed_.notify_all();
+  return object;
+}
+
+std::vector<json> TaskRunner::List() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<json> out;
+  for (const auto& [id, r] : records_) out.push_back(r->object);
+  return out;
+}
+
+core::Expected<json> TaskRunner::Get(long long id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = records_.find(id);
+  if (it == records_.end()) {
+    return core::MakeError(core::ErrorCode::kNotFound, "no task " + std::to_string(id), "task");
+  }
+  return it->second->object;
+}
+
+core::Expected<json> TaskRunner::Cancel(long long id) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  const auto it = records_.find(id);
+  if (it == records_.end()) {
+    return core::MakeError(core::ErrorCode::kNotFound, "no task " + std::to_string(id), "task");
+  }
+  json& o = it->second->object;
+  if (Ended(o.value("status", ""))) {
+    return core::MakeError(core::ErrorCode::kBusy,
+                           "task " + std::to_string(id) + " has already ended (" +
+                               o.value("status", "") + ")",
+                           "task_finished");
+  }
+  if (o["status"] == "queued") {
+    queue_.erase(std::remove(queue_.begin(), queue_.end(), id), queue_.end());
+    o["status"] = "cancelled";
+    o["finished_at"] = NowIso();
+    o["error"] = {{"code", "cancelled"}, {"message", "cancelled before it started"}};
+    const json copy = o;
+    lock.unlock();
+    store_.PutTask(id, copy.dump());
+    changed_.notify_all();
+    return copy;
+  }
+  cancel_requested_[id] = true;  // the loop ends it within a cycle
+  lock.unlock();
+  auto done = WaitFinished(id, std::chrono::milliseconds(3000));
+  if (done) return *done;
+  return Get(id);
+}
+
+void TaskRunner::CancelAll(const std::string& reason) {
+  std::vector<long long> ids;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (long long id : queue_) ids.push_back(id);
+    if (running_id_ != 0) ids.push_back(running_id_);
+  }
+  (void)reason;
+  for (long long id : ids) Cancel(id);
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait_for(lock, std::chrono::seconds(5), [this] { return running_id_ == 0; });
+}
+
+std::optional<json> TaskRunner::WaitFinished(long long id, std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  const bool ok = changed_.wait_for(lock, timeout, [&] {
+    const auto it = records_.find(id);
+    return it == records_.end() || Ended(it->second->object.value("status", ""));
+  });
+  const auto it = records_.find(id);
+  if (!ok || it == records_.end()) return std::nullopt;
+  return it->second->object;
+}
+
+void TaskRunner::Shutdown() {
+  std::vector<std::pair<long long, std::string>> writes;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto& [id, r] : records_) {
+      if (Ended(r->object.value("status", ""))) continue;
+      r->object["status"] = "cancelled";
+      r->object["finished_at"] = NowIso();
+      r->object["error"] = {{"code", "cancelled"}, {"message", "the server shut down"}};
+      writes.emplace_back(id, r->object.dump());
+    }
+    queue_.clear();
+    running_id_ = 0;
+  }
+  for (const auto& [id, text] : writes) store_.PutTask(id, text);
+  changed_.notify_all();
+}
+
+void TaskRunner::Persist(const Record& record) {
+  if (auto ok = store_.PutTask(record.object.at("id").get<long long>(), record.object.dump()); !ok) {
+    std::cerr << "{\"level\":\"error\",\"msg\":\"task not persisted: " << ok.error().message
+              << "\"}" << std::endl;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Perception: the machine's requests, answered from camera frames.
+
+namespace {
+
+struct Look {
+  bool ok = false;
+  perception::SegmentedClouds clouds;
+};
+
+}  // namespace
+
+std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::PerceptionRequest request,
+                                                      hw::RobotBackend& backend) {
+  using engine::PerceptionRequest;
+  const auto wall0 = Clock::now();
+  const engine::TaskState& s = a.state;
+  const engine::TaskConfig& tc = config_.task;
+
+  // One frame, re-expressed through odometry (a real robot knows X_WC only through it).
+  auto look = [&](const perception::ColourFilter& filter) {
+    Look out;
+    auto frame = backend.ReadCamera();
+    if (!frame) return out;
+    core::Pose2d pose = s.pose;
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& [t, p] : a.odometry) {
+      if (std::abs(t - frame->time) < best) {
+        best = std::abs(t - frame->time);
+        pose = p;
+      }
+    }
+    frame->X_WC = hw::CalcCameraPose(pose, config_.camera_mount);
+    perception::AcquisitionParams params;
+    params.stride = config_.camera_stride;
+    auto clouds = perception::AcquireClouds(*frame, filter, params);
+    if (!clouds) return out;
+    out.ok = true;
+    out.clouds = std::move(*clouds);
+    return out;
+  };
+  auto sighting = [&](const Look& l) {
+    engine::TargetSighted e;
+    if (!l.ok || l.clouds.target.empty()) return e;
+    const Eigen::Matrix3Xd& p = l.clouds.target.points;
+    e.found = true;
+    e.points = static_cast<int>(p.cols());
+    e.p_WCentroid = perception::CalcCentroid(p);
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i < p.cols(); ++i) {
+      const double d = std::hypot(p(0, i) - s.pose.x, p(1, i) - s.pose.y);
+      if (d < best) {
+        best = d;
+        e.p_WNearest = p.col(i);
+      }
+    }
+    return e;
+  };
+  auto keep_obstacles = [&](const perception::PointCloud& obst, const Eigen::Vector3d& p_WO) {
+    std::vector<int> keep;
+    for (int i = 0; i < obst.size(); ++i) {
+      const Eigen::Vector3d p = obst.points.col(i);
+      if (std::hypot(p.x() - s.pose.x, p.y() - s.pose.y) < config_.own_body_radius) continue;
+      if ((p - p_WO).head<2>().norm() > config_.obstacle_radius) continue;
+      keep.push_back(i);
+    }
+    Eigen::Matrix3Xd next(3, a.obstacles.cols() + static_cast<Eigen::Index>(keep.size()));
+    next.leftCols(a.obstacles.cols()) = a.obstacles;
+    for (std::size_t k = 0; k < keep.size(); ++k) {
+      next.col(a.obstacles.cols() + static_cast<Eigen::Index>(k)) = obst.points.col(keep[k]);
+    }
+    a.obstacles = std::move(next);
+  };
+
+  std::optional<engine::TaskEvent> event;
+  switch (request) {
+    case PerceptionRequest::kNone:
+      break;
+    case PerceptionRequest::kLookForObject:
+      event = sighting(look(a.object_filter));
+      break;
+    case PerceptionRequest::kLookForSurface:
+      event = sighting(look(a.release_filter));
+      break;
+    case PerceptionRequest::kAddObjectView: {
+      Look l = look(a.object_filter);
+      const engine::TargetSighted e = sighting(l);
+      if (e.found) {
+        a.object_views.push_back(l.clouds.target);
+        keep_obstacles(l.clouds.obstacles, e.p_WCentroid);
+      }
+      event = e;
+      break;
+    }
+    case PerceptionRequest::kAddSurfaceView: {
+      Look l = look(a.release_filter);
+      const engine::TargetSighted e = sighting(l);
+      if (e.found) a.surface_views.push_back(l.clouds.target);
+      event = e;
+      break;
+    }
+    case PerceptionRequest::kSynthesiseGrasps: {
+      engine::GraspsSynthesised e;
+      if (a.object_views.empty()) {
+        e.reason = engine::FailureReason::kObjectNotFound;
+        e.message = "no view of the object was acquired";
+        event = e;
+        break;
+      }
+      auto merged = perception::MergeViews(a.object_views);
+      if (merged) {
+        a.object_model = merged->cloud;
+      } else {
+        a.object_model = a.object_views.front();
+        for (std::size_t i = 1; i < a.object_views.size(); ++i) {
+          perception::AppendCloud(a.object_views[i], &a.object_model);
+        }
+      }
+      auto oriented = perception::PreprocessCloud(a.object_model);
+      if (!oriented) {
+        e.reason = engine::FailureReason::kNoGrasp;
+        e.message = "pre-processing: " + oriented.error().message;
+        event = e;
+        break;
+      }
+      perception::GenerationParams gen;
+      gen.gripper.finger_offset = tc.gripper_min;
+      gen.gripper.stroke = tc.gripper_max - tc.gripper_min;
+      const auto candidates = perception::GenerateGrasps(*oriented, gen);
+      perception::SelectionParams sel;
+      sel.gripper = gen.gripper;
+      sel.X_WB_now = s.pose;
+      sel.q_now = s.q;
+      auto ranked = perception::SelectGrasps(tc.arm, candidates, *oriented, a.obstacles, sel);
+      a.result["admissible_grasps"] = candidates.size();
+      if (!ranked) {
+        e.reason = candidates.empty() ? engine::FailureReason::kNoGrasp
+                                      : engine::FailureReason::kUnreachable;
+        e.message = std::to_string(candidates.size()) + " admissible grasps, none feasible: " +
+                    ranked.error().message;
+        a.result["feasible_grasps"] = 0;
+        event = e;
+        break;
+      }
+      const perception::ScoredGrasp& best = ranked->front();
+      e.ok = true;
+      e.plan.X_WE = best.X_WE;
+      e.plan.X_WE_pregrasp = best.X_WE_pregrasp;
+      e.plan.base = best.configuration.base;
+      e.plan.redundancy = best.redundancy;
+      e.plan.opening = best.grasp.opening;
+      e.plan.admissible = static_cast<int>(candidates.size());
+      e.plan.feasible = static_cast<int>(ranked->size());
+      e.plan.score = best.score;
+      a.result["feasible_grasps"] = ranked->size();
+      a.result["chosen_grasp"] = {{"position", Vec(best.grasp.position)},
+                                  {"approach", Vec(best.grasp.approach)},
+                                  {"closing", Vec(best.grasp.closing)},
+                                  {"opening", best.grasp.opening},
+                                  {"vertical", best.grasp.vertical},
+                                  {"score", best.score},
+                                  {"base", codec::ToJson(best.configuration.base)},
+                                  {"rho2", best.redundancy.rho2}};
+      event = e;
+      break;
+    }
+    case PerceptionRequest::kTrackObject: {
+      engine::ObjectTracked e;
+      Look l = look(a.object_filter);
+      if (l.ok && l.clouds.target.size() >= 30 && a.object_model.size() >= 10) {
+        perception::RegistrationParams params;
+        params.planar = true;
+        auto reg = perception::RegisterClouds(a.object_model.points, l.clouds.target.points,
+                                              Eigen::Isometry3d::Identity(), params);
+        if (reg) {
+          const Eigen::Isometry3d motion = reg->T.inverse();
+          if (motion.translation().norm() < 0.1) {
+            e.ok = true;
+            e.X_motion = motion;
+            a.object_model.points = motion * a.object_model.points;
+          }
+        }
+      }
+      event = e;
+      break;
+    }
+    case PerceptionRequest::kSolvePlacing: {
+      engine::PlacingSolved e;
+      int n = 0;
+      for (const auto& v : a.surface_views) n += v.size();
+      a.support.resize(3, n);
+      int k = 0;
+      for (const auto& v : a.surface_views) {
+        a.support.middleCols(k, v.size()) = v.points;
+        k += v.size();
+      }
+      if (n == 0 || a.object_model.empty()) {
+        e.message = "no view of the release surface";
+        event = e;
+        break;
+      }
+      // Only the band of the surface the arm reaches from its near side (a vertical tool
+      // reaches about 0.15 m past the chassis front): points within place_band of the nearest.
+      double nearest = std::numeric_limits<double>::infinity();
+      for (Eigen::Index i = 0; i < a.support.cols(); ++i) {
+        nearest = std::min(nearest, std::hypot(a.support(0, i) - s.pose.x, a.support(1, i) - s.pose.y));
+      }
+      std::vector<Eigen::Index> band;
+      for (Eigen::Index i = 0; i < a.support.cols(); ++i) {
+        if (std::hypot(a.support(0, i) - s.pose.x, a.support(1, i) - s.pose.y) <=
+            nearest + config_.place_band) {
+          band.push_back(i);
+        }
+      }
+      Eigen::Matrix3Xd reachable(3, static_cast<Eigen::Index>(band.size()));
+      for (std::size_t i = 0; i < band.size(); ++i) {
+        reachable.col(static_cast<Eigen::Index>(i)) = a.support.col(band[i]);
+      }
+      auto placing = perception::SolvePlacingPose(perception::PlaceParams{},
+                                                  a.object_model.points, s.grasp.X_WE, reachable);
+      if (!placing) {
+        e.reason = placing.error().condition == "object_larger_than_surface"
+                       ? engine::FailureReason::kUnreachable
+                       : engine::FailureReason::kReleaseSurfaceNotFound;
+        e.message = placing.error().message;
+        event = e;
+        break;
+      }
+      e.ok = true;
+      e.X_WE = placing->X_WE;
+      e.X_WO = placing->X_WO;
+      a.result["placing_pose"] = {{"object", codec::ToJson(placing->X_WO)},
+                                  {"tcp", codec::ToJson(placing->X_WE)},
+                                  {"surface_height", placing->surface_height},
+                                  {"clearance", placing->clearance},
+                                  {"concave", placing->concave}};
+      event = e;
+      break;
+    }
+    case PerceptionRequest::kPlanPlace: {
+      engine::PlaceMotionPlanned e;
+      const int stride = std::max<int>(1, static_cast<int>(a.support.cols() / 3000));
+      Eigen::Matrix2Xd keepout(2, (a.support.cols() + stride - 1) / stride);
+      for (Eigen::Index i = 0, j = 0; i < a.support.cols(); i += stride, ++j) {
+        keepout.col(j) = a.support.col(i).head<2>();
+      }
+      const Eigen::Isometry3d X_WE = s.place.X_WE;
+      Eigen::Isometry3d X_WE_pre = X_WE, X_WE_retreat = X_WE;
+      X_WE_pre.translation().z() += tc.preplace_height;
+      X_WE_retreat.translation().z() += tc.retreat_height;
+      auto config = engine::SolveSupportConfiguration(tc.arm, X_WE, s.pose, keepout,
+                                                      config_.chassis_clearance, 0.05,
+                                                      {X_WE_pre, X_WE_retreat});
+      if (!config) {
+        e.message = config.error().message;
+        event = e;
+        break;
+      }
+      e.ok = true;
+      e.plan.X_WE = X_WE;
+      e.plan.X_WE_preplace = X_WE;
+      e.plan.X_WE_preplace.translation().z() += tc.preplace_height;
+      e.plan.base = config->base;
+      e.plan.q = config->q;
+      a.result["place_base"] = codec::ToJson(config->base);
+      event = e;
+      break;
+    }
+  }
+  a.perception_wall += std::chrono::duration<double>(Clock::now() - wall0).count();
+  return event;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The cycle hook.
+
+void TaskRunner::Apply(Active& a, engine::TaskTransition t, hw::RobotBackend& backend) {
+  a.state = std::move(t.next);
+  const bool estop = a.state.failure == engine::FailureReason::kEStop;
+  if (!estop) {
+    for (const core::RobotCommand& c : t.commands) backend.Send(c);
+  }
+  for (const std::string& m : t.messages) {
+    a.events.push_back({{"time", a.state.time - a.start_time}, {"step", a.state.step}, {"message", m}});
+  }
+}
+
+void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
+  if (!active_) {
+    if (snap.estop) return;  // queued tasks wait for the release
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (queue_.empty()) return;
+    const long long id = queue_.front();
+    queue_.pop_front();
+    Record& r = *records_.at(id);
+    active_ = std::make_unique<Active>();
+    active_->id = id;
+    active_->object_filter = r.object_filter;
+    active_->release_filter = r.release_filter;
+    active_->start_time = snap.state.time;
+    running_id_ = id;
+    r.object["status"] = "running";
+    r.object["started_at"] = NowIso();
+    const json copy = r.object;
+    lock.unlock();
+    loop_.set_task_active(true);
+    store_.PutTask(id, copy.dump());
+    changed_.notify_all();
+  }
+  Active& a = *active_;
+  a.odometry.emplace_back(snap.state.time, snap.state.odometry);
+  while (a.odometry.size() > 50) a.odometry.pop_front();
+
+  bool cancel = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    cancel = cancel_requested_.count(a.id) > 0;
+  }
+  const engine::TaskConfig& tc = config_.task;
+  core::Expected<engine::TaskTransition> t =
+      core::MakeError(core::ErrorCode::kInternal, "no event");
+  if (snap.estop) {
+    t = engine::Transition(a.state, engine::EStopLatched{}, tc);
+  } else if (cancel) {
+    t = engine::Transition(a.state, engine::CancelRequested{}, tc);
+  } else if (!a.state.started) {
+    t = engine::Transition(a.state, engine::TaskStarted{snap.state.time, snap.state}, tc);
+  } else {
+    engine::CycleMeasured cycle;
+    cycle.time = snap.state.time;
+    cycle.state = snap.state;
+    if (auto rays = backend.ReadProximity()) {
+      const core::Pose2d& X = snap.state.odometry;
+      const Eigen::Isometry3d X_WB = core::ToIsometry(X);
+      for (const core::ProximityReading& p : *rays) {
+        engine::RayPerception r;
+        r.p_WS = (X_WB * p.p_BS).head<2>();
+        const Eigen::Vector3d u = X_WB.linear() * p.u_B;
+        r.u_W = u.head<2>().normalized();
+        r.range = p.range;
+        r.hit = p.hit;
+        cycle.rays.push_back(r);
+      }
+    }
+    t = engine::Transition(a.state, cycle, tc);
+  }
+  for (int i = 0; t; ++i) {
+    const engine::PerceptionRequest request = t->request;
+    Apply(a, std::move(*t), backend);
+    if (request == engine::PerceptionRequest::kNone || i >= 8) {
+      t = core::MakeError(core::ErrorCode::kInternal, "done");
+      break;
+    }
+    if (request == engine::PerceptionRequest::kAddObjectView && a.state.view == 0) {
+      a.object_views.clear();  // a new round of views (a retry starts over)
+      a.obstacles.resize(3, 0);
+    }
+    if (request == engine::PerceptionRequest::kAddSurfaceView && a.state.view == 0) {
+      a.surface_views.clear();
+    }
+    auto event = Perceive(a, request, backend);
+    if (!event) break;
+    t = engine::Transition(a.state, *event, tc);
+  }
+  if (!t && t.error().code != core::ErrorCode::kInternal) {
+    // A rejected event is a bug in the runner: end the task rather than loop on it.
+    a.state.outcome = engine::TaskOutcome::kFailed;
+    a.state.failure = engine::FailureReason::kUnreachable;
+    a.state.message = "internal: " + t.error().message;
+  }
+
+  // Publish: step changes and the end are persisted.
+  const engine::TaskState& s = a.state;
+  const bool ended = s.outcome != engine::TaskOutcome::kRunning;
+  const bool step_changed = s.step != a.last_step;
+  a.last_step = s.step;
+  json result = a.result;
+  result["duration"] = s.time - a.start_time;
+  result["wall_seconds"] = std::chrono::duration<double>(Clock::now() - a.wall_start).count();
+  result["perception_wall_seconds"] = a.perception_wall;
+  result["base_travel"] = s.base_travel;
+  result["retries"] = s.attempt;
+  result["grasp_tracking_correction"] = s.tracking_correction;
+  json durations = json::object();
+  for (int i = 0; i < engine::kNumTaskSteps; ++i) {
+    durations[std::string(engine::TaskStepName(i))] = s.step_seconds[static_cast<std::size_t>(i)];
+  }
+  result["step_durations"] = durations;
+
+  std::unique_lock<std::mutex> lock(mutex_);
+  Record& r = *records_.at(a.id);
+  r.object["step"] = s.step;
+  r.object["step_name"] = std::string(engine::TaskStepName(s.step));
+  r.object["events"] = a.events;
+  r.object["result"] = result;
+  if (ended) {
+    switch (s.outcome) {
+      case engine::TaskOutcome::kSucceeded: r.object["status"] = "succeeded"; break;
+      case engine::TaskOutcome::kCancelled: r.object["status"] = "cancelled"; break;
+      default: r.object["status"] = "failed"; break;
+    }
+    r.object["finished_at"] = NowIso();
+    if (s.outcome != engine::TaskOutcome::kSucceeded) {
+      r.object["error"] = {{"code", std::string(engine::to_string(s.failure))},
+                           {"message", s.message},
+                           {"step", s.step}};
+    }
+    cancel_requested_.erase(a.id);
+    running_id_ = 0;
+  }
+  const json copy = r.object;
+  const long long id = a.id;
+  lock.unlock();
+  if (step_changed || ended) store_.PutTask(id, copy.dump());
+  if (ended) {
+    active_.reset();
+    loop_.set_task_active(false);
+    changed_.notify_all();
+  }
+}
+
+}  // namespace youbot::server
