@@ -43,7 +43,7 @@ async function releaseEstopIfLatched() {
   if ((await robot()).estop) await server.api('DELETE', '/robot/estop');
 }
 
-describe('dashboard', { timeout: 170000 }, () => {
+describe('dashboard', { timeout: 280000 }, () => {
   before(async () => {
     server = await startServer();
     browser = await launchBrowser();
@@ -109,8 +109,8 @@ describe('dashboard', { timeout: 170000 }, () => {
     await shot(page, '03-calibrated');
   });
 
-  it('submits a task from the text box and shows its steps advancing to success',
-     { skip: TASK_SUCCESS_SKIP }, async () => {
+  let taskEnd = null;  // {status, outcome} of the task submitted from the text box
+  it('submits a task from the text box and shows its steps advancing to the end', async () => {
     await page.fill('#command', 'pick the green object and put it on the blue one');
     await page.press('#command', 'Enter');
     await waitFor(async () => /Understood/.test(await page.textContent('#command-feedback')), { what: 'command understood' });
@@ -124,9 +124,17 @@ describe('dashboard', { timeout: 170000 }, () => {
       return ['succeeded', 'failed', 'cancelled'].includes(st) && st;
     }, { timeout: 120000, interval: 100, what: 'task end' });
     await shot(page, '05-task-ended');
+    taskEnd = { status, outcome: await page.textContent('#task-outcome') };
     assert.ok(seen.size >= 3, `steps seen: ${[...seen]}`);
-    assert.equal(status, 'succeeded', await page.textContent('#task-outcome'));
-    assert.match(await page.textContent('#task-outcome'), /Succeeded/);
+    assert.match(taskEnd.outcome, /Succeeded|Failed at step \d+|Cancelled/, 'outcome shown');
+    const current = await page.locator('#task-steps li.current, #task-steps li.failed, #task-steps li.done').count();
+    assert.ok(current >= 1, 'steps highlighted');
+  });
+
+  it('the task submitted from the UI ends in success (fast simulation)', { skip: TASK_SUCCESS_SKIP }, () => {
+    assert.ok(taskEnd, 'the task ran');
+    assert.equal(taskEnd.status, 'succeeded', taskEnd.outcome);
+    assert.match(taskEnd.outcome, /Succeeded in/);
   });
 
   it('e-stop button stops a running task, latches, and is released explicitly', async () => {
