@@ -5,6 +5,7 @@
 #include <string>
 
 #include "youbot/core/frames.hpp"
+#include "youbot/engine/redundancy/redundancy_resolution.hpp"
 #include "youbot/perception/cloud/point_index.hpp"
 
 namespace youbot::perception {
@@ -140,8 +141,6 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
   const Vector3d p_com = CalcCentroid(target.points);
   const Vector3d p_ecom = CalcBoundingBoxCentre(target.points);
   const GripperParams& g = params.gripper;
-  const Vector3d p_WA_now =
-      core::ToIsometry(params.X_WB_now) * model.X_BA.translation();
   engine::IkOptions ik;
   ik.limit_margin = params.limit_margin;
 
@@ -160,7 +159,7 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
     redundancy.rho3 = 1;
     if (c.vertical) {
       // ρ4 aligned (seed 3.15): the arm plane points from the arm base to the grasp.
-      redundancy.rho4 = std::atan2(c.position.y() - p_WA_now.y(), c.position.x() - p_WA_now.x());
+      redundancy.rho4 = engine::CalcRho4Aligned(model, params.X_WB_now, c.position);
     }
     const auto range = engine::CalcRho2Range(model, X_WE, redundancy, ik);
     if (!range) continue;
@@ -218,6 +217,25 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
   }
   std::stable_sort(out.begin(), out.end(),
                    [](const ScoredGrasp& x, const ScoredGrasp& y) { return x.score > y.score; });
+  // The best few get the redundancy resolution of seed 3.1 (ρ2 by gradient ascent on the
+  // manipulability with the joint-limit penalty) in place of the coarse scan's ρ2, when the
+  // resulting configuration is collision-free too.
+  engine::RedundancyParams rp;
+  rp.ik = ik;
+  for (int k = 0; k < std::min<int>(params.refine_top, static_cast<int>(out.size())); ++k) {
+    ScoredGrasp& s = out[k];
+    const auto rho2 = engine::SolveRho2ByAscent(model, s.X_WE, s.redundancy, rp);
+    if (!rho2) continue;
+    engine::Redundancy r = s.redundancy;
+    r.rho2 = *rho2;
+    const auto solution = engine::SolveWholeBodyIk(model, s.X_WE, r, ik);
+    if (!solution || !checker.RobotFree(CalcRobotCuboids(model, *solution, g, s.grasp.opening,
+                                                         params.link_width))) {
+      continue;
+    }
+    s.redundancy = r;
+    s.configuration = *solution;
+  }
   return out;
 }
 

@@ -65,8 +65,13 @@ std::optional<Eigen::Vector4d> RemoveFloor(PointCloud* cloud, const AcquisitionP
     seg.setAxis(Eigen::Vector3f::UnitZ());
     seg.setEpsAngle(params.floor_max_tilt);
     seg.setDistanceThreshold(params.floor_distance);
-    seg.setMaxIterations(200);
-    seg.setInputCloud(ToPcl(cloud->points));
+    seg.setMaxIterations(100);
+    // The floor dominates the view: fit on an evenly strided subset of at most ~3000 points,
+    // then classify every point by the plane.
+    const int stride = std::max(1, cloud->size() / 3000);
+    Eigen::Matrix3Xd sample(3, (cloud->size() + stride - 1) / stride);
+    for (int i = 0, j = 0; i < cloud->size(); i += stride, ++j) sample.col(j) = cloud->points.col(i);
+    seg.setInputCloud(ToPcl(sample));
     pcl::ModelCoefficients coefficients;
     pcl::PointIndices inliers;
     seg.segment(inliers, coefficients);
@@ -103,11 +108,15 @@ core::Expected<SegmentedClouds> AcquireClouds(const core::RgbdFrame& frame,
   const int stride = std::max(1, params.stride);
   std::vector<Eigen::Vector3d> target, other;
   std::vector<std::uint32_t> target_rgb, other_rgb;
+  const int obstacle_stride = std::max(1, params.obstacle_stride);
+  other.reserve(n / (stride * stride * obstacle_stride * obstacle_stride) + 1);
+  other_rgb.reserve(other.capacity());
   for (int v = 0; v < K.height; v += stride) {
     for (int u = 0; u < K.width; u += stride) {
       const std::size_t i = static_cast<std::size_t>(v) * K.width + u;
       const double z = frame.depth[i];
       if (!(z > 0) || !std::isfinite(z)) continue;
+      if (!mask[i] && ((u / stride) % obstacle_stride || (v / stride) % obstacle_stride)) continue;
       const Eigen::Vector3d p_W =
           frame.X_WC * Eigen::Vector3d((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z);
       const std::uint32_t rgb = (std::uint32_t{frame.rgb[3 * i]} << 16) |

@@ -31,12 +31,7 @@ TEST_P(GraspPipelineTest, BestGraspHoldsTheTrueObjectBetweenItsPadsWithoutCollis
   ASSERT_FALSE(grasps.empty());
   RecordProperty("candidates", std::to_string(run.candidates.size()));
   RecordProperty("admissible", std::to_string(grasps.size()));
-  std::cout << GetParam().scene << ": points " << run.target.size() << ", candidates "
-            << run.candidates.size() << ", admissible " << grasps.size() << "\n";
   const ScoredGrasp& best = grasps.front();
-  std::cout << "  best: phase " << best.grasp.phase << " vertical " << best.grasp.vertical
-            << " a " << best.grasp.approach.transpose() << " s " << best.grasp.closing.transpose()
-            << " l1 " << best.grasp.opening << " score " << best.score << "\n";
   // Seed 7.5: on the floor the small arm can only grasp from above.
   if (GetParam().scene == "grasp_small_cube" || GetParam().scene == "grasp_bar" ||
       GetParam().scene == "grasp_concave" || GetParam().scene == "grasp_small_sphere" ||

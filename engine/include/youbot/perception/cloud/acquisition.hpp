@@ -17,6 +17,8 @@ struct AcquisitionParams {
                                    ///< (0 = keep every point)
   int min_target_points = 20;      ///< fewer target pixels → kNotFound
   int stride = 1;                  ///< use every stride-th pixel in u and v
+  int obstacle_stride = 2;         ///< of those, every n-th in u and v for P_obst (its voxel
+                                   ///< grid is coarser than the pixels anyway)
 };
 
 /// The two clouds of seed 5.2: the target P (pixels passing the colour filter) and the

@@ -25,6 +25,7 @@ struct SelectionParams {
   double contact_epsilon = 0.008;    ///< ε of C_f1, C_f2 (5.16): depth in front of each pad in
                                      ///< which object points count as contact [m]
   double vertical_weight = 2.0;      ///< W of (5.20) for a vertical approach
+  int refine_top = 3;                ///< best grasps whose ρ2 is refined by SolveRho2ByAscent
   bool use_spatial_index = true;
 };
 
@@ -47,10 +48,11 @@ std::vector<Cuboid> CalcRobotCuboids(const engine::ArmModel& model,
                                      double link_width);
 
 /// Feasibility (5.5.1, erratum 11): the whole-robot IK has a solution within the joint limits
-/// for some ρ2 of a coarse scan (ρ1 = 0, elbow up, ρ4 aligned with the base→grasp heading for
-/// a vertical tool), and the robot's cuboids at the grasp and at the pre-grasp touch neither
-/// P_obst nor the floor, nor (links and chassis) the target. Then the stability and motion
-/// indices; the result is ranked by S, best first.
+/// for some ρ2 of a coarse scan (ρ1 = 0, elbow up, ρ4 = CalcRho4Aligned for a vertical tool),
+/// the robot's cuboids at the grasp touch neither P_obst nor the floor nor (links and chassis)
+/// the target, and the gripper at the pre-grasp is free too. Then the stability and motion
+/// indices; the result is ranked by S, best first, and the refine_top best get ρ2 from
+/// engine::SolveRho2ByAscent (seed 3.1) when that configuration is collision-free.
 /// @param target the pre-processed object cloud P; @param obstacles P_obst [m], in W
 /// @returns kNoGraspFound (condition "no_candidates" or "infeasible") when nothing is left.
 core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& model,
