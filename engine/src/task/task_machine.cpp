@@ -175,7 +175,19 @@ class Machine {
   core::Expected<TaskTransition> operator()(const GraspsSynthesised& e) {
     if (!s().awaiting || s().step != 4) return Busy("no grasp synthesis was requested");
     s().awaiting = false;
-    if (!e.ok) return Fail(e.reason, e.message);
+    if (!e.ok) {
+      // Noise decides a marginal synthesis: view the object again from where the robot is now
+      // (other viewpoints), counted against the grasp attempts.
+      if (e.reason != FailureReason::kObjectNotFound &&
+          s().attempt + 1 < config_.max_grasp_attempts) {
+        ++s().attempt;
+        Say(std::string(to_string(e.reason)) + ": " + e.message + "; viewing again (attempt " +
+            std::to_string(s().attempt + 1) + ")");
+        EnterStep(2);
+        return Done();
+      }
+      return Fail(e.reason, e.message);
+    }
     s().grasp = e.plan;
     Say(std::to_string(e.plan.admissible) + " admissible grasps, " +
         std::to_string(e.plan.feasible) + " feasible; chosen score " + Fmt(e.plan.score) +
@@ -456,7 +468,17 @@ class Machine {
           return Done();
         }
         Emit(StopBase());
+        // The pre-grasp of synthesis was checked with the whole robot; with the base standing
+        // at the grasp it may be out of the arm's reach: come in along a shorter segment then.
         auto q = SolveArmSetpoint(config_.arm, pose, g.X_WE_pregrasp);
+        for (double f : {0.6, 0.35}) {
+          if (q) break;
+          const Eigen::Isometry3d X_pre = CalcLinePose(g.X_WE, g.X_WE_pregrasp, f);
+          if (auto shorter = SolveArmSetpoint(config_.arm, pose, X_pre)) {
+            q = shorter;
+            s().grasp.X_WE_pregrasp = X_pre;
+          }
+        }
         if (!q) return Fail(FailureReason::kUnreachable, "pre-grasp: " + q.error().message);
         MoveArm(*q);
         Emit(GripperCommand(std::clamp(g.opening + 0.012, config_.gripper_min, config_.gripper_max)));
