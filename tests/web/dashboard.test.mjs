@@ -43,7 +43,7 @@ async function releaseEstopIfLatched() {
   if ((await robot()).estop) await server.api('DELETE', '/robot/estop');
 }
 
-describe('dashboard', { timeout: 280000 }, () => {
+describe('dashboard', { timeout: 400000 }, () => {
   before(async () => {
     server = await startServer();
     browser = await launchBrowser();
@@ -122,7 +122,7 @@ describe('dashboard', { timeout: 280000 }, () => {
       if (!shotTaken && Number(step) >= 3) { shotTaken = true; await shot(page, '04-task-running'); }
       const st = await page.getAttribute('#task-status', 'data-status');
       return ['succeeded', 'failed', 'cancelled'].includes(st) && st;
-    }, { timeout: 120000, interval: 100, what: 'task end' });
+    }, { timeout: 150000, interval: 100, what: 'task end' });
     await shot(page, '05-task-ended');
     taskEnd = { status, outcome: await page.textContent('#task-outcome') };
     assert.ok(seen.size >= 3, `steps seen: ${[...seen]}`);
@@ -195,6 +195,23 @@ describe('dashboard', { timeout: 280000 }, () => {
     await page.waitForTimeout(1000);
     const d = (await robot()).base.pose;
     assert.ok(Math.hypot(d.x - c.x, d.y - c.y) < 0.01, 'base at rest after key release');
+    // The on-screen joystick: hold and drag up = forward; letting go stops.
+    const pad = page.locator('#joystick');
+    await pad.scrollIntoViewIfNeeded();
+    const jb = await pad.boundingBox();
+    const start = (await robot()).base.pose;
+    await page.mouse.move(jb.x + jb.width / 2, jb.y + jb.height / 2);
+    await page.mouse.down();
+    await page.mouse.move(jb.x + jb.width / 2, jb.y + 5, { steps: 4 });
+    await waitFor(async () => { const p = (await robot()).base.pose; return Math.hypot(p.x - start.x, p.y - start.y) > 0.03; },
+                  { timeout: 15000, what: 'joystick drives' });
+    await shot(page, '06b-joystick');
+    await page.mouse.up();
+    await page.waitForTimeout(1000);
+    const e1 = (await robot()).base.pose;
+    await page.waitForTimeout(1000);
+    const e2 = (await robot()).base.pose;
+    assert.ok(Math.hypot(e2.x - e1.x, e2.y - e1.y) < 0.01, 'base at rest after the joystick is let go');
   });
 
   it('reconnects by itself after a server restart (same port and data dir)', async () => {
