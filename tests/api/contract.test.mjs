@@ -85,3 +85,15 @@ test('sim responses match the spec', async () => {
   await checked('PUT', '/api/v1/sim/scene', { body: original });
   await checked('POST', '/api/v1/sim/reset');
 });
+
+test('task responses match the spec', async () => {
+  const created = await checked('POST', '/api/v1/tasks', { body: { object_colour: 'green', release_colour: 'blue' } });
+  assert.equal(created.status, 202);
+  assert.ok(['queued', 'running'].includes(created.json.status));
+  await checked('GET', '/api/v1/tasks');
+  await checked('GET', `/api/v1/tasks/${created.json.id}`);
+  await checked('POST', '/api/v1/tasks', { body: { object_colour: 'chartreuse', release_colour: 'blue' } });
+  const cancelled = await checked('POST', `/api/v1/tasks/${created.json.id}/cancel`);
+  assert.ok(['cancelled', 'succeeded', 'failed'].includes(cancelled.json.status));
+  await checked('GET', '/api/v1/tasks/no-such-task');
+});
