@@ -12,7 +12,8 @@ const [secs = 30, readers = 50, stalled = 10] = process.argv.slice(2).map(Number
 process.env.YOUBOT_SERVER_ARGS = '';
 const server = await startServer(['--speed', '1']);
 const wsUrl = server.url.replace('http', 'ws') + '/api/v1/stream?token=' + server.token;
-const rss = () => Number(/VmRSS:\s+(\d+)/.exec(readFileSync(`/proc/${server.child.pid}/status`, 'utf8'))[1]) / 1024;
+const pid = server.child?.pid ?? Number(process.env.YOUBOT_SERVER_PID);
+const rss = () => Number(/VmRSS:\s+(\d+)/.exec(readFileSync(`/proc/${pid}/status`, 'utf8'))[1]) / 1024;
 
 const ages = [];
 let clouds = 0, acksExpected = 0, acksGot = 0;
