@@ -211,6 +211,16 @@ class Machine {
     } else {
       Say("registration failed: grasp kept as synthesised");
     }
+    // The base pose of synthesis reaches the grasp; if the arm alone cannot also reach the
+    // pre-grasp from there, pick a base pose (ρ2 / ρ4 scan) from which it reaches both.
+    GraspPlan& g = s().grasp;
+    if (!SolveArmSetpoint(config_.arm, g.base, g.X_WE_pregrasp)) {
+      if (auto c = SolveSupportConfiguration(config_.arm, g.X_WE, s().pose, Eigen::Matrix2Xd(2, 0),
+                                             0.0, 0.05, {g.X_WE_pregrasp})) {
+        g.base = c->base;
+        Say("grasp base pose moved so that the arm reaches the pre-grasp");
+      }
+    }
     EnterStep(6);
     return Done();
   }

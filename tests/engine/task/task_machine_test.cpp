@@ -1,0 +1,308 @@
+#include "youbot/engine/task/task_machine.hpp"
+
+#include <cmath>
+#include <functional>
+
+#include <gtest/gtest.h>
+
+#include "youbot/engine/task/motion_planner.hpp"
+
+namespace youbot::engine {
+namespace {
+
+// A kinematic robot that follows the machine's set-points exactly (base twist integrated,
+// arm positions reached at once), so each test drives the machine through whole steps.
+class FakeRobot {
+ public:
+  FakeRobot() {
+    state_.q = TaskConfig{}.camera_clear_q;
+    state_.gripper_opening = 0.043;
+  }
+  core::RobotState& state() { return state_; }
+  void Apply(const std::vector<core::RobotCommand>& commands) {
+    for (const auto& c : commands) {
+      if (c.has_base) twist_ = c.base;
+      if (c.arm_mode == core::ArmMode::kPosition) state_.q = c.arm;
+      if (c.has_gripper) {
+        state_.gripper_opening = holdable_ && c.gripper_opening < 0.03 ? 0.03 : c.gripper_opening;
+        state_.gripper_holding = holdable_ && c.gripper_opening < 0.03;
+      }
+    }
+  }
+  void Step(double dt) {
+    core::Pose2d& p = state_.odometry;
+    const double c = std::cos(p.yaw), s = std::sin(p.yaw);
+    p.x += (c * twist_.vx - s * twist_.vy) * dt;
+    p.y += (s * twist_.vx + c * twist_.vy) * dt;
+    p.yaw += twist_.wz * dt;
+    state_.time += dt;
+  }
+  bool holdable_ = true;
+
+ private:
+  core::RobotState state_;
+  core::BaseTwist twist_;
+};
+
+// Runs the machine with the fake robot; `answer` replies to perception requests.
+struct Harness {
+  TaskConfig config;
+  TaskState state;
+  FakeRobot robot;
+  std::vector<std::string> log;
+  std::function<TaskEvent(PerceptionRequest, const TaskState&)> answer;
+
+  void Feed(const TaskEvent& event) {
+    auto t = Transition(state, event, config);
+    ASSERT_TRUE(t.has_value()) << t.error().message;
+    for (auto& m : t->messages) log.push_back(m);
+    robot.Apply(t->commands);
+    state = t->next;
+    if (t->request != PerceptionRequest::kNone && answer) Feed(answer(t->request, state));
+  }
+  // Runs cycles until the step is reached, the task ends, or `seconds` pass.
+  void RunUntil(int step, double seconds) {
+    if (!state.started) Feed(TaskStarted{0.0, robot.state()});
+    const double end = robot.state().time + seconds;
+    while (robot.state().time < end && state.outcome == TaskOutcome::kRunning && state.step < step) {
+      robot.Step(0.02);
+      CycleMeasured c;
+      c.time = robot.state().time;
+      c.state = robot.state();
+      Feed(c);
+    }
+  }
+};
+
+TargetSighted Seen(const Eigen::Vector3d& p) {
+  TargetSighted s;
+  s.found = true;
+  s.p_WCentroid = p;
+  s.p_WNearest = p;
+  s.points = 100;
+  return s;
+}
+
+// A vertical grasp of an object at p_WO reachable from a base 0.45 m behind it.
+GraspPlan VerticalGraspAt(const TaskConfig& config, const Eigen::Vector3d& p_WO) {
+  GraspPlan g;
+  g.X_WE.translation() = p_WO;
+  Redundancy r;
+  r.rho2 = 0.14;  // as chosen by synthesis for the demo cube
+  r.rho4 = 0;
+  core::Expected<WholeBodyConfiguration> c = core::MakeError(core::ErrorCode::kInternal, "none");
+  for (double yaw : {1.5, -1.5, 3.0, 0.0}) {  // a closing direction joint 5 can realise
+    g.X_WE.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                       Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())).toRotationMatrix();
+    c = SolveWholeBodyIk(config.arm, g.X_WE, r);
+    if (c) break;
+  }
+  g.X_WE_pregrasp = g.X_WE;
+  g.X_WE_pregrasp.translation().z() += 0.08;
+  EXPECT_TRUE(c.has_value()) << (c ? "" : c.error().message);
+  g.base = c ? c->base : core::Pose2d{};
+  g.redundancy = r;
+  g.opening = 0.03;
+  g.admissible = 10;
+  g.feasible = 3;
+  return g;
+}
+
+TEST(TaskMachine, StartsWithTheArmOutOfViewAndTheGripperOpen) {
+  TaskConfig config;
+  core::RobotState s;
+  auto t = Transition(TaskState{}, TaskStarted{0.0, s}, config);
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->next.step, 0);
+  bool arm = false, gripper = false;
+  for (const auto& c : t->commands) {
+    if (c.arm_mode == core::ArmMode::kPosition) arm = c.arm.isApprox(config.camera_clear_q);
+    if (c.has_gripper) gripper = c.gripper_opening == config.gripper_max;
+  }
+  EXPECT_TRUE(arm);
+  EXPECT_TRUE(gripper);
+}
+
+TEST(TaskMachine, RejectsEventsBeforeTheStartAndAfterTheEnd) {
+  TaskConfig config;
+  auto early = Transition(TaskState{}, CycleMeasured{}, config);
+  ASSERT_FALSE(early);
+  EXPECT_EQ(early.error().code, core::ErrorCode::kBusy);
+  TaskState ended;
+  ended.outcome = TaskOutcome::kSucceeded;
+  auto late = Transition(ended, CancelRequested{}, config);
+  ASSERT_FALSE(late);
+  EXPECT_EQ(late.error().code, core::ErrorCode::kBusy);
+  // An answer nobody asked for.
+  TaskState running;
+  running.started = true;
+  auto unasked = Transition(running, Seen({1, 0, 0}), config);
+  ASSERT_FALSE(unasked);
+  EXPECT_EQ(unasked.error().code, core::ErrorCode::kBusy);
+}
+
+TEST(TaskMachine, FailsWithObjectNotFoundAfterAFullTurnOfLooking) {
+  Harness h;
+  h.answer = [](PerceptionRequest, const TaskState&) { return TaskEvent{TargetSighted{}}; };
+  h.RunUntil(2, 30.0);
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
+  EXPECT_EQ(h.state.failure, FailureReason::kObjectNotFound);
+  EXPECT_EQ(h.state.step, 1);
+  EXPECT_GT(h.state.searched, 2 * M_PI);
+}
+
+TEST(TaskMachine, TurnsUntilTheObjectIsSeenThenApproachesToTheStandoff) {
+  Harness h;
+  const Eigen::Vector3d p_WO(0.0, 2.0, 0.015);  // to the left: found after a quarter turn
+  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+    if (r == PerceptionRequest::kLookForObject) {
+      const double bearing = std::atan2(p_WO.y() - s.pose.y, p_WO.x() - s.pose.x);
+      if (std::abs(std::remainder(bearing - s.pose.yaw, 2 * M_PI)) < 0.4) return Seen(p_WO);
+      return TargetSighted{};
+    }
+    return Seen(p_WO);
+  };
+  h.RunUntil(3, 60.0);
+  ASSERT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
+  EXPECT_EQ(h.state.step, 3);
+  const core::Pose2d& p = h.robot.state().odometry;
+  EXPECT_NEAR(std::hypot(p.x - p_WO.x(), p.y - p_WO.y()), h.config.object_standoff, 0.06);
+  EXPECT_GT(h.state.step_seconds[1], 0.5);  // it turned
+}
+
+TEST(TaskMachine, ViewsAgainThenFailsWithNoGraspWhenSynthesisFindsNone) {
+  Harness h;
+  const Eigen::Vector3d p_WO(1.0, 0.0, 0.015);
+  h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) {
+      GraspsSynthesised g;
+      g.reason = FailureReason::kNoGrasp;
+      g.message = "no candidates";
+      return g;
+    }
+    return Seen(p_WO);
+  };
+  h.RunUntil(5, 300.0);
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
+  EXPECT_EQ(h.state.failure, FailureReason::kNoGrasp);
+  EXPECT_EQ(h.state.attempt, h.config.max_grasp_attempts - 1);  // viewed again, then gave up
+  EXPECT_EQ(h.state.step, 4);
+}
+
+TEST(TaskMachine, RetriesAnEmptyGraspAndGivesUpWithGraspFailed) {
+  Harness h;
+  h.robot.holdable_ = false;  // the fingers always close on nothing
+  const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
+  int syntheses = 0;
+  h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) {
+      ++syntheses;
+      GraspsSynthesised g;
+      g.ok = true;
+      g.plan = VerticalGraspAt(h.config, p_WO);
+      return g;
+    }
+    if (r == PerceptionRequest::kTrackObject) return ObjectTracked{};
+    return Seen(p_WO);
+  };
+  h.RunUntil(7, 400.0);
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed) << h.state.message;
+  EXPECT_EQ(h.state.failure, FailureReason::kGraspFailed);
+  EXPECT_EQ(h.state.attempt, h.config.max_grasp_attempts);
+  EXPECT_EQ(syntheses, h.config.max_grasp_attempts);  // re-synthesised before every retry
+}
+
+TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
+  Harness h;
+  const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
+  h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) {
+      GraspsSynthesised g;
+      g.ok = true;
+      g.plan = VerticalGraspAt(h.config, p_WO);
+      return g;
+    }
+    if (r == PerceptionRequest::kTrackObject) {
+      ObjectTracked t;
+      t.ok = true;
+      t.X_motion.translation() = Eigen::Vector3d(0.01, 0, 0);  // the object moved 1 cm
+      return t;
+    }
+    return Seen(p_WO);
+  };
+  h.RunUntil(7, 200.0);
+  ASSERT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
+  EXPECT_EQ(h.state.step, 7);
+  EXPECT_EQ(h.state.attempt, 0);
+  EXPECT_NEAR(h.state.grasp.X_WE.translation().x(), 1.01, 1e-9);  // tracked  // tracked
+  EXPECT_TRUE(h.robot.state().gripper_holding);
+  EXPECT_GT(h.state.base_travel, 0.3);
+}
+
+TEST(TaskMachine, CancelStopsTheBaseAndHoldsTheArm) {
+  Harness h;
+  h.answer = [](PerceptionRequest, const TaskState&) { return TaskEvent{TargetSighted{}}; };
+  h.RunUntil(2, 2.0);
+  auto t = Transition(h.state, CancelRequested{}, h.config);
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->next.outcome, TaskOutcome::kCancelled);
+  EXPECT_EQ(t->next.failure, FailureReason::kCancelled);
+  bool stopped = false, held = false;
+  for (const auto& c : t->commands) {
+    if (c.has_base) stopped = c.base.vx == 0 && c.base.vy == 0 && c.base.wz == 0;
+    if (c.arm_mode == core::ArmMode::kPosition) held = c.arm.isApprox(h.state.q);
+  }
+  EXPECT_TRUE(stopped);
+  EXPECT_TRUE(held);
+}
+
+TEST(TaskMachine, EStopEndsTheTaskWithoutSendingAnything) {
+  Harness h;
+  h.answer = [](PerceptionRequest, const TaskState&) { return TaskEvent{TargetSighted{}}; };
+  h.RunUntil(2, 1.0);
+  auto t = Transition(h.state, EStopLatched{}, h.config);
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->next.outcome, TaskOutcome::kFailed);
+  EXPECT_EQ(t->next.failure, FailureReason::kEStop);
+  EXPECT_TRUE(t->commands.empty());
+}
+
+TEST(TaskMachine, NamesEveryStepAndReason) {
+  for (int i = 0; i < kNumTaskSteps; ++i) EXPECT_NE(TaskStepName(i), "unknown");
+  EXPECT_EQ(to_string(FailureReason::kReleaseSurfaceNotFound), "release_surface_not_found");
+  EXPECT_EQ(to_string(FailureReason::kNoPath), "no_path");
+}
+
+TEST(MotionPlanner, LinePoseInterpolatesAndClamps) {
+  Eigen::Isometry3d a = Eigen::Isometry3d::Identity(), b = Eigen::Isometry3d::Identity();
+  b.translation() = Eigen::Vector3d(0, 0, 0.1);
+  EXPECT_NEAR(CalcLinePose(a, b, 0.5).translation().z(), 0.05, 1e-12);
+  EXPECT_NEAR(CalcLinePose(a, b, 2.0).translation().z(), 0.1, 1e-12);
+}
+
+TEST(MotionPlanner, SupportConfigurationKeepsTheChassisOffTheSupport) {
+  const ArmModel arm = MakeYoubotArmModel();
+  // A 0.5 × 0.4 m table top at x ∈ [0.75, 1.25], placing 0.06 m inside its near edge.
+  Eigen::Matrix2Xd table(2, 0);
+  std::vector<Eigen::Vector2d> pts;
+  for (double x = 0.75; x <= 1.25; x += 0.02) {
+    for (double y = -0.2; y <= 0.2; y += 0.02) pts.emplace_back(x, y);
+  }
+  table.resize(2, static_cast<Eigen::Index>(pts.size()));
+  for (std::size_t i = 0; i < pts.size(); ++i) table.col(static_cast<Eigen::Index>(i)) = pts[i];
+  Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();
+  X_WE.translation() = Eigen::Vector3d(0.81, 0.0, 0.17);
+  core::Expected<WholeBodyConfiguration> c = core::MakeError(core::ErrorCode::kInternal, "none");
+  for (double yaw : {1.5, -1.5, 3.0, 0.0}) {
+    X_WE.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                     Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())).toRotationMatrix();
+    c = SolveSupportConfiguration(arm, X_WE, core::Pose2d{0, 0, 0}, table);
+    if (c) break;
+  }
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_TRUE(IsFootprintClear(c->base, table, 0.03));
+  EXPECT_TRUE(CalcTcpPose(arm, c->base, c->q).isApprox(X_WE, 1e-6));
+}
+
+}  // namespace
+}  // namespace youbot::engine
