@@ -26,7 +26,7 @@ try {
 }
 
 const estop = setupEstop({ api, notify });
-const teleop = setupTeleop({ api, notify });
+const teleop = setupTeleop({ api, notify, store });
 const colours = setupColours({ api, notify, store });
 const tasks = setupTasks({
   api, notify, store,
@@ -44,7 +44,7 @@ function onState(s) {
   modeBadge.textContent = 'mode: ' + s.mode;
   modeBadge.dataset.mode = s.mode;
   timeBadge.textContent = `t = ${s.time.toFixed(1)} s`;
-  estop.show(s.estop);
+  estop.show(s.estop, true);
   if (s.fault) notify('Robot fault: ' + s.fault.message);
   const now = performance.now();
   if (now - lastStateAt > 200) { showJoints(s); lastStateAt = now; }

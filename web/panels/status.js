@@ -48,7 +48,10 @@ export function setupEstop({ api, notify }) {
   const button = document.getElementById('estop');
   const release = document.getElementById('estop-release');
   const banner = document.getElementById('estop-banner');
-  const show = (latched) => {
+  let engagedAt = 0;  // a click engages at once; stale state messages must not undo that
+  const show = (latched, fromState = false) => {
+    if (fromState && !latched && Date.now() - engagedAt < 3000) return;
+    if (fromState && latched) engagedAt = 0;
     button.classList.toggle('latched', latched);
     button.textContent = latched ? 'STOPPED' : 'STOP';
     button.setAttribute('aria-pressed', String(latched));
@@ -57,6 +60,7 @@ export function setupEstop({ api, notify }) {
     document.body.dataset.estop = String(latched);
   };
   button.addEventListener('click', async () => {
+    engagedAt = Date.now();
     show(true);  // engage first, ask later: the click must stop the robot
     try {
       const r = await api.engageEstop();
@@ -68,6 +72,7 @@ export function setupEstop({ api, notify }) {
   release.addEventListener('click', async () => {
     try {
       const r = await api.releaseEstop();
+      engagedAt = 0;
       show(r.estop);
       notify('E-stop released; motion does not resume by itself.', 'info', 3000);
     } catch (e) {
