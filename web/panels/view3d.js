@@ -105,6 +105,8 @@ export class View3d {
   setState(s) {
     if (!s || !s.base) return;
     const pose = s.base.pose;
+    if (this.lastTime !== undefined && s.time < this.lastTime) this.pathPoints = [];  // restart / reset
+    this.lastTime = s.time;
     this.robot.setBasePose(pose);
     this.robot.setJoints(s.arm.joints);
     this.robot.setGripper(s.gripper.opening);
