@@ -159,8 +159,8 @@ paths:
       tags: [robot]
       operationId: teleopBase
       x-access: operator
-      summary: Teleop twist in base_footprint; expires after 0.2 s, the base is at rest within 0.5 s of the last command.
-      description: Bounds (never clamped, 422 beyond them) — |(vx, vy)| ≤ 0.35 m/s, |wz| ≤ 1.0 rad/s.
+      summary: Teleop twist in base_footprint; expires after 0.15 s, the base is at rest within 0.5 s of the last command.
+      description: Bounds (never clamped, 422 beyond them) — |(vx, vy)| ≤ 0.3 m/s, |wz| ≤ 1.0 rad/s.
       requestBody:
         required: true
         content:
@@ -833,6 +833,16 @@ components:
             - {type: 'null'}
             - {type: object, required: [message], properties: {message: {type: string}}}
         lease_holder: {type: [string, 'null']}
+        limits:
+          type: object
+          description: 'GET /robot only: the bounds the server enforces (teleop [m/s, rad/s, s], joints [rad]).'
+          properties:
+            teleop_max_speed: {type: number}
+            teleop_max_yaw_rate: {type: number}
+            teleop_ttl: {type: number}
+            lease_ttl: {type: number}
+            joint_min: {$ref: '#/components/schemas/Joints'}
+            joint_max: {$ref: '#/components/schemas/Joints'}
     CameraInfo:
       type: object
       required: [time, width, height, fx, fy, cx, cy, pose, frame]

@@ -1,6 +1,8 @@
 // youbot-server: the only composition root. Wires the hardware backend, the engine, the control
 // loop and the HTTP/WebSocket server together (../shared/docs/contracts.md, "Programs").
 #include <csignal>
+#include <mutex>
+#include <set>
 #include <iostream>
 #include <thread>
 #include <vector>
@@ -96,11 +98,23 @@ int main(int argc, char** argv) {
   task_config.task.arm = arm;
   task_config.task.gripper_min = gripper_offset;
   task_config.task.gripper_max = gripper_offset + 0.023;
+  auto hub = std::make_shared<StreamHub>();
+  Metrics metrics;
   TaskRunner tasks(loop, **store, colours, task_config);
   if (auto ok = tasks.Load(); !ok) {
     std::cerr << "youbot-server: " << ok.error().message << "\n";
     return 2;
   }
+  std::mutex finished_mutex;
+  std::set<long long> finished;  // tasks already counted in the metrics
+  tasks.set_event_observer([&](const nlohmann::json& task) {
+    hub->PublishEvent({{"type", "task"}, {"task", task}});  // never dropped (stream `tasks`)
+    const std::string status = task.value("status", "");
+    if (status == "succeeded" || status == "failed" || status == "cancelled") {
+      std::lock_guard<std::mutex> lock(finished_mutex);
+      if (finished.insert(task.value("id", 0LL)).second) metrics.CountTaskOutcome(status);
+    }
+  });
   tasks.Attach();
   services.cancel_tasks = [&tasks](const std::string& reason) { tasks.CancelAll(reason); };
 
@@ -116,8 +130,6 @@ int main(int argc, char** argv) {
   RegisterTaskRoutes(router, tasks);
 
   // Streaming and operations.
-  auto hub = std::make_shared<StreamHub>();
-  Metrics metrics;
   loop.set_state_observer([&](const RobotSnapshot& snapshot) {
     nlohmann::json state = RobotToJson(snapshot, arm, services.backend_name);
     state["type"] = "state";

@@ -1,5 +1,5 @@
 // Teleop: WASD/QE keys and an on-screen joystick with hold-to-move (dead-man) behaviour, gripper,
-// arm named poses. Twists are re-sent every 100 ms while held; the server stops the base 0.2 s
+// arm named poses. Twists are re-sent every 100 ms while held; the server stops the base 0.15 s
 // after the last one, and a release sends an explicit zero.
 
 const PERIOD_MS = 100;
@@ -29,7 +29,7 @@ export function setupTeleop({ api, notify, store }) {
     if (joy.active) { fx += -joy.y; fy += -joy.x; }
     const n = Math.hypot(fx, fy);
     if (n > 1) { fx /= n; fy /= n; }
-    return { vx: fx * v, vy: fy * v, wz: Math.max(-1, Math.min(1, fw)) * MAX_WZ * (v / 0.35) };
+    return { vx: fx * v, vy: fy * v, wz: Math.max(-1, Math.min(1, fw)) * MAX_WZ * (v / 0.3) };
   }
   const active = () => keys.size > 0 || joy.active || holds.size > 0;
 

@@ -61,7 +61,13 @@ json RobotToJson(const RobotSnapshot& s, const engine::ArmModel& arm, const std:
 
 void RegisterRobotRoutes(Router& router, Services& sv) {
   router.Add(http::verb::get, "/api/v1/robot", Access::kViewer, [&sv](const ApiRequest&) {
-    return codec::Ok(RobotToJson(sv.loop.Snapshot(), sv.arm, sv.backend_name));
+    json j = RobotToJson(sv.loop.Snapshot(), sv.arm, sv.backend_name);
+    const ControlLoopConfig& c = sv.loop.config();
+    j["limits"] = {{"teleop_max_speed", c.teleop_max_speed}, {"teleop_max_yaw_rate", c.teleop_max_yaw_rate},
+                   {"teleop_ttl", c.teleop_ttl}, {"lease_ttl", c.lease_ttl},
+                   {"joint_min", codec::ToJson(Eigen::VectorXd(sv.arm.q_min))},
+                   {"joint_max", codec::ToJson(Eigen::VectorXd(sv.arm.q_max))}};
+    return codec::Ok(j);
   });
 
   router.Add(http::verb::post, "/api/v1/robot/base/velocity", Access::kOperator, [&sv](const ApiRequest& r) {

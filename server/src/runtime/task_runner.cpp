@@ -234,6 +234,7 @@ void TaskRunner::Persist(const Record& record) {
     std::cerr << "{\"level\":\"error\",\"msg\":\"task not persisted: " << ok.error().message
               << "\"}" << std::endl;
   }
+  if (event_observer_) event_observer_(record.object);
 }
 
 // ---------------------------------------------------------------------------------------------

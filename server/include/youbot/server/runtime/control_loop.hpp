@@ -23,8 +23,8 @@ namespace youbot::server {
 /// well within 0.5 s of the last command (measured in tests/server/runtime).
 struct ControlLoopConfig {
   double period = 0.02;            ///< [s] of robot time per cycle (50 Hz)
-  double teleop_ttl = 0.2;         ///< [s] a base velocity command holds this long (robot or wall time, whichever first)
-  double teleop_max_speed = 0.35;  ///< [m/s] |(vx, vy)| allowed by teleop (requests above → 422)
+  double teleop_ttl = 0.15;        ///< [s] a base velocity command holds this long (robot or wall time, whichever first)
+  double teleop_max_speed = 0.3;   ///< [m/s] |(vx, vy)| allowed by teleop (requests above → 422)
   double teleop_max_yaw_rate = 1.0;    ///< [rad/s]
   double teleop_max_acceleration = 1.0;  ///< [m/s²] ramp of the set-point (braking is the backend's)
   double lease_ttl = 2.0;          ///< [s] of wall time a control lease lasts without renewal

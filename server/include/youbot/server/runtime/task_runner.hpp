@@ -1,4 +1,5 @@
 #pragma once
+#include <functional>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -77,6 +78,12 @@ class TaskRunner {
   /// After the control loop stopped: marks queued/running tasks cancelled ("shutdown").
   void Shutdown();
 
+  /// Called with the task object after every change of a task (status, step, events), from
+  /// the thread that changed it: the stream's `tasks` topic and the metrics.
+  void set_event_observer(std::function<void(const nlohmann::json& task)> observer) {
+    event_observer_ = std::move(observer);
+  }
+
   /// The cycle hook (loop thread only).
   void OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snapshot);
 
@@ -84,6 +91,7 @@ class TaskRunner {
   struct Record;
   struct Active;
   void Persist(const Record& record);
+  std::function<void(const nlohmann::json&)> event_observer_;
   void Apply(Active& active, engine::TaskTransition transition, hw::RobotBackend& backend);
   std::optional<engine::TaskEvent> Perceive(Active& active, engine::PerceptionRequest request,
                                             hw::RobotBackend& backend);
