@@ -164,7 +164,7 @@ set -e
 echo
 echo "images:"
 "${DOCKER[@]}" image ls --format '  {{.Repository}}:{{.Tag}}  {{.Size}}' |
-  grep -E "  ($BASE_IMAGE|$SERVER_IMAGE|$TESTS_IMAGE) " || true
+  grep -E "^ *($BASE_IMAGE|$SERVER_IMAGE|$TESTS_IMAGE) " | sed "s/^ */  /" || true
 echo "timings [s]: base ${took[base]:-0}, server image ${took[server_image]:-?}," \
      "api-tests image ${took[tests_image]:-?}, compose test ${took[compose]:-?}, total $(( $(date +%s) - t0 ))"
 echo "compose test: $([ "$rc" -eq 0 ] && echo PASSED || echo "FAILED (exit $rc)")"
