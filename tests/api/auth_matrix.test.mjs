@@ -35,7 +35,7 @@ for (const [who, token, expected] of callers) {
         if (expected(op.access) === 'in') continue;
       }
       const path = concrete(op.path);
-      const r = await call(server, op.method, path, { token: token(), raw: op.method === 'GET' ? undefined : '' });
+      const r = await call(server, op.method, path, { token: token() });  // no body at all
       const want = expected(op.access);
       if (want === 'in') {
         assert.ok(r.status !== 401 && r.status !== 403, `${who}: ${op.method} ${path} got ${r.status} ${r.text.slice(0, 200)}`);
