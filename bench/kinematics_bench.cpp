@@ -115,11 +115,10 @@ KDL::JntArray MidRange() {
   return q;
 }
 
-void BM_KdlIkLma(benchmark::State& state) {
-  const KDL::Chain chain = test::MakeKdlYoubotChain();
-  Eigen::Matrix<double, 6, 1> L;
-  L << 1, 1, 1, 0.1, 0.1, 0.1;
-  KDL::ChainIkSolverPos_LMA ik(chain, L, 1e-9, 500, 1e-15);
+// Times `solver` on the shared poses from a mid-range seed and counts the solves that land within
+// the limits on the pose (the same success test as the closed form's).
+template <typename Solver>
+void RunKdlSolver(benchmark::State& state, Solver& ik) {
   const KDL::JntArray seed = MidRange();
   size_t i = 0, ok = 0, n = 0;
   KDL::JntArray out(5);
@@ -134,6 +133,14 @@ void BM_KdlIkLma(benchmark::State& state) {
   }
   state.counters["success"] = double(ok) / double(n);
 }
+
+void BM_KdlIkLma(benchmark::State& state) {
+  const KDL::Chain chain = test::MakeKdlYoubotChain();
+  Eigen::Matrix<double, 6, 1> L;
+  L << 1, 1, 1, 0.1, 0.1, 0.1;
+  KDL::ChainIkSolverPos_LMA ik(chain, L, 1e-9, 500, 1e-15);
+  RunKdlSolver(state, ik);
+}
 BENCHMARK(BM_KdlIkLma);
 
 void BM_KdlIkNrJl(benchmark::State& state) {
@@ -146,19 +153,7 @@ void BM_KdlIkNrJl(benchmark::State& state) {
   KDL::ChainFkSolverPos_recursive fk(chain);
   KDL::ChainIkSolverVel_pinv vel(chain);
   KDL::ChainIkSolverPos_NR_JL ik(chain, q_min, q_max, fk, vel, 500, 1e-9);
-  const KDL::JntArray seed = MidRange();
-  size_t i = 0, ok = 0, n = 0;
-  KDL::JntArray out(5);
-  for (auto _ : state) {
-    const size_t k = i++ % 1000;
-    const int rc = ik.CartToJnt(seed, test::ToKdl(Poses().X_BE[k]), out);
-    ArmVector q;
-    for (int j = 0; j < 5; ++j) q[j] = out(j);
-    ok += rc >= 0 && Reached(engine::CalcTcpPose(Model(), {}, q), Poses().X_BE[k]) &&
-          engine::IsWithinLimits(Model(), q);
-    ++n;
-  }
-  state.counters["success"] = double(ok) / double(n);
+  RunKdlSolver(state, ik);
 }
 BENCHMARK(BM_KdlIkNrJl);
 
