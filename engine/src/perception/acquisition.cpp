@@ -11,15 +11,12 @@
 #include <pcl/sample_consensus/model_types.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
+#include "pcl_conversions.hpp"
+
 namespace youbot::perception {
 namespace {
 
-pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const Eigen::Matrix3Xd& points) {
-  auto cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  cloud->resize(points.cols());
-  for (int i = 0; i < points.cols(); ++i) (*cloud)[i].getVector3fMap() = points.col(i).cast<float>();
-  return cloud;
-}
+using internal::ToPcl;
 
 PointCloud Select(const PointCloud& cloud, const std::vector<int>& keep) {
   PointCloud out;

@@ -11,15 +11,12 @@
 
 #include "youbot/perception/cloud/point_index.hpp"
 
+#include "pcl_conversions.hpp"
+
 namespace youbot::perception {
 namespace {
 
-pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const Eigen::Matrix3Xd& points) {
-  auto cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  cloud->resize(points.cols());
-  for (int i = 0; i < points.cols(); ++i) (*cloud)[i].getVector3fMap() = points.col(i).cast<float>();
-  return cloud;
-}
+using internal::ToPcl;
 
 Eigen::Matrix3Xd Columns(const Eigen::Matrix3Xd& m, const std::vector<int>& idx) {
   Eigen::Matrix3Xd out(3, static_cast<int>(idx.size()));

@@ -11,15 +11,12 @@
 #include "youbot/perception/cloud/acquisition.hpp"
 #include "youbot/perception/cloud/preprocessing.hpp"
 
+#include "pcl_conversions.hpp"
+
 namespace youbot::perception {
 namespace {
 
-pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const Eigen::Matrix3Xd& points) {
-  auto cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  cloud->resize(points.cols());
-  for (int i = 0; i < points.cols(); ++i) (*cloud)[i].getVector3fMap() = points.col(i).cast<float>();
-  return cloud;
-}
+using internal::ToPcl;
 
 Eigen::Matrix3Xd Downsample(const Eigen::Matrix3Xd& input, double voxel, int outlier_k) {
   Eigen::Matrix3Xd points = input;
