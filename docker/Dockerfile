@@ -27,11 +27,25 @@ COPY scripts/build.sh scripts/build.sh
 RUN JOBS="${JOBS}" CMAKE_ARGS="-DYOUBOT_BUILD_TESTS=OFF" scripts/build.sh youbot_server \
  && strip build/bin/youbot-server
 
-# The files the runtime takes from the source tree; web/ (the dashboard) may not exist yet in a
-# checkout: then the image gets an empty web/ rather than failing to build.
-FROM debian:bookworm AS assets
-COPY . /src/
-RUN mkdir -p /src/web
+# The dashboard (web/) with the browser modules it imports (three.js), which scripts/web-deps.sh
+# copies from the npm packages pinned in package-lock.json into web/vendor/ (git-ignored, so a
+# fresh clone has none): the same script as on a developer's machine, so the list stays in one place.
+FROM debian:bookworm AS web
+ENV DEBIAN_FRONTEND=noninteractive
+RUN apt-get update -qq \
+ && apt-get install -y -qq --no-install-recommends nodejs npm ca-certificates >/dev/null \
+ && rm -rf /var/lib/apt/lists/*
+# CA certificates the build machine added locally (PEM, e.g. of a TLS-inspecting egress proxy in
+# front of the npm registry): docker/run-compose-test.sh passes /usr/local/share/ca-certificates.
+ARG EXTRA_CA_CERTS=""
+RUN if [ -n "$EXTRA_CA_CERTS" ]; then printf '%s\n' "$EXTRA_CA_CERTS" >>/etc/ssl/certs/ca-certificates.crt; fi
+ENV npm_config_cafile=/etc/ssl/certs/ca-certificates.crt \
+    npm_config_ignore_scripts=true
+WORKDIR /src
+COPY package.json package-lock.json ./
+COPY scripts/web-deps.sh scripts/web-deps.sh
+COPY web/ web/
+RUN scripts/web-deps.sh && test -s web/vendor/three.module.js
 
 FROM debian:bookworm AS runtime
 ENV DEBIAN_FRONTEND=noninteractive
@@ -40,7 +54,7 @@ RUN /tmp/deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/deps.sh \
  && useradd --system --uid 10001 --user-group --home-dir /var/lib/youbot --shell /usr/sbin/nologin youbot \
  && mkdir -p /var/lib/youbot && chown youbot:youbot /var/lib/youbot
 COPY --from=build /opt/youbot/build/bin/youbot-server /opt/youbot/bin/youbot-server
-COPY --from=assets /src/web/ /opt/youbot/web/
+COPY --from=web /src/web/ /opt/youbot/web/
 COPY hw/models/ /opt/youbot/hw/models/
 COPY docker/entrypoint.sh /usr/local/bin/youbot-entrypoint
 # Fails the build when scripts/deps.sh --runtime misses a shared library the server needs.

@@ -97,6 +97,11 @@ const rt = (cmd) => runtime.ins.filter((i) => i.cmd === cmd).map((i) => i.args);
 check(rt('USER').length && !/^(root|0)$/.test(rt('USER').at(-1)), 'runtime stage: USER is not root');
 check(/curl\b.*\/api\/v1\/health/.test(rt('HEALTHCHECK').join(' ')), 'runtime stage: HEALTHCHECK curls /api/v1/health');
 check(rt('COPY').some((a) => /(^|\/)web\/?\s/.test(a)), 'runtime stage: COPY web/');
+// web/vendor/ (three.js) is git-ignored: the stage the runtime takes web/ from must make it.
+const webFrom = /--from=(\S+)\s+\S*web\/?\s/.exec(rt('COPY').join('\n'))?.[1];
+const webStage = server.find((s) => s.name === webFrom);
+check(webStage && /scripts\/web-deps\.sh/.test(runs(webStage)),
+      'runtime stage: COPY web/ --from a stage that RUNs scripts/web-deps.sh (three.js into web/vendor/)');
 check(rt('COPY').some((a) => /^hw\/models\/?\s/.test(a)), 'runtime stage: COPY hw/models/ (built-in demo scene)');
 check(existsSync(join(root, 'hw/models/scenes/demo.json')), 'hw/models/scenes/demo.json exists');
 checkCopies('docker/Dockerfile');

@@ -22,6 +22,8 @@ services:
       context: ..
       dockerfile: docker/Dockerfile
       network: host
+      args:
+        EXTRA_CA_CERTS: ${EXTRA_CA_CERTS:-}
     network_mode: host
     environment:
       <<: *tokens

@@ -147,7 +147,7 @@ build() {  # build IMAGE DOCKERFILE [docker build options]: shows the steps, log
 EXTRA_CA_CERTS=${EXTRA_CA_CERTS:-$(find /usr/local/share/ca-certificates -name '*.crt' -type f \
                                      -exec cat {} + 2>/dev/null || true)}
 export EXTRA_CA_CERTS
-timed server_image build "$SERVER_IMAGE" docker/Dockerfile --build-arg JOBS="$JOBS"
+timed server_image build "$SERVER_IMAGE" docker/Dockerfile --build-arg JOBS="$JOBS" --build-arg EXTRA_CA_CERTS
 timed tests_image build "$TESTS_IMAGE" docker/api-tests.Dockerfile --build-arg EXTRA_CA_CERTS
 
 # --- 5. the compose test -----------------------------------------------------------------------

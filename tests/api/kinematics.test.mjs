@@ -44,3 +44,16 @@ test('malformed JSON is 400 invalid_json', async () => {
   assertError(await call(server, 'POST', '/api/v1/kinematics/fk', { raw: '{"joints":', headers: { 'content-type': 'application/json' } }),
               400, 'invalid_json');
 });
+
+test('the dashboard is served with the three.js modules its import map names', async () => {
+  const page = await call(server, 'GET', '/', { token: null });
+  assert.equal(page.status, 200);
+  assert.match(page.headers.get('content-type'), /text\/html/);
+  const imports = JSON.parse(/<script type="importmap">([\s\S]*?)<\/script>/.exec(page.text)[1]).imports;
+  for (const path of [imports.three, imports['three/addons/'] + 'OrbitControls.js']) {
+    const r = await call(server, 'GET', path, { token: null });
+    assert.equal(r.status, 200, `${path}: ${r.status}`);
+    assert.match(r.headers.get('content-type'), /javascript/, path);
+    assert.ok(r.text.length > 1000, `${path} is ${r.text.length} bytes`);
+  }
+});
