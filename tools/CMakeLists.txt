@@ -14,3 +14,8 @@ endif()
 add_executable(http_baseline http_baseline.cpp)
 set_target_properties(http_baseline PROPERTIES OUTPUT_NAME http-baseline RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_link_libraries(http_baseline PRIVATE Threads::Threads)
+
+# youbot-ros-sim: the simulation on ROS with the youBot driver's topics (docs/ros.md).
+add_executable(youbot_ros_sim youbot_ros_sim.cpp)
+set_target_properties(youbot_ros_sim PROPERTIES OUTPUT_NAME youbot-ros-sim RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+target_link_libraries(youbot_ros_sim PRIVATE youbot::hw_ros youbot::hw_sim youbot::warnings)
