@@ -11,6 +11,7 @@
 #include <boost/asio/signal_set.hpp>
 
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/hw/ros_backend.hpp"
 #include "youbot/hw/scene_json.hpp"
 #include "youbot/hw/sim_backend.hpp"
 #include "youbot/server/api/auth.hpp"
@@ -71,6 +72,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<hw::RobotBackend> backend;
   hw::SimBackend* sim = nullptr;
   double gripper_offset = 0.02;
+  hw::CameraMount camera_mount;  // X_BC: the task re-expresses frames through odometry with it
   if (options->backend == "sim") {
     hw::SimConfig config;
     if (!options->scene.empty()) {
@@ -87,9 +89,22 @@ int main(int argc, char** argv) {
     sim = owned.get();
     gripper_offset = sim->CurrentScene().gripper_offset;
     backend = std::move(owned);
-  } else {
-    std::cerr << "youbot-server: --backend ros is not available in this build yet\n";
-    return 2;
+  } else {  // the real youBot through its ROS driver (docs/ros.md)
+    hw::RosConfig config;
+    config.ros_args = options->ros_args;
+    config.gripper_offset = options->gripper_offset;
+    if (options->camera_mount.size() == 5) {
+      const std::vector<double>& m = options->camera_mount;
+      config.camera_mount = hw::CameraMount{m[0], m[1], m[2], m[3], m[4]};
+    }
+    try {
+      backend = std::make_unique<hw::RosBackend>(config);
+    } catch (const std::exception& e) {
+      std::cerr << "youbot-server: --backend ros: " << e.what() << "\n";
+      return 2;
+    }
+    gripper_offset = config.gripper_offset;
+    camera_mount = config.camera_mount;
   }
 
   ControlLoop loop(*backend, arm, gripper_offset, gripper_offset + 0.023);
@@ -98,6 +113,7 @@ int main(int argc, char** argv) {
   task_config.task.arm = arm;
   task_config.task.gripper_min = gripper_offset;
   task_config.task.gripper_max = gripper_offset + 0.023;
+  task_config.camera_mount = camera_mount;
   auto hub = std::make_shared<StreamHub>();
   Metrics metrics;
   TaskRunner tasks(loop, **store, colours, task_config);

@@ -37,7 +37,8 @@ bool ParseUnsigned(const std::string& s, std::uint64_t max, std::uint64_t* out) 
 std::string UsageText() {
   return "usage: youbot-server [--backend sim|ros] [--scene FILE] [--host ADDR] [--port N]\n"
          "                     [--speed F] [--seed N] [--data-dir DIR] [--token T] [--viewer-token T]\n"
-         "                     [--allow-origin ORIGIN]... [--web-dir DIR] [--run-task OBJECT:RELEASE]\n";
+         "                     [--allow-origin ORIGIN]... [--web-dir DIR] [--run-task OBJECT:RELEASE]\n"
+         "  --backend ros only:  [--camera-mount H,F,L,PITCH,YAW] [--gripper-offset M] [name:=value]...\n";
 }
 
 core::Expected<Options> ParseOptions(int argc, const char* const* argv) {
@@ -46,6 +47,10 @@ core::Expected<Options> ParseOptions(int argc, const char* const* argv) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") {
       o.help = true;
+      continue;
+    }
+    if (arg.rfind("--", 0) != 0 && arg.find(":=") != std::string::npos) {  // ROS remapping
+      o.ros_args.push_back(arg);
       continue;
     }
     if (arg.rfind("--", 0) != 0) return MakeError(ErrorCode::kInvalidArgument, "unexpected argument '" + arg + "'");
@@ -94,6 +99,25 @@ core::Expected<Options> ParseOptions(int argc, const char* const* argv) {
       o.allowed_origins.push_back(value);
     } else if (name == "--web-dir") {
       o.web_dir = value;
+    } else if (name == "--camera-mount") {
+      o.camera_mount.clear();
+      std::size_t start = 0;
+      for (;;) {
+        const std::size_t comma = value.find(',', start);
+        double d = 0;
+        if (!ParseDouble(value.substr(start, comma - start), &d)) break;
+        o.camera_mount.push_back(d);
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+      }
+      if (o.camera_mount.size() != 5) {
+        return MakeError(ErrorCode::kInvalidArgument,
+                         "--camera-mount must be HEIGHT,FORWARD,LEFT,PITCH,YAW (m, m, m, rad, rad)");
+      }
+    } else if (name == "--gripper-offset") {
+      if (!ParseDouble(value, &o.gripper_offset) || o.gripper_offset < 0 || o.gripper_offset > 0.1) {
+        return MakeError(ErrorCode::kInvalidArgument, "--gripper-offset must be in [0, 0.1] m");
+      }
     } else {
       return MakeError(ErrorCode::kInvalidArgument, "unknown option " + name);
     }

@@ -21,6 +21,10 @@ struct Options {
   std::string run_task;              ///< "OBJECT:RELEASE" = headless batch mode
   std::vector<std::string> allowed_origins;  ///< --allow-origin (repeatable)
   std::string web_dir;               ///< --web-dir (default: the source tree's web/)
+  // --backend ros only (docs/ros.md).
+  std::vector<std::string> ros_args;  ///< `name:=value` arguments: ROS remappings / special keys
+  std::vector<double> camera_mount;   ///< --camera-mount H,F,L,P,Y: height, forward, left [m], pitch, yaw [rad]
+  double gripper_offset = 0.02;       ///< --gripper-offset M: finger mounting [m] (sim: from the scene)
   bool help = false;
 };
 
