@@ -71,3 +71,14 @@ if(NODE_EXECUTABLE)
   set_tests_properties(web_suite PROPERTIES LABELS integration TIMEOUT 480
     ENVIRONMENT "YOUBOT_SERVER_BIN=${PROJECT_BINARY_DIR}/bin/youbot-server")
 endif()
+
+# tests/ros: the ROS backend. Unit tests of the driver's conventions and of our brics_actuator
+# messages (MD5 sums against genmsg and the real package), and integration tests over a real
+# rosmaster (Debian's) with youbot-ros-sim standing in for the youBot (docs/ros.md).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TEST_ROSCPP REQUIRED IMPORTED_TARGET roscpp)
+youbot_test_suite(ros_tests ros integration youbot::hw_ros youbot::server_lib PkgConfig::TEST_ROSCPP)
+if(TARGET ros_tests)
+  target_include_directories(ros_tests PRIVATE ${PROJECT_SOURCE_DIR}/hw/src/ros ${YOUBOT_ROS_MSG_INCLUDE_DIR})
+  add_dependencies(ros_tests youbot_server youbot_ros_sim)
+endif()

@@ -1,0 +1,167 @@
+// RosBackend over a real ROS master (Debian's rosmaster) against youbot-ros-sim, the Simbody
+// simulation speaking the youBot driver's topics: state, watchdog, e-stop, staleness.
+#include "youbot/hw/ros_backend.hpp"
+
+#include <cmath>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "ros_processes.hpp"
+
+namespace youbot::test {
+namespace {
+
+using std::chrono::milliseconds;
+
+class RosBackendTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(Master().ok()) << "rosmaster did not start (" << Master().dir() << ")";
+    log_ = Master().dir() + "/" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    ASSERT_TRUE(StartStandIn(sim_, {"--speed", "1", "--cmd-vel-log", log_ + ".cmd_vel",
+                                    "--arm-log", log_ + ".arm"},
+                             ::testing::UnitTest::GetInstance()->current_test_info()->name()))
+        << ReadFile(log_ + ".err");
+    backend_ = std::make_unique<hw::RosBackend>();
+    ASSERT_TRUE(WaitForState(15)) << "no state from the stand-in";
+  }
+  void TearDown() override {
+    backend_.reset();
+    sim_.Stop();
+  }
+
+  bool WaitForState(double timeout_s) {
+    const double end = SteadyNow() + timeout_s;
+    while (SteadyNow() < end) {
+      if (backend_->ReadState()) return true;
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    return false;
+  }
+
+  /// Sends `command` until the stand-in has logged a cmd_vel with this vx (its subscription is
+  /// connected), then returns.
+  void SendUntilSeen(const core::RobotCommand& command) {
+    const double end = SteadyNow() + 10;
+    while (SteadyNow() < end) {
+      ASSERT_TRUE(backend_->Send(command));
+      std::this_thread::sleep_for(milliseconds(50));
+      for (const auto& row : ReadNumbers(log_ + ".cmd_vel")) {
+        if (row.size() == 5 && std::abs(row[2] - command.base.vx) < 1e-9) return;
+      }
+    }
+    FAIL() << "the stand-in never received cmd_vel";
+  }
+
+  Child sim_;
+  std::string log_;
+  std::unique_ptr<hw::RosBackend> backend_;
+};
+
+TEST_F(RosBackendTest, ReadsTheDriversJointStatesAndOdometry) {
+  auto state = backend_->ReadState();
+  ASSERT_TRUE(state) << state.error().message;
+  // The simulation starts folded at q_u = (0.02, 0.02, -0.03, 0.04, 0.12) (SimConfig).
+  const core::ArmVector folded = (core::ArmVector() << 0.02, 0.02, -0.03, 0.04, 0.12).finished();
+  EXPECT_LT((state->q - folded).cwiseAbs().maxCoeff(), 0.02) << state->q.transpose();
+  EXPECT_GE(state->gripper_opening, 0.02 - 1e-9);
+  EXPECT_LE(state->gripper_opening, 0.043 + 1e-9);
+  EXPECT_FALSE(state->has_ground_truth);
+  EXPECT_NEAR(state->odometry.x, 0.0, 0.01);
+  EXPECT_GT(state->time, 0.0);  // sim time from /clock and the stamps
+  auto frame = backend_->ReadCamera();
+  for (int i = 0; i < 100 && !frame; ++i) {
+    std::this_thread::sleep_for(milliseconds(50));
+    frame = backend_->ReadCamera();
+  }
+  ASSERT_TRUE(frame) << frame.error().message;
+  EXPECT_EQ(frame->intrinsics.width, 320);
+  EXPECT_NEAR(frame->intrinsics.fx, hw::MakeDefaultCameraIntrinsics().fx, 0.05);
+  // Time passes with the stand-in's clock.
+  const double t0 = state->time;
+  ASSERT_TRUE(backend_->Spin(0.2));
+  EXPECT_GT(backend_->ReadState()->time, t0 + 0.1);
+}
+
+TEST_F(RosBackendTest, WatchdogPublishesZeroTwistWhenCommandsStop) {
+  core::RobotCommand move;
+  move.has_base = true;
+  move.base = {0.1, 0.0, 0.0};
+  SendUntilSeen(move);
+  const double last_send = SteadyNow();
+  ASSERT_TRUE(backend_->Send(move));  // the last command; nothing after it
+  std::this_thread::sleep_for(milliseconds(1500));
+  double zero_at = -1;
+  for (const auto& row : ReadNumbers(log_ + ".cmd_vel")) {
+    if (row.size() == 5 && row[0] > last_send && row[2] == 0 && row[3] == 0 && row[4] == 0) {
+      zero_at = row[0];
+      break;
+    }
+  }
+  ASSERT_GT(zero_at, 0) << "the stand-in never saw a zero Twist";
+  const double latency = zero_at - last_send;
+  std::printf("watchdog: zero Twist seen %.3f s after the last base command\n", latency);
+  EXPECT_GE(latency, backend_->base_command_timeout() - 0.05);  // not early: it is the watchdog
+  EXPECT_LE(latency, backend_->base_command_timeout() + 0.1);
+  // The base is at rest (the stand-in keeps the last velocity, so only the zero stopped it).
+  const double x0 = backend_->ReadState()->odometry.x;
+  std::this_thread::sleep_for(milliseconds(500));
+  EXPECT_NEAR(backend_->ReadState()->odometry.x, x0, 0.003);
+  EXPECT_GT(x0, 0.02);  // it did move before
+}
+
+TEST_F(RosBackendTest, EmergencyStopPublishesZerosAndHoldsTheArm) {
+  core::RobotCommand move;
+  move.has_base = true;
+  move.base = {0.15, 0.0, 0.0};
+  move.arm_mode = core::ArmMode::kPosition;
+  move.arm << 1.0, 0.5, -1.0, 1.0, 1.5;  // far from the folded pose: the arm is moving
+  SendUntilSeen(move);
+  std::this_thread::sleep_for(milliseconds(300));
+  const core::ArmVector q_stop = backend_->ReadState()->q;
+  const double stop_at = SteadyNow();
+  backend_->EmergencyStop();
+  std::this_thread::sleep_for(milliseconds(800));
+  double zero_at = -1;
+  for (const auto& row : ReadNumbers(log_ + ".cmd_vel")) {
+    if (row.size() == 5 && row[0] >= stop_at && row[2] == 0 && row[4] == 0) {
+      zero_at = row[0];
+      break;
+    }
+  }
+  ASSERT_GT(zero_at, 0);
+  std::printf("e-stop: zero Twist seen %.3f s after EmergencyStop()\n", zero_at - stop_at);
+  EXPECT_LT(zero_at - stop_at, 0.1);
+  // The arm's last position command is where it was (within one state period of motion).
+  const auto arm = ReadNumbers(log_ + ".arm");
+  ASSERT_FALSE(arm.empty());
+  const auto& last = arm.back();
+  ASSERT_EQ(last.size(), 7u);
+  EXPECT_GE(last[0], stop_at);
+  for (int i = 0; i < 5; ++i) EXPECT_NEAR(last[2 + i], q_stop[i], 0.05) << "joint " << i + 1;
+  const core::ArmVector q1 = backend_->ReadState()->q;
+  std::this_thread::sleep_for(milliseconds(400));
+  EXPECT_LT((backend_->ReadState()->q - q1).cwiseAbs().maxCoeff(), 0.01);  // held
+}
+
+TEST_F(RosBackendTest, StaleStateIsAHardwareFaultAndTorqueModeIsRefused) {
+  core::RobotCommand torque;
+  torque.arm_mode = core::ArmMode::kTorque;
+  auto refused = backend_->Send(torque);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().code, core::ErrorCode::kInvalidArgument);
+
+  sim_.Stop();  // the robot goes away
+  std::this_thread::sleep_for(milliseconds(static_cast<int>(1000 * (backend_->config().state_timeout + 0.3))));
+  auto state = backend_->ReadState();
+  ASSERT_FALSE(state);
+  EXPECT_EQ(state.error().code, core::ErrorCode::kHardwareFault);
+  // Spin stays bounded although /clock stopped.
+  const double t0 = SteadyNow();
+  ASSERT_TRUE(backend_->Spin(0.02));
+  EXPECT_LT(SteadyNow() - t0, 0.5);
+}
+
+}  // namespace
+}  // namespace youbot::test

@@ -1,0 +1,106 @@
+// youbot-server --backend ros over a real ROS master, with youbot-ros-sim standing in for the
+// youBot: a full pick and place checked against the simulation's ground truth, and teleop's
+// stop as the driver sees it.
+#include <cmath>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "ros_processes.hpp"
+#include "support/scenario_helpers.hpp"
+#include "youbot/hw/scene_json.hpp"
+
+namespace youbot::test {
+namespace {
+
+using std::chrono::milliseconds;
+
+std::string ServerBin() { return std::string(YOUBOT_BINARY_DIR) + "/bin/youbot-server"; }
+
+TEST(RosServer, PicksAndPlacesThroughTheDriversTopics) {
+  ASSERT_TRUE(Master().ok());
+  const std::string dir = Master().dir();
+  Child sim;
+  // Demo scene, seed 1 (succeeds through --backend sim too), real time on /clock.
+  ASSERT_TRUE(StartStandIn(sim, {"--seed", "1", "--speed", "1", "--dump-scene", dir + "/after.json"}, "task_sim"))
+      << ReadFile(dir + "/task_sim.err");
+  Child server;
+  ASSERT_TRUE(server.Start({ServerBin(), "--backend", "ros", "--port", "0", "--token", "operator-token",
+                            "--data-dir", MakeTempDir("youbot-ros-task"), "--run-task", "green:blue"},
+                           dir + "/task_server.out", dir + "/task_server.err"));
+  const double t0 = SteadyNow();
+  const std::optional<int> rc = server.Wait(420);
+  const double wall = SteadyNow() - t0;
+  ASSERT_TRUE(rc.has_value()) << "the task did not end within 420 s";
+  EXPECT_EQ(sim.Stop(), 0);
+  std::string out = ReadFile(dir + "/task_server.out");
+  while (!out.empty() && out.back() == '\n') out.pop_back();
+  const nlohmann::json task = nlohmann::json::parse(out.substr(out.rfind('\n') + 1), nullptr, false);
+  ASSERT_TRUE(task.is_object()) << out << ReadFile(dir + "/task_server.err");
+  std::printf("task over ROS: %s, %.1f s robot time, %.1f s wall\n", task.value("status", "?").c_str(),
+              task["result"].value("duration", 0.0), wall);
+  EXPECT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
+  EXPECT_EQ(*rc, 0);
+  // Ground truth from the simulation behind the topics.
+  auto scene = hw::LoadSceneFile(dir + "/after.json");
+  ASSERT_TRUE(scene) << scene.error().message;
+  EXPECT_TRUE(RestsOnSurface(*scene, "cube", "table"));
+}
+
+TEST(RosServer, TeleopStopsTheDriverWithinHalfASecond) {
+  ASSERT_TRUE(Master().ok());
+  const std::string dir = Master().dir();
+  Child sim;
+  ASSERT_TRUE(StartStandIn(sim, {"--speed", "1", "--cmd-vel-log", dir + "/teleop.cmd_vel"}, "teleop_sim"));
+  ServerProcess server;
+  ASSERT_TRUE(server.Start({"--backend", "ros", "--token", "operator-token", "--data-dir",
+                            MakeTempDir("youbot-ros-teleop")}));
+  const std::string token = "operator-token";
+  // Wait until the server has the robot's state.
+  for (int i = 0; i < 100; ++i) {
+    const auto r = Request(server.port(), "GET", "/api/v1/robot", "", token);
+    if (r.status == 200 && r.json().value("mode", "") != "fault") break;
+    std::this_thread::sleep_for(milliseconds(100));
+  }
+  double last_teleop = 0;
+  for (int i = 0; i < 15; ++i) {  // 1.5 s of teleop at 10 Hz
+    const auto r = Request(server.port(), "POST", "/api/v1/robot/base/velocity",
+                           R"({"vx":0.2,"vy":0,"wz":0})", token);
+    ASSERT_EQ(r.status, 200u) << r.body;
+    last_teleop = SteadyNow();
+    std::this_thread::sleep_for(milliseconds(100));
+  }
+  std::this_thread::sleep_for(milliseconds(1500));
+  // The e-stop over HTTP publishes a zero too.
+  const double estop_at = SteadyNow();
+  ASSERT_EQ(Request(server.port(), "POST", "/api/v1/robot/estop", "", token).status, 200u);
+  std::this_thread::sleep_for(milliseconds(500));
+  EXPECT_EQ(server.Stop(), 0);
+  sim.Stop();
+  const auto rows = ReadNumbers(dir + "/teleop.cmd_vel");
+  bool moved = false;
+  double zero_at = -1, estop_zero = -1;
+  for (const auto& row : rows) {
+    if (row.size() != 5) continue;
+    if (row[2] > 0.1) moved = true;
+    if (zero_at < 0 && row[0] > last_teleop && moved && row[2] == 0) zero_at = row[0];
+    if (estop_zero < 0 && row[0] >= estop_at && row[2] == 0) estop_zero = row[0];
+  }
+  ASSERT_TRUE(moved) << "the driver never got the teleop velocity";
+  ASSERT_GT(zero_at, 0) << "the driver never got a zero Twist";
+  std::printf("teleop: zero Twist seen %.3f s after the last teleop request\n", zero_at - last_teleop);
+  EXPECT_LE(zero_at - last_teleop, 0.5);
+  ASSERT_GT(estop_zero, 0);
+  std::printf("e-stop over HTTP: zero Twist seen %.3f s after the request\n", estop_zero - estop_at);
+  EXPECT_LE(estop_zero - estop_at, 0.2);
+  // No non-zero velocity after the stop.
+  for (const auto& row : rows) {
+    if (row.size() == 5 && row[0] > zero_at) {
+      EXPECT_EQ(row[2], 0) << "cmd_vel after the stop at " << row[0];
+    }
+  }
+}
+
+}  // namespace
+}  // namespace youbot::test
