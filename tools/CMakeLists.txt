@@ -19,3 +19,8 @@ target_link_libraries(http_baseline PRIVATE Threads::Threads)
 add_executable(youbot_ros_sim youbot_ros_sim.cpp)
 set_target_properties(youbot_ros_sim PROPERTIES OUTPUT_NAME youbot-ros-sim RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_link_libraries(youbot_ros_sim PRIVATE youbot::hw_ros youbot::hw_sim youbot::warnings)
+
+# youbot-ros-calibrate: the camera mount from the floor, on the robot's ROS topics (docs/ros.md).
+add_executable(youbot_ros_calibrate youbot_ros_calibrate.cpp)
+set_target_properties(youbot_ros_calibrate PROPERTIES OUTPUT_NAME youbot-ros-calibrate RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+target_link_libraries(youbot_ros_calibrate PRIVATE youbot::hw_ros youbot::engine youbot::warnings)

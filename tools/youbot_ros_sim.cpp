@@ -2,13 +2,15 @@
 // types of the youBot's ROS driver and of openni2_camera (docs/ros.md). A stand-in for the real
 // robot: `youbot-server --backend ros` drives it exactly as it would drive the youBot.
 //
-//   youbot-ros-sim [--scene FILE] [--seed N] [--speed F] [--no-sim-time] [--dump-scene FILE]
-//                  [--cmd-vel-log FILE] [--arm-log FILE] [name:=value ...]
+//   youbot-ros-sim [--scene FILE] [--seed N] [--speed F] [--camera-mount H,F,L,PITCH,YAW]
+//                  [--no-sim-time] [--dump-scene FILE] [--cmd-vel-log FILE] [--arm-log FILE]
+//                  [name:=value ...]
 //
 // It prints "ready" once its topics are advertised. SIGINT/SIGTERM stop it; --dump-scene then
 // writes the ground truth (the scene with every object's pose now) as scene JSON.
 #include <atomic>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
@@ -27,7 +29,8 @@ void OnSignal(int) { g_stop = true; }
 
 int Usage(const std::string& why) {
   std::cerr << "youbot-ros-sim: " << why << "\n"
-            << "usage: youbot-ros-sim [--scene FILE] [--seed N] [--speed F] [--no-sim-time]\n"
+            << "usage: youbot-ros-sim [--scene FILE] [--seed N] [--speed F] [--camera-mount H,F,L,P,Y]\n"
+               "                      [--no-sim-time]\n"
                "                      [--dump-scene FILE] [--cmd-vel-log FILE] [--arm-log FILE]\n"
                "                      [name:=value ...]\n";
   return 2;
@@ -59,6 +62,12 @@ int main(int argc, char** argv) {
     } else if (arg == "--speed" && value(&v)) {
       sim.speed = std::strtod(v.c_str(), nullptr);
       if (!(sim.speed >= 0)) return Usage("--speed must be >= 0");
+    } else if (arg == "--camera-mount" && value(&v)) {
+      double m[5];
+      if (std::sscanf(v.c_str(), "%lf,%lf,%lf,%lf,%lf", &m[0], &m[1], &m[2], &m[3], &m[4]) != 5) {
+        return Usage("--camera-mount must be HEIGHT,FORWARD,LEFT,PITCH,YAW");
+      }
+      sim.camera_mount = hw::CameraMount{m[0], m[1], m[2], m[3], m[4]};
     } else if (arg == "--no-sim-time") {
       ros.sim_time = false;
     } else if (arg == "--dump-scene" && value(&v)) {
