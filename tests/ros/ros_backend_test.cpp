@@ -145,6 +145,24 @@ TEST_F(RosBackendTest, EmergencyStopPublishesZerosAndHoldsTheArm) {
   EXPECT_LT((backend_->ReadState()->q - q1).cwiseAbs().maxCoeff(), 0.01);  // held
 }
 
+TEST_F(RosBackendTest, ArmVelocityCommandsMoveTheArmAndTheWatchdogStopsThem) {
+  core::RobotCommand spin;
+  spin.arm_mode = core::ArmMode::kVelocity;
+  spin.arm << 0.2, 0, 0, 0, 0;  // joint 1 at 0.2 rad/s
+  const double q0 = backend_->ReadState()->q[0];
+  for (int i = 0; i < 15; ++i) {  // 0.3 s of commands, then none
+    ASSERT_TRUE(backend_->Send(spin));
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  std::this_thread::sleep_for(milliseconds(1200));
+  const double q1 = backend_->ReadState()->q[0];
+  std::this_thread::sleep_for(milliseconds(500));
+  const double q2 = backend_->ReadState()->q[0];
+  EXPECT_GT(q1 - q0, 0.04) << "the arm did not move";
+  // The driver would keep the speed forever (0.1 rad in these 0.5 s); the watchdog zeroed it.
+  EXPECT_NEAR(q2, q1, 0.005);
+}
+
 TEST_F(RosBackendTest, StaleStateIsAHardwareFaultAndTorqueModeIsRefused) {
   core::RobotCommand torque;
   torque.arm_mode = core::ArmMode::kTorque;
