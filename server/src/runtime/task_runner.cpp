@@ -346,7 +346,15 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         event = e;
         break;
       }
-      auto merged = perception::MergeViews(a.object_views);
+      // Views differ by the odometry's drift while circling (planar: x, y, yaw); a small
+      // symmetric object defeats plain ICP, hence the normal-aware consensus search
+      // (perception/cloud/registration.hpp).
+      perception::RegistrationParams merge;
+      merge.planar = true;
+      merge.normal_weight = 0.05;
+      merge.search_translation = config_.merge_search;
+      merge.fine_correspondence = 0.004;
+      auto merged = perception::MergeViews(a.object_views, merge);
       if (merged) {
         a.object_model = merged->cloud;
       } else {

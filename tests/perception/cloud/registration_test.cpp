@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "support/perception_scenes.hpp"
+#include "youbot/hw/scene_json.hpp"
 
 namespace youbot::perception {
 namespace {
@@ -88,6 +89,66 @@ TEST(MergeViews, AppendsRegisteredViewsWithTheirViewpoints) {
   EXPECT_EQ(merged->cloud.size(), views[0].size() + views[1].size() + views[2].size());
   // The views are in W already (exact poses): every correction is small where the object is.
   for (const auto& T : merged->corrections) EXPECT_LT((T * p_WO - p_WO).norm(), 0.004);
+}
+
+// The demo's 3 cm cube seen from four poses around it (step 3 of the task chart), each view
+// re-expressed through an odometry pose that is off by 6–10 mm and 1–2° (view 0 exact). A cube
+// seen from two sides is the hard case: point-to-point ICP lays one view's two faces onto the
+// other's by a 90° turn. With the maximum-consensus search over like-oriented points every view
+// comes back onto the cube, and the merged cloud fits it as tightly as a single view does.
+TEST(MergeViews, OrientedMergeUndoesOdometryErrorsOnASmallCube) {
+  const core::Scene scene = hw::MakeDemoScene();
+  const core::SceneObject& cube = test::FindObject(scene, "cube");
+  const Eigen::Vector3d p_WO = cube.X_WO.translation();
+  const auto poses = test::ViewPoses(scene, p_WO, 4);
+  const std::vector<Eigen::Vector3d> errors = {  // dx, dy [m], dyaw [rad] of the odometry
+      {0, 0, 0}, {0.008, -0.004, 1.5 * kDeg}, {-0.006, 0.007, -1 * kDeg}, {0.003, 0.009, 2 * kDeg}};
+  hw::RaycastCameraConfig config;
+  config.seed = 11;
+  hw::RaycastCamera camera(scene, config);
+  const ColourFilter green = MakeDefaultColourFilters().at("green");
+  std::vector<PointCloud> views;
+  std::vector<Eigen::Isometry3d> E;  // believed = E · true, in W
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    core::RgbdFrame frame = camera.Render(hw::CalcCameraPose(poses[k]));
+    const core::Pose2d believed{poses[k].x + errors[k].x(), poses[k].y + errors[k].y(),
+                                poses[k].yaw + errors[k].z()};
+    const Eigen::Isometry3d X_WC_true = frame.X_WC;
+    frame.X_WC = hw::CalcCameraPose(believed);
+    E.push_back(frame.X_WC * X_WC_true.inverse());
+    auto clouds = AcquireClouds(frame, green);
+    ASSERT_TRUE(clouds) << clouds.error().message;
+    ASSERT_GT(clouds->target.size(), 100);
+    views.push_back(clouds->target);
+  }
+  // Mean distance of points to the true cube's surface.
+  auto cube_fit = [&](const Eigen::Matrix3Xd& p) {
+    double sum = 0;
+    for (Eigen::Index i = 0; i < p.cols(); ++i) {
+      const Eigen::Vector3d q = cube.X_WO.inverse() * Eigen::Vector3d(p.col(i));
+      const Eigen::Vector3d d = q.cwiseAbs() - 0.5 * cube.parts.at(0).size;
+      sum += std::abs(d.cwiseMax(0.0).norm() + std::min(d.maxCoeff(), 0.0));
+    }
+    return sum / static_cast<double>(p.cols());
+  };
+  RegistrationParams params;
+  params.planar = true;
+  params.normal_weight = 0.05;
+  params.search_translation = 0.024;
+  params.fine_correspondence = 0.004;
+  const auto merged = MergeViews(views, params);
+  ASSERT_TRUE(merged);
+  ASSERT_EQ(merged->corrections.size(), 4u);
+  for (std::size_t k = 1; k < 4; ++k) {
+    // Each corrected view lies on the cube as tightly as the exact view 0 does (sensor noise:
+    // about 1.2 mm), where uncorrected it was off by up to 11 mm.
+    EXPECT_GT(cube_fit(views[k].points), 0.003) << "view " << k;
+    EXPECT_LT(cube_fit(merged->corrections[k] * views[k].points), 0.002) << "view " << k;
+    const Eigen::Isometry3d residual = merged->corrections[k] * E[k];
+    EXPECT_LT((residual * p_WO - p_WO).norm(), 0.004) << "view " << k;
+    EXPECT_LT(AngleOf(residual.linear()), 5 * kDeg) << "view " << k;
+  }
+  EXPECT_LT(cube_fit(merged->cloud.points), 0.002);
 }
 
 }  // namespace

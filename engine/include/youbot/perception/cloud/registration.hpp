@@ -27,6 +27,23 @@ struct RegistrationParams {
   /// or rotates by more, is an ICP mismatch (symmetric objects, little overlap) [m], [rad].
   double max_correction_translation = 0.05;
   double max_correction_rotation = 0.2;
+  /// MergeViews only: > 0 searches correspondences in (x, y, z, w·n) with each view's PCA
+  /// normals (oriented to its sensor), so a point only matches points of like surface
+  /// orientation. Partial views of a small symmetric object (a cube seen from two sides) are
+  /// otherwise pulled round its corners: point-to-point ICP finds the 90° turn that lays one
+  /// view's two faces onto the other's. [m per unit of normal difference]
+  double normal_weight = 0.0;
+  int normal_k = 10;                  ///< neighbours of those normals
+  /// Oriented mode: the coarse pass is a maximum-consensus search over planar motions within
+  /// ±search_translation and ±search_rotation of the odometry (0 = ICP at max_correspondence
+  /// instead), at search_step / search_yaw_step and then half of them; ICP at
+  /// fine_correspondence refines it. [m], [rad]
+  double search_translation = 0.0;
+  double search_rotation = 0.07;
+  double search_step = 0.004;
+  double search_yaw_step = 0.0175;
+  double min_overlap = 0.2;           ///< oriented mode: share of the source points that must
+                                      ///< find a partner within fine_correspondence
 };
 
 struct Registration {

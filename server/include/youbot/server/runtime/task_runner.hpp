@@ -35,6 +35,7 @@ struct TaskRunnerConfig {
   double place_band = 0.12;         ///< placing uses the surface points within this of the
                                     ///< nearest one (what the arm reaches from the near side) [m]
   double chassis_clearance = 0.025; ///< place base pose: chassis this far off the support [m]
+  double merge_search = 0.024;      ///< step 3: odometry drift searched for between views [m]
   hw::CameraMount camera_mount;     ///< X_BC: frames are re-expressed through odometry
 };
 
