@@ -65,29 +65,35 @@ core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
   const bool vertical = approach.head<2>().norm() < 1e-6;
   double best_cost = std::numeric_limits<double>::infinity();
   WholeBodyConfiguration best;
-  const int rho4_samples = vertical ? 13 : 1;
-  for (int k = 0; k < rho4_samples; ++k) {
-    Redundancy r;
-    r.rho4 = vertical ? core::WrapAngle(heading + 0.15 * (k - rho4_samples / 2)) : 0.0;
-    auto range = CalcRho2Range(model, X_WE, r, options);
-    if (!range) continue;
-    constexpr int kRho2Samples = 16;
-    for (int j = 0; j <= kRho2Samples; ++j) {
-      r.rho2 = range->lo + (range->hi - range->lo) * j / kRho2Samples;
-      if (!range->Contains(r.rho2)) continue;
-      auto config = SolveWholeBodyIk(model, X_WE, r, options);
-      if (!config) continue;
-      if (!IsFootprintClear(config->base, keepout, clearance)) continue;
-      bool reaches = true;
-      for (const Eigen::Isometry3d& X : also_reach) {
-        reaches = reaches && SolveArmSetpoint(model, config->base, X, 0.5 * limit_margin).has_value();
-      }
-      if (!reaches) continue;
-      const double cost = std::hypot(config->base.x - X_WB_now.x, config->base.y - X_WB_now.y) +
-                          0.3 * std::abs(core::WrapAngle(config->base.yaw - X_WB_now.yaw));
-      if (cost < best_cost) {
-        best_cost = cost;
-        best = *config;
+  // The poses of also_reach with the full margin first: the base stops within its tolerance of
+  // the chosen pose and the arm then solves from where it stands (a few mm and mrad off); only
+  // when nothing qualifies so, with half of it.
+  for (const double reach_margin : {limit_margin, 0.5 * limit_margin}) {
+    if (std::isfinite(best_cost)) break;
+    const int rho4_samples = vertical ? 13 : 1;
+    for (int k = 0; k < rho4_samples; ++k) {
+      Redundancy r;
+      r.rho4 = vertical ? core::WrapAngle(heading + 0.15 * (k - rho4_samples / 2)) : 0.0;
+      auto range = CalcRho2Range(model, X_WE, r, options);
+      if (!range) continue;
+      constexpr int kRho2Samples = 16;
+      for (int j = 0; j <= kRho2Samples; ++j) {
+        r.rho2 = range->lo + (range->hi - range->lo) * j / kRho2Samples;
+        if (!range->Contains(r.rho2)) continue;
+        auto config = SolveWholeBodyIk(model, X_WE, r, options);
+        if (!config) continue;
+        if (!IsFootprintClear(config->base, keepout, clearance)) continue;
+        bool reaches = true;
+        for (const Eigen::Isometry3d& X : also_reach) {
+          reaches = reaches && SolveArmSetpoint(model, config->base, X, reach_margin).has_value();
+        }
+        if (!reaches) continue;
+        const double cost = std::hypot(config->base.x - X_WB_now.x, config->base.y - X_WB_now.y) +
+                            0.3 * std::abs(core::WrapAngle(config->base.yaw - X_WB_now.yaw));
+        if (cost < best_cost) {
+          best_cost = cost;
+          best = *config;
+        }
       }
     }
   }

@@ -568,7 +568,17 @@ class Machine {
           return Done();
         }
         Emit(StopBase());
+        // As for the pre-grasp: from where the base stopped the pre-place may be just out of
+        // the arm's reach or limits; come down along a shorter segment then.
         auto q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace);
+        for (double f : {0.6, 0.35}) {
+          if (q) break;
+          const Eigen::Isometry3d X_pre = CalcLinePose(p.X_WE, p.X_WE_preplace, f);
+          if (auto shorter = SolveArmSetpoint(config_.arm, pose, X_pre)) {
+            q = shorter;
+            s().place.X_WE_preplace = X_pre;
+          }
+        }
         if (!q) return Fail(FailureReason::kUnreachable, "pre-place: " + q.error().message);
         MoveArm(*q);
         EnterPhase(kToPreplace);

@@ -463,8 +463,12 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       for (std::size_t i = 0; i < band.size(); ++i) {
         reachable.col(static_cast<Eigen::Index>(i)) = a.support.col(band[i]);
       }
-      auto placing = perception::SolvePlacingPose(perception::PlaceParams{},
-                                                  a.object_model.points, s.grasp.X_WE, reachable);
+      // Without the flying pixels at the object's edges (density filter, seed 5.4): one stray
+      // point below or beside it would set the release height or veto a fit.
+      const Eigen::Matrix3Xd object =
+          a.object_model.points(Eigen::all, perception::CalcDensityFilter(a.object_model.points, 10, 3.0));
+      auto placing = perception::SolvePlacingPose(perception::PlaceParams{}, object,
+                                                  s.grasp.X_WE, reachable);
       if (!placing) {
         e.reason = placing.error().condition == "object_larger_than_surface"
                        ? engine::FailureReason::kUnreachable
