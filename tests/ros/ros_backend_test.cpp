@@ -181,5 +181,38 @@ TEST_F(RosBackendTest, StaleStateIsAHardwareFaultAndTorqueModeIsRefused) {
   EXPECT_LT(SteadyNow() - t0, 0.5);
 }
 
+TEST(RosBackendLaser, ProximityComesFromTheFrontLaserScan) {
+  ASSERT_TRUE(Master().ok());
+  {
+    Child sim;  // a wall 0.55 m ahead of the laser (front face at x = 0.85 m)
+    ASSERT_TRUE(StartStandIn(sim, {"--speed", "1", "--scene", std::string(YOUBOT_TEST_DATA_DIR) +
+                                   "/scenes/task_obstacle.json"}, "laser_sim"));
+    hw::RosBackend backend;
+    std::vector<core::ProximityReading> rays;
+    for (int i = 0; i < 200 && rays.empty(); ++i) {
+      std::this_thread::sleep_for(milliseconds(20));
+      auto r = backend.ReadProximity();
+      ASSERT_TRUE(r) << r.error().message;
+      rays = *r;
+    }
+    ASSERT_EQ(rays.size(), 9u);
+    const core::ProximityReading& ahead = rays[4];
+    EXPECT_NEAR(ahead.u_B.x(), 1.0, 1e-9);
+    EXPECT_TRUE(ahead.hit);
+    EXPECT_NEAR(ahead.range, 0.55, 0.005);
+    EXPECT_TRUE(ahead.p_BS.isApprox(Eigen::Vector3d(0.30, 0, 0.054)));
+    EXPECT_FALSE(rays[0].hit);  // −120°: nothing within 1.5 m
+  }
+  {
+    Child sim;  // a youBot without a laser: no proximity sensing, honestly empty
+    ASSERT_TRUE(StartStandIn(sim, {"--speed", "1", "--no-laser"}, "no_laser_sim"));
+    hw::RosBackend backend;
+    std::this_thread::sleep_for(milliseconds(1000));
+    auto r = backend.ReadProximity();
+    ASSERT_TRUE(r);
+    EXPECT_TRUE(r->empty());
+  }
+}
+
 }  // namespace
 }  // namespace youbot::test

@@ -1,9 +1,11 @@
 #include "ros_conversions.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
+#include "youbot/core/frames.hpp"
 #include "youbot/hw/raycast_camera.hpp"
 #include "youbot/hw/scene_json.hpp"
 
@@ -79,6 +81,40 @@ TEST(DriverConvention, OdometryPoseRoundTrips) {
     EXPECT_NEAR(p.yaw, yaw, 1e-12);
     EXPECT_NEAR(ReadOdometryTwist(o).wz, 0.3, 1e-12);
   }
+}
+
+TEST(LaserScan, ProximityRaysEveryThirtyDegreesFromTheMount) {
+  // ±120° in 1° steps, everything at 2 m except a near reading 0.5° off straight ahead.
+  std::vector<float> ranges(241, 2.0f);
+  ranges[120] = 0.8f;   // 0°
+  ranges[121] = 0.6f;   // +1°: within the ±1° window of the 0° ray, the nearest wins
+  ranges[150] = std::numeric_limits<float>::infinity();  // +30°: nothing
+  ranges[60] = 1.2f;    // −60°
+  const double deg = core::kPi / 180;
+  const sensor_msgs::LaserScan scan = MakeLaserScan(ranges, -120 * deg, deg, 0.02, 5.6, kStamp);
+  EXPECT_EQ(scan.header.frame_id, "base_laser_front_link");
+  const std::vector<core::ProximityReading> rays =
+      ReadProximityFromScan(scan, 0.30, 0.0, 0.054, 0.0, 30 * deg, 1.5);
+  ASSERT_EQ(rays.size(), 9u);  // −120, −90, …, +120
+  auto at = [&](double angle) {
+    for (const auto& r : rays) {
+      if (std::abs(std::atan2(r.u_B.y(), r.u_B.x()) - angle * deg) < 1e-6) return r;
+    }
+    ADD_FAILURE() << "no ray at " << angle;
+    return core::ProximityReading{};
+  };
+  EXPECT_TRUE(at(0).hit);
+  EXPECT_NEAR(at(0).range, 0.6, 1e-6);
+  EXPECT_FALSE(at(30).hit);       // +inf
+  EXPECT_FALSE(at(90).hit);       // 2 m is beyond the 1.5 m ray range
+  EXPECT_NEAR(at(90).range, 1.5, 1e-12);
+  EXPECT_NEAR(at(-60).range, 1.2, 1e-6);
+  EXPECT_TRUE(at(-60).hit);
+  EXPECT_TRUE(at(120).p_BS.isApprox(Eigen::Vector3d(0.30, 0, 0.054)));
+  // A turned mount turns the rays, not the readings.
+  const auto turned = ReadProximityFromScan(scan, 0.30, 0.0, 0.054, 0.5, 30 * deg, 1.5);
+  EXPECT_NEAR(std::atan2(turned[4].u_B.y(), turned[4].u_B.x()), 0.5, 1e-9);
+  EXPECT_NEAR(turned[4].range, 0.6, 1e-6);
 }
 
 core::RgbdFrame RenderDemoFrame() {

@@ -53,7 +53,7 @@ struct RosBackend::Impl {
   std::unique_ptr<ros::NodeHandle> nh;
   std::unique_ptr<ros::AsyncSpinner> spinner;
   ros::Publisher cmd_vel, arm_position, arm_velocity, gripper;
-  ros::Subscriber joint_states, odom, cloud, image;
+  ros::Subscriber joint_states, odom, cloud, image, scan;
 
   mutable std::mutex mutex;  // guards everything below
   // Measurements.
@@ -71,6 +71,8 @@ struct RosBackend::Impl {
   sensor_msgs::PointCloud2ConstPtr last_cloud;
   Clock::time_point cloud_wall;
   sensor_msgs::ImageConstPtr last_image;
+  sensor_msgs::LaserScanConstPtr last_scan;
+  Clock::time_point scan_wall;
   std::optional<core::RgbdFrame> frame;  // converted last_cloud
   ros::Time frame_stamp;
   // Commands.
@@ -129,6 +131,12 @@ struct RosBackend::Impl {
     last_image = msg;
   }
 
+  void OnScan(const sensor_msgs::LaserScan::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(mutex);
+    last_scan = msg;
+    scan_wall = Clock::now();
+  }
+
   void PublishZeroBase() {  // mutex held
     cmd_vel.publish(internal::MakeTwist(core::BaseTwist{}));
     base_moving = false;
@@ -176,6 +184,7 @@ RosBackend::RosBackend(const RosConfig& config) : impl_(std::make_unique<Impl>(c
   m.odom = m.nh->subscribe(t.odom, 20, &Impl::OnOdometry, &m, hints);
   m.cloud = m.nh->subscribe(t.cloud, 1, &Impl::OnCloud, &m, hints);
   m.image = m.nh->subscribe(t.image, 1, &Impl::OnImage, &m, hints);
+  m.scan = m.nh->subscribe(t.scan, 1, &Impl::OnScan, &m, hints);
   m.spinner = std::make_unique<ros::AsyncSpinner>(1, &m.queue);
   m.spinner->start();
   m.watchdog = std::thread([&m] { m.RunWatchdog(); });
@@ -197,6 +206,7 @@ RosBackend::~RosBackend() {
   m.odom.shutdown();
   m.cloud.shutdown();
   m.image.shutdown();
+  m.scan.shutdown();
   m.cmd_vel.shutdown();
   m.arm_position.shutdown();
   m.arm_velocity.shutdown();
@@ -321,7 +331,20 @@ core::Expected<core::RgbdFrame> RosBackend::ReadCamera() {
 }
 
 core::Expected<std::vector<core::ProximityReading>> RosBackend::ReadProximity() {
-  return std::vector<core::ProximityReading>{};
+  Impl& m = *impl_;
+  sensor_msgs::LaserScanConstPtr scan;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    if (!m.last_scan) return std::vector<core::ProximityReading>{};  // no laser on this robot
+    const double age = Age(m.scan_wall);
+    if (age > m.config.state_timeout) {
+      return MakeError(ErrorCode::kHardwareFault, "laser scan stale: last one " + std::to_string(age) + " s ago");
+    }
+    scan = m.last_scan;
+  }
+  const LaserMount& l = m.config.laser_mount;
+  return internal::ReadProximityFromScan(*scan, l.x, l.y, l.z, l.yaw, m.config.ray_spacing,
+                                         m.config.ray_max_range);
 }
 
 void RosBackend::EmergencyStop() noexcept {

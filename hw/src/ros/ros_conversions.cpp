@@ -326,4 +326,56 @@ core::Expected<core::RgbdFrame> ReadRgbdFrame(const sensor_msgs::PointCloud2& cl
   return frame;
 }
 
+sensor_msgs::LaserScan MakeLaserScan(const std::vector<float>& ranges, double angle_min, double increment,
+                                     double range_min, double range_max, const ros::Time& stamp) {
+  sensor_msgs::LaserScan scan;
+  scan.header.stamp = stamp;
+  scan.header.frame_id = kLaserFrame;
+  scan.angle_min = static_cast<float>(angle_min);
+  scan.angle_increment = static_cast<float>(increment);
+  scan.angle_max = static_cast<float>(angle_min + increment * (static_cast<double>(ranges.size()) - 1));
+  scan.range_min = static_cast<float>(range_min);
+  scan.range_max = static_cast<float>(range_max);
+  scan.ranges = ranges;
+  return scan;
+}
+
+std::vector<core::ProximityReading> ReadProximityFromScan(const sensor_msgs::LaserScan& scan,
+                                                          double mount_x, double mount_y,
+                                                          double mount_z, double mount_yaw,
+                                                          double spacing, double max_range) {
+  std::vector<core::ProximityReading> out;
+  const double inc = scan.angle_increment;
+  if (scan.ranges.empty() || !(std::abs(inc) > 1e-9) || !(spacing > 0)) return out;
+  const double first = scan.angle_min;
+  const double last = first + inc * (static_cast<double>(scan.ranges.size()) - 1);
+  const double lo = std::min(first, last), hi = std::max(first, last);
+  const double window = 0.0175;  // ±1°
+  std::vector<double> angles;
+  const double eps = 1e-4;  // the scan's angles are float32
+  for (double a = 0; a <= hi + eps; a += spacing) {
+    if (a >= lo - eps) angles.push_back(a);
+  }
+  for (double a = -spacing; a >= lo - eps; a -= spacing) {
+    if (a <= hi + eps) angles.insert(angles.begin(), a);
+  }
+  for (double a : angles) {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < scan.ranges.size(); ++i) {
+      const double b = first + inc * static_cast<double>(i);
+      const double r = scan.ranges[i];
+      if (std::abs(b - a) > window + eps || !std::isfinite(r) || r < scan.range_min || r > scan.range_max) continue;
+      best = std::min(best, r);
+    }
+    core::ProximityReading ray;
+    ray.p_BS = Eigen::Vector3d(mount_x, mount_y, mount_z);
+    ray.u_B = Eigen::Vector3d(std::cos(mount_yaw + a), std::sin(mount_yaw + a), 0);
+    ray.max_range = max_range;
+    ray.hit = best <= max_range;
+    ray.range = ray.hit ? best : max_range;
+    out.push_back(ray);
+  }
+  return out;
+}
+
 }  // namespace youbot::hw::internal

@@ -12,6 +12,7 @@
 #include <ros/time.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
+#include <sensor_msgs/LaserScan.h>
 #include <sensor_msgs/PointCloud2.h>
 
 #include "youbot/core/error.hpp"
@@ -90,5 +91,20 @@ sensor_msgs::Image MakeImage(const core::RgbdFrame& frame, const ros::Time& stam
 core::Expected<core::RgbdFrame> ReadRgbdFrame(const sensor_msgs::PointCloud2& cloud,
                                               const sensor_msgs::Image* image,
                                               const core::CameraIntrinsics& fallback);
+
+/// The frame the youBot's front laser is stamped with.
+inline const std::string kLaserFrame = "base_laser_front_link";
+
+/// A LaserScan of `ranges` (+inf = nothing) from angle_min in steps of increment [rad].
+sensor_msgs::LaserScan MakeLaserScan(const std::vector<float>& ranges, double angle_min, double increment,
+                                     double range_min, double range_max, const ros::Time& stamp);
+
+/// Proximity rays from a scan: one every `spacing` from angle 0 both ways within the scan's
+/// range, each the nearest valid reading within ±1° of its angle; origin `mount`, directions
+/// turned by mount.yaw, in B. Readings beyond `max_range` (or invalid) are "no hit".
+std::vector<core::ProximityReading> ReadProximityFromScan(const sensor_msgs::LaserScan& scan,
+                                                          double mount_x, double mount_y,
+                                                          double mount_z, double mount_yaw,
+                                                          double spacing, double max_range);
 
 }  // namespace youbot::hw::internal

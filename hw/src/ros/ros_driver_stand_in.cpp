@@ -30,7 +30,7 @@ struct RosDriverStandIn::Impl {
   ros::CallbackQueue queue;
   std::unique_ptr<ros::NodeHandle> nh;
   std::unique_ptr<ros::AsyncSpinner> spinner;
-  ros::Publisher joint_states, odom, cloud, image, clock;
+  ros::Publisher joint_states, odom, cloud, image, clock, scan;
   ros::Subscriber cmd_vel, arm_position, arm_velocity, gripper;
   std::FILE* cmd_vel_log = nullptr;
   std::FILE* arm_log = nullptr;
@@ -103,6 +103,7 @@ RosDriverStandIn::RosDriverStandIn(RobotBackend& robot, const RosStandInConfig& 
   m.cloud = m.nh->advertise<sensor_msgs::PointCloud2>(t.cloud, 1);
   m.image = m.nh->advertise<sensor_msgs::Image>(t.image, 1);
   if (config.sim_time) m.clock = m.nh->advertise<rosgraph_msgs::Clock>("/clock", 10);
+  if (config.laser) m.scan = m.nh->advertise<sensor_msgs::LaserScan>(t.scan, 1);
   const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
   m.cmd_vel = m.nh->subscribe(t.cmd_vel, 1000, &Impl::OnCmdVel, &m, hints);
   m.arm_position = m.nh->subscribe(t.arm_position, 1000, &Impl::OnArmPosition, &m, hints);
@@ -116,14 +117,14 @@ RosDriverStandIn::~RosDriverStandIn() {
   Impl& m = *impl_;
   m.spinner->stop();
   for (ros::Subscriber* s : {&m.cmd_vel, &m.arm_position, &m.arm_velocity, &m.gripper}) s->shutdown();
-  for (ros::Publisher* p : {&m.joint_states, &m.odom, &m.cloud, &m.image, &m.clock}) p->shutdown();
+  for (ros::Publisher* p : {&m.joint_states, &m.odom, &m.cloud, &m.image, &m.clock, &m.scan}) p->shutdown();
   if (m.cmd_vel_log) std::fclose(m.cmd_vel_log);
   if (m.arm_log) std::fclose(m.arm_log);
 }
 
 core::Expected<void> RosDriverStandIn::Run(const std::atomic<bool>& stop) {
   Impl& m = *impl_;
-  double last_camera = -1e9;
+  double last_camera = -1e9, last_scan = -1e9;
   std::optional<core::RobotState> state;
   while (!stop && ros::ok()) {
     // 1. The commands received since the last cycle; the base velocity is renewed every cycle
@@ -177,6 +178,12 @@ core::Expected<void> RosDriverStandIn::Run(const std::atomic<bool>& stop) {
       wheels.velocity.push_back(0.0);
     }
     m.joint_states.publish(wheels);
+    if (m.config.laser && state->time - last_scan >= m.config.laser_period - 1e-9) {
+      last_scan = state->time;
+      const LaserSpec& l = m.config.laser_spec;
+      m.scan.publish(internal::MakeLaserScan(m.config.laser(*state, l), l.angle_min, l.increment,
+                                             l.range_min, l.range_max, stamp));
+    }
     if (state->time - last_camera >= m.config.camera_period - 1e-9) {
       last_camera = state->time;
       if (auto frame = m.robot.ReadCamera()) {

@@ -22,6 +22,17 @@ struct RosTopics {
   std::string odom = "odom";                          ///< nav_msgs/Odometry, subscribed
   std::string cloud = "camera/depth_registered/points";  ///< sensor_msgs/PointCloud2 (organised)
   std::string image = "camera/rgb/image_raw";         ///< sensor_msgs/Image (rgb8 / bgr8)
+  std::string scan = "scan";                          ///< sensor_msgs/LaserScan (front Hokuyo)
+};
+
+/// Where the planar laser scanner sits on the base (the youBot's front Hokuyo URG-04LX:
+/// base_laser_front_link of the youBot URDF, 0.30 m ahead of the centre, 0.054 m above the
+/// floor), its beams in the base's x-y plane.
+struct LaserMount {
+  double x = 0.30;   ///< ahead of the base centre [m]
+  double y = 0.0;    ///< to the left [m]
+  double z = 0.054;  ///< above the floor [m]
+  double yaw = 0.0;  ///< beam angle 0 turned to the left of the base x axis [rad]
 };
 
 /// Everything the ROS backend is configured with.
@@ -30,6 +41,9 @@ struct RosConfig {
   std::vector<std::string> ros_args;  ///< `name:=value` remappings / special keys for ros::init
   RosTopics topics;
   CameraMount camera_mount;          ///< X_BC of the depth camera on the base (floor calibration)
+  LaserMount laser_mount;            ///< the scan's origin on the base
+  double ray_spacing = 0.5235987755982988;  ///< [rad] proximity rays taken from the scan (30°)
+  double ray_max_range = 1.5;        ///< [m] farther readings count as "nothing" (like the sim's rays)
   double gripper_offset = 0.02;      ///< finger mounting [m]: opening = offset + left + right bar
   double base_command_timeout = 0.5; ///< [s] wall: zero Twist after this without a base command
   double watchdog_period = 0.01;     ///< [s] wall: how often the watchdog thread looks
@@ -76,7 +90,10 @@ class RosBackend final : public RobotBackend {
   /// kHardwareFault when no cloud arrived within camera_timeout.
   core::Expected<core::RgbdFrame> ReadCamera() override;
 
-  /// The youBot's driver publishes no proximity sensing: always empty (docs/ros.md).
+  /// Rays every ray_spacing across the latest laser scan (each the nearest reading within
+  /// ±1° of its angle), from laser_mount, in B; readings beyond ray_max_range are "no hit".
+  /// Empty while no scan has ever arrived (a youBot without a laser has no proximity sensing);
+  /// kHardwareFault when the scan stopped for longer than state_timeout.
   core::Expected<std::vector<core::ProximityReading>> ReadProximity() override;
 
   /// Publishes a zero Twist at once and holds the arm at its measured angles; the watchdog

@@ -1,5 +1,6 @@
 #pragma once
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -8,6 +9,19 @@
 #include "youbot/hw/ros_backend.hpp"
 
 namespace youbot::hw {
+
+/// The stand-in's laser scanner (a coarser youBot front Hokuyo URG-04LX: ±120°, 1° steps).
+struct LaserSpec {
+  LaserMount mount;
+  double angle_min = -2.0943951023931953;  ///< [rad] (−120°)
+  double increment = 0.017453292519943295; ///< [rad] (1°; the URG has 0.36°)
+  int beams = 241;
+  double range_min = 0.02;  ///< [m]
+  double range_max = 5.6;   ///< [m]
+};
+
+/// Ranges [m] of the scan's beams for the robot at `state` (+inf: nothing within range_max).
+using LaserCaster = std::function<std::vector<float>(const core::RobotState& state, const LaserSpec& spec)>;
 
 /// Configuration of the stand-in for the youBot's ROS driver and camera.
 struct RosStandInConfig {
@@ -20,6 +34,9 @@ struct RosStandInConfig {
   bool sim_time = true;               ///< publish /clock from the robot's time and set /use_sim_time
   std::string cmd_vel_log;            ///< if set, one line per cmd_vel received: steady wall [s], robot [s], vx vy wz
   std::string arm_log;                ///< if set, one line per arm position command: steady wall [s], robot [s], q1..q5
+  LaserCaster laser;                  ///< if set, a LaserScan on topics.scan every laser_period
+  LaserSpec laser_spec;
+  double laser_period = 0.1;          ///< [s] of robot time (10 Hz, the URG-04LX's rate)
 };
 
 /// Puts any RobotBackend (the Simbody simulation in tests) on ROS the way the youBot's driver
