@@ -22,11 +22,14 @@ set(YOUBOT_GENCPP /usr/lib/gencpp/gen_cpp.py)
 set(brics_msg_dir ${CMAKE_CURRENT_SOURCE_DIR}/src/ros/msg)
 set(brics_out ${CMAKE_CURRENT_BINARY_DIR}/ros_msgs/brics_actuator)
 set(brics_headers)
-foreach(msg Poison JointValue JointPositions JointVelocities)
+set(brics_msgs Poison JointValue JointPositions JointVelocities)
+list(TRANSFORM brics_msgs PREPEND ${brics_msg_dir}/ OUTPUT_VARIABLE brics_msg_files)
+list(TRANSFORM brics_msg_files APPEND .msg)
+foreach(msg ${brics_msgs})
   add_custom_command(OUTPUT ${brics_out}/${msg}.h
     COMMAND ${YOUBOT_SYSTEM_PYTHON} ${YOUBOT_GENCPP} ${brics_msg_dir}/${msg}.msg -p brics_actuator
             -o ${brics_out} -e /usr/share/gencpp -I brics_actuator:${brics_msg_dir}
-    DEPENDS ${brics_msg_dir}/${msg}.msg
+    DEPENDS ${brics_msg_files}  # a message embeds (and hashes) the ones it uses
     COMMENT "gencpp brics_actuator/${msg}")
   list(APPEND brics_headers ${brics_out}/${msg}.h)
 endforeach()
