@@ -13,6 +13,11 @@ option(YOUBOT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer
 if(YOUBOT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen assumes glibc's 16-byte-aligned malloc except under ASan (Eigen/src/Core/util/Memory.h
+  # checks __SANITIZE_ADDRESS__) and then offsets its aligned blocks by hand; Debian's PCL was
+  # built without ASan and frees them with plain free() (a false "bad-free" in pcl::ConvexHull).
+  # ASan's malloc is 16-byte aligned too, so the assumption holds: keep both sides alike.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 add_library(youbot_warnings INTERFACE)

@@ -1,6 +1,7 @@
 #include "youbot/engine/navigation/perception_memory.hpp"
 
 #include <cmath>
+#include <cstdint>
 
 namespace youbot::engine {
 namespace {
@@ -8,7 +9,9 @@ namespace {
 std::int64_t CellKey(const Eigen::Vector2d& p, double cell) {
   const auto ix = static_cast<std::int64_t>(std::floor(p.x() / cell));
   const auto iy = static_cast<std::int64_t>(std::floor(p.y() / cell));
-  return (ix << 32) ^ (iy & 0xffffffff);
+  // Unsigned arithmetic: shifting a negative index is undefined behaviour (UBSan).
+  return static_cast<std::int64_t>((static_cast<std::uint64_t>(ix) << 32) ^
+                                   (static_cast<std::uint64_t>(iy) & 0xffffffffu));
 }
 
 void Insert(const PerceptionMemoryParams& params, double time, const Eigen::Vector2d& p_W,

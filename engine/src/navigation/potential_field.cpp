@@ -167,6 +167,7 @@ std::vector<int> CalcClusters(const Eigen::Ref<const Eigen::Matrix2Xd>& p_W, dou
         if (ix < 0 || iy < 0 || ix >= nx || iy >= ny) return -1;
         return dense_index[ix + nx * iy];
       }
+      if (ix < 0 || iy < 0) return -1;  // cells are counted from lo: none lies below it
       const std::int64_t k = (ix << 32) | iy;
       const auto it = std::lower_bound(cell_key.begin(), cell_key.end(), k);
       return (it == cell_key.end() || *it != k) ? -1 : static_cast<int>(it - cell_key.begin());

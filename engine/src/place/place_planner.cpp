@@ -73,7 +73,10 @@ std::vector<Vector2d> ThinXy(const Eigen::Matrix3Xd& p, double cell) {
   for (int i = 0; i < p.cols(); ++i) {
     const long long ix = static_cast<long long>(std::floor(p(0, i) / cell));
     const long long iy = static_cast<long long>(std::floor(p(1, i) / cell));
-    if (seen.insert((ix << 32) ^ (iy & 0xffffffff)).second) out.emplace_back(p(0, i), p(1, i));
+    // Unsigned arithmetic: shifting a negative index is undefined behaviour (UBSan).
+    const auto key = static_cast<long long>((static_cast<unsigned long long>(ix) << 32) ^
+                                            (static_cast<unsigned long long>(iy) & 0xffffffffu));
+    if (seen.insert(key).second) out.emplace_back(p(0, i), p(1, i));
   }
   return out;
 }

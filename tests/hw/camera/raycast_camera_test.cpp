@@ -287,7 +287,10 @@ TEST(RaycastCameraRender, FollowsObjectPosesAndExtraBoxes) {
   EXPECT_GT(count(RayHit::kExtraBox, {link}), 50);
 }
 
-TEST(RaycastCameraRender, RendersAClutteredSceneQuickly) {
+// Thirty objects in front of the camera: they are in the image (nearer than the floor behind
+// them would be), and the floor still fills the rest. The render time is a benchmark figure
+// (youbot-bench BM_RaycastCamera320x240), not asserted here.
+TEST(RaycastCameraRender, RendersAClutteredScene) {
   core::Scene scene;
   for (int i = 0; i < 30; ++i) {
     const double x = 0.8 + 0.1 * (i % 6), y = -0.4 + 0.15 * (i / 6);
@@ -297,15 +300,18 @@ TEST(RaycastCameraRender, RendersAClutteredSceneQuickly) {
   }
   RaycastCamera camera(scene);
   const Isometry3d X_WC = CalcCameraPose(core::Pose2d{});
-  camera.Render(X_WC);
-  const auto t0 = std::chrono::steady_clock::now();
-  constexpr int kFrames = 10;
-  for (int i = 0; i < kFrames; ++i) camera.Render(X_WC);
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
-      kFrames;
-  RecordProperty("render_ms", std::to_string(ms));
-  EXPECT_LT(ms, 40.0);  // loose: also under sanitizers; youbot-bench tracks the real figure
+  const core::RgbdFrame frame = camera.Render(X_WC);
+  const core::RgbdFrame empty = RaycastCamera(core::Scene{}).Render(X_WC);
+  ASSERT_EQ(frame.depth.size(), empty.depth.size());
+  int nearer = 0, valid = 0;
+  for (std::size_t i = 0; i < frame.depth.size(); ++i) {
+    if (!(frame.depth[i] > 0) || !(empty.depth[i] > 0)) continue;
+    ++valid;
+    if (frame.depth[i] < empty.depth[i] - 0.02f) ++nearer;
+  }
+  EXPECT_GT(valid, static_cast<int>(frame.depth.size()) / 2);
+  EXPECT_GT(nearer, 1000);  // the objects' pixels
+  EXPECT_LT(nearer, valid / 2);
 }
 
 }  // namespace
