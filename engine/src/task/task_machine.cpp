@@ -438,7 +438,7 @@ class Machine {
     *done = false;
     const double sline = (e.time - s().phase_start) / LineDuration();
     const Eigen::Isometry3d X_WE = CalcLinePose(s().line_from, s().line_to, sline);
-    auto q = SolveArmSetpoint(config_.arm, e.state.odometry, X_WE);
+    auto q = SolveArmSetpoint(config_.arm, e.state.odometry, X_WE, config_.segment_limit_margin);
     if (!q) return Fail(FailureReason::kUnreachable, "arm IK on the segment: " + q.error().message);
     Emit(StopBase());
     if (sline < 1.0 || !ArmAt(*q)) {

@@ -82,6 +82,10 @@ struct TaskConfig {
   double preplace_height = 0.05;    ///< pre-place above the placing pose [m] (a vertical
                                     ///< tool reaches less far the higher it is)
   double retreat_height = 0.05;     ///< after release [m]
+  double segment_limit_margin = 0.005;  ///< joint margin while driving a Cartesian segment
+                                        ///< (the plans keep 0.02–0.05 rad, which covers where
+                                        ///< the base actually stopped; this only keeps the arm
+                                        ///< off its hard stops) [rad]
   double gripper_settle = 1.6;      ///< closing / opening takes at most this [s]
   double empty_margin = 0.004;      ///< closed within this of gripper_min = closed on nothing [m]
   int max_grasp_attempts = 3;       ///< grasps tried (re-synthesised) before grasp_failed
