@@ -14,10 +14,11 @@
 namespace youbot::hw {
 namespace {
 
-// The MD5 sums of brics_actuator (ROS 1), as its generated code ships them: the gennodejs
-// output of brics_actuator 0.7 (`md5sum()` of msg/Poison.js, JointValue.js, JointPositions.js,
-// JointVelocities.js; the same package the youBot driver builds against). Recorded here so that
-// a change of our .msg files that still agrees with itself is caught.
+// The MD5 sums of the ROS 1 brics_actuator package (the one the youBot driver builds against),
+// as its generated code ships them: `md5sum()` of the gennodejs output msg/Poison.js,
+// JointValue.js, JointPositions.js and JointVelocities.js of a public catkin build of the package,
+// whose embedded definitions are the package's .msg text. Recorded here so that a change of our
+// .msg files that still agrees with itself is caught.
 const std::map<std::string, std::string> kUpstreamMd5 = {
     {"brics_actuator/Poison", "b16420a6fd4cc18f64b776ee10e98bb0"},
     {"brics_actuator/JointValue", "c8dad5a006889ad7de711a684999f0c6"},
