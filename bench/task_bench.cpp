@@ -1,6 +1,7 @@
 // The seed's redundancy experiments (chapter 7) as benchmarks; the figures are reported as
 // counters (docs/autonomy.md):
-//  - 7.3: base travel with and without ρ4 resolution on the same vertical-tool trajectory;
+//  - 7.3: base travel with and without ρ4 resolution (aligned with the final goal, or with the
+//    current target) on the same vertical-tool trajectory;
 //  - 7.2: manipulability along a task with ρ2 by gradient ascent vs a fixed ρ2;
 //  - 7.1: internal motion with a fixed tool pose (TCP drift of the closed form over a ρ2 sweep).
 #include <cmath>
@@ -17,9 +18,13 @@ namespace {
 
 using namespace youbot;
 
-Eigen::Isometry3d VerticalTool(const Eigen::Vector3d& p) {
+// Gripper pointing down, its closing axis turned by `yaw` about the vertical: q5 ≈ yaw − 0.22 − ρ4
+// here, so 2.6 rad keeps joint 5 (0.11–5.64 rad) inside its range for arm-plane headings ρ4 of
+// about −3.2..2.2 rad (with yaw 0 every pose of the path needs q5 < 0 at ρ4 = 0).
+Eigen::Isometry3d VerticalTool(const Eigen::Vector3d& p, double yaw = 2.6) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  X.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())).toRotationMatrix();
   X.translation() = p;
   return X;
 }
@@ -34,18 +39,21 @@ std::vector<Eigen::Isometry3d> VerticalPath() {
   return path;
 }
 
-// Base travel [m] along the path: ρ4 fixed at the start heading, or aligned with the goal (3.15).
+enum class Rho4Mode { kFixed, kFinalGoal, kCurrentTarget };
+
+// Base travel [m] along the path: ρ4 fixed at the start heading, or aligned (3.15) with the
+// path's final point, or with the current TCP target (the goal of each control cycle).
 double BaseTravel(const engine::ArmModel& model, const std::vector<Eigen::Isometry3d>& path,
-                  bool aligned, int* failures) {
+                  Rho4Mode mode, int* failures) {
   engine::Redundancy r;
-  r.rho2 = 0.3;
+  r.rho2 = 0.2;  // inside the admissible range (−0.28..0.29 m at this height)
   r.rho4 = 0;
   core::Pose2d X_WB{0, 0, 0};
   double travel = 0;
-  const Eigen::Vector3d p_WG = path.back().translation();
   bool first = true;
   for (const Eigen::Isometry3d& X_WE : path) {
-    if (aligned) r.rho4 = engine::CalcRho4Aligned(model, X_WB, p_WG);
+    if (mode == Rho4Mode::kFinalGoal) r.rho4 = engine::CalcRho4Aligned(model, X_WB, path.back().translation());
+    if (mode == Rho4Mode::kCurrentTarget) r.rho4 = engine::CalcRho4Aligned(model, X_WB, X_WE.translation());
     auto c = engine::SolveWholeBodyIk(model, X_WE, r);
     if (!c) {
       ++*failures;
@@ -58,24 +66,31 @@ double BaseTravel(const engine::ArmModel& model, const std::vector<Eigen::Isomet
   return travel;
 }
 
+// 7.3 (the seed does not give its one-minute trajectory; this is the quarter path above). A
+// path whose ρ4 sweeps much further (a circle round the robot) runs joint 5 into its limits with
+// a fixed gripper yaw, so it is not a like-for-like comparison and is left out.
 void BM_Rho4BaseTravel(benchmark::State& state) {
   const engine::ArmModel model = engine::MakeYoubotArmModel();
   const auto path = VerticalPath();
-  double fixed = 0, aligned = 0;
+  double fixed = 0, final_goal = 0, current = 0;
   int failures = 0;
   for (auto _ : state) {
-    fixed = BaseTravel(model, path, false, &failures);
-    aligned = BaseTravel(model, path, true, &failures);
-    benchmark::DoNotOptimize(aligned);
+    failures = 0;
+    fixed = BaseTravel(model, path, Rho4Mode::kFixed, &failures);
+    final_goal = BaseTravel(model, path, Rho4Mode::kFinalGoal, &failures);
+    current = BaseTravel(model, path, Rho4Mode::kCurrentTarget, &failures);
+    benchmark::DoNotOptimize(current);
   }
   state.counters["travel_fixed_m"] = fixed;
-  state.counters["travel_aligned_m"] = aligned;
-  state.counters["reduction_pct"] = 100.0 * (fixed - aligned) / fixed;
+  state.counters["travel_final_goal_m"] = final_goal;
+  state.counters["travel_current_target_m"] = current;
+  state.counters["reduction_final_goal_pct"] = 100.0 * (fixed - final_goal) / fixed;
+  state.counters["reduction_current_target_pct"] = 100.0 * (fixed - current) / fixed;
   state.counters["ik_failures"] = failures;
 }
 BENCHMARK(BM_Rho4BaseTravel)->Unit(benchmark::kMillisecond);
 
-// 7.2: mean manipulability U_m over the same path with ρ2 by on-line ascent vs ρ2 fixed at 0.3.
+// 7.2: mean manipulability U_m over the same path with ρ2 by on-line ascent vs ρ2 fixed at 0.2.
 void BM_Rho2Manipulability(benchmark::State& state) {
   const engine::ArmModel model = engine::MakeYoubotArmModel();
   const auto path = VerticalPath();
@@ -85,7 +100,7 @@ void BM_Rho2Manipulability(benchmark::State& state) {
     double sum_fixed = 0, sum_ascent = 0;
     int n = 0;
     engine::Redundancy fixed, ascent;
-    fixed.rho2 = ascent.rho2 = 0.3;
+    fixed.rho2 = ascent.rho2 = 0.2;
     for (const Eigen::Isometry3d& X_WE : path) {
       auto step = engine::CalcRho2AscentStep(model, X_WE, ascent, params);
       if (step) ascent.rho2 = *step;
