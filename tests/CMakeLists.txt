@@ -51,6 +51,11 @@ if(NODE_EXECUTABLE)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(api_suite PROPERTIES LABELS integration
     ENVIRONMENT "YOUBOT_SERVER_BIN=${PROJECT_BINARY_DIR}/bin/youbot-server")
+  # The same suite as the compose test runs it: every file against one shared server.
+  add_test(NAME api_suite_shared_server
+           COMMAND sh ${PROJECT_SOURCE_DIR}/docker/api-tests-shared.sh ${PROJECT_BINARY_DIR}/bin/youbot-server
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(api_suite_shared_server PROPERTIES LABELS integration TIMEOUT 600)
 endif()
 
 # docker/: the Dockerfiles and the compose file stay in sync with scripts/deps.sh and

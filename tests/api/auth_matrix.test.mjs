@@ -9,12 +9,20 @@ import { operations } from './spec.mjs';
 let server;
 before(async () => { server = await startServer(); });
 after(async () => {
-  if (server) await call(server, 'DELETE', '/api/v1/robot/estop');
+  if (server) {
+    // Leave a shared server as found: e-stop released, default colours, the scene reset.
+    await call(server, 'DELETE', '/api/v1/robot/estop');
+    await call(server, 'POST', '/api/v1/colours/defaults');
+    await call(server, 'POST', '/api/v1/sim/reset');
+  }
   await server?.stop();
 });
 
+// A colour name nobody stored: as the operator the matrix calls DELETE /colours/{name} too, and
+// on a shared server (the compose test runs the files one after another against one) deleting
+// "green" would break the next file's tasks.
 function concrete(path) {
-  return path.replace('{name}', 'green').replace('{id}', 'no-such-id');
+  return path.replace('{name}', 'auth-matrix-probe').replace('{id}', 'no-such-id');
 }
 
 // Operations that would change the world are still called: with an empty or invalid body they
