@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "youbot/core/frames.hpp"
 
@@ -68,12 +69,33 @@ core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
   // The poses of also_reach with the full margin first: the base stops within its tolerance of
   // the chosen pose and the arm then solves from where it stands (a few mm and mrad off); only
   // when nothing qualifies so, with half of it.
+  // ρ1 ≠ 0 (the base turned against the arm plane) only when no stand with ρ1 = 0 qualifies:
+  // it swings the chassis clear of a support's corner when the arm plane is fixed by a tilted
+  // tool, but puts the arm at the side of its workspace.
+  // Last, for a vertical tool, ρ4 all round (every 15°): near a corner of the support the only
+  // clear stand may be on another side — the base drives there in a straight line, so it is
+  // the last resort.
+  struct Tier {
+    std::vector<double> rho1s;
+    bool all_round;
+  };
+  const std::vector<Tier> tiers = {{{0.0}, false}, {{-0.4, 0.4, -0.8, 0.8}, false}, {{0.0}, true}};
+  // Within a tier: the poses of also_reach at their full height first; only then part of the way
+  // (a stand at the edge of the arm's reach is fragile: the base stops a little off it).
+  const std::vector<std::vector<double>> fraction_sets = {{1.0}, {1.0, 0.6, 0.35}};
+  for (const Tier& tier : tiers)
+  for (const auto& fractions : fraction_sets)
   for (const double reach_margin : {limit_margin, 0.5 * limit_margin}) {
     if (std::isfinite(best_cost)) break;
-    const int rho4_samples = vertical ? 13 : 1;
+    if (tier.all_round && !vertical) break;
+    const int rho4_samples = !vertical ? 1 : tier.all_round ? 24 : 13;
+    for (const double rho1 : tier.rho1s)
     for (int k = 0; k < rho4_samples; ++k) {
       Redundancy r;
-      r.rho4 = vertical ? core::WrapAngle(heading + 0.15 * (k - rho4_samples / 2)) : 0.0;
+      r.rho1 = rho1;
+      r.rho4 = !vertical       ? 0.0
+               : tier.all_round ? core::WrapAngle(heading + 2 * M_PI * k / rho4_samples)
+                                : core::WrapAngle(heading + 0.15 * (k - rho4_samples / 2));
       auto range = CalcRho2Range(model, X_WE, r, options);
       if (!range) continue;
       constexpr int kRho2Samples = 16;
@@ -85,7 +107,14 @@ core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
         if (!IsFootprintClear(config->base, keepout, clearance)) continue;
         bool reaches = true;
         for (const Eigen::Isometry3d& X : also_reach) {
-          reaches = reaches && SolveArmSetpoint(model, config->base, X, reach_margin).has_value();
+          // Or part of the way to it: the task then comes down / retreats along a shorter
+          // segment (the same fractions as TaskMachine's step 12).
+          bool any = false;
+          for (const double f : fractions) {
+            any = any || SolveArmSetpoint(model, config->base, CalcLinePose(X_WE, X, f),
+                                          reach_margin).has_value();
+          }
+          reaches = reaches && any;
         }
         if (!reaches) continue;
         const double cost = std::hypot(config->base.x - X_WB_now.x, config->base.y - X_WB_now.y) +

@@ -481,6 +481,7 @@ class Machine {
         // The pre-grasp of synthesis was checked with the whole robot; with the base standing
         // at the grasp it may be out of the arm's reach: come in along a shorter segment then.
         auto q = SolveArmSetpoint(config_.arm, pose, g.X_WE_pregrasp);
+        if (!q) q = SolveArmSetpoint(config_.arm, pose, g.X_WE_pregrasp, config_.segment_limit_margin);
         for (double f : {0.6, 0.35}) {
           if (q) break;
           const Eigen::Isometry3d X_pre = CalcLinePose(g.X_WE, g.X_WE_pregrasp, f);
@@ -571,6 +572,7 @@ class Machine {
         // As for the pre-grasp: from where the base stopped the pre-place may be just out of
         // the arm's reach or limits; come down along a shorter segment then.
         auto q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace);
+        if (!q) q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace, config_.segment_limit_margin);
         for (double f : {0.6, 0.35}) {
           if (q) break;
           const Eigen::Isometry3d X_pre = CalcLinePose(p.X_WE, p.X_WE_preplace, f);
@@ -599,8 +601,17 @@ class Machine {
       case kOpening: {
         Emit(StopBase());
         if (in_phase < config_.gripper_settle) return Done();
+        // Straight up, as far as the arm reaches from where the base stands (the plan checked
+        // the full height or 60 % / 35 % of it).
         Eigen::Isometry3d up = p.X_WE;
         up.translation().z() += config_.retreat_height;
+        for (const double f : {1.0, 0.6, 0.35}) {
+          const Eigen::Isometry3d X = CalcLinePose(p.X_WE, up, f);
+          if (SolveArmSetpoint(config_.arm, pose, X, config_.segment_limit_margin)) {
+            up = X;
+            break;
+          }
+        }
         StartLine(p.X_WE, up, kRetreat);
         return Done();
       }

@@ -33,10 +33,12 @@ bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Ma
                       double clearance);
 
 /// Whole-robot configuration for a TCP pose next to a support (steps 11 and 5): scans ρ2 over
-/// its admissible range and, for a vertical tool, ρ4 around the heading from the current base
-/// X_WB_now to the target; keeps the solutions within the joint limits (limit_margin) whose
+/// its admissible range and, for a vertical tool, ρ4 within ±0.9 rad of the heading from
+/// X_WB_now to the target — with ρ1 = 0 first, then ρ1 = ±0.4, ±0.8 rad, then ρ4 all round
+/// (15° steps), each tier only when the one before found nothing; keeps the solutions within the joint limits (limit_margin) whose
 /// footprint stays `clearance` [m] off `keepout` (2×N, W) and from whose base the arm alone
-/// also reaches every pose of `also_reach` (pre-place, retreat), and returns the one whose base
+/// also reaches every pose of `also_reach` (pre-place, retreat) or, failing that, the point 60 %
+/// or 35 % of the way from X_WE to it (the task then uses that shorter segment), and returns the one whose base
 /// is nearest X_WB_now (position plus 0.3 m per radian of yaw).
 /// @returns kUnreachable when no scanned solution qualifies.
 core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
