@@ -416,6 +416,13 @@ class Machine {
                                  object ? config_.object_view_arc : config_.surface_view_arc);
     const Pose2d& pose = e.state.odometry;
     if (s().phase == 0) {
+      if (object && s().view >= 2 && e.time - s().phase_start > config_.view_timeout) {
+        Emit(StopBase());
+        Say("view " + std::to_string(s().view + 1) + " not reached in " + Fmt(config_.view_timeout) +
+            " s: going on with " + std::to_string(s().view) + " views");
+        EnterStep(s().step + 1);
+        return Done();
+      }
       if (Arrived(pose, goal, 0.02, 0.03)) {
         Emit(StopBase());
         EnterPhase(1);

@@ -1,6 +1,7 @@
 #include "youbot/engine/task/task_machine.hpp"
 
 #include <cmath>
+#include <algorithm>
 #include <functional>
 
 #include <gtest/gtest.h>
@@ -30,6 +31,7 @@ class FakeRobot {
     }
   }
   void Step(double dt) {
+    if (stuck_) twist_ = core::BaseTwist{};  // pushed against something: the base stays put
     core::Pose2d& p = state_.odometry;
     const double c = std::cos(p.yaw), s = std::sin(p.yaw);
     p.x += (c * twist_.vx - s * twist_.vy) * dt;
@@ -38,6 +40,7 @@ class FakeRobot {
     state_.time += dt;
   }
   bool holdable_ = true;
+  bool stuck_ = false;
 
  private:
   core::RobotState state_;
@@ -187,6 +190,29 @@ TEST(TaskMachine, ViewsAgainThenFailsWithNoGraspWhenSynthesisFindsNone) {
   EXPECT_EQ(h.state.failure, FailureReason::kNoGrasp);
   EXPECT_EQ(h.state.attempt, h.config.max_grasp_attempts - 1);  // viewed again, then gave up
   EXPECT_EQ(h.state.step, 4);
+}
+
+// Step 3 with the circle blocked after two views (the base cannot reach the third view pose):
+// after view_timeout the machine goes on to grasp synthesis with the two views it has, rather
+// than failing the task; with fewer than two it would still end in `unreachable`.
+TEST(TaskMachine, SkipsAnUnreachableViewPoseWhenTwoViewsAreInHand) {
+  Harness h;
+  const Eigen::Vector3d p_WO(1.0, 0.0, 0.015);
+  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) {
+      GraspsSynthesised g;
+      g.reason = FailureReason::kNoGrasp;
+      return g;
+    }
+    if (r == PerceptionRequest::kAddObjectView && s.view == 1) h.robot.stuck_ = true;
+    return Seen(p_WO);
+  };
+  h.RunUntil(4, 200.0);
+  ASSERT_EQ(h.state.step, 4) << (h.log.empty() ? "" : h.log.back());
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kRunning);
+  EXPECT_NE(std::find_if(h.log.begin(), h.log.end(),
+                         [](const std::string& m) { return m.find("going on with 2 views") != std::string::npos; }),
+            h.log.end());
 }
 
 TEST(TaskMachine, RetriesAnEmptyGraspAndGivesUpWithGraspFailed) {

@@ -91,6 +91,9 @@ struct TaskConfig {
   int max_grasp_attempts = 3;       ///< grasps tried (re-synthesised) before grasp_failed
   double navigation_timeout = 90;   ///< steps 2, 8 [s]
   double motion_timeout = 30;       ///< any other phase [s]
+  double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
+                                    ///< when two views are in hand already (an obstacle on
+                                    ///< the circle) [s]
 };
 
 /// The grasp chosen by synthesis (step 4), in W (odometry frame of the task).
