@@ -59,7 +59,15 @@ inline HttpReply Request(int port, const std::string& method, const std::string&
   if (!body.empty()) req.set(http::field::content_type, "application/json");
   req.body() = body;
   req.prepare_payload();
-  http::write(stream, req);
+  // A server that refuses early (413 on an oversized body) answers and closes while the body is
+  // still being written: the write then fails with a broken pipe or a reset, and the answer is
+  // already waiting to be read.
+  beast::error_code write_error;
+  http::write(stream, req, write_error);
+  if (write_error && write_error != boost::asio::error::broken_pipe &&
+      write_error != boost::asio::error::connection_reset) {
+    throw beast::system_error(write_error);
+  }
   beast::flat_buffer buffer;
   http::response_parser<http::string_body> parser;
   parser.body_limit(64 << 20);
