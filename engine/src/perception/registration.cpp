@@ -54,6 +54,18 @@ class PositionAndNormal : public pcl::PointRepresentation<pcl::PointNormal> {
   float weight_;
 };
 
+/// The settings both registrations share: clouds, correspondence distance, stopping rules.
+template <typename Reg, typename CloudPtr>
+void SetUp(Reg& reg, const CloudPtr& source, const CloudPtr& reference,
+           double max_correspondence, const RegistrationParams& params) {
+  reg.setInputSource(source);
+  reg.setInputTarget(reference);
+  reg.setMaxCorrespondenceDistance(max_correspondence);
+  reg.setMaximumIterations(params.max_iterations);
+  reg.setTransformationEpsilon(params.transformation_epsilon);
+  reg.setEuclideanFitnessEpsilon(1e-12);
+}
+
 /// A view's points with finite sensor-oriented normals, centred on c, for the oriented ICP.
 /// Flying pixels (density filter, 5.4) are left out first.
 pcl::PointCloud<pcl::PointNormal>::Ptr ToOrientedPcl(const PointCloud& view,
@@ -151,12 +163,7 @@ core::Expected<Eigen::Isometry3d> RegisterOriented(
                                                                          pcl::PointNormal>>());
     }
     icp.setPointRepresentation(representation);
-    icp.setInputSource(source);
-    icp.setInputTarget(reference);
-    icp.setMaxCorrespondenceDistance(corr);
-    icp.setMaximumIterations(params.max_iterations);
-    icp.setTransformationEpsilon(params.transformation_epsilon);
-    icp.setEuclideanFitnessEpsilon(1e-12);
+    SetUp(icp, source, reference, corr, params);
     pcl::PointCloud<pcl::PointNormal> aligned;
     icp.align(aligned, T);
     if (!icp.hasConverged()) {
@@ -221,12 +228,7 @@ core::Expected<Registration> RegisterClouds(const Eigen::Matrix3Xd& reference,
   const auto src_pcl = ToPcl(src);
   // Coarse pass (wide correspondences: odometry errors of centimetres), then a fine one.
   auto run = [&](auto& reg, double max_correspondence) {
-    reg.setInputSource(src_pcl);
-    reg.setInputTarget(ref_pcl);
-    reg.setMaxCorrespondenceDistance(max_correspondence);
-    reg.setMaximumIterations(params.max_iterations);
-    reg.setTransformationEpsilon(params.transformation_epsilon);
-    reg.setEuclideanFitnessEpsilon(1e-12);
+    SetUp(reg, src_pcl, ref_pcl, max_correspondence, params);
     reg.align(aligned, T);
     converged = reg.hasConverged();
     fitness = reg.getFitnessScore(max_correspondence);

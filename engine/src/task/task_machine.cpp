@@ -440,6 +440,25 @@ class Machine {
     return Done();
   }
 
+  // Arm set-point for the start *X_pre of a straight segment to X_goal, solved from where the
+  // base stopped (a few mm off the planned stand): *X_pre with the plan's margin, then with the
+  // segment margin, else 60 % / 35 % of the way from X_goal to it (*X_pre becomes that pose).
+  // The error is the one of *X_pre itself.
+  core::Expected<ArmVector> SolveApproachSetpoint(const Pose2d& pose, const Eigen::Isometry3d& X_goal,
+                                                  Eigen::Isometry3d* X_pre) {
+    auto q = SolveArmSetpoint(config_.arm, pose, *X_pre);
+    if (!q) q = SolveArmSetpoint(config_.arm, pose, *X_pre, config_.segment_limit_margin);
+    for (double f : {0.6, 0.35}) {
+      if (q) break;
+      const Eigen::Isometry3d X_shorter = CalcLinePose(X_goal, *X_pre, f);
+      if (auto shorter = SolveArmSetpoint(config_.arm, pose, X_shorter)) {
+        q = shorter;
+        *X_pre = X_shorter;
+      }
+    }
+    return q;
+  }
+
   // Drives along the current Cartesian segment with the base at `pose`.
   core::Expected<TaskTransition> Line(const CycleMeasured& e, int next_phase, bool* done) {
     *done = false;
@@ -487,16 +506,7 @@ class Machine {
         Emit(StopBase());
         // The pre-grasp of synthesis was checked with the whole robot; with the base standing
         // at the grasp it may be out of the arm's reach: come in along a shorter segment then.
-        auto q = SolveArmSetpoint(config_.arm, pose, g.X_WE_pregrasp);
-        if (!q) q = SolveArmSetpoint(config_.arm, pose, g.X_WE_pregrasp, config_.segment_limit_margin);
-        for (double f : {0.6, 0.35}) {
-          if (q) break;
-          const Eigen::Isometry3d X_pre = CalcLinePose(g.X_WE, g.X_WE_pregrasp, f);
-          if (auto shorter = SolveArmSetpoint(config_.arm, pose, X_pre)) {
-            q = shorter;
-            s().grasp.X_WE_pregrasp = X_pre;
-          }
-        }
+        auto q = SolveApproachSetpoint(pose, g.X_WE, &s().grasp.X_WE_pregrasp);
         if (!q) return Fail(FailureReason::kUnreachable, "pre-grasp: " + q.error().message);
         MoveArm(*q);
         Emit(GripperCommand(std::clamp(g.opening + 0.012, config_.gripper_min, config_.gripper_max)));
@@ -578,16 +588,7 @@ class Machine {
         Emit(StopBase());
         // As for the pre-grasp: from where the base stopped the pre-place may be just out of
         // the arm's reach or limits; come down along a shorter segment then.
-        auto q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace);
-        if (!q) q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace, config_.segment_limit_margin);
-        for (double f : {0.6, 0.35}) {
-          if (q) break;
-          const Eigen::Isometry3d X_pre = CalcLinePose(p.X_WE, p.X_WE_preplace, f);
-          if (auto shorter = SolveArmSetpoint(config_.arm, pose, X_pre)) {
-            q = shorter;
-            s().place.X_WE_preplace = X_pre;
-          }
-        }
+        auto q = SolveApproachSetpoint(pose, p.X_WE, &s().place.X_WE_preplace);
         if (!q) return Fail(FailureReason::kUnreachable, "pre-place: " + q.error().message);
         MoveArm(*q);
         EnterPhase(kToPreplace);
