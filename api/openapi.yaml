@@ -38,7 +38,16 @@ info:
 
     - `state` (JSON text, `{"type":"state", ...Robot}`): at 20 Hz, latest-only — if the previous
       state message has not been written yet it is replaced by the newer one.
-    - `tasks` (JSON text, `{"type":"task","task":Task}` on every change of a task): never dropped.
+    - `tasks` (JSON text): `{"type":"task","task":Task}` when a task is queued, starts, changes
+      step or ends, and every 0.25 s while it runs (its events and step durations): never dropped.
+      While a task runs, also `{"type":"plan","task_id","active":true,"step","time","base_goal":
+      {x,y,yaw}|null,"base_path":[[x,y]…],"navigation_mode":"reactive|global_path|arrived|direct|none",
+      "target":[x,y,z],"obstacles":[[x,y,age]…],"grasp_obstacles":[[x,y,z]…]}` every 0.25 s,
+      latest-only: where the base is being driven (the approach goal, a view pose of the circling,
+      the grasp or place stand), the planned base path from the current pose (the A* waypoints when
+      the navigator fell back to its global path), the navigator's remembered obstacle points in
+      `world` with their age [s] and the obstacle cloud that grasp selection checks against (at most
+      1500 points each, thinned evenly); `{"type":"plan","task_id","active":false}` once it ended.
     - `cloud` (binary): the camera's point cloud in `world` at `cloud_hz` (0 < cloud_hz ≤ 15,
       default 5), every second pixel in u and v. Little-endian frame:
 
@@ -933,7 +942,7 @@ components:
               time: {type: number}
               step: {type: integer}
               message: {type: string}
-        result: {type: [object, 'null'], description: 'Duration (simulated s), base travel [m], admissible grasps, chosen grasp, placing pose.'}
+        result: {type: [object, 'null'], description: 'Duration (simulated s), base travel [m], admissible grasps, chosen grasp, grasp_candidates (the 12 best-ranked feasible grasps, or the admissible ones when none is feasible: position, approach, closing, opening, vertical, feasible, score), placing pose.'}
     TaskList:
       type: object
       required: [tasks]

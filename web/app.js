@@ -54,6 +54,7 @@ function onState(s) {
 let frames = 0, frameWindow = performance.now();
 stream.addEventListener('state', (ev) => onState(ev.detail));
 stream.addEventListener('task', (ev) => tasks.update(ev.detail.task));
+stream.addEventListener('plan', (ev) => view?.setPlan(ev.detail));
 stream.addEventListener('cloud', (ev) => {
   view?.setCloud(ev.detail);
   frames += 1;

@@ -131,6 +131,10 @@ int main(int argc, char** argv) {
       if (finished.insert(task.value("id", 0LL)).second) metrics.CountTaskOutcome(status);
     }
   });
+  tasks.set_plan_observer([&](nlohmann::json plan) {
+    plan["type"] = "plan";
+    hub->PublishPlan(plan);  // latest only (stream `tasks`)
+  });
   tasks.Attach();
   services.cancel_tasks = [&tasks](const std::string& reason) { tasks.CancelAll(reason); };
 

@@ -4,15 +4,6 @@ import { describe, it, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { startServer, launchBrowser, watchConsole, shot, waitFor } from './harness.mjs';
 
-// Tasks end to end (issue 8 asks for success in the fast simulation). Skipped at 19:50 on
-// 2026-12-12: with the task builds up to then the demo task failed on the server side (no
-// feasible grasp at step 4, or no support configuration at step 11 "plan place"), and on the
-// shared 2-core machine one task took more than 150 s wall at --speed 0. Set
-// YOUBOT_WEB_TASK_SUCCESS=1 to run it; without it the UI test cancels the task after 4 steps.
-const TASK_SUCCESS_SKIP = process.env.YOUBOT_WEB_TASK_SUCCESS === '1' ? false
-  : 'server-side task did not succeed in the demo scene yet (failed at step 4 no feasible grasp / step 11 plan place), '
-    + 'and a task took > 150 s wall on the shared machine; YOUBOT_WEB_TASK_SUCCESS=1 runs it';
-
 let server, browser, page, errors;
 
 const robot = async () => (await server.api('GET', '/robot')).json;
@@ -134,41 +125,47 @@ describe('dashboard', { timeout: 400000 }, () => {
     await page.press('#command', 'Enter');
     await waitFor(async () => /Understood/.test(await page.textContent('#command-feedback')), { what: 'command understood' });
     const seen = new Set();
-    let shotTaken = false;
+    let shotTaken = false, planShot = false;
+    const drawn = { path: 0, goal: 0, candidates: 0, graspObstacles: 0 };
     const ended = (st) => ['succeeded', 'failed', 'cancelled'].includes(st);
     // Waits for the end; when success is not asserted, four steps are enough, then Cancel.
     let status = await waitFor(async () => {
       const step = await page.getAttribute('#task-steps', 'data-step');
       if (step !== null) seen.add(Number(step));
       if (!shotTaken && Number(step) >= 3) { shotTaken = true; await shot(page, '04-task-running'); }
+      // What the 3-D view draws of the plan: path and goal (stream `plan`), candidates (result).
+      const d = await page.evaluate(() => {
+        const v = window.dashboard.view;
+        return { path: v.plannedPath.visible ? v.plannedPath.geometry.attributes.position.count : 0,
+                 goal: v.baseGoal.children.length, candidates: v.candidates.children.length,
+                 graspObstacles: v.graspObstacles.visible ? v.graspObstacles.geometry.attributes.position.count : 0 };
+      });
+      for (const k of Object.keys(drawn)) drawn[k] = Math.max(drawn[k], d[k]);
+      if (!planShot && d.candidates > 0) { planShot = true; await shot(page, '04b-grasp-candidates-and-plan'); }
       const st = await page.getAttribute('#task-status', 'data-status');
-      if (ended(st)) return st;
-      return TASK_SUCCESS_SKIP && seen.size >= 4 && 'advanced';
-    }, { timeout: 150000, interval: 100, what: 'task end' });
-    if (status === 'advanced') {
-      await page.click('#task-cancel');
-      status = await waitFor(async () => {
-        const st = await page.getAttribute('#task-status', 'data-status');
-        return ended(st) && st;
-      }, { what: 'task cancelled from the UI' });
-    }
+      return ended(st) && st;
+    }, { timeout: 240000, interval: 100, what: 'task end' });
     await shot(page, '05-task-ended');
-    taskEnd = { status, outcome: await page.textContent('#task-outcome') };
+    assert.ok(drawn.path >= 2 && drawn.goal >= 1, `planned base path and goal drawn: ${JSON.stringify(drawn)}`);
+    assert.ok(drawn.graspObstacles > 0, `obstacle perceptions drawn: ${JSON.stringify(drawn)}`);
+    taskEnd = { status, outcome: await page.textContent('#task-outcome'), candidates: drawn.candidates };
     assert.ok(seen.size >= 3, `steps seen: ${[...seen]}`);
     assert.match(taskEnd.outcome, /Succeeded|Failed at step \d+|Cancelled/, 'outcome shown');
     const current = await page.locator('#task-steps li.current, #task-steps li.failed, #task-steps li.done').count();
     assert.ok(current >= 1, 'steps highlighted');
   });
 
-  it('the task submitted from the UI ends in success (fast simulation)', { skip: TASK_SUCCESS_SKIP }, () => {
+  it('the task submitted from the UI ends in success (fast simulation)', () => {
     assert.ok(taskEnd, 'the task ran');
     assert.equal(taskEnd.status, 'succeeded', taskEnd.outcome);
     assert.match(taskEnd.outcome, /Succeeded in/);
+    assert.ok(taskEnd.candidates >= 1, 'grasp candidates drawn while it ran');
   });
 
   it('e-stop button stops a running task, latches, and is released explicitly', async () => {
     await cancelOpenTasks();
     await releaseEstopIfLatched();
+    assert.equal((await server.api('POST', '/sim/reset')).status, 200);  // the cube is on the table now
     await select('#task-object', 'green');
     await select('#task-release', 'blue');
     await page.click('#task-submit');

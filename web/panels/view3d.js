@@ -1,6 +1,8 @@
 // 3-D view: live point cloud (YBC1 frames), the youBot from its state, floor grid, the current
-// task's clusters (cloud points passing its colour filters), chosen grasp and placing pose as
-// gripper outlines, base goals and the travelled base path; orbit/zoom; follow-robot toggle.
+// task's clusters (cloud points passing its colour filters), its grasp candidates, chosen grasp
+// and placing pose as gripper outlines, the stand poses, the obstacle perceptions and planned
+// base path of the stream's `plan` messages, and the travelled base path; orbit/zoom;
+// follow-robot toggle.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/OrbitControls.js';
 import { YouBotModel } from '../robot_model.js';
@@ -18,6 +20,32 @@ function gripperOutline(color) {
   const line = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color }));
   line.visible = false;
   return line;
+}
+
+function clearGroup(group) {
+  for (const child of [...group.children]) {
+    group.remove(child);
+    child.traverse?.((o) => { o.geometry?.dispose(); o.material?.dispose?.(); });
+  }
+}
+
+/// A base stand pose: a ring the size of the chassis and an arrow along its heading.
+function addStand(group, base, color) {
+  const ring = new THREE.Mesh(new THREE.RingGeometry(0.30, 0.336, 40),
+                              new THREE.MeshBasicMaterial({ color, side: THREE.DoubleSide, transparent: true, opacity: 0.6 }));
+  ring.position.set(base.x, base.y, 0.004);
+  const arrow = new THREE.ArrowHelper(new THREE.Vector3(Math.cos(base.yaw), Math.sin(base.yaw), 0),
+                                      new THREE.Vector3(base.x, base.y, 0.006), 0.4, color);
+  group.add(ring, arrow);
+}
+
+function setPoints(points, pos, col) {
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
+  if (col) g.setAttribute('color', new THREE.Float32BufferAttribute(col, 3));
+  points.geometry.dispose();
+  points.geometry = g;
+  points.visible = pos.length > 0;
 }
 
 export class View3d {
@@ -63,6 +91,7 @@ export class View3d {
     this.cloudFrames = 0;
 
     this.grasp = gripperOutline(0x39d353);
+    this.grasp.renderOrder = 1;  // over the candidate it was chosen from
     this.place = gripperOutline(0x58a6ff);
     this.scene.add(this.grasp, this.place);
     this.goals = new THREE.Group();
@@ -70,6 +99,28 @@ export class View3d {
     this.pathPoints = [];
     this.path = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0xe3b341 }));
     this.scene.add(this.path);
+
+    // Grasp candidates (result.grasp_candidates): amber when feasible, grey when not.
+    this.candidates = new THREE.Group();
+    this.candidates.name = 'grasp-candidates';
+    this.scene.add(this.candidates);
+    // The `plan` message: planned base path (dashed cyan), base goal (ring + arrow), the
+    // navigator's obstacle points (red, fading with age) and the grasp obstacle cloud (orange).
+    this.plannedPath = new THREE.Line(new THREE.BufferGeometry(),
+                                      new THREE.LineDashedMaterial({ color: 0x56d4dd, dashSize: 0.06, gapSize: 0.04 }));
+    this.plannedPath.name = 'planned-path';
+    this.plannedPath.visible = false;
+    this.baseGoal = new THREE.Group();
+    this.obstacles = new THREE.Points(new THREE.BufferGeometry(),
+                                      new THREE.PointsMaterial({ size: 6, sizeAttenuation: false, vertexColors: true }));
+    this.obstacles.name = 'obstacles';
+    this.obstacles.visible = false;
+    this.graspObstacles = new THREE.Points(new THREE.BufferGeometry(),
+                                           new THREE.PointsMaterial({ size: 3, sizeAttenuation: false, color: 0xf0883e }));
+    this.graspObstacles.name = 'grasp-obstacles';
+    this.graspObstacles.visible = false;
+    this.scene.add(this.plannedPath, this.baseGoal, this.obstacles, this.graspObstacles);
+    this.plan = null;
 
     this.follow = false;
     if (followCheckbox) followCheckbox.addEventListener('change', () => { this.follow = followCheckbox.checked; });
@@ -180,16 +231,46 @@ export class View3d {
     this.placeOutline(this.grasp, r.chosen_grasp && r.chosen_grasp.position, r.chosen_grasp);
     const tcp = r.placing_pose && r.placing_pose.tcp;
     this.placeOutline(this.place, tcp && tcp.position, tcp);
-    for (const child of [...this.goals.children]) { this.goals.remove(child); child.geometry?.dispose(); }
+    clearGroup(this.goals);
     for (const [base, color] of [[r.chosen_grasp && r.chosen_grasp.base, 0x39d353], [r.place_base, 0x58a6ff]]) {
-      if (!base || base.x === undefined) continue;
-      const ring = new THREE.Mesh(new THREE.RingGeometry(0.30, 0.336, 40),
-                                  new THREE.MeshBasicMaterial({ color, side: THREE.DoubleSide, transparent: true, opacity: 0.6 }));
-      ring.position.set(base.x, base.y, 0.004);
-      const arrow = new THREE.ArrowHelper(new THREE.Vector3(Math.cos(base.yaw), Math.sin(base.yaw), 0),
-                                          new THREE.Vector3(base.x, base.y, 0.006), 0.4, color);
-      this.goals.add(ring, arrow);
+      if (base && base.x !== undefined) addStand(this.goals, base, color);
     }
+    // The candidates (the chosen one is drawn over them in green), once per new list.
+    const list = (task && task.status === 'running' && r.grasp_candidates) || [];
+    const key = JSON.stringify(list.map((g) => g.position));
+    if (key !== this.candidatesKey) {
+      this.candidatesKey = key;
+      clearGroup(this.candidates);
+      for (const g of list) {
+        const line = gripperOutline(g.feasible ? 0xd29922 : 0x6e7681);
+        this.placeOutline(line, g.position, g);
+        this.candidates.add(line);
+      }
+    }
+  }
+
+  /// A `plan` stream message (what the running task plans and perceives), or inactive.
+  setPlan(p) {
+    this.plan = p && p.active ? p : null;
+    clearGroup(this.baseGoal);
+    if (!this.plan) {
+      this.plannedPath.visible = this.obstacles.visible = this.graspObstacles.visible = false;
+      return;
+    }
+    const path = (p.base_path || []).map(([x, y]) => new THREE.Vector3(x, y, 0.012));
+    this.plannedPath.geometry.dispose();
+    this.plannedPath.geometry = new THREE.BufferGeometry().setFromPoints(path);
+    this.plannedPath.computeLineDistances();
+    this.plannedPath.visible = path.length >= 2;
+    if (p.base_goal) addStand(this.baseGoal, p.base_goal, 0x56d4dd);
+    const pos = [], col = [];
+    for (const [x, y, age] of p.obstacles || []) {
+      const f = Math.max(0.25, 1 - age / 30);  // remembered for 30 s (map_ttl)
+      pos.push(x, y, 0.02);
+      col.push(f, 0.2 * f, 0.2 * f);
+    }
+    setPoints(this.obstacles, pos, col);
+    setPoints(this.graspObstacles, (p.grasp_obstacles || []).flat(), null);
   }
 
   placeOutline(line, position, spec) {

@@ -300,6 +300,7 @@ class Machine {
     s().searched = 0;
     s().last_yaw = s().pose.yaw;
     s().navigation = NavigationState{};
+    s().base_goal_set = false;
     s().view = 0;
     if (step == 3 || step == 9) {
       const Eigen::Vector2d d(s().pose.x - s().p_WTarget.x(), s().pose.y - s().p_WTarget.y());
@@ -379,6 +380,8 @@ class Machine {
     NavigationGoal goal;
     goal.X_WGoal = {p_goal.x(), p_goal.y(), std::atan2(look.y(), look.x())};
     if (!surface) goal.target = ExclusionDisc{p_target, 0.15};
+    s().base_goal = goal.X_WGoal;
+    s().base_goal_set = true;
     UpdatePerceptions(config_.navigator, goal, e.time, e.rays, &s().navigation);
     auto step = SolveNavigationStep(config_.navigator, goal, pose, e.time, &s().navigation);
     if (!step) {
@@ -415,6 +418,8 @@ class Machine {
     const Pose2d goal = ViewPose(s().view, object ? config_.object_views : config_.surface_views,
                                  object ? config_.object_view_arc : config_.surface_view_arc);
     const Pose2d& pose = e.state.odometry;
+    s().base_goal = goal;
+    s().base_goal_set = true;
     if (s().phase == 0) {
       if (object && s().view >= 2 && e.time - s().phase_start > config_.view_timeout) {
         Emit(StopBase());

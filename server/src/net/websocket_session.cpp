@@ -77,7 +77,7 @@ std::string EncodeCloudFrame(const std::vector<CloudPointRgb>& points, double ti
 
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
  public:
-  enum class Kind { kState, kControl, kCloud };
+  enum class Kind { kState, kPlan, kControl, kCloud };
 
   WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<StreamHub> hub, Role role)
       : ws_(std::move(stream)), hub_(std::move(hub)), role_(role) {}
@@ -144,12 +144,12 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     const StreamLimits& lim = hub_->limits();
     // The front element may be in flight; never touch it.
     const size_t first = writing_ ? 1 : 0;
-    if (kind == Kind::kState) {
+    if (kind == Kind::kState || kind == Kind::kPlan) {  // latest only
       for (size_t i = first; i < queue_.size(); ++i) {
-        if (queue_[i].kind == Kind::kState) {
+        if (queue_[i].kind == kind) {
           queued_bytes_ += payload->size() - queue_[i].payload->size();
           queue_[i].payload = payload;
-          hub_->replaced_states++;
+          if (kind == Kind::kState) hub_->replaced_states++;
           return;
         }
       }
@@ -328,6 +328,14 @@ void StreamHub::PublishEvent(const json& message) {
   std::lock_guard<std::mutex> lock(mutex_);
   for (const auto& s : sessions_) {
     if (s->wants_tasks()) s->Send(WebSocketSession::Kind::kControl, payload, false);
+  }
+}
+
+void StreamHub::PublishPlan(const json& message) {
+  auto payload = std::make_shared<const std::string>(message.dump(-1, ' ', false, json::error_handler_t::replace));
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& s : sessions_) {
+    if (s->wants_tasks()) s->Send(WebSocketSession::Kind::kPlan, payload, false);
   }
 }
 

@@ -43,6 +43,25 @@ bool Ended(const std::string& status) {
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
+double Mm(double v) { return std::round(v * 1000) / 1000; }  // wire size of plan points
+
+json GraspJson(const perception::GraspCandidate& g, std::optional<double> score) {
+  json j = {{"position", Vec(g.position)}, {"approach", Vec(g.approach)},
+            {"closing", Vec(g.closing)},   {"opening", g.opening},
+            {"vertical", g.vertical},      {"feasible", score.has_value()}};
+  if (score) j["score"] = *score;
+  return j;
+}
+
+const char* NavigationModeName(engine::NavigationMode m) {
+  switch (m) {
+    case engine::NavigationMode::kReactive: return "reactive";
+    case engine::NavigationMode::kGlobalPath: return "global_path";
+    case engine::NavigationMode::kArrived: return "arrived";
+  }
+  return "reactive";
+}
+
 }  // namespace
 
 struct TaskRunner::Record {
@@ -63,6 +82,7 @@ struct TaskRunner::Active {
   Eigen::Matrix3Xd support = Eigen::Matrix3Xd(3, 0);
   double start_time = 0;
   Clock::time_point wall_start = Clock::now();
+  Clock::time_point last_publish = Clock::now(), last_plan{};
   double perception_wall = 0;
   int last_step = -1;
   json events = json::array();
@@ -136,6 +156,7 @@ core::Expected<json> TaskRunner::Submit(const std::string& object_colour,
   queue_.push_back(id);
   lock.unlock();
   if (auto ok = store_.PutTask(id, object.dump()); !ok) return tl::unexpected(ok.error());
+  if (event_observer_) event_observer_(object);
   changed_.notify_all();
   return object;
 }
@@ -176,7 +197,7 @@ core::Expected<json> TaskRunner::Cancel(long long id) {
     o["error"] = {{"code", "cancelled"}, {"message", "cancelled before it started"}};
     const json copy = o;
     lock.unlock();
-    store_.PutTask(id, copy.dump());
+    Publish(copy, true);
     changed_.notify_all();
     return copy;
   }
@@ -212,7 +233,7 @@ std::optional<json> TaskRunner::WaitFinished(long long id, std::chrono::millisec
 }
 
 void TaskRunner::Shutdown() {
-  std::vector<std::pair<long long, std::string>> writes;
+  std::vector<std::pair<long long, json>> writes;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (auto& [id, r] : records_) {
@@ -220,21 +241,23 @@ void TaskRunner::Shutdown() {
       r->object["status"] = "cancelled";
       r->object["finished_at"] = NowIso();
       r->object["error"] = {{"code", "cancelled"}, {"message", "the server shut down"}};
-      writes.emplace_back(id, r->object.dump());
+      writes.emplace_back(id, r->object);
     }
     queue_.clear();
     running_id_ = 0;
   }
-  for (const auto& [id, text] : writes) store_.PutTask(id, text);
+  for (const auto& [id, object] : writes) Publish(object, true);
   changed_.notify_all();
 }
 
-void TaskRunner::Persist(const Record& record) {
-  if (auto ok = store_.PutTask(record.object.at("id").get<long long>(), record.object.dump()); !ok) {
-    std::cerr << "{\"level\":\"error\",\"msg\":\"task not persisted: " << ok.error().message
-              << "\"}" << std::endl;
+void TaskRunner::Publish(const json& object, bool persist) {
+  if (persist) {
+    if (auto ok = store_.PutTask(object.at("id").get<long long>(), object.dump()); !ok) {
+      std::cerr << "{\"level\":\"error\",\"msg\":\"task not persisted: " << ok.error().message
+                << "\"}" << std::endl;
+    }
   }
-  if (event_observer_) event_observer_(record.object);
+  if (event_observer_) event_observer_(object);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -380,6 +403,19 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       sel.q_now = s.q;
       auto ranked = perception::SelectGrasps(tc.arm, candidates, *oriented, a.obstacles, sel);
       a.result["admissible_grasps"] = candidates.size();
+      json listed = json::array();  // what the dashboard draws: the best feasible, else admissible
+      if (ranked) {
+        for (const perception::ScoredGrasp& g : *ranked) {
+          if (static_cast<int>(listed.size()) >= config_.grasp_candidates) break;
+          listed.push_back(GraspJson(g.grasp, g.score));
+        }
+      } else {
+        for (const perception::GraspCandidate& g : candidates) {
+          if (static_cast<int>(listed.size()) >= config_.grasp_candidates) break;
+          listed.push_back(GraspJson(g, std::nullopt));
+        }
+      }
+      a.result["grasp_candidates"] = std::move(listed);
       if (!ranked) {
         e.reason = candidates.empty() ? engine::FailureReason::kNoGrasp
                                       : engine::FailureReason::kUnreachable;
@@ -523,6 +559,56 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
 }
 
 // ---------------------------------------------------------------------------------------------
+// What the robot plans and perceives, for the dashboard (stream message `plan`).
+
+json TaskRunner::PlanJson(const Active& a) const {
+  const engine::TaskState& s = a.state;
+  json plan = {{"task_id", a.id}, {"active", true}, {"step", s.step}, {"time", s.time - a.start_time}};
+  std::optional<core::Pose2d> goal;
+  const bool navigating = s.step == 2 || s.step == 8;
+  if (s.base_goal_set) {
+    goal = s.base_goal;
+  } else if ((s.step == 5 || s.step == 6) && a.result.contains("chosen_grasp")) {
+    goal = s.grasp.base;
+  } else if (s.step >= 11 && a.result.contains("place_base")) {
+    goal = s.place.base;
+  }
+  json path = json::array({json::array({Mm(s.pose.x), Mm(s.pose.y)})});
+  if (goal) {
+    if (navigating && s.navigation.mode == engine::NavigationMode::kGlobalPath) {
+      for (std::size_t k = static_cast<std::size_t>(std::max(0, s.navigation.path_segment + 1));
+           k < s.navigation.path.size(); ++k) {
+        path.push_back({Mm(s.navigation.path[k].x()), Mm(s.navigation.path[k].y())});
+      }
+    }
+    path.push_back({Mm(goal->x), Mm(goal->y)});
+    plan["base_goal"] = codec::ToJson(*goal);
+  } else {
+    plan["base_goal"] = nullptr;
+  }
+  plan["base_path"] = std::move(path);
+  plan["navigation_mode"] = navigating ? NavigationModeName(s.navigation.mode) : (goal ? "direct" : "none");
+  if (s.target_known) plan["target"] = Vec(s.p_WTarget);
+  // The navigator's perceptions S_o (x, y, age) and the obstacle cloud of grasp selection,
+  // thinned by a stride to plan_max_points each.
+  const auto& memory = s.navigation.memory.points;
+  const std::size_t cap = static_cast<std::size_t>(std::max(1, config_.plan_max_points));
+  json nav = json::array();
+  for (std::size_t i = 0, stride = memory.size() / cap + 1; i < memory.size(); i += stride) {
+    nav.push_back({Mm(memory[i].p_W.x()), Mm(memory[i].p_W.y()), Mm(s.time - memory[i].time)});
+  }
+  plan["obstacles"] = std::move(nav);
+  json cloud = json::array();
+  const auto n = static_cast<std::size_t>(a.obstacles.cols());
+  for (std::size_t i = 0, stride = n / cap + 1; i < n; i += stride) {
+    const auto c = a.obstacles.col(static_cast<Eigen::Index>(i));
+    cloud.push_back({Mm(c.x()), Mm(c.y()), Mm(c.z())});
+  }
+  plan["grasp_obstacles"] = std::move(cloud);
+  return plan;
+}
+
+// ---------------------------------------------------------------------------------------------
 // The cycle hook.
 
 void TaskRunner::Apply(Active& a, engine::TaskTransition t, hw::RobotBackend& backend) {
@@ -555,7 +641,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     const json copy = r.object;
     lock.unlock();
     loop_.set_task_active(true);
-    store_.PutTask(id, copy.dump());
+    Publish(copy, true);
     changed_.notify_all();
   }
   Active& a = *active_;
@@ -660,9 +746,17 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     running_id_ = 0;
   }
   const json copy = r.object;
-  const long long id = a.id;
   lock.unlock();
-  if (step_changed || ended) store_.PutTask(id, copy.dump());
+  const auto now = Clock::now();
+  const auto period = std::chrono::duration<double>(config_.publish_period);
+  if (step_changed || ended || now - a.last_publish >= period) {
+    a.last_publish = now;
+    Publish(copy, step_changed || ended);
+  }
+  if (plan_observer_ && (ended || now - a.last_plan >= period)) {
+    a.last_plan = now;
+    plan_observer_(ended ? json{{"task_id", a.id}, {"active", false}} : PlanJson(a));
+  }
   if (ended) {
     active_.reset();
     loop_.set_task_active(false);

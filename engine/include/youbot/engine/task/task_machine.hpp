@@ -135,6 +135,8 @@ struct TaskState {
   Eigen::Vector3d p_WTarget = Eigen::Vector3d::Zero();   ///< centroid of what is sought [m]
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< its point nearest the robot [m]
   NavigationState navigation;
+  bool base_goal_set = false;       ///< steps 2, 3, 8, 9: the base is being driven to base_goal
+  core::Pose2d base_goal;           ///< approach goal or view pose (W) [m, rad]
   int view = 0;                     ///< views taken in steps 3 / 9
   core::Pose2d view_pose;           ///< where the current view is taken
   double view_radius = 0;

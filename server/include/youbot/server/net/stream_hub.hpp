@@ -27,8 +27,8 @@ struct StreamLimits {
   std::chrono::seconds idle_timeout{15};   ///< dead peers (no pong) are closed within this
 };
 
-/// Fan-out of the WebSocket stream `GET /api/v1/stream`: state (latest-only), task events
-/// (never dropped), point clouds (binary, drop-oldest). Thread-safe.
+/// Fan-out of the WebSocket stream `GET /api/v1/stream`: state and plan (latest-only), task
+/// events (never dropped), point clouds (binary, drop-oldest). Thread-safe.
 class StreamHub : public std::enable_shared_from_this<StreamHub> {
  public:
   explicit StreamHub(StreamLimits limits = {}) : limits_(limits) {}
@@ -41,6 +41,8 @@ class StreamHub : public std::enable_shared_from_this<StreamHub> {
   void PublishState(const nlohmann::json& message);
   /// {"type":"task",...} etc. to "tasks" subscribers; never dropped.
   void PublishEvent(const nlohmann::json& message);
+  /// {"type":"plan",...} to "tasks" subscribers; a queued, unsent plan is replaced.
+  void PublishPlan(const nlohmann::json& message);
   /// A binary cloud frame (EncodeCloudFrame) to "cloud" subscribers whose rate allows it.
   void PublishCloud(std::shared_ptr<const std::string> frame);
 

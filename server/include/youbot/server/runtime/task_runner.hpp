@@ -37,6 +37,9 @@ struct TaskRunnerConfig {
   double chassis_clearance = 0.025; ///< place base pose: chassis this far off the support [m]
   double merge_search = 0.024;      ///< step 3: odometry drift searched for between views [m]
   hw::CameraMount camera_mount;     ///< X_BC: frames are re-expressed through odometry
+  double publish_period = 0.25;     ///< wall time between two updates of a running task [s]
+  int grasp_candidates = 12;        ///< best-ranked feasible grasps listed in the result
+  int plan_max_points = 1500;       ///< obstacle points per plan message (thinned beyond)
 };
 
 /// The pick-and-place task queue and its driver (contracts: task object, /api/v1/tasks).
@@ -79,10 +82,18 @@ class TaskRunner {
   /// After the control loop stopped: marks queued/running tasks cancelled ("shutdown").
   void Shutdown();
 
-  /// Called with the task object after every change of a task (status, step, events), from
-  /// the thread that changed it: the stream's `tasks` topic and the metrics.
+  /// Called with the task object after every change of status or step, and at most
+  /// publish_period apart while a task runs (its events and step durations), from the thread
+  /// that changed it: the stream's `tasks` topic and the metrics.
   void set_event_observer(std::function<void(const nlohmann::json& task)> observer) {
     event_observer_ = std::move(observer);
+  }
+  /// Called from the loop thread while a task runs, at most publish_period apart, with what the
+  /// robot plans and perceives (api/openapi.yaml, stream message `plan`): the base goal, the
+  /// planned base path, the navigator's remembered obstacle points and the obstacle cloud of
+  /// grasp selection; {"task_id": id, "active": false} once after the task ended.
+  void set_plan_observer(std::function<void(const nlohmann::json& plan)> observer) {
+    plan_observer_ = std::move(observer);
   }
 
   /// The cycle hook (loop thread only).
@@ -91,8 +102,11 @@ class TaskRunner {
  private:
   struct Record;
   struct Active;
-  void Persist(const Record& record);
+  /// Stores (when `persist`) and announces a task object; call without mutex_ held.
+  void Publish(const nlohmann::json& object, bool persist);
+  nlohmann::json PlanJson(const Active& active) const;
   std::function<void(const nlohmann::json&)> event_observer_;
+  std::function<void(const nlohmann::json&)> plan_observer_;
   void Apply(Active& active, engine::TaskTransition transition, hw::RobotBackend& backend);
   std::optional<engine::TaskEvent> Perceive(Active& active, engine::PerceptionRequest request,
                                             hw::RobotBackend& backend);
