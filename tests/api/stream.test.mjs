@@ -91,6 +91,10 @@ test('a running task is streamed: its object on every step and what it plans', a
     const stored = (await call(server, 'GET', `/api/v1/tasks/${id}`)).json;
     assert.equal(end.task.status, stored.status);
     await until('plan inactive', () => mine('plan').some((m) => m.active === false), 5000);
+    // The same observer counts the outcome in /metrics.
+    const metrics = (await call(server, 'GET', '/metrics')).text;
+    const counted = new RegExp(`youbot_tasks_total\\{status="${stored.status}"\\} ([1-9]\\d*)`).exec(metrics);
+    assert.ok(counted, `outcome ${stored.status} counted: ${metrics.split('\n').filter((l) => l.startsWith('youbot_tasks')).join('; ')}`);
   } finally {
     ws.close();
   }
