@@ -54,6 +54,47 @@ bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Ma
   return true;
 }
 
+core::Expected<core::Pose2d> SolveSegmentBase(const ArmModel& model, const core::Pose2d& X_WB,
+                                              const Eigen::Isometry3d& X_WFrom,
+                                              const Eigen::Isometry3d& X_WTo,
+                                              const Eigen::Ref<const Eigen::Matrix2Xd>& keepout,
+                                              double limit_margin, double clearance,
+                                              double max_shift, int samples) {
+  const double c = std::cos(X_WB.yaw), s = std::sin(X_WB.yaw);
+  auto shifted = [&](double dx, double dy, double f) {
+    return core::Pose2d{X_WB.x + f * (c * dx - s * dy), X_WB.y + f * (s * dx + c * dy), X_WB.yaw};
+  };
+  auto follows = [&](double dx, double dy) {
+    for (int k = 0; k <= samples; ++k) {
+      const double f = static_cast<double>(k) / samples;
+      if (!SolveArmSetpoint(model, shifted(dx, dy, f), CalcLinePose(X_WFrom, X_WTo, f),
+                            limit_margin)) {
+        return false;
+      }
+    }
+    return true;
+  };
+  if (follows(0, 0)) return X_WB;
+  std::vector<Eigen::Vector2d> shifts;
+  const int n = static_cast<int>(std::floor(max_shift / 0.01 + 1e-9));
+  for (int i = -n; i <= n; ++i) {
+    for (int j = -n; j <= n; ++j) {
+      const Eigen::Vector2d d(0.01 * i, 0.01 * j);
+      if ((i != 0 || j != 0) && d.norm() <= max_shift + 1e-9) shifts.push_back(d);
+    }
+  }
+  std::stable_sort(shifts.begin(), shifts.end(),
+                   [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.norm() < b.norm(); });
+  for (const Eigen::Vector2d& d : shifts) {
+    if (!IsFootprintClear(shifted(d.x(), d.y(), 1), keepout, clearance)) continue;
+    if (follows(d.x(), d.y())) return shifted(d.x(), d.y(), 1);
+  }
+  return core::MakeError(core::ErrorCode::kUnreachable,
+                         "no base shift within " + std::to_string(max_shift) +
+                             " m lets the arm follow the segment",
+                         "segment_unreachable");
+}
+
 core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
     const ArmModel& model, const Eigen::Isometry3d& X_WE, const core::Pose2d& X_WB_now,
     const Eigen::Ref<const Eigen::Matrix2Xd>& keepout, double clearance, double limit_margin,

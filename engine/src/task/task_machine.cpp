@@ -326,10 +326,47 @@ class Machine {
     const double d = (out_.next.line_to.translation() - out_.next.line_from.translation()).norm();
     return std::max(0.5, d / config_.cartesian_speed);
   }
+  // A straight TCP segment; when the arm alone cannot follow it from where the base stands,
+  // the base shifts along with it (SolveSegmentBase), clear of the plan's keepout points.
   void StartLine(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to, int phase) {
+    s().line_replans = 0;
+    PlanLine(from, to);
+    EnterPhase(phase);
+  }
+  // X raised by `height`, or by 60 % / 35 % of it when the whole robot (base shifting along,
+  // clear of keepout) cannot follow the full rise from where the base stands.
+  Eigen::Isometry3d Rise(const Eigen::Isometry3d& X, double height,
+                         const Eigen::Matrix2Xd& keepout) {
+    Eigen::Isometry3d up = X;
+    up.translation().z() += height;
+    for (const double f : {1.0, 0.6, 0.35}) {
+      const Eigen::Isometry3d X_up = CalcLinePose(X, up, f);
+      if (SolveSegmentBase(config_.arm, s().pose, X, X_up, keepout, config_.segment_limit_margin)) {
+        if (f < 1.0) Say("rising " + Fmt(f * height) + " m: the whole robot reaches no higher");
+        return X_up;
+      }
+    }
+    return up;
+  }
+  // Plans with segment_plan_margin (the base stops a few mm off and odometry moves on while
+  // the segment runs), falling back to the execution margin.
+  bool PlanLine(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to) {
     s().line_from = from;
     s().line_to = to;
-    EnterPhase(phase);
+    s().line_base_from = s().pose;
+    s().line_base_to = s().pose;
+    s().line_paused = 0;
+    s().line_last = s().time;
+    const Eigen::Matrix2Xd& keepout = s().step <= 6 ? s().grasp.keepout : s().place.keepout;
+    for (const double margin : {config_.segment_plan_margin, config_.segment_limit_margin}) {
+      if (auto base = SolveSegmentBase(config_.arm, s().pose, from, to, keepout, margin)) {
+        s().line_base_to = *base;
+        const double shift = Distance(s().pose, *base);
+        if (shift > 1e-9) Say("whole-robot segment: the base moves " + Fmt(shift) + " m along");
+        return true;
+      }
+    }
+    return false;
   }
 
   core::Expected<TaskTransition> Ask(PerceptionRequest request) {
@@ -467,12 +504,45 @@ class Machine {
   // Drives along the current Cartesian segment with the base at `pose`.
   core::Expected<TaskTransition> Line(const CycleMeasured& e, int next_phase, bool* done) {
     *done = false;
-    const double sline = (e.time - s().phase_start) / LineDuration();
+    const double dt = std::max(0.0, e.time - s().line_last);
+    s().line_last = e.time;
+    const double sline = (e.time - s().phase_start - s().line_paused) / LineDuration();
     const Eigen::Isometry3d X_WE = CalcLinePose(s().line_from, s().line_to, sline);
-    auto q = SolveArmSetpoint(config_.arm, e.state.odometry, X_WE, config_.segment_limit_margin);
-    if (!q) return Fail(FailureReason::kUnreachable, "arm IK on the segment: " + q.error().message);
-    Emit(StopBase());
-    if (sline < 1.0 || !ArmAt(*q)) {
+    const Pose2d& pose = e.state.odometry;
+    const Pose2d& b0 = s().line_base_from;
+    const Pose2d& b1 = s().line_base_to;
+    const bool whole = Distance(b0, b1) > 1e-9;
+    if (whole) {
+      const double f = std::clamp(sline, 0.0, 1.0);
+      const Pose2d goal{b0.x + f * (b1.x - b0.x), b0.y + f * (b1.y - b0.y),
+                        core::WrapAngle(b0.yaw + f * core::WrapAngle(b1.yaw - b0.yaw))};
+      Emit(BaseCommand(CalcBaseApproachTwist(pose, goal, config_.base_gain, config_.base_speed,
+                                             config_.base_yaw_rate)));
+    } else {
+      Emit(StopBase());
+    }
+    // The arm is solved from where the base is, so the TCP stays on the segment.
+    auto q = SolveArmSetpoint(config_.arm, pose, X_WE, config_.segment_limit_margin);
+    if (!q) {
+      if (whole && s().line_paused + dt <= config_.line_hold_timeout) {
+        s().line_paused += dt;  // the base lags its share of the segment: wait for it
+        return Done();
+      }
+      // Stuck where the plan said the arm would reach: re-plan the rest from here, once.
+      const Eigen::Isometry3d X_here = CalcLinePose(s().line_from, s().line_to, sline - dt / LineDuration());
+      if (s().line_replans < 1 && sline < 1.0) {
+        ++s().line_replans;
+        const Eigen::Isometry3d to = s().line_to;
+        if (PlanLine(X_here, to)) {
+          s().phase_start = e.time;  // the new segment starts now
+          Say("segment re-planned from where the arm stopped");
+          return Done();
+        }
+      }
+      return Fail(FailureReason::kUnreachable, "arm IK on the segment: " + q.error().message);
+    }
+    if (sline < 1.0 || !ArmAt(*q) ||
+        (whole && !Arrived(pose, b1, config_.base_tolerance, config_.base_yaw_tolerance))) {
       MoveArm(*q);
       return Done();
     }
@@ -540,9 +610,7 @@ class Machine {
                        " m)");
         }
         Say("grasp verified: holding at opening " + Fmt(e.state.gripper_opening) + " m");
-        Eigen::Isometry3d up = g.X_WE;
-        up.translation().z() += config_.lift_height;
-        StartLine(g.X_WE, up, kLift);
+        StartLine(g.X_WE, Rise(g.X_WE, config_.lift_height, s().grasp.keepout), kLift);
         return Done();
       }
       case kLift: {
@@ -614,18 +682,8 @@ class Machine {
       case kOpening: {
         Emit(StopBase());
         if (in_phase < config_.gripper_settle) return Done();
-        // Straight up, as far as the arm reaches from where the base stands (the plan checked
-        // the full height or 60 % / 35 % of it).
-        Eigen::Isometry3d up = p.X_WE;
-        up.translation().z() += config_.retreat_height;
-        for (const double f : {1.0, 0.6, 0.35}) {
-          const Eigen::Isometry3d X = CalcLinePose(p.X_WE, up, f);
-          if (SolveArmSetpoint(config_.arm, pose, X, config_.segment_limit_margin)) {
-            up = X;
-            break;
-          }
-        }
-        StartLine(p.X_WE, up, kRetreat);
+        // Straight up (the plan checked the full height or 60 % / 35 % of it).
+        StartLine(p.X_WE, Rise(p.X_WE, config_.retreat_height, s().place.keepout), kRetreat);
         return Done();
       }
       case kRetreat: {

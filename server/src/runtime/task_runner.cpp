@@ -435,6 +435,14 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       e.plan.admissible = static_cast<int>(candidates.size());
       e.plan.feasible = static_cast<int>(ranked->size());
       e.plan.score = best.score;
+      {  // what the chassis keeps off when lifting moves the base (whole-robot segment)
+        const Eigen::Index n = a.obstacles.cols();
+        const Eigen::Index stride = std::max<Eigen::Index>(1, n / 3000);
+        e.plan.keepout.resize(2, (n + stride - 1) / stride);
+        for (Eigen::Index i = 0, j = 0; i < n; i += stride, ++j) {
+          e.plan.keepout.col(j) = a.obstacles.col(i).head<2>();
+        }
+      }
       a.result["feasible_grasps"] = ranked->size();
       a.result["chosen_grasp"] = {{"position", Vec(best.grasp.position)},
                                   {"approach", Vec(best.grasp.approach)},
@@ -549,6 +557,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       e.plan.X_WE_preplace.translation().z() += tc.preplace_height;
       e.plan.base = config->base;
       e.plan.q = config->q;
+      e.plan.keepout = keepout;
       a.result["place_base"] = codec::ToJson(config->base);
       event = e;
       break;

@@ -3,9 +3,11 @@
 #include <cmath>
 #include <algorithm>
 #include <functional>
+#include <optional>
 
 #include <gtest/gtest.h>
 
+#include "youbot/core/frames.hpp"
 #include "youbot/engine/task/motion_planner.hpp"
 
 namespace youbot::engine {
@@ -328,6 +330,70 @@ TEST(MotionPlanner, SupportConfigurationKeepsTheChassisOffTheSupport) {
   ASSERT_TRUE(c) << c.error().message;
   EXPECT_TRUE(IsFootprintClear(c->base, table, 0.03));
   EXPECT_TRUE(CalcTcpPose(arm, c->base, c->q).isApprox(X_WE, 1e-6));
+}
+
+// A vertical 0.10 m lift the arm alone cannot follow (joint limits) from the stand it grasped
+// at: the base shifts along, and the arm reaches every pose of the segment from the base's
+// pose at the same fraction.
+TEST(MotionPlanner, SegmentBaseShiftsTheBaseWhenTheArmAloneCannotFollow) {
+  const ArmModel arm = MakeYoubotArmModel();
+  const core::Pose2d X_WB{0.2, -0.1, 0.3};
+  const Eigen::Matrix2Xd none(2, 0);
+  auto vertical = [&](double reach, double z) {
+    Eigen::Isometry3d X = core::ToIsometry(X_WB);
+    X.translation() += X.linear() * Eigen::Vector3d(reach, 0, 0);
+    X.translation().z() = z;
+    X.linear() = X.linear() * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    return X;
+  };
+  auto arm_alone = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const core::Pose2d& b0,
+                       const core::Pose2d& b1, int n) {
+    for (int k = 0; k <= n; ++k) {
+      const double f = static_cast<double>(k) / n;
+      const core::Pose2d base{b0.x + f * (b1.x - b0.x), b0.y + f * (b1.y - b0.y), b0.yaw};
+      if (!SolveArmSetpoint(arm, base, CalcLinePose(a, b, f), 0.005)) return false;
+    }
+    return true;
+  };
+  // The reach and height where the start is reachable but the lift is not, searched (the
+  // limits decide where that is).
+  std::optional<std::pair<Eigen::Isometry3d, Eigen::Isometry3d>> segment;
+  for (double z = 0.02; z <= 0.2 && !segment; z += 0.01) {
+    for (double reach = 0.25; reach <= 0.65 && !segment; reach += 0.005) {
+      const Eigen::Isometry3d a = vertical(reach, z);
+      Eigen::Isometry3d b = a;
+      b.translation().z() += 0.10;
+      if (SolveArmSetpoint(arm, X_WB, a, 0.005) && !arm_alone(a, b, X_WB, X_WB, 10)) segment = {a, b};
+    }
+  }
+  ASSERT_TRUE(segment.has_value());
+  const auto& [from, to] = *segment;
+  auto end = SolveSegmentBase(arm, X_WB, from, to, none, 0.005);
+  ASSERT_TRUE(end) << end.error().message;
+  EXPECT_GT(std::hypot(end->x - X_WB.x, end->y - X_WB.y), 0.005);
+  EXPECT_LE(std::hypot(end->x - X_WB.x, end->y - X_WB.y), 0.15 + 1e-9);
+  EXPECT_DOUBLE_EQ(end->yaw, X_WB.yaw);
+  EXPECT_TRUE(arm_alone(from, to, X_WB, *end, 50));  // also between the planner's samples
+
+  // Points where that base would stand are kept off: another shift, clear of them.
+  Eigen::Matrix2Xd wall(2, 1);
+  wall.col(0) = Eigen::Vector2d(end->x, end->y);
+  auto other = SolveSegmentBase(arm, X_WB, from, to, wall, 0.005);
+  if (other) {
+    EXPECT_TRUE(IsFootprintClear(*other, wall, 0.01));
+    EXPECT_TRUE(arm_alone(from, to, X_WB, *other, 50));
+  } else {
+    EXPECT_EQ(other.error().code, core::ErrorCode::kUnreachable);
+  }
+
+  // A segment the arm follows alone keeps the base where it is.
+  Eigen::Isometry3d low = vertical(0.4, 0.05), high = low;
+  high.translation().z() += 0.05;
+  ASSERT_TRUE(arm_alone(low, high, X_WB, X_WB, 10));
+  auto same = SolveSegmentBase(arm, X_WB, low, high, none, 0.005);
+  ASSERT_TRUE(same);
+  EXPECT_DOUBLE_EQ(same->x, X_WB.x);
+  EXPECT_DOUBLE_EQ(same->y, X_WB.y);
 }
 
 }  // namespace

@@ -32,6 +32,22 @@ core::BaseTwist CalcBaseApproachTwist(const core::Pose2d& X_WB, const core::Pose
 bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
                       double clearance);
 
+/// Base pose at the end of a straight TCP segment X_WFrom → X_WTo that the whole robot follows
+/// when the arm alone cannot (seed 3: the base takes over what the arm's limits refuse, e.g.
+/// joint 4 while lifting an object off a raised support): the base moves linearly from X_WB
+/// to the returned pose while the TCP runs the segment, and the arm reaches every one of
+/// `samples` + 1 poses along it from the base pose of the same fraction (limits shrunk by
+/// limit_margin [rad]). The shift is in the base's own x and y (yaw kept), on a 0.01 m grid up
+/// to max_shift [m], the smallest that works and keeps the chassis footprint `clearance` [m]
+/// off `keepout` (2×N, W). @returns X_WB when the arm alone follows the segment;
+/// kUnreachable when no shift does.
+core::Expected<core::Pose2d> SolveSegmentBase(const ArmModel& model, const core::Pose2d& X_WB,
+                                              const Eigen::Isometry3d& X_WFrom,
+                                              const Eigen::Isometry3d& X_WTo,
+                                              const Eigen::Ref<const Eigen::Matrix2Xd>& keepout,
+                                              double limit_margin, double clearance = 0.01,
+                                              double max_shift = 0.15, int samples = 10);
+
 /// Whole-robot configuration for a TCP pose next to a support (steps 11 and 5): scans ρ2 over
 /// its admissible range and, for a vertical tool, ρ4 within ±0.9 rad of the heading from
 /// X_WB_now to the target — with ρ1 = 0 first, then ρ1 = ±0.4, ±0.8 rad, then ρ4 all round

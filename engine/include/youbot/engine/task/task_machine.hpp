@@ -91,6 +91,10 @@ struct TaskConfig {
   int max_grasp_attempts = 3;       ///< grasps tried (re-synthesised) before grasp_failed
   double navigation_timeout = 90;   ///< steps 2, 8 [s]
   double motion_timeout = 30;       ///< any other phase [s]
+  double segment_plan_margin = 0.03;  ///< joint margin a segment is planned with: where the
+                                    ///< arm alone keeps less, the base moves along [rad]
+  double line_hold_timeout = 4;     ///< a whole-robot segment waits this long at most for
+                                    ///< the base to catch up [s]
   double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
                                     ///< when two views are in hand already (an obstacle on
                                     ///< the circle) [s]
@@ -103,6 +107,8 @@ struct GraspPlan {
   core::Pose2d base;                 ///< base pose of the chosen whole-body configuration
   Redundancy redundancy;
   double opening = 0.03;             ///< l1 [m]
+  Eigen::Matrix2Xd keepout = Eigen::Matrix2Xd(2, 0);  ///< obstacle points (W) the chassis keeps
+                                     ///< off when a segment moves the base [m]
   int admissible = 0;                ///< admissible grasps generated
   int feasible = 0;                  ///< feasible after selection
   double score = 0;
@@ -115,6 +121,7 @@ struct PlacePlan {
   Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();           ///< object at release
   core::Pose2d base;
   core::ArmVector q = core::ArmVector::Zero();
+  Eigen::Matrix2Xd keepout = Eigen::Matrix2Xd(2, 0);  ///< the support's points (W) [m]
 };
 
 /// Data half: everything the machine carries from one call to the next.
@@ -149,6 +156,10 @@ struct TaskState {
   core::ArmVector q_target = core::ArmVector::Zero();
   Eigen::Isometry3d line_from = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d line_to = Eigen::Isometry3d::Identity();
+  core::Pose2d line_base_from, line_base_to;  ///< a whole-robot segment moves the base too
+  double line_paused = 0;           ///< time the segment waited for the base [s]
+  int line_replans = 0;             ///< re-plans of the segment from where it got stuck
+  double line_last = 0;             ///< time of the segment's previous cycle [s]
   double base_travel = 0;           ///< path length of the base [m]
   std::array<double, kNumTaskSteps> step_seconds{};  ///< time spent per step [s]
   double tracking_correction = 0;   ///< |translation| of the ICP correction of step 5 [m]
