@@ -42,16 +42,35 @@ core::BaseTwist CalcBaseApproachTwist(const core::Pose2d& X_WB, const core::Pose
   return twist;
 }
 
-bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
-                      double clearance) {
+namespace {
+
+// Calls inside(i) for each point of p_W within the grown footprint until it returns true.
+template <typename F>
+void ForFootprintPoints(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                        double clearance, F&& inside) {
   const double hx = 0.285 + clearance, hy = 0.1785 + clearance;
   const double c = std::cos(X_WB.yaw), s = std::sin(X_WB.yaw);
   for (Eigen::Index i = 0; i < p_W.cols(); ++i) {
     const double dx = p_W(0, i) - X_WB.x, dy = p_W(1, i) - X_WB.y;
     const double bx = c * dx + s * dy, by = -s * dx + c * dy;
-    if (std::abs(bx) < hx && std::abs(by) < hy) return false;
+    if (std::abs(bx) < hx && std::abs(by) < hy && inside(i)) return;
   }
-  return true;
+}
+
+}  // namespace
+
+bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                      double clearance) {
+  bool clear = true;
+  ForFootprintPoints(X_WB, p_W, clearance, [&](Eigen::Index) { return !(clear = false); });
+  return clear;
+}
+
+int CountFootprintPoints(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                         double clearance) {
+  int n = 0;
+  ForFootprintPoints(X_WB, p_W, clearance, [&](Eigen::Index) { ++n; return false; });
+  return n;
 }
 
 core::Expected<core::Pose2d> SolveSegmentBase(const ArmModel& model, const core::Pose2d& X_WB,

@@ -160,6 +160,11 @@ class Machine {
           ") m, " + std::to_string(e.points) + " points");
       EnterStep(step + 1);
     } else if (step == 3 || step == 9) {
+      if (step == 3 && e.obstacles.cols() > 0) {  // remembered for choosing the next view poses
+        NavigationGoal keep;
+        keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.2};
+        UpdatePerceptions(config_.navigator, keep, s().time, e.obstacles, &s().navigation);
+      }
       ++s().view;
       Say("view " + std::to_string(s().view) + ": " + std::to_string(e.points) + " points");
       const int views = step == 3 ? config_.object_views : config_.surface_views;
@@ -302,6 +307,7 @@ class Machine {
     s().navigation = NavigationState{};
     s().base_goal_set = false;
     s().view = 0;
+    s().view_direction = 1;
     if (step == 3 || step == 9) {
       const Eigen::Vector2d d(s().pose.x - s().p_WTarget.x(), s().pose.y - s().p_WTarget.y());
       s().view_radius = d.norm();
@@ -443,7 +449,7 @@ class Machine {
   }
 
   Pose2d ViewPose(int k, int views, double arc) const {
-    const double offset = views <= 1 ? 0.0 : arc * k / (views - 1);
+    const double offset = views <= 1 ? 0.0 : out_.next.view_direction * arc * k / (views - 1);
     const double angle = out_.next.view_heading + offset;
     const Eigen::Vector3d& c = out_.next.p_WTarget;
     return {c.x() + out_.next.view_radius * std::cos(angle),
@@ -452,17 +458,48 @@ class Machine {
 
   core::Expected<TaskTransition> Circle(const CycleMeasured& e, PerceptionRequest add) {
     const bool object = add == PerceptionRequest::kAddObjectView;
-    const Pose2d goal = ViewPose(s().view, object ? config_.object_views : config_.surface_views,
-                                 object ? config_.object_view_arc : config_.surface_view_arc);
+    const int views = object ? config_.object_views : config_.surface_views;
+    const double arc = object ? config_.object_view_arc : config_.surface_view_arc;
+    if (object) {
+      NavigationGoal keep;
+      keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.2};
+      UpdatePerceptions(config_.navigator, keep, e.time, e.rays, &s().navigation);
+    }
+    if (object && s().phase == 0) {
+      // A view pose where the chassis would meet an obstacle seen so far (camera views,
+      // proximity rays on the way) is not driven to: the views go the other way round, or it
+      // is skipped.
+      const Eigen::Matrix2Xd seen =
+          CalcRecentPoints(s().navigation.memory, e.time, config_.navigator.memory.map_ttl);
+      while (s().view > 0 && s().view < views &&
+             CountFootprintPoints(ViewPose(s().view, views, arc), seen, config_.view_clearance) >=
+                 config_.view_block_points) {
+        if (s().view == 1 && s().view_direction > 0) {
+          s().view_direction = -1;
+          Say("view pose 2 is blocked by an obstacle: circling the other way");
+          continue;
+        }
+        Say("view pose " + std::to_string(s().view + 1) + " is blocked by an obstacle: skipped");
+        ++s().view;
+      }
+      if (s().view >= views) {
+        Emit(StopBase());
+        EnterStep(s().step + 1);
+        return Done();
+      }
+    }
+    const Pose2d goal = ViewPose(s().view, views, arc);
     const Pose2d& pose = e.state.odometry;
     s().base_goal = goal;
     s().base_goal_set = true;
     if (s().phase == 0) {
-      if (object && s().view >= 2 && e.time - s().phase_start > config_.view_timeout) {
+      if (object && s().view >= 1 && e.time - s().phase_start > config_.view_timeout) {
         Emit(StopBase());
-        Say("view " + std::to_string(s().view + 1) + " not reached in " + Fmt(config_.view_timeout) +
-            " s: going on with " + std::to_string(s().view) + " views");
-        EnterStep(s().step + 1);
+        ++s().view;
+        Say("view pose " + std::to_string(s().view) + " not reached in " +
+            Fmt(config_.view_timeout) + " s: skipped");
+        if (s().view >= views) EnterStep(s().step + 1);
+        else EnterPhase(0);
         return Done();
       }
       if (Arrived(pose, goal, 0.02, 0.03)) {

@@ -346,10 +346,24 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       break;
     case PerceptionRequest::kAddObjectView: {
       Look l = look(a.object_filter);
-      const engine::TargetSighted e = sighting(l);
+      engine::TargetSighted e = sighting(l);
       if (e.found) {
         a.object_views.push_back(l.clouds.target);
         keep_obstacles(l.clouds.obstacles, e.p_WCentroid);
+        // What stands around it (not the robot, not floor noise), for choosing view poses.
+        const perception::PointCloud& obst = l.clouds.obstacles;
+        std::vector<int> near;
+        for (int i = 0; i < obst.size(); ++i) {
+          const Eigen::Vector3d p = obst.points.col(i);
+          if (p.z() < 0.03 || (p - e.p_WCentroid).head<2>().norm() > 1.5) continue;
+          if (std::hypot(p.x() - s.pose.x, p.y() - s.pose.y) < config_.own_body_radius) continue;
+          near.push_back(i);
+        }
+        const std::size_t stride = near.size() / 3000 + 1;
+        e.obstacles.resize(2, static_cast<Eigen::Index>((near.size() + stride - 1) / stride));
+        for (std::size_t k = 0, j = 0; k < near.size(); k += stride, ++j) {
+          e.obstacles.col(static_cast<Eigen::Index>(j)) = obst.points.col(near[k]).head<2>();
+        }
       }
       event = e;
       break;

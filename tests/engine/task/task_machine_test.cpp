@@ -195,8 +195,8 @@ TEST(TaskMachine, ViewsAgainThenFailsWithNoGraspWhenSynthesisFindsNone) {
 }
 
 // Step 3 with the circle blocked after two views (the base cannot reach the third view pose):
-// after view_timeout the machine goes on to grasp synthesis with the two views it has, rather
-// than failing the task; with fewer than two it would still end in `unreachable`.
+// after view_timeout each further view pose is skipped and the machine goes on to grasp
+// synthesis with the views it has, rather than failing the task.
 TEST(TaskMachine, SkipsAnUnreachableViewPoseWhenTwoViewsAreInHand) {
   Harness h;
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.015);
@@ -213,8 +213,42 @@ TEST(TaskMachine, SkipsAnUnreachableViewPoseWhenTwoViewsAreInHand) {
   ASSERT_EQ(h.state.step, 4) << (h.log.empty() ? "" : h.log.back());
   EXPECT_EQ(h.state.outcome, TaskOutcome::kRunning);
   EXPECT_NE(std::find_if(h.log.begin(), h.log.end(),
-                         [](const std::string& m) { return m.find("going on with 2 views") != std::string::npos; }),
+                         [](const std::string& m) { return m.find("view pose 3 not reached") != std::string::npos; }),
             h.log.end());
+}
+
+// An obstacle seen in the first view stands where the second view pose would put the chassis:
+// the views go round the other way instead of pushing into it.
+TEST(TaskMachine, CirclesTheOtherWayWhenAViewPoseIsBlocked) {
+  Harness h;
+  Eigen::Vector2d blocked_at = Eigen::Vector2d::Zero();
+  const Eigen::Vector3d p_WO(1.0, 0.0, 0.015);
+  std::vector<Eigen::Vector2d> visited;
+  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) return GraspsSynthesised{};
+    TargetSighted seen = Seen(p_WO);
+    if (r == PerceptionRequest::kAddObjectView) {
+      visited.emplace_back(s.pose.x, s.pose.y);
+      // A table on the robot's right-hand side of the object, where view pose 2 would be.
+      const Eigen::Vector2d away = (Eigen::Vector2d(s.pose.x, s.pose.y) - p_WO.head<2>()).normalized();
+      const Eigen::Vector2d right(away.y(), -away.x());
+      const Eigen::Vector2d centre = p_WO.head<2>() - 0.7 * right;
+      seen.obstacles.resize(2, 0);
+      if (visited.size() == 1) {
+        seen.obstacles.resize(2, 49);
+        for (int i = 0; i < 49; ++i) seen.obstacles.col(i) = centre + 0.05 * Eigen::Vector2d(i % 7 - 3, i / 7 - 3);
+        blocked_at = centre;
+      }
+    }
+    return seen;
+  };
+  h.RunUntil(4, 300.0);
+  ASSERT_EQ(h.state.step, 4) << (h.log.empty() ? "" : h.log.back());
+  EXPECT_NE(std::find_if(h.log.begin(), h.log.end(),
+                         [](const std::string& m) { return m.find("circling the other way") != std::string::npos; }),
+            h.log.end());
+  ASSERT_GE(visited.size(), 3u);
+  for (const Eigen::Vector2d& p : visited) EXPECT_GT((p - blocked_at).norm(), 0.3) << p.transpose();
 }
 
 TEST(TaskMachine, RetriesAnEmptyGraspAndGivesUpWithGraspFailed) {

@@ -31,6 +31,9 @@ core::BaseTwist CalcBaseApproachTwist(const core::Pose2d& X_WB, const core::Pose
 /// X_WB contains none of the points p_W (2×N, in W).
 bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
                       double clearance);
+/// How many of the points p_W (2×N, in W) that footprint contains.
+int CountFootprintPoints(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                         double clearance);
 
 /// Base pose at the end of a straight TCP segment X_WFrom → X_WTo that the whole robot follows
 /// when the arm alone cannot (seed 3: the base takes over what the arm's limits refuse, e.g.

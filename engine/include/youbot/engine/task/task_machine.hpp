@@ -95,6 +95,9 @@ struct TaskConfig {
                                     ///< arm alone keeps less, the base moves along [rad]
   double line_hold_timeout = 4;     ///< a whole-robot segment waits this long at most for
                                     ///< the base to catch up [s]
+  double view_clearance = 0.05;     ///< step 3: a view pose whose chassis comes this close to
+  int view_block_points = 4;        ///< this many remembered obstacle points (3 cm cells; fewer
+                                    ///< are stray pixels) is blocked [m]
   double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
                                     ///< when two views are in hand already (an obstacle on
                                     ///< the circle) [s]
@@ -144,7 +147,8 @@ struct TaskState {
   NavigationState navigation;
   bool base_goal_set = false;       ///< steps 2, 3, 8, 9: the base is being driven to base_goal
   core::Pose2d base_goal;           ///< approach goal or view pose (W) [m, rad]
-  int view = 0;                     ///< views taken in steps 3 / 9
+  int view = 0;                     ///< view poses done (taken or skipped) in steps 3 / 9
+  double view_direction = 1;        ///< +1 / −1: which way round the object the views go
   core::Pose2d view_pose;           ///< where the current view is taken
   double view_radius = 0;
   double view_heading = 0;
@@ -183,6 +187,8 @@ struct TargetSighted {
   Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< nearest to the base centre (x, y)
   int points = 0;
+  Eigen::Matrix2Xd obstacles = Eigen::Matrix2Xd(2, 0);  ///< step 3: other points of the view
+                                                         ///< (W, on the floor plane) [m]
 };
 struct GraspsSynthesised {
   bool ok = false;
