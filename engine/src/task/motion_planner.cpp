@@ -143,10 +143,15 @@ core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
   // Within a tier: the poses of also_reach at their full height first; only then part of the way
   // (a stand at the edge of the arm's reach is fragile: the base stops a little off it).
   const std::vector<std::vector<double>> fraction_sets = {{1.0}, {1.0, 0.6, 0.35}};
+  // Last of all, a pose of also_reach the arm alone misses counts when the whole robot reaches
+  // it, the base shifting along the segment (SolveSegmentBase; the task drives to the shifted
+  // stand for the pre-place and comes down moving back).
+  for (const bool whole_robot : {false, true})
   for (const Tier& tier : tiers)
   for (const auto& fractions : fraction_sets)
   for (const double reach_margin : {limit_margin, 0.5 * limit_margin}) {
     if (std::isfinite(best_cost)) break;
+    if (whole_robot && (also_reach.empty() || fractions.size() > 1 || reach_margin < limit_margin)) continue;
     if (tier.all_round && !vertical) break;
     const int rho4_samples = !vertical ? 1 : tier.all_round ? 24 : 13;
     for (const double rho1 : tier.rho1s)
@@ -173,6 +178,10 @@ core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
           for (const double f : fractions) {
             any = any || SolveArmSetpoint(model, config->base, CalcLinePose(X_WE, X, f),
                                           reach_margin).has_value();
+          }
+          if (!any && whole_robot) {
+            any = SolveSegmentBase(model, config->base, X_WE, X, keepout, 0.5 * limit_margin,
+                                   clearance).has_value();
           }
           reaches = reaches && any;
         }

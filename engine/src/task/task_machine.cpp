@@ -53,7 +53,7 @@ using core::RobotCommand;
 enum GraspPhase {
   kToGraspBase = 0, kToPregrasp, kCloseIn, kClosing, kVerify, kLift, kToCarry, kBackOff, kRefold
 };
-enum PlacePhase { kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold };
+enum PlacePhase { kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold, kToPreplaceStand };
 
 RobotCommand BaseCommand(const core::BaseTwist& twist) {
   RobotCommand c;
@@ -364,7 +364,8 @@ class Machine {
     s().line_paused = 0;
     s().line_last = s().time;
     const Eigen::Matrix2Xd& keepout = s().step <= 6 ? s().grasp.keepout : s().place.keepout;
-    for (const double margin : {config_.segment_plan_margin, config_.segment_limit_margin}) {
+    for (const double margin : {config_.segment_plan_margin, 0.5 * config_.segment_plan_margin,
+                                config_.segment_limit_margin}) {
       if (auto base = SolveSegmentBase(config_.arm, s().pose, from, to, keepout, margin)) {
         s().line_base_to = *base;
         const double shift = Distance(s().pose, *base);
@@ -697,9 +698,34 @@ class Machine {
         }
         Emit(StopBase());
         // As for the pre-grasp: from where the base stopped the pre-place may be just out of
-        // the arm's reach or limits; come down along a shorter segment then.
-        auto q = SolveApproachSetpoint(pose, p.X_WE, &s().place.X_WE_preplace);
-        if (!q) return Fail(FailureReason::kUnreachable, "pre-place: " + q.error().message);
+        // the arm's reach or limits; come down along a shorter segment then — or, when the arm
+        // alone misses even that, from a stand shifted so that the whole robot comes down.
+        Eigen::Isometry3d X_pre = s().place.X_WE_preplace;
+        auto q = SolveApproachSetpoint(pose, p.X_WE, &X_pre);
+        if (!q) {
+          auto stand = SolveSegmentBase(config_.arm, pose, p.X_WE, s().place.X_WE_preplace,
+                                        p.keepout, config_.segment_limit_margin);
+          if (!stand) return Fail(FailureReason::kUnreachable, "pre-place: " + q.error().message);
+          s().place.preplace_base = *stand;
+          Say("pre-place from a stand " + Fmt(Distance(pose, *stand)) +
+              " m off: the whole robot comes down");
+          EnterPhase(kToPreplaceStand);
+          return Done();
+        }
+        s().place.X_WE_preplace = X_pre;
+        MoveArm(*q);
+        EnterPhase(kToPreplace);
+        return Done();
+      }
+      case kToPreplaceStand: {
+        if (!Arrived(pose, p.preplace_base, config_.base_tolerance, config_.base_yaw_tolerance)) {
+          Emit(BaseCommand(CalcBaseApproachTwist(pose, p.preplace_base, config_.base_gain,
+                                                 config_.base_speed, config_.base_yaw_rate)));
+          return Done();
+        }
+        Emit(StopBase());
+        auto q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace, config_.segment_limit_margin);
+        if (!q) return Fail(FailureReason::kUnreachable, "pre-place stand: " + q.error().message);
         MoveArm(*q);
         EnterPhase(kToPreplace);
         return Done();
@@ -720,7 +746,10 @@ class Machine {
         Emit(StopBase());
         if (in_phase < config_.gripper_settle) return Done();
         // Straight up (the plan checked the full height or 60 % / 35 % of it).
-        StartLine(p.X_WE, Rise(p.X_WE, config_.retreat_height, s().place.keepout), kRetreat);
+        StartLine(p.X_WE,
+                  p.X_WE_retreat ? *p.X_WE_retreat
+                                 : Rise(p.X_WE, config_.retreat_height, s().place.keepout),
+                  kRetreat);
         return Done();
       }
       case kRetreat: {

@@ -557,9 +557,35 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       Eigen::Isometry3d X_WE_pre = X_WE, X_WE_retreat = X_WE;
       X_WE_pre.translation().z() += tc.preplace_height;
       X_WE_retreat.translation().z() += tc.retreat_height;
-      auto config = engine::SolveSupportConfiguration(tc.arm, X_WE, s.pose, keepout,
-                                                      config_.chassis_clearance, 0.05,
-                                                      {X_WE_pre, X_WE_retreat});
+      // From above with the full joint margin, then with less; last, for a pose too high for
+      // the vertical tool to come down to (joint 4 bounds a vertical tool's TCP at about
+      // 0.23 m), in and out horizontally from the robot's side, just above the release height.
+      Eigen::Vector2d back(s.pose.x - X_WE.translation().x(), s.pose.y - X_WE.translation().y());
+      back = back.norm() > 1e-6 ? back.normalized() : Eigen::Vector2d::UnitX();
+      Eigen::Isometry3d X_WE_in = X_WE, X_WE_out = X_WE;
+      X_WE_in.translation() += Eigen::Vector3d(0.05 * back.x(), 0.05 * back.y(), 0.01);
+      X_WE_out.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
+      struct Attempt {
+        double margin;
+        Eigen::Isometry3d pre, retreat;
+        bool sideways;
+      };
+      core::Expected<engine::WholeBodyConfiguration> config =
+          core::MakeError(core::ErrorCode::kUnreachable, "not planned");
+      bool sideways = false;
+      for (const Attempt& t : {Attempt{0.05, X_WE_pre, X_WE_retreat, false},
+                               Attempt{0.02, X_WE_pre, X_WE_retreat, false},
+                               Attempt{0.02, X_WE_in, X_WE_out, true}}) {
+        auto c = engine::SolveSupportConfiguration(tc.arm, X_WE, s.pose, keepout,
+                                                   config_.chassis_clearance, t.margin,
+                                                   {t.pre, t.retreat});
+        if (!config) config = c;  // the first error is the one reported
+        if (c) {
+          config = c;
+          sideways = t.sideways;
+          break;
+        }
+      }
       if (!config) {
         e.message = config.error().message;
         event = e;
@@ -567,8 +593,9 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       }
       e.ok = true;
       e.plan.X_WE = X_WE;
-      e.plan.X_WE_preplace = X_WE;
-      e.plan.X_WE_preplace.translation().z() += tc.preplace_height;
+      e.plan.X_WE_preplace = sideways ? X_WE_in : X_WE_pre;
+      if (sideways) e.plan.X_WE_retreat = X_WE_out;
+      a.result["place_approach"] = sideways ? "horizontal" : "vertical";
       e.plan.base = config->base;
       e.plan.q = config->q;
       e.plan.keepout = keepout;

@@ -57,7 +57,8 @@ core::Expected<core::Pose2d> SolveSegmentBase(const ArmModel& model, const core:
 /// (15° steps), each tier only when the one before found nothing; keeps the solutions within the joint limits (limit_margin) whose
 /// footprint stays `clearance` [m] off `keepout` (2×N, W) and from whose base the arm alone
 /// also reaches every pose of `also_reach` (pre-place, retreat) or, failing that, the point 60 %
-/// or 35 % of the way from X_WE to it (the task then uses that shorter segment), and returns the one whose base
+/// or 35 % of the way from X_WE to it (the task then uses that shorter segment) — or, last of
+/// all, with the base shifting along the segment (SolveSegmentBase) — and returns the one whose base
 /// is nearest X_WB_now (position plus 0.3 m per radian of yaw).
 /// @returns kUnreachable when no scanned solution qualifies.
 core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(

@@ -1,5 +1,6 @@
 #pragma once
 #include <array>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <variant>
@@ -82,7 +83,7 @@ struct TaskConfig {
   double preplace_height = 0.05;    ///< pre-place above the placing pose [m] (a vertical
                                     ///< tool reaches less far the higher it is)
   double retreat_height = 0.05;     ///< after release [m]
-  double segment_limit_margin = 0.005;  ///< joint margin while driving a Cartesian segment
+  double segment_limit_margin = 0.002;  ///< joint margin while driving a Cartesian segment
                                         ///< (the plans keep 0.02–0.05 rad, which covers where
                                         ///< the base actually stopped; this only keeps the arm
                                         ///< off its hard stops) [rad]
@@ -125,6 +126,9 @@ struct PlacePlan {
   core::Pose2d base;
   core::ArmVector q = core::ArmVector::Zero();
   Eigen::Matrix2Xd keepout = Eigen::Matrix2Xd(2, 0);  ///< the support's points (W) [m]
+  std::optional<Eigen::Isometry3d> X_WE_retreat;  ///< after release; unset = straight up
+  core::Pose2d preplace_base;       ///< where the pre-place is taken when the arm alone misses
+                                    ///< it from `base` (whole-robot lowering)
 };
 
 /// Data half: everything the machine carries from one call to the next.
