@@ -145,6 +145,7 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
   ik.limit_margin = params.limit_margin;
 
   std::vector<ScoredGrasp> out;
+  int gripper_blocked = 0, out_of_reach = 0, robot_blocked = 0;  // why candidates were dropped
   for (const GraspCandidate& c : candidates) {
     const Isometry3d X_WE = MakeGraspFrame(c.position, c.approach, c.closing);
     const Isometry3d X_WE_pre =
@@ -152,6 +153,7 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
     // The gripper alone first: cheapest, and independent of the arm's configuration.
     if (!checker.GripperFree(MakeGripperCuboids(g, X_WE, c.opening)) ||
         !checker.GripperFree(MakeGripperCuboids(g, X_WE_pre, c.opening))) {
+      ++gripper_blocked;
       continue;
     }
     engine::Redundancy redundancy;
@@ -162,13 +164,17 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
       redundancy.rho4 = engine::CalcRho4Aligned(model, params.X_WB_now, c.position);
     }
     const auto range = engine::CalcRho2Range(model, X_WE, redundancy, ik);
-    if (!range) continue;
-    bool feasible = false;
+    if (!range) {
+      ++out_of_reach;
+      continue;
+    }
+    bool feasible = false, solved = false;
     engine::WholeBodyConfiguration config;
     for (double rho2 : Rho2Samples(*range, params.rho2_samples, 0.01)) {
       redundancy.rho2 = rho2;
       const auto solution = engine::SolveWholeBodyIk(model, X_WE, redundancy, ik);
       if (!solution) continue;
+      solved = true;
       if (!checker.RobotFree(
               CalcRobotCuboids(model, *solution, g, c.opening, params.link_width))) {
         continue;
@@ -177,7 +183,10 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
       feasible = true;
       break;
     }
-    if (!feasible) continue;
+    if (!feasible) {
+      ++(solved ? robot_blocked : out_of_reach);
+      continue;
+    }
 
     ScoredGrasp s;
     s.grasp = c;
@@ -212,7 +221,12 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
   if (out.empty()) {
     return core::MakeError(core::ErrorCode::kNoGraspFound,
                            std::to_string(candidates.size()) +
-                               " grasp candidates, none reachable without collision",
+                               " grasp candidates, none reachable without collision (" +
+                               std::to_string(gripper_blocked) +
+                               " with the gripper on the floor or an obstacle, " +
+                               std::to_string(out_of_reach) + " out of the arm's reach, " +
+                               std::to_string(robot_blocked) +
+                               " with the arm or chassis on the floor, an obstacle or the object)",
                            "infeasible");
   }
   std::stable_sort(out.begin(), out.end(),
