@@ -2,12 +2,15 @@
 //   build-sim/bin/youbot-bench --benchmark_filter=Sim
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <ctime>
 
+#include "youbot/core/frames.hpp"
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/engine/redundancy/redundancy_resolution.hpp"
 #include "youbot/hw/scene_json.hpp"
 #include "youbot/hw/sim_backend.hpp"
 
@@ -175,6 +178,112 @@ void BM_SimCameraFrame(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(sim.ReadCamera());
 }
 BENCHMARK(BM_SimCameraFrame)->Args({320, 240})->Args({640, 480})->Unit(benchmark::kMillisecond);
+
+/// Seed 7.1 on the simulated arm: internal motion with the tool pose fixed. A vertical tool at
+/// (0.6, 0.1, 0.15) m; ρ2 swept over its admissible range in `sweep` seconds while the base
+/// follows the whole-body IK's base pose (feed-forward + P on the simulation's ground truth)
+/// and the arm its joint set-points (position mode). The TCP is the forward kinematics of the
+/// simulated joints on the true base pose; its distance from the fixed pose is the error of
+/// the simulated robot (Simbody dynamics, drive lag), not of the closed form (that is
+/// BM_InternalMotionTcpError, at rounding level).
+void BM_SimInternalMotionTcpError(benchmark::State& state) {
+  const engine::ArmModel model = engine::MakeYoubotArmModel();
+  Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();
+  X_WE.linear() = (Eigen::AngleAxisd(2.6, Eigen::Vector3d::UnitZ()) *
+                   Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  X_WE.translation() = Eigen::Vector3d(0.6, 0.1, 0.15);
+  engine::Redundancy r;
+  const auto range = engine::CalcRho2Range(model, X_WE, r);
+  if (!range) {
+    state.SkipWithError("no rho2 range");
+    return;
+  }
+  // The longest run of ρ2 over which the whole-body IK solves (the range may have holes).
+  double lo = 0, hi = 0;
+  {
+    double run_lo = 0;
+    bool in_run = false;
+    for (int i = 0; i <= 400; ++i) {
+      engine::Redundancy k = r;
+      k.rho2 = range->lo + (range->hi - range->lo) * i / 400.0;
+      const bool ok = range->Contains(k.rho2) && engine::SolveWholeBodyIk(model, X_WE, k).has_value();
+      if (ok && !in_run) run_lo = k.rho2;
+      if (ok && k.rho2 - run_lo > hi - lo) {
+        lo = run_lo;
+        hi = k.rho2;
+      }
+      in_run = ok;
+    }
+  }
+  if (hi - lo < 0.05) {
+    state.SkipWithError("no rho2 interval to sweep");
+    return;
+  }
+  const double sweep = static_cast<double>(state.range(0));
+  auto at = [&](double f) {
+    engine::Redundancy k = r;
+    k.rho2 = lo + (hi - lo) * std::clamp(f, 0.0, 1.0);
+    return engine::SolveWholeBodyIk(model, X_WE, k);
+  };
+  double worst = 0, sum2 = 0, travel = 0, settled_error = 0;
+  int samples = 0;
+  for (auto _ : state) {
+    SimConfig config = DemoConfig();
+    config.scene->objects.clear();  // nothing to touch
+    SimBackend sim(config);
+    auto start = at(0);
+    if (!start) {
+      state.SkipWithError("no configuration at the start");
+      return;
+    }
+    // Drive there and settle (5 s), then sweep.
+    auto track = [&](const engine::WholeBodyConfiguration& c, const core::Pose2d& v_W) {
+      const core::RobotState now = *sim.ReadState();
+      const core::Pose2d& b = now.ground_truth;
+      const double ex = c.base.x - b.x, ey = c.base.y - b.y;
+      const double vx = v_W.x + 2.0 * ex, vy = v_W.y + 2.0 * ey;
+      core::RobotCommand cmd;
+      cmd.has_base = true;
+      cmd.base.vx = std::cos(b.yaw) * vx + std::sin(b.yaw) * vy;
+      cmd.base.vy = -std::sin(b.yaw) * vx + std::cos(b.yaw) * vy;
+      cmd.base.wz = v_W.yaw + 2.0 * core::WrapAngle(c.base.yaw - b.yaw);
+      cmd.arm_mode = core::ArmMode::kPosition;
+      cmd.arm = c.q;
+      sim.Send(cmd);
+      sim.Spin(0.01);
+      return *sim.ReadState();
+    };
+    core::RobotState s;
+    for (int i = 0; i < 500; ++i) s = track(*start, core::Pose2d{0, 0, 0});
+    settled_error = (engine::CalcTcpPose(model, s.ground_truth, s.q).translation() -
+                     X_WE.translation()).norm();
+    worst = sum2 = travel = 0;
+    samples = 0;
+    core::Pose2d last = s.ground_truth;
+    const int n = static_cast<int>(sweep / 0.01);
+    for (int i = 1; i <= n; ++i) {
+      auto c = at(static_cast<double>(i) / n);
+      auto next = at(static_cast<double>(i + 1) / n);
+      if (!c || !next) continue;
+      const core::Pose2d v{(next->base.x - c->base.x) / 0.01, (next->base.y - c->base.y) / 0.01,
+                           core::WrapAngle(next->base.yaw - c->base.yaw) / 0.01};
+      s = track(*c, v);
+      const double e = (engine::CalcTcpPose(model, s.ground_truth, s.q).translation() -
+                        X_WE.translation()).norm();
+      worst = std::max(worst, e);
+      sum2 += e * e;
+      ++samples;
+      travel += std::hypot(s.ground_truth.x - last.x, s.ground_truth.y - last.y);
+      last = s.ground_truth;
+    }
+  }
+  state.counters["tcp_error_settled_m"] = settled_error;
+  state.counters["tcp_error_max_m"] = worst;
+  state.counters["tcp_error_rms_m"] = samples ? std::sqrt(sum2 / samples) : 0.0;
+  state.counters["base_internal_travel_m"] = travel;
+  state.counters["rho2_span_m"] = hi - lo;
+}
+BENCHMARK(BM_SimInternalMotionTcpError)->Arg(10)->Arg(40)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 }  // namespace youbot::hw
