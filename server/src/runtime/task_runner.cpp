@@ -567,35 +567,65 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       X_WE_out.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
       struct Attempt {
         double margin;
-        Eigen::Isometry3d pre, retreat;
+        Eigen::Isometry3d X, pre, retreat;
         bool sideways;
+        double tilt;
       };
+      std::vector<Attempt> attempts = {{0.05, X_WE, X_WE_pre, X_WE_retreat, false, 0},
+                                       {0.02, X_WE, X_WE_pre, X_WE_retreat, false, 0},
+                                       {0.02, X_WE, X_WE_in, X_WE_out, true, 0}};
+      // Last, the tool tilted about its closing axis (a higher TCP for the arm's pitch joints),
+      // raised so that the object's lowest point stays at the release height; the object
+      // settles flat when released (a few mm above the top).
+      {
+        const Eigen::Matrix3Xd p_E = s.grasp.X_WE.inverse() * a.object_model.points;
+        auto lowest = [&](const Eigen::Isometry3d& X) {
+          return p_E.cols() ? (X * p_E).row(2).minCoeff() : X.translation().z();
+        };
+        const Eigen::Vector3d closing = X_WE.linear().col(1);
+        for (const bool sideways : {false, true}) {
+          for (const double tilt : {0.25, -0.25, 0.45, -0.45, 0.6, -0.6}) {
+            Eigen::Isometry3d X = X_WE;
+            X.linear() = Eigen::AngleAxisd(tilt, closing).toRotationMatrix() * X_WE.linear();
+            X.translation().z() += std::max(0.0, lowest(X_WE) - lowest(X));
+            Eigen::Isometry3d pre = X, up = X;
+            if (sideways) {
+              pre.translation() += X_WE_in.translation() - X_WE.translation();
+              up.translation() += X_WE_out.translation() - X_WE.translation();
+            } else {
+              pre.translation().z() += tc.preplace_height;
+              up.translation().z() += tc.retreat_height;
+            }
+            attempts.push_back({0.02, X, pre, up, sideways, tilt});
+          }
+        }
+      }
       core::Expected<engine::WholeBodyConfiguration> config =
           core::MakeError(core::ErrorCode::kUnreachable, "not planned");
-      bool sideways = false;
-      for (const Attempt& t : {Attempt{0.05, X_WE_pre, X_WE_retreat, false},
-                               Attempt{0.02, X_WE_pre, X_WE_retreat, false},
-                               Attempt{0.02, X_WE_in, X_WE_out, true}}) {
-        auto c = engine::SolveSupportConfiguration(tc.arm, X_WE, s.pose, keepout,
+      const Attempt* chosen = nullptr;
+      for (const Attempt& t : attempts) {
+        auto c = engine::SolveSupportConfiguration(tc.arm, t.X, s.pose, keepout,
                                                    config_.chassis_clearance, t.margin,
                                                    {t.pre, t.retreat});
         if (!config) config = c;  // the first error is the one reported
         if (c) {
           config = c;
-          sideways = t.sideways;
+          chosen = &t;
           break;
         }
       }
-      if (!config) {
+      if (chosen == nullptr) {
         e.message = config.error().message;
         event = e;
         break;
       }
       e.ok = true;
-      e.plan.X_WE = X_WE;
-      e.plan.X_WE_preplace = sideways ? X_WE_in : X_WE_pre;
-      if (sideways) e.plan.X_WE_retreat = X_WE_out;
-      a.result["place_approach"] = sideways ? "horizontal" : "vertical";
+      e.plan.X_WE = chosen->X;
+      e.plan.X_WE_preplace = chosen->pre;
+      if (chosen->sideways) e.plan.X_WE_retreat = chosen->retreat;
+      a.result["place_approach"] = chosen->sideways ? "horizontal" : chosen->tilt != 0 ? "tilted" : "vertical";
+      a.result["place_tilt"] = chosen->tilt;
+      if (chosen->tilt != 0) a.result["placing_pose"]["tcp"] = codec::ToJson(chosen->X);
       e.plan.base = config->base;
       e.plan.q = config->q;
       e.plan.keepout = keepout;
