@@ -53,7 +53,9 @@ using core::RobotCommand;
 enum GraspPhase {
   kToGraspBase = 0, kToPregrasp, kCloseIn, kClosing, kVerify, kLift, kToCarry, kBackOff, kRefold
 };
-enum PlacePhase { kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold, kToPreplaceStand };
+enum PlacePhase {
+  kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold, kToPreplaceStand, kBackAway
+};
 
 RobotCommand BaseCommand(const core::BaseTwist& twist) {
   RobotCommand c;
@@ -239,6 +241,22 @@ class Machine {
     Say("placing pose at (" + Fmt(e.X_WO.translation().x()) + ", " +
         Fmt(e.X_WO.translation().y()) + ", " + Fmt(e.X_WO.translation().z()) + ") m");
     EnterStep(11);
+    return Done();
+  }
+
+  core::Expected<TaskTransition> operator()(const PlacementVerified& e) {
+    if (!s().awaiting || s().step != 12) return Busy("no placement check was requested");
+    s().awaiting = false;
+    if (e.seen && !e.on_surface) {
+      return Fail(FailureReason::kGraspFailed, "released, but the object is not on the release "
+                                               "surface: " + e.message);
+    }
+    Close();
+    s().step_start = s().time;  // closed: no double counting
+    s().outcome = TaskOutcome::kSucceeded;
+    s().message = e.seen ? "object placed" : "object placed (not confirmed by the camera)";
+    Say(e.seen ? "object placed, seen on the surface (" + e.message + "); arm folded"
+               : "object placed; not in the camera's view to confirm; arm folded");
     return Done();
   }
 
@@ -766,12 +784,19 @@ class Machine {
         if (e.state.gripper_holding) {
           return Fail(FailureReason::kGraspFailed, "the object is still in the gripper after release");
         }
-        Close();
-        s().step_start = s().time;  // closed: no double counting
-        s().outcome = TaskOutcome::kSucceeded;
-        s().message = "object placed";
-        Say("object placed; arm folded");
+        // Back away until the placed object is beyond the depth camera's near limit, then look.
+        s().line_base_to = {pose.x - config_.verify_backoff * std::cos(pose.yaw),
+                            pose.y - config_.verify_backoff * std::sin(pose.yaw), pose.yaw};
+        EnterPhase(kBackAway);
         return Done();
+      case kBackAway:
+        if (in_phase < config_.verify_backoff_timeout &&
+            !Arrived(pose, s().line_base_to, 0.03, 0.05)) {
+          Emit(BaseCommand(CalcBaseApproachTwist(pose, s().line_base_to, config_.base_gain,
+                                                 config_.base_speed, config_.base_yaw_rate)));
+          return Done();
+        }
+        return Ask(PerceptionRequest::kVerifyPlacement);  // is it where it was put?
       default:
         return Busy("invalid place phase");
     }

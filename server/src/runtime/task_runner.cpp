@@ -546,6 +546,30 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       event = e;
       break;
     }
+    case PerceptionRequest::kVerifyPlacement: {
+      engine::PlacementVerified e;
+      Look l = look(a.object_filter);
+      const Eigen::Matrix3Xd& p = l.clouds.target.points;
+      if (l.ok && p.cols() >= 20) {
+        const double top = a.result.contains("placing_pose")
+                               ? a.result["placing_pose"].value("surface_height", 0.0)
+                               : s.place.X_WO.translation().z();
+        const Eigen::Vector3d c = perception::CalcCentroid(p);
+        const double highest = p.row(2).maxCoeff();
+        const double off = (c - s.place.X_WO.translation()).head<2>().norm();
+        e.seen = true;
+        e.on_surface = highest > top + 0.005 && off < 0.12;
+        e.message = std::to_string(p.cols()) + " points, highest " + std::to_string(highest) +
+                    " m (surface " + std::to_string(top) + " m), " + std::to_string(off) +
+                    " m from the placing pose";
+        a.result["placement_seen"] = {{"points", p.cols()}, {"highest", highest},
+                                      {"offset", off}, {"on_surface", e.on_surface}};
+      } else {
+        a.result["placement_seen"] = nullptr;
+      }
+      event = e;
+      break;
+    }
     case PerceptionRequest::kPlanPlace: {
       engine::PlaceMotionPlanned e;
       const int stride = std::max<int>(1, static_cast<int>(a.support.cols() / 3000));

@@ -50,6 +50,7 @@ enum class PerceptionRequest {
   kAddSurfaceView,   ///< one frame, release colour, kept → TargetSighted
   kSolvePlacing,     ///< seed 6.4 placing pose → PlacingSolved
   kPlanPlace,        ///< base + arm configuration for the placing pose → PlaceMotionPlanned
+  kVerifyPlacement,  ///< one frame after release, object colour → PlacementVerified
 };
 
 /// Everything constant about a task (Params half). Times in seconds of robot time.
@@ -96,6 +97,9 @@ struct TaskConfig {
                                     ///< arm alone keeps less, the base moves along [rad]
   double line_hold_timeout = 4;     ///< a whole-robot segment waits this long at most for
                                     ///< the base to catch up [s]
+  double verify_backoff = 0.3;      ///< step 12: the base backs off this far after placing,
+                                    ///< so the object is beyond the camera's near limit [m] …
+  double verify_backoff_timeout = 6;  ///< … for at most this long, then the camera checks [s]
   double view_clearance = 0.05;     ///< step 3: a view pose whose chassis comes this close to
   int view_block_points = 4;        ///< this many remembered obstacle points (3 cm cells; fewer
                                     ///< are stray pixels) is blocked [m]
@@ -216,10 +220,17 @@ struct PlaceMotionPlanned {
   PlacePlan plan;
   std::string message;
 };
+/// Answer to kVerifyPlacement: where the camera sees the object after release.
+struct PlacementVerified {
+  bool seen = false;        ///< object points in the frame
+  bool on_surface = false;  ///< they stand on the release surface at the placing pose
+  std::string message;      ///< what was seen (heights, distance)
+};
 struct CancelRequested {};
 struct EStopLatched {};
 using TaskEvent = std::variant<TaskStarted, CycleMeasured, TargetSighted, GraspsSynthesised,
-                               ObjectTracked, PlacingSolved, PlaceMotionPlanned, CancelRequested,
+                               ObjectTracked, PlacingSolved, PlaceMotionPlanned,
+                               PlacementVerified, CancelRequested,
                                EStopLatched>;
 
 /// One transition's output: the next state, robot set-points (applied in order), at most one
