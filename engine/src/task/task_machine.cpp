@@ -372,6 +372,19 @@ class Machine {
     }
     return up;
   }
+  // SolveSegmentBase with segment_plan_margin, half of it, then the execution margin: the
+  // base stops a few mm off and odometry moves on while the segment runs.
+  core::Expected<Pose2d> SolveRobustSegmentBase(const Pose2d& pose, const Eigen::Isometry3d& from,
+                                                const Eigen::Isometry3d& to,
+                                                const Eigen::Matrix2Xd& keepout) const {
+    core::Expected<Pose2d> base = core::MakeError(core::ErrorCode::kUnreachable, "not planned");
+    for (const double margin : {config_.segment_plan_margin, 0.5 * config_.segment_plan_margin,
+                                config_.segment_limit_margin}) {
+      base = SolveSegmentBase(config_.arm, pose, from, to, keepout, margin);
+      if (base) break;
+    }
+    return base;
+  }
   // Plans with segment_plan_margin (the base stops a few mm off and odometry moves on while
   // the segment runs), falling back to the execution margin.
   bool PlanLine(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to) {
@@ -382,16 +395,12 @@ class Machine {
     s().line_paused = 0;
     s().line_last = s().time;
     const Eigen::Matrix2Xd& keepout = s().step <= 6 ? s().grasp.keepout : s().place.keepout;
-    for (const double margin : {config_.segment_plan_margin, 0.5 * config_.segment_plan_margin,
-                                config_.segment_limit_margin}) {
-      if (auto base = SolveSegmentBase(config_.arm, s().pose, from, to, keepout, margin)) {
-        s().line_base_to = *base;
-        const double shift = Distance(s().pose, *base);
-        if (shift > 1e-9) Say("whole-robot segment: the base moves " + Fmt(shift) + " m along");
-        return true;
-      }
-    }
-    return false;
+    auto base = SolveRobustSegmentBase(s().pose, from, to, keepout);
+    if (!base) return false;
+    s().line_base_to = *base;
+    const double shift = Distance(s().pose, *base);
+    if (shift > 1e-9) Say("whole-robot segment: the base moves " + Fmt(shift) + " m along");
+    return true;
   }
 
   core::Expected<TaskTransition> Ask(PerceptionRequest request) {
@@ -721,8 +730,7 @@ class Machine {
         Eigen::Isometry3d X_pre = s().place.X_WE_preplace;
         auto q = SolveApproachSetpoint(pose, p.X_WE, &X_pre);
         if (!q) {
-          auto stand = SolveSegmentBase(config_.arm, pose, p.X_WE, s().place.X_WE_preplace,
-                                        p.keepout, config_.segment_limit_margin);
+          auto stand = SolveRobustSegmentBase(pose, p.X_WE, s().place.X_WE_preplace, p.keepout);
           if (!stand) return Fail(FailureReason::kUnreachable, "pre-place: " + q.error().message);
           s().place.preplace_base = *stand;
           Say("pre-place from a stand " + Fmt(Distance(pose, *stand)) +
