@@ -735,6 +735,7 @@ class Machine {
           s().place.preplace_base = *stand;
           Say("pre-place from a stand " + Fmt(Distance(pose, *stand)) +
               " m off: the whole robot comes down");
+          s().line_replans = 0;
           EnterPhase(kToPreplaceStand);
           return Done();
         }
@@ -751,6 +752,14 @@ class Machine {
         }
         Emit(StopBase());
         auto q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace, config_.segment_limit_margin);
+        if (!q && s().line_replans < 2) {
+          // Stopped a little off, where the arm just misses: the nearest stand that reaches it.
+          ++s().line_replans;
+          if (auto b = SolveRobustSegmentBase(pose, p.X_WE_preplace, p.X_WE_preplace, p.keepout)) {
+            s().place.preplace_base = *b;
+            return Done();
+          }
+        }
         if (!q) return Fail(FailureReason::kUnreachable, "pre-place stand: " + q.error().message);
         MoveArm(*q);
         EnterPhase(kToPreplace);
