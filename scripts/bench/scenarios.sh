@@ -5,7 +5,8 @@
 # succeeded and the simulation's ground truth has the object at rest on the release surface.
 # usage: scripts/bench/scenarios.sh [BUILD_DIR] [SEEDS] [GTEST_FILTER]
 #   e.g. scripts/bench/scenarios.sh build "1 2 3" 'TaskScenario.*U*'
-# The raw lines ([scenario] ...) are kept in $BUILD_DIR/scenarios.log.
+# The raw lines ([scenario] ...) are kept in $BUILD_DIR/scenarios.log, each seed's whole test
+# output in $BUILD_DIR/scenarios-seedN.out.
 set -u
 build=${1:-build}
 seeds=${2:-1 2 3}
@@ -14,7 +15,8 @@ log="$build/scenarios.log"
 : >"$log"
 for seed in $seeds; do
   YOUBOT_SCENARIO_SEED=$seed "$build/tests/server_tests" --gtest_filter="$filter" \
-    --gtest_also_run_disabled_tests 2>&1 | grep '^\[scenario\]' | tee -a "$log"
+    --gtest_also_run_disabled_tests >"$build/scenarios-seed$seed.out" 2>&1
+  grep '^\[scenario\]' "$build/scenarios-seed$seed.out" | tee -a "$log"
 done
 python3 - "$log" <<'PY'
 import re, sys

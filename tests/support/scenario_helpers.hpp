@@ -3,9 +3,13 @@
 // + TaskRunner wired as in server/src/main.cpp, and ground-truth checks on the simulated scene.
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -35,31 +39,105 @@ inline const core::SceneObject& FindObject(const core::Scene& scene, const std::
   throw std::runtime_error("no object " + id);
 }
 
-/// Ground truth: `object` (a box) rests with its bottom on the top face of `surface` (a box),
-/// its centre inside the top outline, not held by the gripper.
+/// Seed of a scenario run: $YOUBOT_SCENARIO_SEED when set (scripts/bench/scenarios.sh runs the
+/// suite on several seeds), else `ci_seed`, the one seed CI runs.
+inline std::uint64_t ScenarioSeed(std::uint64_t ci_seed) {
+  const char* env = std::getenv("YOUBOT_SCENARIO_SEED");
+  return env && *env ? std::stoull(env) : ci_seed;
+}
+
+namespace internal {
+
+/// Points of `part` (in its own frame S) whose lowest / highest one in W is a vertex: box and
+/// prism corners; for a cylinder, 64 points on each rim; for a sphere, its centre (see CalcZ).
+inline std::vector<Eigen::Vector3d> CalcSupportPoints(const core::ShapePart& part) {
+  std::vector<Eigen::Vector3d> p_S;
+  const Eigen::Vector3d h = 0.5 * part.size;
+  switch (part.kind) {
+    case core::ShapeKind::kBox:
+      for (int i = 0; i < 8; ++i) {
+        p_S.emplace_back((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(), (i & 4 ? 1 : -1) * h.z());
+      }
+      break;
+    case core::ShapeKind::kPrism:  // base corners and the apex ridge's ends
+      for (int i = 0; i < 4; ++i) p_S.emplace_back((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(), -h.z());
+      p_S.emplace_back(0, h.y(), h.z());
+      p_S.emplace_back(0, -h.y(), h.z());
+      break;
+    case core::ShapeKind::kCylinder:
+      for (int k = 0; k < 64; ++k) {
+        const double t = 2 * M_PI * k / 64;
+        for (double z : {-0.5 * part.length, 0.5 * part.length}) {
+          p_S.emplace_back(part.radius * std::cos(t), part.radius * std::sin(t), z);
+        }
+      }
+      break;
+    case core::ShapeKind::kSphere:
+    case core::ShapeKind::kCompound:
+      p_S.emplace_back(0, 0, 0);
+      break;
+  }
+  return p_S;
+}
+
+/// Lowest (sign = -1) or highest (sign = +1) z in W [m] of `part` posed at X_WS.
+inline double CalcExtremeZ(const core::ShapePart& part, const Eigen::Isometry3d& X_WS, double sign) {
+  double z = -sign * 1e9;
+  for (const Eigen::Vector3d& p_S : CalcSupportPoints(part)) {
+    const double zi = (X_WS * p_S).z();
+    z = sign > 0 ? std::max(z, zi) : std::min(z, zi);
+  }
+  if (part.kind == core::ShapeKind::kSphere) z += sign * part.radius;
+  return z;
+}
+
+}  // namespace internal
+
+/// Ground truth: `object` (any shape; a compound by its parts) rests with its lowest point on
+/// the top of `surface` (within 6 mm) and its centre (the mean of its parts' centres) inside the
+/// top outline. The top of a compound surface is its highest part. Outline: a box's (or prism's)
+/// x–y extent in its own frame, a cylinder's or sphere's radius about its centre. Surfaces are
+/// assumed upright (a cylinder's axis vertical).
 inline ::testing::AssertionResult RestsOnSurface(const core::Scene& scene, const std::string& object,
                                                  const std::string& surface) {
   const core::SceneObject& o = FindObject(scene, object);
   const core::SceneObject& s = FindObject(scene, surface);
-  const Eigen::Isometry3d X_WS = s.X_WO * s.parts.front().X_OS;
-  const Eigen::Vector3d half_s = 0.5 * s.parts.front().size;
-  const double top = X_WS.translation().z() + half_s.z();
-  const Eigen::Isometry3d X_WP = o.X_WO * o.parts.front().X_OS;
-  const Eigen::Vector3d half_o = 0.5 * o.parts.front().size;
+  const core::ShapePart* top_part = nullptr;
+  double top = -1e9;
+  for (const core::ShapePart& part : s.parts) {
+    const double z = internal::CalcExtremeZ(part, s.X_WO * part.X_OS, +1);
+    if (z > top) {
+      top = z;
+      top_part = &part;
+    }
+  }
   double bottom = 1e9;
-  for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector3d corner((i & 1 ? 1 : -1) * half_o.x(), (i & 2 ? 1 : -1) * half_o.y(),
-                                 (i & 4 ? 1 : -1) * half_o.z());
-    bottom = std::min(bottom, (X_WP * corner).z());
+  Eigen::Vector3d p_WOc = Eigen::Vector3d::Zero();
+  for (const core::ShapePart& part : o.parts) {
+    const Eigen::Isometry3d X_WP = o.X_WO * part.X_OS;
+    bottom = std::min(bottom, internal::CalcExtremeZ(part, X_WP, -1));
+    p_WOc += X_WP.translation() / static_cast<double>(o.parts.size());
   }
-  const Eigen::Vector3d p_S = X_WS.inverse() * X_WP.translation();
+  const Eigen::Isometry3d X_WS = s.X_WO * top_part->X_OS;
+  const Eigen::Vector3d p_S = X_WS.inverse() * p_WOc;
+  bool inside = false;
+  switch (top_part->kind) {
+    case core::ShapeKind::kBox:
+    case core::ShapeKind::kPrism:
+      inside = std::abs(p_S.x()) <= 0.5 * top_part->size.x() &&
+               std::abs(p_S.y()) <= 0.5 * top_part->size.y();
+      break;
+    case core::ShapeKind::kCylinder:
+    case core::ShapeKind::kSphere:
+      inside = std::hypot(p_S.x(), p_S.y()) <= top_part->radius;
+      break;
+    case core::ShapeKind::kCompound:
+      break;
+  }
   std::ostringstream where;
-  where << object << " at (" << X_WP.translation().transpose() << "), bottom " << bottom
-        << " m; " << surface << " top " << top << " m, centre in its frame (" << p_S.x() << ", "
-        << p_S.y() << ")";
-  if (std::abs(p_S.x()) > half_s.x() || std::abs(p_S.y()) > half_s.y()) {
-    return ::testing::AssertionFailure() << "outside the top outline: " << where.str();
-  }
+  where << object << " at (" << p_WOc.transpose() << "), bottom " << bottom << " m; " << surface
+        << " top " << top << " m, centre in its frame (" << p_S.x() << ", " << p_S.y() << ")";
+  if (!inside) return ::testing::AssertionFailure() << "outside the top outline: " << where.str();
   if (std::abs(bottom - top) > 0.006) {
     return ::testing::AssertionFailure() << "not resting on the top: " << where.str();
   }
@@ -132,6 +210,36 @@ struct TaskWorld {
       return true;
     });
     return ok.has_value();
+  }
+
+  /// Ground truth at the end of a task: `object` is out of the gripper (the TCP at least 5 cm
+  /// from its origin), at rest (it moves < 1 mm and turns < 0.01 rad over 0.5 s of simulated
+  /// time) and RestsOnSurface(`surface`). The first check that fails is the message.
+  ::testing::AssertionResult PlacedOn(const std::string& object, const std::string& surface) {
+    const Eigen::Isometry3d X_WO_before = FindObject(Scene(), object).X_WO;
+    const double t_end = sim->time() + 0.5;
+    const auto wall_end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (sim->time() < t_end && std::chrono::steady_clock::now() < wall_end) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    const core::Scene scene = Scene();
+    const Eigen::Isometry3d X_WO = FindObject(scene, object).X_WO;
+    auto X_WE = loop->RunOnLoop<Eigen::Isometry3d>(
+        [this](hw::RobotBackend&) -> core::Expected<Eigen::Isometry3d> {
+          return sim->ReadTcpPose();
+        });
+    const double tcp = X_WE ? (X_WE->translation() - X_WO.translation()).norm() : 0;
+    if (tcp < 0.05) {
+      return ::testing::AssertionFailure() << object << " in the gripper: TCP " << tcp << " m away";
+    }
+    const double moved = (X_WO.translation() - X_WO_before.translation()).norm();
+    const double turned =
+        Eigen::AngleAxisd(X_WO_before.linear().transpose() * X_WO.linear()).angle();
+    if (moved > 0.001 || turned > 0.01) {
+      return ::testing::AssertionFailure() << object << " not at rest: moved " << moved
+                                           << " m, turned " << turned << " rad in 0.5 s";
+    }
+    return RestsOnSurface(scene, object, surface);
   }
 
   const engine::ArmModel arm = engine::MakeYoubotArmModel();

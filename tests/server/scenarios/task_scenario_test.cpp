@@ -5,7 +5,11 @@
 // in task_server_test.cpp.
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <iostream>
 #include <memory>
+#include <sstream>
+#include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -15,36 +19,130 @@
 namespace youbot::test {
 namespace {
 
+// One line per run for scripts/bench/scenarios.sh: name, seed, the task's outcome (status,
+// error code @ step, simulated seconds) as the robot believes it, the ground truth and the wall
+// time of the run.
+void Report(const std::string& name, std::uint64_t seed, const nlohmann::json& task,
+            const ::testing::AssertionResult& truth, double wall_s) {
+  const nlohmann::json error = task.value("error", nlohmann::json::object());
+  nlohmann::json result = task.value("result", nlohmann::json::object());
+  if (!result.is_object()) result = nlohmann::json::object();
+  const bool pass = task.value("status", "") == "succeeded" && truth;
+  std::ostringstream line;
+  line << "[scenario] " << name << " seed=" << seed << " result=" << (pass ? "pass" : "fail")
+       << " status=" << task.value("status", "none")
+       << " code=" << (error.is_object() ? error.value("code", "-") : "-") << "@"
+       << task.value("step", -1) << " sim_s=" << result.value("duration", 0.0)
+       << " wall_s=" << wall_s << " truth=" << (truth ? "on" : "off") << " (" << truth.message()
+       << ")";
+  std::cout << line.str() << std::endl;
+}
+
+// Runs the task green → blue on `scene` with ScenarioSeed(ci_seed) and judges it on the ground
+// truth: `object` at rest on `surface`, out of the gripper.
+void RunScenario(const std::string& name, const core::Scene& scene, std::uint64_t ci_seed,
+                 const std::string& object = "object", const std::string& surface = "surface") {
+  const std::uint64_t seed = ScenarioSeed(ci_seed);
+  const auto start = std::chrono::steady_clock::now();
+  TaskWorld world(scene, seed);
+  const auto task = world.Run("green", "blue", std::chrono::minutes(4));
+  const auto truth = world.PlacedOn(object, surface);
+  Report(name, seed, task,  truth,
+         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  EXPECT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
+  EXPECT_TRUE(truth);
+}
+
+void RunScenario(const std::string& scene_file, std::uint64_t ci_seed) {
+  RunScenario(scene_file, LoadScenarioScene(scene_file), ci_seed);
+}
+
+// ---- The scenario suite (issue 6). Every test runs one seed in CI (the number given);
+// scripts/bench/scenarios.sh runs them on seeds 1-3 (docs/autonomy.md, "Scenario suite"). ----
+
+TEST(TaskScenario, DemoSceneCubeOntoTheTable) {
+  RunScenario("demo", hw::MakeDemoScene(), 1, "cube", "table");
+}
+
+TEST(TaskScenario, CubeOnTheFloorOntoALowBox) {
+  RunScenario("scenario_cube_floor_low_box", 1);
+}
+
+TEST(TaskScenario, BarOnTheFloorOntoAHighBox) {
+  RunScenario("scenario_bar_floor_high_box", 1);
+}
+
+TEST(TaskScenario, CubeOnTheFloorOntoAHighBox) {
+  RunScenario("scenario_cube_floor_high_box", 1);
+}
+
+TEST(TaskScenario, CanOnTheFloorOntoARoundTable) {
+  RunScenario("scenario_can_floor_round_table", 1);
+}
+
+TEST(TaskScenario, SphereOnTheFloorOntoABench) {
+  RunScenario("scenario_sphere_floor_bench", 1);
+}
+
+TEST(TaskScenario, ConcaveObjectOnTheFloorOntoALowBox) {
+  RunScenario("scenario_concave_floor_low_box", 1);
+}
+
+TEST(TaskScenario, CubeOnARaisedBoxOntoABox) {
+  RunScenario("scenario_cube_raised_box", 1);
+}
+
+TEST(TaskScenario, CanOnARaisedBoxOntoARoundTable) {
+  RunScenario("scenario_can_raised_round_table", 1);
+}
+
+TEST(TaskScenario, BarOnARaisedBoxOntoALowBox) {
+  RunScenario("scenario_bar_raised_box", 1);
+}
+
+TEST(TaskScenario, SphereOnARaisedBoxOntoABox) {
+  RunScenario("scenario_sphere_raised_box", 1);
+}
+
+TEST(TaskScenario, ConcaveObjectOnARaisedBoxOntoABox) {
+  RunScenario("scenario_concave_raised_box", 1);
+}
+
 // Known failure (left disabled): the cube on the 8 cm block is grasped, but the vertical lift
 // runs joint 4 into its limit with the base standing at the grasp; needs the lift planned with
 // the whole robot (base moving) rather than the arm alone.
 TEST(TaskScenario, DISABLED_RaisedObjectOntoAHigherTable) {
-  TaskWorld world(LoadScenarioScene("task_raised"), 7);
-  const auto task = world.Run("green", "blue", std::chrono::minutes(4));
-  ASSERT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
-  EXPECT_TRUE(RestsOnSurface(world.Scene(), "cube", "table"));
+  RunScenario("task_raised", LoadScenarioScene("task_raised"), 7, "cube", "table");
 }
 
 TEST(TaskScenario, ObstacleBetweenRobotAndObject) {
-  TaskWorld world(LoadScenarioScene("task_obstacle"), 3);
-  const auto task = world.Run("green", "blue", std::chrono::minutes(4));
-  ASSERT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
-  EXPECT_TRUE(RestsOnSurface(world.Scene(), "cube", "table"));
+  RunScenario("task_obstacle", LoadScenarioScene("task_obstacle"), 3, "cube", "table");
+}
+
+TEST(TaskScenario, RobotInsideAUTrapOpeningAwayFromTheObject) {
+  RunScenario("scenario_u_trap", 1);
+}
+
+TEST(TaskScenario, NarrowPassageBetweenRobotAndObject) {
+  RunScenario("scenario_narrow_passage", 1);
 }
 
 TEST(TaskScenario, ObjectMovedDuringTheApproachIsFollowed) {
-  TaskWorld world(hw::MakeDemoScene(), 5);
+  const std::uint64_t seed = ScenarioSeed(5);
+  const auto start = std::chrono::steady_clock::now();
+  TaskWorld world(hw::MakeDemoScene(), seed);
   const long long id = world.Submit("green", "blue");
-  // Wait for step 2 (approach), then push the cube 0.2 m to the right.
+  // Wait for step 2 (approach), then push the cube 0.22 m (0.1 m ahead, 0.2 m to the right).
   ASSERT_TRUE(world.WaitForStep(id, 2, std::chrono::seconds(60)));
   Eigen::Isometry3d X_WO = FindObject(world.Scene(), "cube").X_WO;
-  const Eigen::Vector3d before = X_WO.translation();
   X_WO.translation() += Eigen::Vector3d(0.1, -0.2, 0);
   ASSERT_TRUE(world.MoveObject("cube", X_WO));
   const auto task = world.Wait(id, std::chrono::minutes(4));
-  ASSERT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
-  EXPECT_TRUE(RestsOnSurface(world.Scene(), "cube", "table"));
-  (void)before;
+  const auto truth = world.PlacedOn("cube", "table");
+  Report("demo_object_moved", seed, task, truth,
+         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  EXPECT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
+  EXPECT_TRUE(truth);
 }
 
 TEST(TaskScenario, InvisibleObjectColourFailsWithObjectNotFound) {
