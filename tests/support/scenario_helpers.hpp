@@ -91,6 +91,29 @@ inline double CalcExtremeZ(const core::ShapePart& part, const Eigen::Isometry3d&
   return z;
 }
 
+/// Centre of `o` in W (the mean of its parts' centres) [m].
+inline Eigen::Vector3d CalcCentre(const core::SceneObject& o) {
+  Eigen::Vector3d p_WOc = Eigen::Vector3d::Zero();
+  for (const core::ShapePart& part : o.parts) {
+    p_WOc += (o.X_WO * part.X_OS).translation() / static_cast<double>(o.parts.size());
+  }
+  return p_WOc;
+}
+
+/// Radius of a ball about CalcCentre(o) that holds all of `o` [m].
+inline double CalcBoundingRadius(const core::SceneObject& o) {
+  const Eigen::Vector3d p_WOc = CalcCentre(o);
+  double r = 0;
+  for (const core::ShapePart& part : o.parts) {
+    const Eigen::Isometry3d X_WP = o.X_WO * part.X_OS;
+    for (const Eigen::Vector3d& p_S : CalcSupportPoints(part)) {
+      const double extra = part.kind == core::ShapeKind::kSphere ? part.radius : 0;
+      r = std::max(r, (X_WP * p_S - p_WOc).norm() + extra);
+    }
+  }
+  return r;
+}
+
 }  // namespace internal
 
 /// Ground truth: `object` (any shape; a compound by its parts) rests with its lowest point on
@@ -112,12 +135,10 @@ inline ::testing::AssertionResult RestsOnSurface(const core::Scene& scene, const
     }
   }
   double bottom = 1e9;
-  Eigen::Vector3d p_WOc = Eigen::Vector3d::Zero();
   for (const core::ShapePart& part : o.parts) {
-    const Eigen::Isometry3d X_WP = o.X_WO * part.X_OS;
-    bottom = std::min(bottom, internal::CalcExtremeZ(part, X_WP, -1));
-    p_WOc += X_WP.translation() / static_cast<double>(o.parts.size());
+    bottom = std::min(bottom, internal::CalcExtremeZ(part, o.X_WO * part.X_OS, -1));
   }
+  const Eigen::Vector3d p_WOc = internal::CalcCentre(o);
   const Eigen::Isometry3d X_WS = s.X_WO * top_part->X_OS;
   const Eigen::Vector3d p_S = X_WS.inverse() * p_WOc;
   bool inside = false;
@@ -212,8 +233,8 @@ struct TaskWorld {
     return ok.has_value();
   }
 
-  /// Ground truth at the end of a task: `object` is out of the gripper (the TCP at least 5 cm
-  /// from its origin), at rest (it moves < 1 mm and turns < 0.01 rad over 0.5 s of simulated
+  /// Ground truth at the end of a task: `object` is out of the gripper (the TCP farther than 3 cm
+  /// beyond its bounding ball), at rest (it moves < 1 mm and turns < 0.01 rad over 0.5 s of simulated
   /// time) and RestsOnSurface(`surface`). The first check that fails is the message.
   ::testing::AssertionResult PlacedOn(const std::string& object, const std::string& surface) {
     const Eigen::Isometry3d X_WO_before = FindObject(Scene(), object).X_WO;
@@ -223,14 +244,17 @@ struct TaskWorld {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     const core::Scene scene = Scene();
-    const Eigen::Isometry3d X_WO = FindObject(scene, object).X_WO;
+    const core::SceneObject& o = FindObject(scene, object);
+    const Eigen::Isometry3d X_WO = o.X_WO;
     auto X_WE = loop->RunOnLoop<Eigen::Isometry3d>(
         [this](hw::RobotBackend&) -> core::Expected<Eigen::Isometry3d> {
           return sim->ReadTcpPose();
         });
-    const double tcp = X_WE ? (X_WE->translation() - X_WO.translation()).norm() : 0;
-    if (tcp < 0.05) {
-      return ::testing::AssertionFailure() << object << " in the gripper: TCP " << tcp << " m away";
+    const double tcp = X_WE ? (X_WE->translation() - internal::CalcCentre(o)).norm() : 0;
+    const double clear = internal::CalcBoundingRadius(o) + 0.03;
+    if (tcp < clear) {
+      return ::testing::AssertionFailure() << object << " in the gripper: TCP " << tcp
+                                           << " m from its centre (< " << clear << " m)";
     }
     const double moved = (X_WO.translation() - X_WO_before.translation()).norm();
     const double turned =
