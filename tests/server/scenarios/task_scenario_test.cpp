@@ -50,7 +50,7 @@ void RunScenario(const std::string& name, const core::Scene& scene, std::uint64_
   Report(name, seed, task,  truth,
          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   EXPECT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
-  EXPECT_TRUE(truth);
+  EXPECT_TRUE(truth) << task.dump(1);
 }
 
 void RunScenario(const std::string& scene_file, std::uint64_t ci_seed) {
@@ -91,7 +91,9 @@ TEST(TaskScenario, CanOnTheFloorOntoARoundTable) {
   RunScenario("scenario_can_floor_round_table", 1);
 }
 
-// The cube onto a compound bench (top 0.5 × 0.3 m at 0.15 m on two legs).
+// The cube onto a compound bench (top 0.5 × 0.3 m at 0.15 m on two legs). Passes on seeds 1, 3;
+// seed 2: the task reports success, but the cube, set down 5 cm from the top's end, is dragged
+// over that end by the fingers as the arm retreats and folds, and ends on the floor.
 TEST(TaskScenario, CubeOnTheFloorOntoABench) {
   RunScenario("scenario_cube_floor_bench", 1);
 }
@@ -99,7 +101,8 @@ TEST(TaskScenario, CubeOnTheFloorOntoABench) {
 // Known failure (seeds 1, 2: object_not_found @ 4; seed 3: the task reports success but the
 // sphere rolls on the bench's top, not at rest): the closing fingers push the 32 mm sphere
 // away ("the gripper closed on nothing"), it rolls out of the camera's view, and the re-view
-// finds nothing. A released sphere keeps rolling on a flat top: the task does not check that.
+// finds nothing. A released sphere keeps rolling on a flat top (1-5 mm/s: the contact model
+// has no rolling resistance), and the task does not wait for it to settle.
 TEST(TaskScenario, DISABLED_SphereOnTheFloorOntoABench) {
   RunScenario("scenario_sphere_floor_bench", 1);
 }
@@ -132,7 +135,7 @@ TEST(TaskScenario, DISABLED_BarOnARaisedBoxOntoALowBox) {
 }
 
 // Known failure (seeds 1, 3: unreachable @ 11, no stand reaches the placing pose on the 0.1 m
-// box; seed 2: the task reports success, but the released sphere rolls on the top).
+// box; seed 2: the task reports success, but the released sphere rolls on over the top's edge).
 TEST(TaskScenario, DISABLED_SphereOnARaisedBoxOntoABox) {
   RunScenario("scenario_sphere_raised_box", 1);
 }
@@ -184,7 +187,7 @@ TEST(TaskScenario, ObjectMovedDuringTheApproachIsFollowed) {
   Report("demo_object_moved", seed, task, truth,
          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   EXPECT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
-  EXPECT_TRUE(truth);
+  EXPECT_TRUE(truth) << task.dump(1);
 }
 
 TEST(TaskScenario, InvisibleObjectColourFailsWithObjectNotFound) {
