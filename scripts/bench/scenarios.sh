@@ -26,9 +26,12 @@ for line in open(sys.argv[1]):
     name, seed = line.split()[1], int(f['seed'])
     if name not in names: names.append(name)
     if seed not in seeds: seeds.append(seed)
-    cell = 'pass' if f['result'] == 'pass' else 'fail ' + f['code'] + \
+    cell = 'pass' if f['result'] == 'pass' else f['code'] + \
         ('' if f['truth'] == 'off' else ' (truth: on)')
-    if f['result'] != 'pass' and f['status'] == 'succeeded': cell = 'fail: believed succeeded, truth off'
+    if f['result'] != 'pass' and f['status'] == 'succeeded':
+        why = next((w for w in ('in the gripper', 'not at rest', 'outside the top outline',
+                                'not resting on the top') if w in line), 'off')
+        cell = 'succeeded, truth: ' + why
     runs[name, seed] = '%s, %.0f s' % (cell, float(f['wall_s']))
 print('| Scenario | ' + ' | '.join('seed %d' % s for s in seeds) + ' |')
 print('|---|' + '---|' * len(seeds))
