@@ -56,11 +56,14 @@ inline std::vector<Eigen::Vector3d> CalcSupportPoints(const core::ShapePart& par
   switch (part.kind) {
     case core::ShapeKind::kBox:
       for (int i = 0; i < 8; ++i) {
-        p_S.emplace_back((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(), (i & 4 ? 1 : -1) * h.z());
+        p_S.emplace_back((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(),
+                         (i & 4 ? 1 : -1) * h.z());
       }
       break;
     case core::ShapeKind::kPrism:  // base corners and the apex ridge's ends
-      for (int i = 0; i < 4; ++i) p_S.emplace_back((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(), -h.z());
+      for (int i = 0; i < 4; ++i) {
+        p_S.emplace_back((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(), -h.z());
+      }
       p_S.emplace_back(0, h.y(), h.z());
       p_S.emplace_back(0, -h.y(), h.z());
       break;
@@ -81,7 +84,8 @@ inline std::vector<Eigen::Vector3d> CalcSupportPoints(const core::ShapePart& par
 }
 
 /// Lowest (sign = -1) or highest (sign = +1) z in W [m] of `part` posed at X_WS.
-inline double CalcExtremeZ(const core::ShapePart& part, const Eigen::Isometry3d& X_WS, double sign) {
+inline double CalcExtremeZ(const core::ShapePart& part, const Eigen::Isometry3d& X_WS,
+                           double sign) {
   double z = -sign * 1e9;
   for (const Eigen::Vector3d& p_S : CalcSupportPoints(part)) {
     const double zi = (X_WS * p_S).z();
@@ -121,7 +125,8 @@ inline double CalcBoundingRadius(const core::SceneObject& o) {
 /// top outline. The top of a compound surface is its highest part. Outline: a box's (or prism's)
 /// x–y extent in its own frame, a cylinder's or sphere's radius about its centre. Surfaces are
 /// assumed upright (a cylinder's axis vertical).
-inline ::testing::AssertionResult RestsOnSurface(const core::Scene& scene, const std::string& object,
+inline ::testing::AssertionResult RestsOnSurface(const core::Scene& scene,
+                                                 const std::string& object,
                                                  const std::string& surface) {
   const core::SceneObject& o = FindObject(scene, object);
   const core::SceneObject& s = FindObject(scene, surface);
@@ -234,8 +239,8 @@ struct TaskWorld {
   }
 
   /// Ground truth at the end of a task: `object` is out of the gripper (the TCP farther than 3 cm
-  /// beyond its bounding ball), at rest (it moves < 1 mm and turns < 0.01 rad over 0.5 s of simulated
-  /// time) and RestsOnSurface(`surface`). The first check that fails is the message.
+  /// beyond its bounding ball), at rest (it moves < 1 mm and turns < 0.01 rad over 0.5 s of
+  /// simulated time) and RestsOnSurface(`surface`). The first check that fails is the message.
   ::testing::AssertionResult PlacedOn(const std::string& object, const std::string& surface) {
     const Eigen::Isometry3d X_WO_before = FindObject(Scene(), object).X_WO;
     const double t_end = sim->time() + 0.5;

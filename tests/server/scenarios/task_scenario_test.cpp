@@ -47,7 +47,7 @@ void RunScenario(const std::string& name, const core::Scene& scene, std::uint64_
   TaskWorld world(scene, seed);
   const auto task = world.Run("green", "blue", std::chrono::minutes(4));
   const auto truth = world.PlacedOn(object, surface);
-  Report(name, seed, task,  truth,
+  Report(name, seed, task, truth,
          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   EXPECT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
   EXPECT_TRUE(truth) << task.dump(1);
@@ -67,9 +67,7 @@ TEST(TaskScenario, DemoSceneCubeOntoTheTable) {
 }
 
 // The 3 cm cube of the grasp issue onto a 6 cm box.
-TEST(TaskScenario, CubeOnTheFloorOntoALowBox) {
-  RunScenario("scenario_cube_floor_low_box", 1);
-}
+TEST(TaskScenario, CubeOnTheFloorOntoALowBox) { RunScenario("scenario_cube_floor_low_box", 1); }
 
 // Known failure (seeds 1-3: unreachable @ 11): the cube is held, but plan_place finds no base
 // pose whose arm reaches the placing pose on the 0.2 m top with the chassis 25 mm off the box
@@ -94,9 +92,7 @@ TEST(TaskScenario, CanOnTheFloorOntoARoundTable) {
 // The cube onto a compound bench (top 0.5 × 0.3 m at 0.15 m on two legs). Passes on seeds 1, 3;
 // seed 2: the task reports success, but the cube, set down 5 cm from the top's end, is dragged
 // over that end by the fingers as the arm retreats and folds, and ends on the floor.
-TEST(TaskScenario, CubeOnTheFloorOntoABench) {
-  RunScenario("scenario_cube_floor_bench", 1);
-}
+TEST(TaskScenario, CubeOnTheFloorOntoABench) { RunScenario("scenario_cube_floor_bench", 1); }
 
 // Known failure (seeds 1, 2: object_not_found @ 4; seed 3: the task reports success but the
 // sphere rolls on the bench's top, not at rest): the closing fingers push the 32 mm sphere
@@ -117,9 +113,7 @@ TEST(TaskScenario, DISABLED_ConcaveObjectOnTheFloorOntoALowBox) {
 // The cube on a 6 cm block onto a 0.1 m box. Passes on seed 1 only; seeds 2, 3: unreachable @
 // 6, the lift with the base standing runs joint 4 past its limit (by 3-5 mrad), as for
 // task_raised.
-TEST(TaskScenario, CubeOnARaisedBoxOntoABox) {
-  RunScenario("scenario_cube_raised_box", 1);
-}
+TEST(TaskScenario, CubeOnARaisedBoxOntoABox) { RunScenario("scenario_cube_raised_box", 1); }
 
 // Known failure (seeds 1-3: unreachable @ 6): the can on a 5 cm block is grasped; the vertical
 // lift with the base standing runs joint 4 past its limit ("joint 4 would be at q = 3.4244 rad,
@@ -161,9 +155,7 @@ TEST(TaskScenario, ObstacleBetweenRobotAndObject) {
 
 // The robot starts inside a U of three walls (1.1 m wide inside) whose closed side faces the
 // object 1.8 m ahead: it has to leave through the open side and go round.
-TEST(TaskScenario, RobotInsideAUTrapOpeningAwayFromTheObject) {
-  RunScenario("scenario_u_trap", 1);
-}
+TEST(TaskScenario, RobotInsideAUTrapOpeningAwayFromTheObject) { RunScenario("scenario_u_trap", 1); }
 
 // Two walls with a 0.95 m gap between the robot (0.57 × 0.36 m) and the cube. Passes on seed 1
 // only; seeds 2, 3: unreachable @ 12 ("pre-place: joint 4 would be at q = 3.83 rad, outside
