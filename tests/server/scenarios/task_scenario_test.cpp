@@ -157,6 +157,20 @@ TEST(TaskScenario, ObstacleBetweenRobotAndObject) {
 // object 1.8 m ahead: it has to leave through the open side and go round.
 TEST(TaskScenario, RobotInsideAUTrapOpeningAwayFromTheObject) { RunScenario("scenario_u_trap", 1); }
 
+// Known failure (seeds 1-3: no_path @ 2): the cube 0.7 m behind the closed side of a U (1.1 m
+// wide inside) whose open side faces the robot. The approach goal (0.65 m short of the cube on
+// the line from the robot) falls on the U's back wall, and the navigator refuses it ("the goal
+// is closer to a perceived obstacle than the robot radius") instead of the task choosing a free
+// goal round the cube.
+TEST(TaskScenario, DISABLED_ObjectBehindAUTrapOpeningTowardsTheRobot) {
+  RunScenario("scenario_u_trap_object_behind", 1);
+}
+
+// As above with the U nearer the robot (the cube 1.05 m behind its closed side), so that the
+// approach goal is clear of the walls and the straight way to it leads into the pocket: the
+// robot stops in the pocket for about 3 s, backs out and goes round (seed 1).
+TEST(TaskScenario, ObjectBehindAUPocketNearTheRobot) { RunScenario("scenario_u_trap_pocket", 1); }
+
 // Two walls with a 0.95 m gap between the robot (0.57 × 0.36 m) and the cube. Passes on seed 1
 // only; seeds 2, 3: unreachable @ 12 ("pre-place: joint 4 would be at q = 3.83 rad, outside
 // [0.0271, 3.4242] rad"), on the table after the passage, not in it.
