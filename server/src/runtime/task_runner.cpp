@@ -505,7 +505,13 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         break;
       }
       // Only the band of the surface the arm reaches from its near side (a vertical tool
-      // reaches about 0.15 m past the chassis front): points within place_band of the nearest.
+      // reaches about 0.15 m past the chassis front): points within place_band of the nearest,
+      // widened for an object longer than that (a 15 cm bar fits no 12 cm strip).
+      const Eigen::Matrix3Xd& m = a.object_model.points;
+      const double extent = m.cols() ? (m.topRows<2>().rowwise().maxCoeff() -
+                                        m.topRows<2>().rowwise().minCoeff()).norm()
+                                     : 0.0;
+      const double place_band = std::max(config_.place_band, extent + 0.04);
       double nearest = std::numeric_limits<double>::infinity();
       for (Eigen::Index i = 0; i < a.support.cols(); ++i) {
         nearest = std::min(nearest, std::hypot(a.support(0, i) - s.pose.x, a.support(1, i) - s.pose.y));
@@ -513,7 +519,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       std::vector<Eigen::Index> band;
       for (Eigen::Index i = 0; i < a.support.cols(); ++i) {
         if (std::hypot(a.support(0, i) - s.pose.x, a.support(1, i) - s.pose.y) <=
-            nearest + config_.place_band) {
+            nearest + place_band) {
           band.push_back(i);
         }
       }

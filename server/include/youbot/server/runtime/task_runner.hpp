@@ -32,7 +32,8 @@ struct TaskRunnerConfig {
                                     ///< ignored by grasp selection [m]
   double own_body_radius = 0.5;     ///< obstacle points this close to the capturing base centre
                                     ///< are the robot itself [m]
-  double place_band = 0.12;         ///< placing uses the surface points within this of the
+  double place_band = 0.12;         ///< placing uses the surface points within this (or the
+                                    ///< object's diagonal + 4 cm when longer) of the
                                     ///< nearest one (what the arm reaches from the near side) [m]
   double chassis_clearance = 0.025; ///< place base pose: chassis this far off the support [m]
   double merge_search = 0.024;      ///< step 3: odometry drift searched for between views [m]
