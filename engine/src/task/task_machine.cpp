@@ -730,8 +730,23 @@ class Machine {
         Eigen::Isometry3d X_pre = s().place.X_WE_preplace;
         auto q = SolveApproachSetpoint(pose, p.X_WE, &X_pre);
         if (!q) {
-          auto stand = SolveRobustSegmentBase(pose, p.X_WE, s().place.X_WE_preplace, p.keepout);
-          if (!stand) return Fail(FailureReason::kUnreachable, "pre-place: " + q.error().message);
+          // From the planned stand, as the plan checked it (X_WE may be just out of reach from
+          // where the base stopped, a few mm off), the full way up or 60 % / 35 % of it.
+          core::Expected<Pose2d> stand = core::MakeError(core::ErrorCode::kUnreachable, "none");
+          for (const double f : {1.0, 0.6, 0.35}) {
+            const Eigen::Isometry3d X_f = CalcLinePose(p.X_WE, p.X_WE_preplace, f);
+            stand = SolveRobustSegmentBase(p.base, p.X_WE, X_f, p.keepout);
+            if (stand) {
+              s().place.X_WE_preplace = X_f;
+              break;
+            }
+          }
+          if (!stand) {
+            return Fail(FailureReason::kUnreachable,
+                        "pre-place: " + q.error().message + " (base " + Fmt(Distance(pose, p.base)) +
+                            " m, " + Fmt(std::abs(core::WrapAngle(pose.yaw - p.base.yaw))) +
+                            " rad off the planned stand)");
+          }
           s().place.preplace_base = *stand;
           Say("pre-place from a stand " + Fmt(Distance(pose, *stand)) +
               " m off: the whole robot comes down");
@@ -780,7 +795,8 @@ class Machine {
       case kOpening: {
         Emit(StopBase());
         if (in_phase < config_.gripper_settle) return Done();
-        // Straight up (the plan checked the full height or 60 % / 35 % of it).
+        // Straight up (the plan checked the full height or 60 % / 35 % of it), or back out
+        // horizontally when the plan came in so.
         StartLine(p.X_WE,
                   p.X_WE_retreat ? *p.X_WE_retreat
                                  : Rise(p.X_WE, config_.retreat_height, s().place.keepout),

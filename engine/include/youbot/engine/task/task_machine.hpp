@@ -169,6 +169,7 @@ struct TaskState {
   Eigen::Isometry3d line_from = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d line_to = Eigen::Isometry3d::Identity();
   core::Pose2d line_base_from, line_base_to;  ///< a whole-robot segment moves the base too
+                                              ///< (line_base_to: also step 12's back-off goal)
   double line_paused = 0;           ///< time the segment waited for the base [s]
   int line_replans = 0;             ///< re-plans of the segment from where it got stuck
   double line_last = 0;             ///< time of the segment's previous cycle [s]
