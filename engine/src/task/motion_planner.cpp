@@ -42,16 +42,76 @@ core::BaseTwist CalcBaseApproachTwist(const core::Pose2d& X_WB, const core::Pose
   return twist;
 }
 
-bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
-                      double clearance) {
+namespace {
+
+// Calls inside(i) for each point of p_W within the grown footprint until it returns true.
+template <typename F>
+void ForFootprintPoints(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                        double clearance, F&& inside) {
   const double hx = 0.285 + clearance, hy = 0.1785 + clearance;
   const double c = std::cos(X_WB.yaw), s = std::sin(X_WB.yaw);
   for (Eigen::Index i = 0; i < p_W.cols(); ++i) {
     const double dx = p_W(0, i) - X_WB.x, dy = p_W(1, i) - X_WB.y;
     const double bx = c * dx + s * dy, by = -s * dx + c * dy;
-    if (std::abs(bx) < hx && std::abs(by) < hy) return false;
+    if (std::abs(bx) < hx && std::abs(by) < hy && inside(i)) return;
   }
-  return true;
+}
+
+}  // namespace
+
+bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                      double clearance) {
+  bool clear = true;
+  ForFootprintPoints(X_WB, p_W, clearance, [&](Eigen::Index) { return !(clear = false); });
+  return clear;
+}
+
+int CountFootprintPoints(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                         double clearance) {
+  int n = 0;
+  ForFootprintPoints(X_WB, p_W, clearance, [&](Eigen::Index) { ++n; return false; });
+  return n;
+}
+
+core::Expected<core::Pose2d> SolveSegmentBase(const ArmModel& model, const core::Pose2d& X_WB,
+                                              const Eigen::Isometry3d& X_WFrom,
+                                              const Eigen::Isometry3d& X_WTo,
+                                              const Eigen::Ref<const Eigen::Matrix2Xd>& keepout,
+                                              double limit_margin, double clearance,
+                                              double max_shift, int samples) {
+  const double c = std::cos(X_WB.yaw), s = std::sin(X_WB.yaw);
+  auto shifted = [&](double dx, double dy, double f) {
+    return core::Pose2d{X_WB.x + f * (c * dx - s * dy), X_WB.y + f * (s * dx + c * dy), X_WB.yaw};
+  };
+  auto follows = [&](double dx, double dy) {
+    for (int k = 0; k <= samples; ++k) {
+      const double f = static_cast<double>(k) / samples;
+      if (!SolveArmSetpoint(model, shifted(dx, dy, f), CalcLinePose(X_WFrom, X_WTo, f),
+                            limit_margin)) {
+        return false;
+      }
+    }
+    return true;
+  };
+  if (follows(0, 0)) return X_WB;
+  std::vector<Eigen::Vector2d> shifts;
+  const int n = static_cast<int>(std::floor(max_shift / 0.01 + 1e-9));
+  for (int i = -n; i <= n; ++i) {
+    for (int j = -n; j <= n; ++j) {
+      const Eigen::Vector2d d(0.01 * i, 0.01 * j);
+      if ((i != 0 || j != 0) && d.norm() <= max_shift + 1e-9) shifts.push_back(d);
+    }
+  }
+  std::stable_sort(shifts.begin(), shifts.end(),
+                   [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.norm() < b.norm(); });
+  for (const Eigen::Vector2d& d : shifts) {
+    if (!IsFootprintClear(shifted(d.x(), d.y(), 1), keepout, clearance)) continue;
+    if (follows(d.x(), d.y())) return shifted(d.x(), d.y(), 1);
+  }
+  return core::MakeError(core::ErrorCode::kUnreachable,
+                         "no base shift within " + std::to_string(max_shift) +
+                             " m lets the arm follow the segment",
+                         "segment_unreachable");
 }
 
 core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
@@ -83,10 +143,15 @@ core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
   // Within a tier: the poses of also_reach at their full height first; only then part of the way
   // (a stand at the edge of the arm's reach is fragile: the base stops a little off it).
   const std::vector<std::vector<double>> fraction_sets = {{1.0}, {1.0, 0.6, 0.35}};
+  // Last of all, a pose of also_reach the arm alone misses counts when the whole robot reaches
+  // it, the base shifting along the segment (SolveSegmentBase; the task drives to the shifted
+  // stand for the pre-place and comes down moving back).
+  for (const bool whole_robot : {false, true})
   for (const Tier& tier : tiers)
   for (const auto& fractions : fraction_sets)
   for (const double reach_margin : {limit_margin, 0.5 * limit_margin}) {
     if (std::isfinite(best_cost)) break;
+    if (whole_robot && (also_reach.empty() || fractions.size() > 1 || reach_margin < limit_margin)) continue;
     if (tier.all_round && !vertical) break;
     const int rho4_samples = !vertical ? 1 : tier.all_round ? 24 : 13;
     for (const double rho1 : tier.rho1s)
@@ -113,6 +178,10 @@ core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
           for (const double f : fractions) {
             any = any || SolveArmSetpoint(model, config->base, CalcLinePose(X_WE, X, f),
                                           reach_margin).has_value();
+          }
+          if (!any && whole_robot) {
+            any = SolveSegmentBase(model, config->base, X_WE, X, keepout, 0.5 * limit_margin,
+                                   clearance).has_value();
           }
           reaches = reaches && any;
         }

@@ -53,7 +53,9 @@ using core::RobotCommand;
 enum GraspPhase {
   kToGraspBase = 0, kToPregrasp, kCloseIn, kClosing, kVerify, kLift, kToCarry, kBackOff, kRefold
 };
-enum PlacePhase { kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold };
+enum PlacePhase {
+  kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold, kToPreplaceStand, kBackAway
+};
 
 RobotCommand BaseCommand(const core::BaseTwist& twist) {
   RobotCommand c;
@@ -160,6 +162,11 @@ class Machine {
           ") m, " + std::to_string(e.points) + " points");
       EnterStep(step + 1);
     } else if (step == 3 || step == 9) {
+      if (step == 3 && e.obstacles.cols() > 0) {  // remembered for choosing the next view poses
+        NavigationGoal keep;
+        keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.2};
+        UpdatePerceptions(config_.navigator, keep, s().time, e.obstacles, &s().navigation);
+      }
       ++s().view;
       Say("view " + std::to_string(s().view) + ": " + std::to_string(e.points) + " points");
       const int views = step == 3 ? config_.object_views : config_.surface_views;
@@ -237,6 +244,22 @@ class Machine {
     return Done();
   }
 
+  core::Expected<TaskTransition> operator()(const PlacementVerified& e) {
+    if (!s().awaiting || s().step != 12) return Busy("no placement check was requested");
+    s().awaiting = false;
+    if (e.seen && !e.on_surface) {
+      return Fail(FailureReason::kGraspFailed, "released, but the object is not on the release "
+                                               "surface: " + e.message);
+    }
+    Close();
+    s().step_start = s().time;  // closed: no double counting
+    s().outcome = TaskOutcome::kSucceeded;
+    s().message = e.seen ? "object placed" : "object placed (not confirmed by the camera)";
+    Say(e.seen ? "object placed, seen on the surface (" + e.message + "); arm folded"
+               : "object placed; not in the camera's view to confirm; arm folded");
+    return Done();
+  }
+
   core::Expected<TaskTransition> operator()(const PlaceMotionPlanned& e) {
     if (!s().awaiting || s().step != 11) return Busy("no place planning was requested");
     s().awaiting = false;
@@ -300,7 +323,9 @@ class Machine {
     s().searched = 0;
     s().last_yaw = s().pose.yaw;
     s().navigation = NavigationState{};
+    s().base_goal_set = false;
     s().view = 0;
+    s().view_direction = 1;
     if (step == 3 || step == 9) {
       const Eigen::Vector2d d(s().pose.x - s().p_WTarget.x(), s().pose.y - s().p_WTarget.y());
       s().view_radius = d.norm();
@@ -325,10 +350,57 @@ class Machine {
     const double d = (out_.next.line_to.translation() - out_.next.line_from.translation()).norm();
     return std::max(0.5, d / config_.cartesian_speed);
   }
+  // A straight TCP segment; when the arm alone cannot follow it from where the base stands,
+  // the base shifts along with it (SolveSegmentBase), clear of the plan's keepout points.
   void StartLine(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to, int phase) {
+    s().line_replans = 0;
+    PlanLine(from, to);
+    EnterPhase(phase);
+  }
+  // X raised by `height`, or by 60 % / 35 % of it when the whole robot (base shifting along,
+  // clear of keepout) cannot follow the full rise from where the base stands.
+  Eigen::Isometry3d Rise(const Eigen::Isometry3d& X, double height,
+                         const Eigen::Matrix2Xd& keepout) {
+    Eigen::Isometry3d up = X;
+    up.translation().z() += height;
+    for (const double f : {1.0, 0.6, 0.35}) {
+      const Eigen::Isometry3d X_up = CalcLinePose(X, up, f);
+      if (SolveSegmentBase(config_.arm, s().pose, X, X_up, keepout, config_.segment_limit_margin)) {
+        if (f < 1.0) Say("rising " + Fmt(f * height) + " m: the whole robot reaches no higher");
+        return X_up;
+      }
+    }
+    return up;
+  }
+  // SolveSegmentBase with segment_plan_margin, half of it, then the execution margin: the
+  // base stops a few mm off and odometry moves on while the segment runs.
+  core::Expected<Pose2d> SolveRobustSegmentBase(const Pose2d& pose, const Eigen::Isometry3d& from,
+                                                const Eigen::Isometry3d& to,
+                                                const Eigen::Matrix2Xd& keepout) const {
+    core::Expected<Pose2d> base = core::MakeError(core::ErrorCode::kUnreachable, "not planned");
+    for (const double margin : {config_.segment_plan_margin, 0.5 * config_.segment_plan_margin,
+                                config_.segment_limit_margin}) {
+      base = SolveSegmentBase(config_.arm, pose, from, to, keepout, margin);
+      if (base) break;
+    }
+    return base;
+  }
+  // Plans with segment_plan_margin (the base stops a few mm off and odometry moves on while
+  // the segment runs), falling back to the execution margin.
+  bool PlanLine(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to) {
     s().line_from = from;
     s().line_to = to;
-    EnterPhase(phase);
+    s().line_base_from = s().pose;
+    s().line_base_to = s().pose;
+    s().line_paused = 0;
+    s().line_last = s().time;
+    const Eigen::Matrix2Xd& keepout = s().step <= 6 ? s().grasp.keepout : s().place.keepout;
+    auto base = SolveRobustSegmentBase(s().pose, from, to, keepout);
+    if (!base) return false;
+    s().line_base_to = *base;
+    const double shift = Distance(s().pose, *base);
+    if (shift > 1e-9) Say("whole-robot segment: the base moves " + Fmt(shift) + " m along");
+    return true;
   }
 
   core::Expected<TaskTransition> Ask(PerceptionRequest request) {
@@ -379,6 +451,8 @@ class Machine {
     NavigationGoal goal;
     goal.X_WGoal = {p_goal.x(), p_goal.y(), std::atan2(look.y(), look.x())};
     if (!surface) goal.target = ExclusionDisc{p_target, 0.15};
+    s().base_goal = goal.X_WGoal;
+    s().base_goal_set = true;
     UpdatePerceptions(config_.navigator, goal, e.time, e.rays, &s().navigation);
     auto step = SolveNavigationStep(config_.navigator, goal, pose, e.time, &s().navigation);
     if (!step) {
@@ -403,7 +477,7 @@ class Machine {
   }
 
   Pose2d ViewPose(int k, int views, double arc) const {
-    const double offset = views <= 1 ? 0.0 : arc * k / (views - 1);
+    const double offset = views <= 1 ? 0.0 : out_.next.view_direction * arc * k / (views - 1);
     const double angle = out_.next.view_heading + offset;
     const Eigen::Vector3d& c = out_.next.p_WTarget;
     return {c.x() + out_.next.view_radius * std::cos(angle),
@@ -412,15 +486,48 @@ class Machine {
 
   core::Expected<TaskTransition> Circle(const CycleMeasured& e, PerceptionRequest add) {
     const bool object = add == PerceptionRequest::kAddObjectView;
-    const Pose2d goal = ViewPose(s().view, object ? config_.object_views : config_.surface_views,
-                                 object ? config_.object_view_arc : config_.surface_view_arc);
-    const Pose2d& pose = e.state.odometry;
-    if (s().phase == 0) {
-      if (object && s().view >= 2 && e.time - s().phase_start > config_.view_timeout) {
+    const int views = object ? config_.object_views : config_.surface_views;
+    const double arc = object ? config_.object_view_arc : config_.surface_view_arc;
+    if (object) {
+      NavigationGoal keep;
+      keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.2};
+      UpdatePerceptions(config_.navigator, keep, e.time, e.rays, &s().navigation);
+    }
+    if (object && s().phase == 0) {
+      // A view pose where the chassis would meet an obstacle seen so far (camera views,
+      // proximity rays on the way) is not driven to: the views go the other way round, or it
+      // is skipped.
+      const Eigen::Matrix2Xd seen =
+          CalcRecentPoints(s().navigation.memory, e.time, config_.navigator.memory.map_ttl);
+      while (s().view > 0 && s().view < views &&
+             CountFootprintPoints(ViewPose(s().view, views, arc), seen, config_.view_clearance) >=
+                 config_.view_block_points) {
+        if (s().view == 1 && s().view_direction > 0) {
+          s().view_direction = -1;
+          Say("view pose 2 is blocked by an obstacle: circling the other way");
+          continue;
+        }
+        Say("view pose " + std::to_string(s().view + 1) + " is blocked by an obstacle: skipped");
+        ++s().view;
+      }
+      if (s().view >= views) {
         Emit(StopBase());
-        Say("view " + std::to_string(s().view + 1) + " not reached in " + Fmt(config_.view_timeout) +
-            " s: going on with " + std::to_string(s().view) + " views");
         EnterStep(s().step + 1);
+        return Done();
+      }
+    }
+    const Pose2d goal = ViewPose(s().view, views, arc);
+    const Pose2d& pose = e.state.odometry;
+    s().base_goal = goal;
+    s().base_goal_set = true;
+    if (s().phase == 0) {
+      if (object && s().view >= 1 && e.time - s().phase_start > config_.view_timeout) {
+        Emit(StopBase());
+        ++s().view;
+        Say("view pose " + std::to_string(s().view) + " not reached in " +
+            Fmt(config_.view_timeout) + " s: skipped");
+        if (s().view >= views) EnterStep(s().step + 1);
+        else EnterPhase(0);
         return Done();
       }
       if (Arrived(pose, goal, 0.02, 0.03)) {
@@ -462,12 +569,45 @@ class Machine {
   // Drives along the current Cartesian segment with the base at `pose`.
   core::Expected<TaskTransition> Line(const CycleMeasured& e, int next_phase, bool* done) {
     *done = false;
-    const double sline = (e.time - s().phase_start) / LineDuration();
+    const double dt = std::max(0.0, e.time - s().line_last);
+    s().line_last = e.time;
+    const double sline = (e.time - s().phase_start - s().line_paused) / LineDuration();
     const Eigen::Isometry3d X_WE = CalcLinePose(s().line_from, s().line_to, sline);
-    auto q = SolveArmSetpoint(config_.arm, e.state.odometry, X_WE, config_.segment_limit_margin);
-    if (!q) return Fail(FailureReason::kUnreachable, "arm IK on the segment: " + q.error().message);
-    Emit(StopBase());
-    if (sline < 1.0 || !ArmAt(*q)) {
+    const Pose2d& pose = e.state.odometry;
+    const Pose2d& b0 = s().line_base_from;
+    const Pose2d& b1 = s().line_base_to;
+    const bool whole = Distance(b0, b1) > 1e-9;
+    if (whole) {
+      const double f = std::clamp(sline, 0.0, 1.0);
+      const Pose2d goal{b0.x + f * (b1.x - b0.x), b0.y + f * (b1.y - b0.y),
+                        core::WrapAngle(b0.yaw + f * core::WrapAngle(b1.yaw - b0.yaw))};
+      Emit(BaseCommand(CalcBaseApproachTwist(pose, goal, config_.base_gain, config_.base_speed,
+                                             config_.base_yaw_rate)));
+    } else {
+      Emit(StopBase());
+    }
+    // The arm is solved from where the base is, so the TCP stays on the segment.
+    auto q = SolveArmSetpoint(config_.arm, pose, X_WE, config_.segment_limit_margin);
+    if (!q) {
+      if (whole && s().line_paused + dt <= config_.line_hold_timeout) {
+        s().line_paused += dt;  // the base lags its share of the segment: wait for it
+        return Done();
+      }
+      // Stuck where the plan said the arm would reach: re-plan the rest from here, once.
+      const Eigen::Isometry3d X_here = CalcLinePose(s().line_from, s().line_to, sline - dt / LineDuration());
+      if (s().line_replans < 1 && sline < 1.0) {
+        ++s().line_replans;
+        const Eigen::Isometry3d to = s().line_to;
+        if (PlanLine(X_here, to)) {
+          s().phase_start = e.time;  // the new segment starts now
+          Say("segment re-planned from where the arm stopped");
+          return Done();
+        }
+      }
+      return Fail(FailureReason::kUnreachable, "arm IK on the segment: " + q.error().message);
+    }
+    if (sline < 1.0 || !ArmAt(*q) ||
+        (whole && !Arrived(pose, b1, config_.base_tolerance, config_.base_yaw_tolerance))) {
       MoveArm(*q);
       return Done();
     }
@@ -535,9 +675,7 @@ class Machine {
                        " m)");
         }
         Say("grasp verified: holding at opening " + Fmt(e.state.gripper_opening) + " m");
-        Eigen::Isometry3d up = g.X_WE;
-        up.translation().z() += config_.lift_height;
-        StartLine(g.X_WE, up, kLift);
+        StartLine(g.X_WE, Rise(g.X_WE, config_.lift_height, s().grasp.keepout), kLift);
         return Done();
       }
       case kLift: {
@@ -587,9 +725,42 @@ class Machine {
         }
         Emit(StopBase());
         // As for the pre-grasp: from where the base stopped the pre-place may be just out of
-        // the arm's reach or limits; come down along a shorter segment then.
-        auto q = SolveApproachSetpoint(pose, p.X_WE, &s().place.X_WE_preplace);
-        if (!q) return Fail(FailureReason::kUnreachable, "pre-place: " + q.error().message);
+        // the arm's reach or limits; come down along a shorter segment then — or, when the arm
+        // alone misses even that, from a stand shifted so that the whole robot comes down.
+        Eigen::Isometry3d X_pre = s().place.X_WE_preplace;
+        auto q = SolveApproachSetpoint(pose, p.X_WE, &X_pre);
+        if (!q) {
+          auto stand = SolveRobustSegmentBase(pose, p.X_WE, s().place.X_WE_preplace, p.keepout);
+          if (!stand) return Fail(FailureReason::kUnreachable, "pre-place: " + q.error().message);
+          s().place.preplace_base = *stand;
+          Say("pre-place from a stand " + Fmt(Distance(pose, *stand)) +
+              " m off: the whole robot comes down");
+          s().line_replans = 0;
+          EnterPhase(kToPreplaceStand);
+          return Done();
+        }
+        s().place.X_WE_preplace = X_pre;
+        MoveArm(*q);
+        EnterPhase(kToPreplace);
+        return Done();
+      }
+      case kToPreplaceStand: {
+        if (!Arrived(pose, p.preplace_base, config_.base_tolerance, config_.base_yaw_tolerance)) {
+          Emit(BaseCommand(CalcBaseApproachTwist(pose, p.preplace_base, config_.base_gain,
+                                                 config_.base_speed, config_.base_yaw_rate)));
+          return Done();
+        }
+        Emit(StopBase());
+        auto q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace, config_.segment_limit_margin);
+        if (!q && s().line_replans < 2) {
+          // Stopped a little off, where the arm just misses: the nearest stand that reaches it.
+          ++s().line_replans;
+          if (auto b = SolveRobustSegmentBase(pose, p.X_WE_preplace, p.X_WE_preplace, p.keepout)) {
+            s().place.preplace_base = *b;
+            return Done();
+          }
+        }
+        if (!q) return Fail(FailureReason::kUnreachable, "pre-place stand: " + q.error().message);
         MoveArm(*q);
         EnterPhase(kToPreplace);
         return Done();
@@ -609,18 +780,11 @@ class Machine {
       case kOpening: {
         Emit(StopBase());
         if (in_phase < config_.gripper_settle) return Done();
-        // Straight up, as far as the arm reaches from where the base stands (the plan checked
-        // the full height or 60 % / 35 % of it).
-        Eigen::Isometry3d up = p.X_WE;
-        up.translation().z() += config_.retreat_height;
-        for (const double f : {1.0, 0.6, 0.35}) {
-          const Eigen::Isometry3d X = CalcLinePose(p.X_WE, up, f);
-          if (SolveArmSetpoint(config_.arm, pose, X, config_.segment_limit_margin)) {
-            up = X;
-            break;
-          }
-        }
-        StartLine(p.X_WE, up, kRetreat);
+        // Straight up (the plan checked the full height or 60 % / 35 % of it).
+        StartLine(p.X_WE,
+                  p.X_WE_retreat ? *p.X_WE_retreat
+                                 : Rise(p.X_WE, config_.retreat_height, s().place.keepout),
+                  kRetreat);
         return Done();
       }
       case kRetreat: {
@@ -637,12 +801,19 @@ class Machine {
         if (e.state.gripper_holding) {
           return Fail(FailureReason::kGraspFailed, "the object is still in the gripper after release");
         }
-        Close();
-        s().step_start = s().time;  // closed: no double counting
-        s().outcome = TaskOutcome::kSucceeded;
-        s().message = "object placed";
-        Say("object placed; arm folded");
+        // Back away until the placed object is beyond the depth camera's near limit, then look.
+        s().line_base_to = {pose.x - config_.verify_backoff * std::cos(pose.yaw),
+                            pose.y - config_.verify_backoff * std::sin(pose.yaw), pose.yaw};
+        EnterPhase(kBackAway);
         return Done();
+      case kBackAway:
+        if (in_phase < config_.verify_backoff_timeout &&
+            !Arrived(pose, s().line_base_to, 0.03, 0.05)) {
+          Emit(BaseCommand(CalcBaseApproachTwist(pose, s().line_base_to, config_.base_gain,
+                                                 config_.base_speed, config_.base_yaw_rate)));
+          return Done();
+        }
+        return Ask(PerceptionRequest::kVerifyPlacement);  // is it where it was put?
       default:
         return Busy("invalid place phase");
     }

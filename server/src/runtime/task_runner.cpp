@@ -43,6 +43,25 @@ bool Ended(const std::string& status) {
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
+double Mm(double v) { return std::round(v * 1000) / 1000; }  // wire size of plan points
+
+json GraspJson(const perception::GraspCandidate& g, std::optional<double> score) {
+  json j = {{"position", Vec(g.position)}, {"approach", Vec(g.approach)},
+            {"closing", Vec(g.closing)},   {"opening", g.opening},
+            {"vertical", g.vertical},      {"feasible", score.has_value()}};
+  if (score) j["score"] = *score;
+  return j;
+}
+
+const char* NavigationModeName(engine::NavigationMode m) {
+  switch (m) {
+    case engine::NavigationMode::kReactive: return "reactive";
+    case engine::NavigationMode::kGlobalPath: return "global_path";
+    case engine::NavigationMode::kArrived: return "arrived";
+  }
+  return "reactive";
+}
+
 }  // namespace
 
 struct TaskRunner::Record {
@@ -63,6 +82,7 @@ struct TaskRunner::Active {
   Eigen::Matrix3Xd support = Eigen::Matrix3Xd(3, 0);
   double start_time = 0;
   Clock::time_point wall_start = Clock::now();
+  Clock::time_point last_publish = Clock::now(), last_plan{};
   double perception_wall = 0;
   int last_step = -1;
   json events = json::array();
@@ -136,6 +156,7 @@ core::Expected<json> TaskRunner::Submit(const std::string& object_colour,
   queue_.push_back(id);
   lock.unlock();
   if (auto ok = store_.PutTask(id, object.dump()); !ok) return tl::unexpected(ok.error());
+  if (event_observer_) event_observer_(object);
   changed_.notify_all();
   return object;
 }
@@ -176,7 +197,7 @@ core::Expected<json> TaskRunner::Cancel(long long id) {
     o["error"] = {{"code", "cancelled"}, {"message", "cancelled before it started"}};
     const json copy = o;
     lock.unlock();
-    store_.PutTask(id, copy.dump());
+    Publish(copy, true);
     changed_.notify_all();
     return copy;
   }
@@ -212,7 +233,7 @@ std::optional<json> TaskRunner::WaitFinished(long long id, std::chrono::millisec
 }
 
 void TaskRunner::Shutdown() {
-  std::vector<std::pair<long long, std::string>> writes;
+  std::vector<std::pair<long long, json>> writes;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (auto& [id, r] : records_) {
@@ -220,21 +241,23 @@ void TaskRunner::Shutdown() {
       r->object["status"] = "cancelled";
       r->object["finished_at"] = NowIso();
       r->object["error"] = {{"code", "cancelled"}, {"message", "the server shut down"}};
-      writes.emplace_back(id, r->object.dump());
+      writes.emplace_back(id, r->object);
     }
     queue_.clear();
     running_id_ = 0;
   }
-  for (const auto& [id, text] : writes) store_.PutTask(id, text);
+  for (const auto& [id, object] : writes) Publish(object, true);
   changed_.notify_all();
 }
 
-void TaskRunner::Persist(const Record& record) {
-  if (auto ok = store_.PutTask(record.object.at("id").get<long long>(), record.object.dump()); !ok) {
-    std::cerr << "{\"level\":\"error\",\"msg\":\"task not persisted: " << ok.error().message
-              << "\"}" << std::endl;
+void TaskRunner::Publish(const json& object, bool persist) {
+  if (persist) {
+    if (auto ok = store_.PutTask(object.at("id").get<long long>(), object.dump()); !ok) {
+      std::cerr << "{\"level\":\"error\",\"msg\":\"task not persisted: " << ok.error().message
+                << "\"}" << std::endl;
+    }
   }
-  if (event_observer_) event_observer_(record.object);
+  if (event_observer_) event_observer_(object);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -323,10 +346,24 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       break;
     case PerceptionRequest::kAddObjectView: {
       Look l = look(a.object_filter);
-      const engine::TargetSighted e = sighting(l);
+      engine::TargetSighted e = sighting(l);
       if (e.found) {
         a.object_views.push_back(l.clouds.target);
         keep_obstacles(l.clouds.obstacles, e.p_WCentroid);
+        // What stands around it (not the robot, not floor noise), for choosing view poses.
+        const perception::PointCloud& obst = l.clouds.obstacles;
+        std::vector<int> near;
+        for (int i = 0; i < obst.size(); ++i) {
+          const Eigen::Vector3d p = obst.points.col(i);
+          if (p.z() < 0.03 || (p - e.p_WCentroid).head<2>().norm() > 1.5) continue;
+          if (std::hypot(p.x() - s.pose.x, p.y() - s.pose.y) < config_.own_body_radius) continue;
+          near.push_back(i);
+        }
+        const std::size_t stride = near.size() / 3000 + 1;
+        e.obstacles.resize(2, static_cast<Eigen::Index>((near.size() + stride - 1) / stride));
+        for (std::size_t k = 0, j = 0; k < near.size(); k += stride, ++j) {
+          e.obstacles.col(static_cast<Eigen::Index>(j)) = obst.points.col(near[k]).head<2>();
+        }
       }
       event = e;
       break;
@@ -380,6 +417,19 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       sel.q_now = s.q;
       auto ranked = perception::SelectGrasps(tc.arm, candidates, *oriented, a.obstacles, sel);
       a.result["admissible_grasps"] = candidates.size();
+      json listed = json::array();  // what the dashboard draws: the best feasible, else admissible
+      if (ranked) {
+        for (const perception::ScoredGrasp& g : *ranked) {
+          if (static_cast<int>(listed.size()) >= config_.grasp_candidates) break;
+          listed.push_back(GraspJson(g.grasp, g.score));
+        }
+      } else {
+        for (const perception::GraspCandidate& g : candidates) {
+          if (static_cast<int>(listed.size()) >= config_.grasp_candidates) break;
+          listed.push_back(GraspJson(g, std::nullopt));
+        }
+      }
+      a.result["grasp_candidates"] = std::move(listed);
       if (!ranked) {
         e.reason = candidates.empty() ? engine::FailureReason::kNoGrasp
                                       : engine::FailureReason::kUnreachable;
@@ -399,6 +449,14 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       e.plan.admissible = static_cast<int>(candidates.size());
       e.plan.feasible = static_cast<int>(ranked->size());
       e.plan.score = best.score;
+      {  // what the chassis keeps off when lifting moves the base (whole-robot segment)
+        const Eigen::Index n = a.obstacles.cols();
+        const Eigen::Index stride = std::max<Eigen::Index>(1, n / 3000);
+        e.plan.keepout.resize(2, (n + stride - 1) / stride);
+        for (Eigen::Index i = 0, j = 0; i < n; i += stride, ++j) {
+          e.plan.keepout.col(j) = a.obstacles.col(i).head<2>();
+        }
+      }
       a.result["feasible_grasps"] = ranked->size();
       a.result["chosen_grasp"] = {{"position", Vec(best.grasp.position)},
                                   {"approach", Vec(best.grasp.approach)},
@@ -447,7 +505,13 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         break;
       }
       // Only the band of the surface the arm reaches from its near side (a vertical tool
-      // reaches about 0.15 m past the chassis front): points within place_band of the nearest.
+      // reaches about 0.15 m past the chassis front): points within place_band of the nearest,
+      // widened for an object longer than that (a 15 cm bar fits no 12 cm strip).
+      const Eigen::Matrix3Xd& m = a.object_model.points;
+      const double extent = m.cols() ? (m.topRows<2>().rowwise().maxCoeff() -
+                                        m.topRows<2>().rowwise().minCoeff()).norm()
+                                     : 0.0;
+      const double place_band = std::max(config_.place_band, extent + 0.04);
       double nearest = std::numeric_limits<double>::infinity();
       for (Eigen::Index i = 0; i < a.support.cols(); ++i) {
         nearest = std::min(nearest, std::hypot(a.support(0, i) - s.pose.x, a.support(1, i) - s.pose.y));
@@ -455,7 +519,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       std::vector<Eigen::Index> band;
       for (Eigen::Index i = 0; i < a.support.cols(); ++i) {
         if (std::hypot(a.support(0, i) - s.pose.x, a.support(1, i) - s.pose.y) <=
-            nearest + config_.place_band) {
+            nearest + place_band) {
           band.push_back(i);
         }
       }
@@ -488,6 +552,30 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       event = e;
       break;
     }
+    case PerceptionRequest::kVerifyPlacement: {
+      engine::PlacementVerified e;
+      Look l = look(a.object_filter);
+      const Eigen::Matrix3Xd& p = l.clouds.target.points;
+      if (l.ok && p.cols() >= 20) {
+        const double top = a.result.contains("placing_pose")
+                               ? a.result["placing_pose"].value("surface_height", 0.0)
+                               : s.place.X_WO.translation().z();
+        const Eigen::Vector3d c = perception::CalcCentroid(p);
+        const double highest = p.row(2).maxCoeff();
+        const double off = (c - s.place.X_WO.translation()).head<2>().norm();
+        e.seen = true;
+        e.on_surface = highest > top + 0.005 && off < 0.12;
+        e.message = std::to_string(p.cols()) + " points, highest " + std::to_string(highest) +
+                    " m (surface " + std::to_string(top) + " m), " + std::to_string(off) +
+                    " m from the placing pose";
+        a.result["placement_seen"] = {{"points", p.cols()}, {"highest", highest},
+                                      {"offset", off}, {"on_surface", e.on_surface}};
+      } else {
+        a.result["placement_seen"] = nullptr;
+      }
+      event = e;
+      break;
+    }
     case PerceptionRequest::kPlanPlace: {
       engine::PlaceMotionPlanned e;
       const int stride = std::max<int>(1, static_cast<int>(a.support.cols() / 3000));
@@ -499,20 +587,78 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       Eigen::Isometry3d X_WE_pre = X_WE, X_WE_retreat = X_WE;
       X_WE_pre.translation().z() += tc.preplace_height;
       X_WE_retreat.translation().z() += tc.retreat_height;
-      auto config = engine::SolveSupportConfiguration(tc.arm, X_WE, s.pose, keepout,
-                                                      config_.chassis_clearance, 0.05,
-                                                      {X_WE_pre, X_WE_retreat});
-      if (!config) {
+      // From above with the full joint margin, then with less; last, for a pose too high for
+      // the vertical tool to come down to (joint 4 bounds a vertical tool's TCP at about
+      // 0.23 m), in and out horizontally from the robot's side, just above the release height.
+      Eigen::Vector2d back(s.pose.x - X_WE.translation().x(), s.pose.y - X_WE.translation().y());
+      back = back.norm() > 1e-6 ? back.normalized() : Eigen::Vector2d::UnitX();
+      Eigen::Isometry3d X_WE_in = X_WE, X_WE_out = X_WE;
+      X_WE_in.translation() += Eigen::Vector3d(0.05 * back.x(), 0.05 * back.y(), 0.01);
+      X_WE_out.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
+      struct Attempt {
+        double margin;
+        Eigen::Isometry3d X, pre, retreat;
+        bool sideways;
+        double tilt;
+      };
+      std::vector<Attempt> attempts = {{0.05, X_WE, X_WE_pre, X_WE_retreat, false, 0},
+                                       {0.02, X_WE, X_WE_pre, X_WE_retreat, false, 0},
+                                       {0.02, X_WE, X_WE_in, X_WE_out, true, 0}};
+      // Last, the tool tilted about its closing axis (a higher TCP for the arm's pitch joints),
+      // raised so that the object's lowest point stays at the release height; the object
+      // settles flat when released (a few mm above the top).
+      {
+        const Eigen::Matrix3Xd p_E = s.grasp.X_WE.inverse() * a.object_model.points;
+        auto lowest = [&](const Eigen::Isometry3d& X) {
+          return p_E.cols() ? (X * p_E).row(2).minCoeff() : X.translation().z();
+        };
+        const Eigen::Vector3d closing = X_WE.linear().col(1);
+        for (const bool sideways : {false, true}) {
+          for (const double tilt : {0.25, -0.25, 0.45, -0.45, 0.6, -0.6}) {
+            Eigen::Isometry3d X = X_WE;
+            X.linear() = Eigen::AngleAxisd(tilt, closing).toRotationMatrix() * X_WE.linear();
+            X.translation().z() += std::max(0.0, lowest(X_WE) - lowest(X));
+            Eigen::Isometry3d pre = X, up = X;
+            if (sideways) {
+              pre.translation() += X_WE_in.translation() - X_WE.translation();
+              up.translation() += X_WE_out.translation() - X_WE.translation();
+            } else {
+              pre.translation().z() += tc.preplace_height;
+              up.translation().z() += tc.retreat_height;
+            }
+            attempts.push_back({0.02, X, pre, up, sideways, tilt});
+          }
+        }
+      }
+      core::Expected<engine::WholeBodyConfiguration> config =
+          core::MakeError(core::ErrorCode::kUnreachable, "not planned");
+      const Attempt* chosen = nullptr;
+      for (const Attempt& t : attempts) {
+        auto c = engine::SolveSupportConfiguration(tc.arm, t.X, s.pose, keepout,
+                                                   config_.chassis_clearance, t.margin,
+                                                   {t.pre, t.retreat});
+        if (!config) config = c;  // the first error is the one reported
+        if (c) {
+          config = c;
+          chosen = &t;
+          break;
+        }
+      }
+      if (chosen == nullptr) {
         e.message = config.error().message;
         event = e;
         break;
       }
       e.ok = true;
-      e.plan.X_WE = X_WE;
-      e.plan.X_WE_preplace = X_WE;
-      e.plan.X_WE_preplace.translation().z() += tc.preplace_height;
+      e.plan.X_WE = chosen->X;
+      e.plan.X_WE_preplace = chosen->pre;
+      if (chosen->sideways) e.plan.X_WE_retreat = chosen->retreat;
+      a.result["place_approach"] = chosen->sideways ? "horizontal" : chosen->tilt != 0 ? "tilted" : "vertical";
+      a.result["place_tilt"] = chosen->tilt;
+      if (chosen->tilt != 0) a.result["placing_pose"]["tcp"] = codec::ToJson(chosen->X);
       e.plan.base = config->base;
       e.plan.q = config->q;
+      e.plan.keepout = keepout;
       a.result["place_base"] = codec::ToJson(config->base);
       event = e;
       break;
@@ -520,6 +666,56 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
   }
   a.perception_wall += std::chrono::duration<double>(Clock::now() - wall0).count();
   return event;
+}
+
+// ---------------------------------------------------------------------------------------------
+// What the robot plans and perceives, for the dashboard (stream message `plan`).
+
+json TaskRunner::PlanJson(const Active& a) const {
+  const engine::TaskState& s = a.state;
+  json plan = {{"task_id", a.id}, {"active", true}, {"step", s.step}, {"time", s.time - a.start_time}};
+  std::optional<core::Pose2d> goal;
+  const bool navigating = s.step == 2 || s.step == 8;
+  if (s.base_goal_set) {
+    goal = s.base_goal;
+  } else if ((s.step == 5 || s.step == 6) && a.result.contains("chosen_grasp")) {
+    goal = s.grasp.base;
+  } else if (s.step >= 11 && a.result.contains("place_base")) {
+    goal = s.place.base;
+  }
+  json path = json::array({json::array({Mm(s.pose.x), Mm(s.pose.y)})});
+  if (goal) {
+    if (navigating && s.navigation.mode == engine::NavigationMode::kGlobalPath) {
+      for (std::size_t k = static_cast<std::size_t>(std::max(0, s.navigation.path_segment + 1));
+           k < s.navigation.path.size(); ++k) {
+        path.push_back({Mm(s.navigation.path[k].x()), Mm(s.navigation.path[k].y())});
+      }
+    }
+    path.push_back({Mm(goal->x), Mm(goal->y)});
+    plan["base_goal"] = codec::ToJson(*goal);
+  } else {
+    plan["base_goal"] = nullptr;
+  }
+  plan["base_path"] = std::move(path);
+  plan["navigation_mode"] = navigating ? NavigationModeName(s.navigation.mode) : (goal ? "direct" : "none");
+  if (s.target_known) plan["target"] = Vec(s.p_WTarget);
+  // The navigator's perceptions S_o (x, y, age) and the obstacle cloud of grasp selection,
+  // thinned by a stride to plan_max_points each.
+  const auto& memory = s.navigation.memory.points;
+  const std::size_t cap = static_cast<std::size_t>(std::max(1, config_.plan_max_points));
+  json nav = json::array();
+  for (std::size_t i = 0, stride = memory.size() / cap + 1; i < memory.size(); i += stride) {
+    nav.push_back({Mm(memory[i].p_W.x()), Mm(memory[i].p_W.y()), Mm(s.time - memory[i].time)});
+  }
+  plan["obstacles"] = std::move(nav);
+  json cloud = json::array();
+  const auto n = static_cast<std::size_t>(a.obstacles.cols());
+  for (std::size_t i = 0, stride = n / cap + 1; i < n; i += stride) {
+    const auto c = a.obstacles.col(static_cast<Eigen::Index>(i));
+    cloud.push_back({Mm(c.x()), Mm(c.y()), Mm(c.z())});
+  }
+  plan["grasp_obstacles"] = std::move(cloud);
+  return plan;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -555,7 +751,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     const json copy = r.object;
     lock.unlock();
     loop_.set_task_active(true);
-    store_.PutTask(id, copy.dump());
+    Publish(copy, true);
     changed_.notify_all();
   }
   Active& a = *active_;
@@ -660,9 +856,17 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     running_id_ = 0;
   }
   const json copy = r.object;
-  const long long id = a.id;
   lock.unlock();
-  if (step_changed || ended) store_.PutTask(id, copy.dump());
+  const auto now = Clock::now();
+  const auto period = std::chrono::duration<double>(config_.publish_period);
+  if (step_changed || ended || now - a.last_publish >= period) {
+    a.last_publish = now;
+    Publish(copy, step_changed || ended);
+  }
+  if (plan_observer_ && (ended || now - a.last_plan >= period)) {
+    a.last_plan = now;
+    plan_observer_(ended ? json{{"task_id", a.id}, {"active", false}} : PlanJson(a));
+  }
   if (ended) {
     active_.reset();
     loop_.set_task_active(false);

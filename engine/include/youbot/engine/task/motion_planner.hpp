@@ -31,6 +31,25 @@ core::BaseTwist CalcBaseApproachTwist(const core::Pose2d& X_WB, const core::Pose
 /// X_WB contains none of the points p_W (2×N, in W).
 bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
                       double clearance);
+/// How many of the points p_W (2×N, in W) that footprint contains.
+int CountFootprintPoints(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
+                         double clearance);
+
+/// Base pose at the end of a straight TCP segment X_WFrom → X_WTo that the whole robot follows
+/// when the arm alone cannot (seed 3: the base takes over what the arm's limits refuse, e.g.
+/// joint 4 while lifting an object off a raised support): the base moves linearly from X_WB
+/// to the returned pose while the TCP runs the segment, and the arm reaches every one of
+/// `samples` + 1 poses along it from the base pose of the same fraction (limits shrunk by
+/// limit_margin [rad]). The shift is in the base's own x and y (yaw kept), on a 0.01 m grid up
+/// to max_shift [m], the smallest that works and keeps the chassis footprint `clearance` [m]
+/// off `keepout` (2×N, W). @returns X_WB when the arm alone follows the segment;
+/// kUnreachable when no shift does.
+core::Expected<core::Pose2d> SolveSegmentBase(const ArmModel& model, const core::Pose2d& X_WB,
+                                              const Eigen::Isometry3d& X_WFrom,
+                                              const Eigen::Isometry3d& X_WTo,
+                                              const Eigen::Ref<const Eigen::Matrix2Xd>& keepout,
+                                              double limit_margin, double clearance = 0.01,
+                                              double max_shift = 0.15, int samples = 10);
 
 /// Whole-robot configuration for a TCP pose next to a support (steps 11 and 5): scans ρ2 over
 /// its admissible range and, for a vertical tool, ρ4 within ±0.9 rad of the heading from
@@ -38,7 +57,8 @@ bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Ma
 /// (15° steps), each tier only when the one before found nothing; keeps the solutions within the joint limits (limit_margin) whose
 /// footprint stays `clearance` [m] off `keepout` (2×N, W) and from whose base the arm alone
 /// also reaches every pose of `also_reach` (pre-place, retreat) or, failing that, the point 60 %
-/// or 35 % of the way from X_WE to it (the task then uses that shorter segment), and returns the one whose base
+/// or 35 % of the way from X_WE to it (the task then uses that shorter segment) — or, last of
+/// all, with the base shifting along the segment (SolveSegmentBase) — and returns the one whose base
 /// is nearest X_WB_now (position plus 0.3 m per radian of yaw).
 /// @returns kUnreachable when no scanned solution qualifies.
 core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(

@@ -1,5 +1,6 @@
 #pragma once
 #include <array>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <variant>
@@ -49,6 +50,7 @@ enum class PerceptionRequest {
   kAddSurfaceView,   ///< one frame, release colour, kept → TargetSighted
   kSolvePlacing,     ///< seed 6.4 placing pose → PlacingSolved
   kPlanPlace,        ///< base + arm configuration for the placing pose → PlaceMotionPlanned
+  kVerifyPlacement,  ///< one frame after release, object colour → PlacementVerified
 };
 
 /// Everything constant about a task (Params half). Times in seconds of robot time.
@@ -82,7 +84,7 @@ struct TaskConfig {
   double preplace_height = 0.05;    ///< pre-place above the placing pose [m] (a vertical
                                     ///< tool reaches less far the higher it is)
   double retreat_height = 0.05;     ///< after release [m]
-  double segment_limit_margin = 0.005;  ///< joint margin while driving a Cartesian segment
+  double segment_limit_margin = 0.002;  ///< joint margin while driving a Cartesian segment
                                         ///< (the plans keep 0.02–0.05 rad, which covers where
                                         ///< the base actually stopped; this only keeps the arm
                                         ///< off its hard stops) [rad]
@@ -91,6 +93,16 @@ struct TaskConfig {
   int max_grasp_attempts = 3;       ///< grasps tried (re-synthesised) before grasp_failed
   double navigation_timeout = 90;   ///< steps 2, 8 [s]
   double motion_timeout = 30;       ///< any other phase [s]
+  double segment_plan_margin = 0.03;  ///< joint margin a segment is planned with: where the
+                                    ///< arm alone keeps less, the base moves along [rad]
+  double line_hold_timeout = 4;     ///< a whole-robot segment waits this long at most for
+                                    ///< the base to catch up [s]
+  double verify_backoff = 0.3;      ///< step 12: the base backs off this far after placing,
+                                    ///< so the object is beyond the camera's near limit [m] …
+  double verify_backoff_timeout = 6;  ///< … for at most this long, then the camera checks [s]
+  double view_clearance = 0.05;     ///< step 3: a view pose whose chassis comes this close to
+  int view_block_points = 4;        ///< this many remembered obstacle points (3 cm cells; fewer
+                                    ///< are stray pixels) is blocked [m]
   double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
                                     ///< when two views are in hand already (an obstacle on
                                     ///< the circle) [s]
@@ -103,6 +115,8 @@ struct GraspPlan {
   core::Pose2d base;                 ///< base pose of the chosen whole-body configuration
   Redundancy redundancy;
   double opening = 0.03;             ///< l1 [m]
+  Eigen::Matrix2Xd keepout = Eigen::Matrix2Xd(2, 0);  ///< obstacle points (W) the chassis keeps
+                                     ///< off when a segment moves the base [m]
   int admissible = 0;                ///< admissible grasps generated
   int feasible = 0;                  ///< feasible after selection
   double score = 0;
@@ -115,6 +129,10 @@ struct PlacePlan {
   Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();           ///< object at release
   core::Pose2d base;
   core::ArmVector q = core::ArmVector::Zero();
+  Eigen::Matrix2Xd keepout = Eigen::Matrix2Xd(2, 0);  ///< the support's points (W) [m]
+  std::optional<Eigen::Isometry3d> X_WE_retreat;  ///< after release; unset = straight up
+  core::Pose2d preplace_base;       ///< where the pre-place is taken when the arm alone misses
+                                    ///< it from `base` (whole-robot lowering)
 };
 
 /// Data half: everything the machine carries from one call to the next.
@@ -135,7 +153,10 @@ struct TaskState {
   Eigen::Vector3d p_WTarget = Eigen::Vector3d::Zero();   ///< centroid of what is sought [m]
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< its point nearest the robot [m]
   NavigationState navigation;
-  int view = 0;                     ///< views taken in steps 3 / 9
+  bool base_goal_set = false;       ///< steps 2, 3, 8, 9: the base is being driven to base_goal
+  core::Pose2d base_goal;           ///< approach goal or view pose (W) [m, rad]
+  int view = 0;                     ///< view poses done (taken or skipped) in steps 3 / 9
+  double view_direction = 1;        ///< +1 / −1: which way round the object the views go
   core::Pose2d view_pose;           ///< where the current view is taken
   double view_radius = 0;
   double view_heading = 0;
@@ -147,6 +168,10 @@ struct TaskState {
   core::ArmVector q_target = core::ArmVector::Zero();
   Eigen::Isometry3d line_from = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d line_to = Eigen::Isometry3d::Identity();
+  core::Pose2d line_base_from, line_base_to;  ///< a whole-robot segment moves the base too
+  double line_paused = 0;           ///< time the segment waited for the base [s]
+  int line_replans = 0;             ///< re-plans of the segment from where it got stuck
+  double line_last = 0;             ///< time of the segment's previous cycle [s]
   double base_travel = 0;           ///< path length of the base [m]
   std::array<double, kNumTaskSteps> step_seconds{};  ///< time spent per step [s]
   double tracking_correction = 0;   ///< |translation| of the ICP correction of step 5 [m]
@@ -170,6 +195,8 @@ struct TargetSighted {
   Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< nearest to the base centre (x, y)
   int points = 0;
+  Eigen::Matrix2Xd obstacles = Eigen::Matrix2Xd(2, 0);  ///< step 3: other points of the view
+                                                         ///< (W, on the floor plane) [m]
 };
 struct GraspsSynthesised {
   bool ok = false;
@@ -193,10 +220,17 @@ struct PlaceMotionPlanned {
   PlacePlan plan;
   std::string message;
 };
+/// Answer to kVerifyPlacement: where the camera sees the object after release.
+struct PlacementVerified {
+  bool seen = false;        ///< object points in the frame
+  bool on_surface = false;  ///< they stand on the release surface at the placing pose
+  std::string message;      ///< what was seen (heights, distance)
+};
 struct CancelRequested {};
 struct EStopLatched {};
 using TaskEvent = std::variant<TaskStarted, CycleMeasured, TargetSighted, GraspsSynthesised,
-                               ObjectTracked, PlacingSolved, PlaceMotionPlanned, CancelRequested,
+                               ObjectTracked, PlacingSolved, PlaceMotionPlanned,
+                               PlacementVerified, CancelRequested,
                                EStopLatched>;
 
 /// One transition's output: the next state, robot set-points (applied in order), at most one
