@@ -60,8 +60,10 @@ void RunScenario(const std::string& scene_file, std::uint64_t ci_seed) {
 // ---- The scenario suite (issue 6). Every test runs one seed in CI (the number given);
 // scripts/bench/scenarios.sh runs them all, disabled ones included, on seeds 1-3
 // (docs/autonomy.md, "Scenario suite"). A scenario that fails on its CI seed is DISABLED_, with
-// the measured failure (code @ step, seeds) and its cause. ----
+// the measured failure (code @ step, seeds; task code of 5804911) and its cause. ----
 
+// Seed 3 fails (unreachable @ 4: "18 admissible grasps, none feasible", 17 with the gripper on
+// the floor or an obstacle); it passed before 5804911's task changes.
 TEST(TaskScenario, DemoSceneCubeOntoTheTable) {
   RunScenario("demo", hw::MakeDemoScene(), 1, "cube", "table");
 }
@@ -69,17 +71,14 @@ TEST(TaskScenario, DemoSceneCubeOntoTheTable) {
 // The 3 cm cube of the grasp issue onto a 6 cm box.
 TEST(TaskScenario, CubeOnTheFloorOntoALowBox) { RunScenario("scenario_cube_floor_low_box", 1); }
 
-// Known failure (seeds 1-3: unreachable @ 11): the cube is held, but plan_place finds no base
-// pose whose arm reaches the placing pose on the 0.2 m top with the chassis 25 mm off the box
-// ("no whole-robot configuration reaches the TCP pose with the chassis clear of the support").
-TEST(TaskScenario, DISABLED_CubeOnTheFloorOntoAHighBox) {
-  RunScenario("scenario_cube_floor_high_box", 1);
-}
+// The cube onto a 0.2 m box. Seed 2 fails (unreachable @ 11: "no whole-robot configuration
+// reaches the TCP pose with the chassis clear of the support").
+TEST(TaskScenario, CubeOnTheFloorOntoAHighBox) { RunScenario("scenario_cube_floor_high_box", 1); }
 
-// Known failure (seeds 1-3: unreachable @ 10): the 15 cm bar is held, but no placing pose is
-// found ("the object does not fit on the surface: at best 53 of 72 points lie 0.01 m inside
-// its edge"): placing only uses the band of the top within place_band = 0.12 m of its nearest
-// point, less the 1 cm edge margin, and the bar's footprint does not fit into it.
+// Known failure (seeds 1-3: unreachable @ 11): the 15 cm bar is held, but plan_place finds no
+// base pose whose arm reaches the placing pose on the 0.2 m top ("no whole-robot configuration
+// reaches the TCP pose with the chassis clear of the support"). Before 5804911 it failed in
+// step 10: the bar did not fit into the 0.12 m placing band.
 TEST(TaskScenario, DISABLED_BarOnTheFloorOntoAHighBox) {
   RunScenario("scenario_bar_floor_high_box", 1);
 }
@@ -89,61 +88,55 @@ TEST(TaskScenario, CanOnTheFloorOntoARoundTable) {
   RunScenario("scenario_can_floor_round_table", 1);
 }
 
-// The cube onto a compound bench (top 0.5 × 0.3 m at 0.15 m on two legs). Passes on seeds 1, 3;
-// seed 2: the task reports success, but the cube, set down 5 cm from the top's end, is dragged
-// over that end by the fingers as the arm retreats and folds, and ends on the floor.
+// The cube onto a compound bench (top 0.5 × 0.3 m at 0.15 m on two legs). Seeds 2, 3 fail
+// (unreachable @ 12: "pre-place: joint 4 would be at q = 3.7140 rad, outside [0.0241, 3.4272]
+// rad"). Before 5804911 seed 2 was a false success: the fingers dragged the placed cube over the
+// top's end while the arm folded.
 TEST(TaskScenario, CubeOnTheFloorOntoABench) { RunScenario("scenario_cube_floor_bench", 1); }
 
 // Known failure (seeds 1, 2: object_not_found @ 4; seed 3: the task reports success but the
 // sphere rolls on the bench's top, not at rest): the closing fingers push the 32 mm sphere
 // away ("the gripper closed on nothing"), it rolls out of the camera's view, and the re-view
 // finds nothing. A released sphere keeps rolling on a flat top (1-5 mm/s: the contact model
-// has no rolling resistance), and the task does not wait for it to settle.
+// has no rolling resistance); the look after placing sees it on the surface and reports success.
 TEST(TaskScenario, DISABLED_SphereOnTheFloorOntoABench) {
   RunScenario("scenario_sphere_floor_bench", 1);
 }
 
-// Known failure (seeds 1-3: unreachable @ 10): the U-shaped object of the grasp issue is held
-// (after one or two "closed on nothing" retries), but, as for the bar, its 10 cm footprint does
-// not fit into the 0.12 m band of the top that placing uses ("at best 51 of 53 points").
-TEST(TaskScenario, DISABLED_ConcaveObjectOnTheFloorOntoALowBox) {
+// The U-shaped object of the grasp issue onto an 8 cm box (often after one or two "closed on
+// nothing" retries).
+TEST(TaskScenario, ConcaveObjectOnTheFloorOntoALowBox) {
   RunScenario("scenario_concave_floor_low_box", 1);
 }
 
-// The cube on a 6 cm block onto a 0.1 m box. Passes on seed 1 only; seeds 2, 3: unreachable @
-// 6, the lift with the base standing runs joint 4 past its limit (by 3-5 mrad), as for
-// task_raised.
+// The cube on a 6 cm block onto a 0.1 m box.
 TEST(TaskScenario, CubeOnARaisedBoxOntoABox) { RunScenario("scenario_cube_raised_box", 1); }
 
-// Known failure (seeds 1-3: unreachable @ 6): the can on a 5 cm block is grasped; the vertical
-// lift with the base standing runs joint 4 past its limit ("joint 4 would be at q = 3.4244 rad,
-// outside [0.0271, 3.4242] rad"): the lift needs whole-robot segments with the base moving.
+// Known failure (seeds 1, 2: unreachable @ 12, "pre-place stand: rho2 = 0.3432 m is outside
+// its admissible range [-0.1192, 0.3336] m for this pose"; seed 3 passes): the can on a 5 cm
+// block onto the round table 0.15 m high.
 TEST(TaskScenario, DISABLED_CanOnARaisedBoxOntoARoundTable) {
   RunScenario("scenario_can_raised_round_table", 1);
 }
 
-// Known failure (seeds 1, 2: unreachable @ 6, joint 4 past its limit on the lift; seed 3:
-// unreachable @ 10, the bar does not fit into the placing band, as on the floor).
-TEST(TaskScenario, DISABLED_BarOnARaisedBoxOntoALowBox) {
-  RunScenario("scenario_bar_raised_box", 1);
-}
+// The bar on a 5 cm block onto a 0.6 × 0.5 × 0.08 m box.
+TEST(TaskScenario, BarOnARaisedBoxOntoALowBox) { RunScenario("scenario_bar_raised_box", 1); }
 
-// Known failure (seeds 1, 3: unreachable @ 11, no stand reaches the placing pose on the 0.1 m
-// box; seed 2: the task reports success, but the released sphere rolls on over the top's edge).
+// Known failure (seed 1: unreachable @ 11, no stand reaches the placing pose on the 0.1 m box;
+// seeds 2, 3: the task reports success, but the released sphere rolls on, not at rest).
 TEST(TaskScenario, DISABLED_SphereOnARaisedBoxOntoABox) {
   RunScenario("scenario_sphere_raised_box", 1);
 }
 
-// Known failure (seeds 1-3: unreachable @ 6): joint 4 past its limit on the lift, after one or
-// two "closed on nothing" retries.
+// Known failure (seeds 1, 3: unreachable @ 11, no stand reaches the placing pose; seed 2:
+// grasp_failed @ 6, "the gripper closed on nothing" three times).
 TEST(TaskScenario, DISABLED_ConcaveObjectOnARaisedBoxOntoABox) {
   RunScenario("scenario_concave_raised_box", 1);
 }
 
-// Known failure (seeds 1, 3: unreachable @ 6; seed 2: unreachable @ 11): the cube on the 8 cm
-// block is grasped, but the vertical lift runs joint 4 into its limit with the base standing at
-// the grasp; needs the lift planned with the whole robot (base moving) rather than the arm
-// alone.
+// Known failure (seed 1: unreachable @ 12, "pre-place: joint 4 would be at q = 3.7007 rad";
+// seed 2: unreachable @ 11; seed 3: unreachable @ 6, "motion of step 6 phase 0 did not complete
+// in time"): the cube on the 8 cm block onto a 0.15 m table.
 TEST(TaskScenario, DISABLED_RaisedObjectOntoAHigherTable) {
   RunScenario("task_raised", LoadScenarioScene("task_raised"), 7, "cube", "table");
 }
@@ -171,9 +164,9 @@ TEST(TaskScenario, DISABLED_ObjectBehindAUTrapOpeningTowardsTheRobot) {
 // robot stops in the pocket for about 3 s, backs out and goes round (seed 1).
 TEST(TaskScenario, ObjectBehindAUPocketNearTheRobot) { RunScenario("scenario_u_trap_pocket", 1); }
 
-// Two walls with a 0.95 m gap between the robot (0.57 × 0.36 m) and the cube. Passes on seed 1
-// only; seeds 2, 3: unreachable @ 12 ("pre-place: joint 4 would be at q = 3.83 rad, outside
-// [0.0271, 3.4242] rad"), on the table after the passage, not in it.
+// Two walls with a 0.95 m gap between the robot (0.57 × 0.36 m) and the cube. Seed 2 fails
+// (unreachable @ 12, "pre-place stand: joint 4 would be at q = 3.4589 rad"), at the table after
+// the passage, not in it.
 TEST(TaskScenario, NarrowPassageBetweenRobotAndObject) {
   RunScenario("scenario_narrow_passage", 1);
 }
