@@ -504,13 +504,16 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         event = e;
         break;
       }
+      // Without the flying pixels at the object's edges (density filter, seed 5.4): one stray
+      // point below or beside it would set the release height or veto a fit.
+      const Eigen::Matrix3Xd object =
+          a.object_model.points(Eigen::all, perception::CalcDensityFilter(a.object_model.points, 10, 3.0));
       // Only the band of the surface the arm reaches from its near side (a vertical tool
       // reaches about 0.15 m past the chassis front): points within place_band of the nearest,
       // widened for an object longer than that (a 15 cm bar fits no 12 cm strip).
-      const Eigen::Matrix3Xd& m = a.object_model.points;
-      const double extent = m.cols() ? (m.topRows<2>().rowwise().maxCoeff() -
-                                        m.topRows<2>().rowwise().minCoeff()).norm()
-                                     : 0.0;
+      const double extent = object.cols() ? (object.topRows<2>().rowwise().maxCoeff() -
+                                             object.topRows<2>().rowwise().minCoeff()).norm()
+                                          : 0.0;
       const double place_band = std::max(config_.place_band, extent + 0.04);
       double nearest = std::numeric_limits<double>::infinity();
       for (Eigen::Index i = 0; i < a.support.cols(); ++i) {
@@ -527,10 +530,6 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       for (std::size_t i = 0; i < band.size(); ++i) {
         reachable.col(static_cast<Eigen::Index>(i)) = a.support.col(band[i]);
       }
-      // Without the flying pixels at the object's edges (density filter, seed 5.4): one stray
-      // point below or beside it would set the release height or veto a fit.
-      const Eigen::Matrix3Xd object =
-          a.object_model.points(Eigen::all, perception::CalcDensityFilter(a.object_model.points, 10, 3.0));
       auto placing = perception::SolvePlacingPose(perception::PlaceParams{}, object,
                                                   s.grasp.X_WE, reachable);
       if (!placing) {
