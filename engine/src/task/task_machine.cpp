@@ -345,6 +345,11 @@ class Machine {
     s().q_target = q;
     Emit(ArmCommand(q));
   }
+  // The base's P-controlled straight move to `goal` (CalcBaseApproachTwist).
+  void DriveBase(const Pose2d& pose, const Pose2d& goal) {
+    Emit(BaseCommand(CalcBaseApproachTwist(pose, goal, config_.base_gain, config_.base_speed,
+                                           config_.base_yaw_rate)));
+  }
   // Seconds a straight segment takes at cartesian_speed.
   double LineDuration() const {
     const double d = (out_.next.line_to.translation() - out_.next.line_from.translation()).norm();
@@ -534,8 +539,7 @@ class Machine {
         Emit(StopBase());
         EnterPhase(1);
       } else {
-        Emit(BaseCommand(CalcBaseApproachTwist(pose, goal, config_.base_gain, config_.base_speed,
-                                               config_.base_yaw_rate)));
+        DriveBase(pose, goal);
       }
       return Done();
     }
@@ -581,8 +585,7 @@ class Machine {
       const double f = std::clamp(sline, 0.0, 1.0);
       const Pose2d goal{b0.x + f * (b1.x - b0.x), b0.y + f * (b1.y - b0.y),
                         core::WrapAngle(b0.yaw + f * core::WrapAngle(b1.yaw - b0.yaw))};
-      Emit(BaseCommand(CalcBaseApproachTwist(pose, goal, config_.base_gain, config_.base_speed,
-                                             config_.base_yaw_rate)));
+      DriveBase(pose, goal);
     } else {
       Emit(StopBase());
     }
@@ -639,8 +642,7 @@ class Machine {
     switch (s().phase) {
       case kToGraspBase: {
         if (!Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance)) {
-          Emit(BaseCommand(CalcBaseApproachTwist(pose, g.base, config_.base_gain,
-                                                 config_.base_speed, config_.base_yaw_rate)));
+          DriveBase(pose, g.base);
           return Done();
         }
         Emit(StopBase());
@@ -719,8 +721,7 @@ class Machine {
     switch (s().phase) {
       case kToPlaceBase: {
         if (!Arrived(pose, p.base, config_.base_tolerance, config_.base_yaw_tolerance)) {
-          Emit(BaseCommand(CalcBaseApproachTwist(pose, p.base, config_.base_gain,
-                                                 config_.base_speed, config_.base_yaw_rate)));
+          DriveBase(pose, p.base);
           return Done();
         }
         Emit(StopBase());
@@ -761,8 +762,7 @@ class Machine {
       }
       case kToPreplaceStand: {
         if (!Arrived(pose, p.preplace_base, config_.base_tolerance, config_.base_yaw_tolerance)) {
-          Emit(BaseCommand(CalcBaseApproachTwist(pose, p.preplace_base, config_.base_gain,
-                                                 config_.base_speed, config_.base_yaw_rate)));
+          DriveBase(pose, p.preplace_base);
           return Done();
         }
         Emit(StopBase());
@@ -825,8 +825,7 @@ class Machine {
       case kBackAway:
         if (in_phase < config_.verify_backoff_timeout &&
             !Arrived(pose, s().line_base_to, 0.03, 0.05)) {
-          Emit(BaseCommand(CalcBaseApproachTwist(pose, s().line_base_to, config_.base_gain,
-                                                 config_.base_speed, config_.base_yaw_rate)));
+          DriveBase(pose, s().line_base_to);
           return Done();
         }
         return Ask(PerceptionRequest::kVerifyPlacement);  // is it where it was put?
