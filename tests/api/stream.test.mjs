@@ -56,21 +56,24 @@ test('a running task is streamed: its object on every step and what it plans', a
     assert.ok(steps.length >= 3, `steps streamed: ${steps}`);
     for (let i = 1; i < steps.length; i += 1) assert.ok(steps[i] > steps[i - 1], `in order: ${steps}`);
 
-    // Step 2 (approach): the plan has a goal away from the robot and a path from its pose to it.
-    const approach = mine('plan').filter((m) => m.active && m.step === 2 && m.base_goal);
-    assert.ok(approach.length >= 1, `plan messages: ${JSON.stringify(mine('plan').slice(0, 3))}`);
-    const p = approach[0];
-    assert.ok(['reactive', 'global_path', 'arrived'].includes(p.navigation_mode), p.navigation_mode);
-    assert.ok(p.base_path.length >= 2);
-    const last = p.base_path[p.base_path.length - 1];
-    assert.ok(Math.hypot(last[0] - p.base_goal.x, last[1] - p.base_goal.y) < 0.002, 'path ends at the goal');
-    assert.ok(Math.hypot(p.base_goal.x, p.base_goal.y) > 0.2, 'the goal is not where the robot started');
-    assert.ok(Array.isArray(p.obstacles) && Array.isArray(p.grasp_obstacles));
-    assert.equal(p.target.length, 3);
-    // Step 3 (circling) drives to view poses: the goal changes.
-    const views = new Set(mine('plan').filter((m) => m.step === 3 && m.base_goal)
+    // Every plan with a base goal has a path from the robot's pose to it; the approach (step 2)
+    // and the view poses of the circling (step 3) are different goals. A plan is sent at every
+    // step change and new goal, so this holds however fast the simulation runs.
+    const withGoal = mine('plan').filter((m) => m.active && m.base_goal);
+    assert.ok(withGoal.length >= 1, `plan messages: ${JSON.stringify(mine('plan').slice(0, 3))}`);
+    for (const p of withGoal) {
+      assert.ok(p.base_path.length >= 2, JSON.stringify(p.base_path));
+      const last = p.base_path[p.base_path.length - 1];
+      assert.ok(Math.hypot(last[0] - p.base_goal.x, last[1] - p.base_goal.y) < 0.002, 'path ends at the goal');
+      assert.ok(Array.isArray(p.obstacles) && Array.isArray(p.grasp_obstacles));
+      assert.equal(p.target.length, 3);
+      const mode = p.step === 2 ? ['reactive', 'global_path', 'arrived'] : ['direct', 'reactive', 'global_path', 'arrived'];
+      assert.ok(mode.includes(p.navigation_mode), `${p.step}: ${p.navigation_mode}`);
+    }
+    assert.ok(withGoal.some((p) => Math.hypot(p.base_goal.x, p.base_goal.y) > 0.2), 'a goal away from the start');
+    const goals = new Set(withGoal.filter((m) => m.step === 2 || m.step === 3)
       .map((m) => `${m.base_goal.x.toFixed(2)},${m.base_goal.y.toFixed(2)}`));
-    assert.ok(views.size >= 2, `view poses: ${[...views]}`);
+    assert.ok(goals.size >= 2, `approach and view poses: ${[...goals]}`);
     // Views taken: the obstacle cloud of grasp selection has points (the table is in the demo).
     const withCloud = mine('plan').filter((m) => m.step >= 4 && m.grasp_obstacles.length > 0);
     assert.ok(withCloud.length >= 1, 'grasp obstacle cloud streamed');

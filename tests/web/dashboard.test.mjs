@@ -100,14 +100,23 @@ describe('dashboard', { timeout: 400000 }, () => {
                      params: await page.getAttribute('#camera-mask', 'data-params') };
     await page.fill('#colour-name', 'picked');
     await page.evaluate(() => document.getElementById('camera-rgb').scrollIntoView({ block: 'center' }));
+    // The live image loads while the panel is in view (as the user sees it before clicking).
+    const nat = await waitFor(() => page.evaluate(() => {
+      const i = document.getElementById('camera-rgb');
+      return i.naturalWidth > 0 && [i.naturalWidth, i.naturalHeight];
+    }), { interval: 20, what: 'camera image shown' });
     const box = await page.locator('#camera-rgb').boundingBox();
-    const nat = await page.evaluate(() => { const i = document.getElementById('camera-rgb'); return [i.naturalWidth, i.naturalHeight]; });
     const s = Math.min(box.width / nat[0], box.height / nat[1]);
     const x = box.x + (box.width - nat[0] * s) / 2 + (red.centroid.u + 0.5) * s;
     const y = box.y + (box.height - nat[1] * s) / 2 + (red.centroid.v + 0.5) * s;
-    await page.mouse.click(x, y);
-    const stored = await waitFor(async () => { const r = await server.api('GET', '/colours/picked'); return r.status === 200 && r.json; },
-                                 { what: 'colour "picked" stored' });
+    // A user clicks again when nothing happens; on a loaded machine one camera frame takes > 1 s.
+    let stored = null;
+    for (let attempt = 0; attempt < 3 && !stored; attempt += 1) {
+      await page.mouse.click(x, y);
+      stored = await waitFor(async () => { const r = await server.api('GET', '/colours/picked'); return r.status === 200 && r.json; },
+                             { timeout: 10000, what: 'colour "picked" stored' }).catch(() => null);
+    }
+    assert.ok(stored, 'colour "picked" stored after clicking the camera image');
     assert.ok(stored.hue.length === 2, `fitted around the ${red.colour} object: ${JSON.stringify(stored)}`);
     await waitFor(async () => (await page.inputValue('#colour-select')) === 'picked', { what: 'picked selected' });
     await waitFor(async () => {

@@ -114,13 +114,18 @@ export function setupColours({ api, notify, store }) {
   });
 
   // Click on the camera image: pixel (u, v) of the image under the pointer (object-fit: contain).
+  // The size of the last frame that loaded: while the next one loads (a slow server) the
+  // element may report none, and the click must still count.
+  let frame = { w: 0, h: 0 };
+  rgb.addEventListener('load', () => { if (rgb.naturalWidth) frame = { w: rgb.naturalWidth, h: rgb.naturalHeight }; });
   rgb.addEventListener('click', async (ev) => {
-    if (!rgb.naturalWidth) return;
+    const w = rgb.naturalWidth || frame.w, h = rgb.naturalHeight || frame.h;
+    if (!w || !h) { notify('Calibrate: no camera image yet; click again once it shows.', 'info', 2500); return; }
     const r = rgb.getBoundingClientRect();
-    const s = Math.min(r.width / rgb.naturalWidth, r.height / rgb.naturalHeight);
-    const ox = (r.width - rgb.naturalWidth * s) / 2, oy = (r.height - rgb.naturalHeight * s) / 2;
+    const s = Math.min(r.width / w, r.height / h);
+    const ox = (r.width - w * s) / 2, oy = (r.height - h * s) / 2;
     const u = (ev.clientX - r.left - ox) / s, v = (ev.clientY - r.top - oy) / s;
-    if (u < 0 || v < 0 || u >= rgb.naturalWidth || v >= rgb.naturalHeight) return;
+    if (u < 0 || v < 0 || u >= w || v >= h) return;
     const n = validName();
     if (!n) return;
     try {

@@ -83,6 +83,8 @@ struct TaskRunner::Active {
   double start_time = 0;
   Clock::time_point wall_start = Clock::now();
   Clock::time_point last_publish = Clock::now(), last_plan{};
+  int plan_step = -1;               // step and base goal of the last plan message
+  std::optional<core::Pose2d> plan_goal;
   double perception_wall = 0;
   int last_step = -1;
   json events = json::array();
@@ -862,8 +864,18 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     a.last_publish = now;
     Publish(copy, step_changed || ended);
   }
-  if (plan_observer_ && (ended || now - a.last_plan >= period)) {
+  // A plan message on every step change and new base goal, else every publish_period.
+  std::optional<core::Pose2d> goal;
+  if (s.base_goal_set) goal = s.base_goal;
+  const bool new_goal =
+      goal.has_value() != a.plan_goal.has_value() ||
+      (goal && (std::hypot(goal->x - a.plan_goal->x, goal->y - a.plan_goal->y) > 0.05 ||
+                std::abs(core::WrapAngle(goal->yaw - a.plan_goal->yaw)) > 0.1));
+  if (plan_observer_ &&
+      (ended || s.step != a.plan_step || new_goal || now - a.last_plan >= period)) {
     a.last_plan = now;
+    a.plan_step = s.step;
+    a.plan_goal = goal;
     plan_observer_(ended ? json{{"task_id", a.id}, {"active", false}} : PlanJson(a));
   }
   if (ended) {

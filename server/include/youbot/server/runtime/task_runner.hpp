@@ -89,7 +89,8 @@ class TaskRunner {
   void set_event_observer(std::function<void(const nlohmann::json& task)> observer) {
     event_observer_ = std::move(observer);
   }
-  /// Called from the loop thread while a task runs, at most publish_period apart, with what the
+  /// Called from the loop thread while a task runs, at every step change and new base goal and
+  /// else publish_period apart, with what the
   /// robot plans and perceives (api/openapi.yaml, stream message `plan`): the base goal, the
   /// planned base path, the navigator's remembered obstacle points and the obstacle cloud of
   /// grasp selection; {"task_id": id, "active": false} once after the task ended.
