@@ -6,9 +6,11 @@
 #include <sstream>
 #include <string>
 
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include "support/perception_scenes.hpp"
 
@@ -42,7 +44,9 @@ std::string WriteScenePcd(const std::string& scene_name) {
       }
     }
   }
-  const std::string path = testing::TempDir() + scene_name + ".pcd";
+  // Per process: ctest runs this file's tests in parallel, each as its own process.
+  const std::string path =
+      testing::TempDir() + scene_name + "-" + std::to_string(::getpid()) + ".pcd";
   std::ofstream out(path);
   out << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
       << "WIDTH " << lines.size() << "\nHEIGHT 1\nPOINTS " << lines.size() << "\nDATA ascii\n";
@@ -51,7 +55,8 @@ std::string WriteScenePcd(const std::string& scene_name) {
 }
 
 int RunProgram(const std::string& args, std::string* stdout_text) {
-  const std::string out_path = testing::TempDir() + "youbot_grasp_out.txt";
+  const std::string out_path =
+      testing::TempDir() + "youbot_grasp_out-" + std::to_string(::getpid()) + ".txt";
   const int status = std::system((Program() + " " + args + " > " + out_path + " 2>/dev/null").c_str());
   std::ifstream in(out_path);
   std::stringstream ss;
