@@ -45,6 +45,13 @@ json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); 
 
 double Mm(double v) { return std::round(v * 1000) / 1000; }  // wire size of plan points
 
+// x, y of every stride-th point (keep-out and obstacle sets of the planners, thinned).
+Eigen::Matrix2Xd ThinXy(const Eigen::Matrix3Xd& p, Eigen::Index stride) {
+  Eigen::Matrix2Xd out(2, (p.cols() + stride - 1) / stride);
+  for (Eigen::Index i = 0, j = 0; i < p.cols(); i += stride, ++j) out.col(j) = p.col(i).head<2>();
+  return out;
+}
+
 json GraspJson(const perception::GraspCandidate& g, std::optional<double> score) {
   json j = {{"position", Vec(g.position)}, {"approach", Vec(g.approach)},
             {"closing", Vec(g.closing)},   {"opening", g.opening},
@@ -320,20 +327,18 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
     }
     return e;
   };
-  auto keep_obstacles = [&](const perception::PointCloud& obst, const Eigen::Vector3d& p_WO) {
-    std::vector<int> keep;
-    for (int i = 0; i < obst.size(); ++i) {
+  // Obstacle points within `radius` (x, y) of p_WO and at least z_min high, without the robot
+  // itself (points near the capturing base centre).
+  auto around = [&](const perception::PointCloud& obst, const Eigen::Vector3d& p_WO, double radius,
+                    double z_min) {
+    std::vector<Eigen::Index> keep;
+    for (Eigen::Index i = 0; i < obst.points.cols(); ++i) {
       const Eigen::Vector3d p = obst.points.col(i);
+      if (p.z() < z_min || (p - p_WO).head<2>().norm() > radius) continue;
       if (std::hypot(p.x() - s.pose.x, p.y() - s.pose.y) < config_.own_body_radius) continue;
-      if ((p - p_WO).head<2>().norm() > config_.obstacle_radius) continue;
       keep.push_back(i);
     }
-    Eigen::Matrix3Xd next(3, a.obstacles.cols() + static_cast<Eigen::Index>(keep.size()));
-    next.leftCols(a.obstacles.cols()) = a.obstacles;
-    for (std::size_t k = 0; k < keep.size(); ++k) {
-      next.col(a.obstacles.cols() + static_cast<Eigen::Index>(k)) = obst.points.col(keep[k]);
-    }
-    a.obstacles = std::move(next);
+    return Eigen::Matrix3Xd(obst.points(Eigen::all, keep));
   };
 
   std::optional<engine::TaskEvent> event;
@@ -351,21 +356,13 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       engine::TargetSighted e = sighting(l);
       if (e.found) {
         a.object_views.push_back(l.clouds.target);
-        keep_obstacles(l.clouds.obstacles, e.p_WCentroid);
+        const Eigen::Matrix3Xd kept = around(l.clouds.obstacles, e.p_WCentroid,
+                                             config_.obstacle_radius, -1e9);
+        a.obstacles.conservativeResize(3, a.obstacles.cols() + kept.cols());
+        a.obstacles.rightCols(kept.cols()) = kept;
         // What stands around it (not the robot, not floor noise), for choosing view poses.
-        const perception::PointCloud& obst = l.clouds.obstacles;
-        std::vector<int> near;
-        for (int i = 0; i < obst.size(); ++i) {
-          const Eigen::Vector3d p = obst.points.col(i);
-          if (p.z() < 0.03 || (p - e.p_WCentroid).head<2>().norm() > 1.5) continue;
-          if (std::hypot(p.x() - s.pose.x, p.y() - s.pose.y) < config_.own_body_radius) continue;
-          near.push_back(i);
-        }
-        const std::size_t stride = near.size() / 3000 + 1;
-        e.obstacles.resize(2, static_cast<Eigen::Index>((near.size() + stride - 1) / stride));
-        for (std::size_t k = 0, j = 0; k < near.size(); k += stride, ++j) {
-          e.obstacles.col(static_cast<Eigen::Index>(j)) = obst.points.col(near[k]).head<2>();
-        }
+        const Eigen::Matrix3Xd near = around(l.clouds.obstacles, e.p_WCentroid, 1.5, 0.03);
+        e.obstacles = ThinXy(near, near.cols() / 3000 + 1);
       }
       event = e;
       break;
@@ -451,14 +448,8 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       e.plan.admissible = static_cast<int>(candidates.size());
       e.plan.feasible = static_cast<int>(ranked->size());
       e.plan.score = best.score;
-      {  // what the chassis keeps off when lifting moves the base (whole-robot segment)
-        const Eigen::Index n = a.obstacles.cols();
-        const Eigen::Index stride = std::max<Eigen::Index>(1, n / 3000);
-        e.plan.keepout.resize(2, (n + stride - 1) / stride);
-        for (Eigen::Index i = 0, j = 0; i < n; i += stride, ++j) {
-          e.plan.keepout.col(j) = a.obstacles.col(i).head<2>();
-        }
-      }
+      // What the chassis keeps off when lifting moves the base (whole-robot segment).
+      e.plan.keepout = ThinXy(a.obstacles, std::max<Eigen::Index>(1, a.obstacles.cols() / 3000));
       a.result["feasible_grasps"] = ranked->size();
       a.result["chosen_grasp"] = {{"position", Vec(best.grasp.position)},
                                   {"approach", Vec(best.grasp.approach)},
@@ -579,11 +570,8 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
     }
     case PerceptionRequest::kPlanPlace: {
       engine::PlaceMotionPlanned e;
-      const int stride = std::max<int>(1, static_cast<int>(a.support.cols() / 3000));
-      Eigen::Matrix2Xd keepout(2, (a.support.cols() + stride - 1) / stride);
-      for (Eigen::Index i = 0, j = 0; i < a.support.cols(); i += stride, ++j) {
-        keepout.col(j) = a.support.col(i).head<2>();
-      }
+      const Eigen::Matrix2Xd keepout =
+          ThinXy(a.support, std::max<Eigen::Index>(1, a.support.cols() / 3000));
       const Eigen::Isometry3d X_WE = s.place.X_WE;
       Eigen::Isometry3d X_WE_pre = X_WE, X_WE_retreat = X_WE;
       X_WE_pre.translation().z() += tc.preplace_height;
