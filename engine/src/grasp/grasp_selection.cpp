@@ -1,6 +1,7 @@
 #include "youbot/perception/grasp/grasp_selection.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 
@@ -144,10 +145,55 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
   engine::IkOptions ik;
   ik.limit_margin = params.limit_margin;
 
+  // Object points on each pad (C_f1, C_f2 of 5.16: the pads' faces widened by ε towards the
+  // object), {+y, −y}.
+  auto pad_contacts = [&](const Isometry3d& X_WE, double opening) {
+    std::array<int, 2> n{};
+    for (int k = 0; k < 2; ++k) {
+      const double sign = k == 0 ? 1.0 : -1.0;
+      Cuboid pad;
+      pad.X_WK = X_WE;
+      pad.X_WK.translation() =
+          X_WE * Vector3d(0, sign * (0.5 * opening - 0.5 * params.contact_epsilon), g.pad_centre());
+      pad.half = Vector3d(0.5 * g.finger_width, 0.5 * params.contact_epsilon + 1e-4,
+                          0.5 * g.finger_length);
+      n[k] = target_index.CountInside(pad);
+    }
+    return n;
+  };
+  auto gripper_lowest = [&](const Isometry3d& X_WE, double opening) {
+    const GripperCuboids cuboids = MakeGripperCuboids(g, X_WE, opening);
+    return std::min({LowestZ(cuboids.finger_pos), LowestZ(cuboids.finger_neg), LowestZ(cuboids.palm)});
+  };
+
   std::vector<ScoredGrasp> out;
   int gripper_blocked = 0, out_of_reach = 0, robot_blocked = 0;  // why candidates were dropped
-  for (const GraspCandidate& c : candidates) {
-    const Isometry3d X_WE = MakeGraspFrame(c.position, c.approach, c.closing);
+  int raised = 0;
+  for (GraspCandidate c : candidates) {
+    Isometry3d X_WE = MakeGraspFrame(c.position, c.approach, c.closing);
+    // Generation puts the pads' centre at the generating point; on an object lower than the
+    // fingers (a 2.5 cm cube: the tips 3 cm ahead of the TCP) the fingers then reach into the
+    // floor. Such a grasp is raised until they clear it, when both pads still hold at least
+    // floor_lift_contact of the object points they held.
+    const double lowest = gripper_lowest(X_WE, c.opening);
+    if (lowest < params.floor_clearance) {
+      const double lift = params.floor_clearance + params.floor_lift_clearance - lowest;
+      if (lift <= params.max_floor_lift) {
+        const Isometry3d X_up = Eigen::Translation3d(lift * Vector3d::UnitZ()) * X_WE;
+        const std::array<int, 2> before = pad_contacts(X_WE, c.opening);
+        const std::array<int, 2> after = pad_contacts(X_up, c.opening);
+        bool holds = true;
+        for (int k = 0; k < 2; ++k) {
+          holds = holds && after[k] >= params.min_pad_points &&
+                  after[k] >= params.floor_lift_contact * before[k];
+        }
+        if (holds) {
+          X_WE = X_up;
+          c.position = X_up.translation();
+          ++raised;
+        }
+      }
+    }
     const Isometry3d X_WE_pre =
         Eigen::Translation3d(-params.pregrasp_distance * c.approach) * X_WE;
     // The gripper alone first: cheapest, and independent of the arm's configuration.
@@ -197,19 +243,8 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
     const Vector3d p_pads = X_WE * Vector3d(0, 0, g.pad_centre());
     s.s_com = 1.0 / std::max(1e-3, (p_pads - p_com).norm());
     s.s_ecom = 1.0 / std::max(1e-3, (p_pads - p_ecom).norm());
-    // C_f1, C_f2 (5.16): the pads' faces widened by ε towards the object.
-    int contact = 0;
-    for (double sign : {1.0, -1.0}) {
-      Cuboid pad;
-      pad.X_WK = X_WE;
-      pad.X_WK.translation() =
-          X_WE * Vector3d(0, sign * (0.5 * c.opening - 0.5 * params.contact_epsilon),
-                          g.pad_centre());
-      pad.half = Vector3d(0.5 * g.finger_width, 0.5 * params.contact_epsilon + 1e-4,
-                          0.5 * g.finger_length);
-      contact += target_index.CountInside(pad);
-    }
-    s.s_contact = contact;
+    const std::array<int, 2> contact = pad_contacts(X_WE, c.opening);
+    s.s_contact = contact[0] + contact[1];
     core::WholeBodyVector dq;
     dq << config.base.x - params.X_WB_now.x, config.base.y - params.X_WB_now.y,
         core::WrapAngle(config.base.yaw - params.X_WB_now.yaw), config.q - params.q_now;
@@ -223,7 +258,8 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
                            std::to_string(candidates.size()) +
                                " grasp candidates, none reachable without collision (" +
                                std::to_string(gripper_blocked) +
-                               " with the gripper on the floor or an obstacle, " +
+                               " with the gripper on the floor or an obstacle (" +
+                               std::to_string(raised) + " raised off the floor first), " +
                                std::to_string(out_of_reach) + " out of the arm's reach, " +
                                std::to_string(robot_blocked) +
                                " with the arm or chassis on the floor, an obstacle or the object)",

@@ -363,4 +363,49 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
   return out;
 }
 
+std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
+                                               const PlacingPose& placing,
+                                               const Eigen::Matrix3Xd& p_WObject,
+                                               const Eigen::Vector2d& toward, double tilt,
+                                               double min_tip_margin) {
+  const Eigen::Matrix3d& R_E = placing.X_WE.linear();
+  if (p_WObject.cols() < 3 || R_E.col(2).z() > -1 + 1e-6 || toward.norm() < 1e-9 ||
+      placing.hull.size() < 3) {
+    return std::nullopt;
+  }
+  const Eigen::Matrix3Xd p_flat = placing.X_WWp * p_WObject;  // the object at release
+  // Its centre of mass, taken as the middle of its extent: the camera sees the top of an object
+  // best, so the points' centroid lies too high.
+  const Vector3d c = 0.5 * (p_flat.rowwise().minCoeff() + p_flat.rowwise().maxCoeff());
+  // Turn: x_G (where a tilt about y_G sends the approach) onto `toward`.
+  const Vector2d x_G = R_E.col(0).head<2>();
+  const double yaw = std::atan2(toward.y(), toward.x()) - std::atan2(x_G.y(), x_G.x());
+  Eigen::Isometry3d T = Eigen::Translation3d(c) * Eigen::AngleAxisd(yaw, Vector3d::UnitZ()) *
+                        Eigen::Translation3d(-c);
+  TiltedPlacing out;
+  out.yaw = std::atan2(std::sin(yaw), std::cos(yaw));
+  out.clearance = std::numeric_limits<double>::infinity();
+  const Eigen::Matrix3Xd p_turned = T * p_flat;
+  for (const Vector2d& p : ThinXy(p_turned, params.object_grid)) {
+    out.clearance = std::min(out.clearance, SignedDistance(p, placing.hull));
+  }
+  if (out.clearance < params.edge_margin) return std::nullopt;
+  // Tilt about the line through c along the turned closing axis, then up to release height.
+  const Vector3d closing = (T.linear() * R_E.col(1)).normalized();
+  T = Eigen::Translation3d(c) * Eigen::AngleAxisd(tilt, closing) * Eigen::Translation3d(-c) * T;
+  const Eigen::Matrix3Xd p_tilted = T * p_flat;
+  Eigen::Index lowest = 0;
+  p_tilted.row(2).minCoeff(&lowest);
+  T.translation().z() += placing.surface_height + params.release_height - p_tilted(2, lowest);
+  // Falls back flat when the centroid lies beyond the lowest point on the side the bottom face
+  // (its normal −z, tilted) looks to (the raise moves both alike).
+  const Vector2d n_b = (T.linear() * -Vector3d::UnitZ()).head<2>();
+  if (n_b.norm() < 1e-9) return std::nullopt;
+  out.tip_margin = (c.head<2>() - p_tilted.col(lowest).head<2>()).dot(n_b.normalized());
+  if (out.tip_margin < min_tip_margin) return std::nullopt;
+  out.X_WE = T * placing.X_WE;
+  out.X_WO = T * placing.X_WO;
+  return out;
+}
+
 }  // namespace youbot::perception

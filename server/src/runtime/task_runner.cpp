@@ -87,6 +87,8 @@ struct TaskRunner::Active {
   perception::PointCloud object_model;
   Eigen::Matrix3Xd obstacles = Eigen::Matrix3Xd(3, 0);
   Eigen::Matrix3Xd support = Eigen::Matrix3Xd(3, 0);
+  std::optional<perception::PlacingPose> placing;  // step 10's, with the object it placed
+  Eigen::Matrix3Xd placed_object = Eigen::Matrix3Xd(3, 0);
   double start_time = 0;
   Clock::time_point wall_start = Clock::now();
   Clock::time_point last_publish = Clock::now(), last_plan{};
@@ -536,6 +538,8 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       e.ok = true;
       e.X_WE = placing->X_WE;
       e.X_WO = placing->X_WO;
+      a.placing = *placing;
+      a.placed_object = object;
       a.result["placing_pose"] = {{"object", codec::ToJson(placing->X_WO)},
                                   {"tcp", codec::ToJson(placing->X_WE)},
                                   {"surface_height", placing->surface_height},
@@ -593,31 +597,44 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       std::vector<Attempt> attempts = {{0.05, X_WE, X_WE_pre, X_WE_retreat, false, 0},
                                        {0.02, X_WE, X_WE_pre, X_WE_retreat, false, 0},
                                        {0.02, X_WE, X_WE_in, X_WE_out, true, 0}};
-      // Last, the tool tilted about its closing axis (a higher TCP for the arm's pitch joints),
-      // raised so that the object's lowest point stays at the release height; the object
-      // settles flat when released (a few mm above the top).
-      {
-        const Eigen::Matrix3Xd p_E = s.grasp.X_WE.inverse() * a.object_model.points;
-        auto lowest = [&](const Eigen::Isometry3d& X) {
-          return p_E.cols() ? (X * p_E).row(2).minCoeff() : X.translation().z();
-        };
-        const Eigen::Vector3d closing = X_WE.linear().col(1);
-        for (const bool sideways : {false, true}) {
-          for (const double tilt : {0.25, -0.25, 0.45, -0.45, 0.6, -0.6}) {
-            Eigen::Isometry3d X = X_WE;
-            X.linear() = Eigen::AngleAxisd(tilt, closing).toRotationMatrix() * X_WE.linear();
-            X.translation().z() += std::max(0.0, lowest(X_WE) - lowest(X));
-            Eigen::Isometry3d pre = X, up = X;
-            if (sideways) {
-              pre.translation() += X_WE_in.translation() - X_WE.translation();
-              up.translation() += X_WE_out.translation() - X_WE.translation();
-            } else {
-              pre.translation().z() += tc.preplace_height;
-              up.translation().z() += tc.retreat_height;
+      // Last, the tool tilted about its closing axis (a higher TCP for the arm's pitch joints):
+      // the object turned so that the tilt points away from the robot, in the arm's plane;
+      // tilts from which it falls back flat when let go (CalcTiltedPlacing). Coming down from
+      // above, or in from the robot's side.
+      if (a.placing) {
+        for (const double tilt : {0.2, 0.35, 0.5}) {
+          for (const double turn : {0.0, 0.4, -0.4}) {
+            const Eigen::Vector2d toward = Eigen::Rotation2Dd(turn) * -back;
+            const auto tilted = perception::CalcTiltedPlacing(
+                perception::PlaceParams{}, *a.placing, a.placed_object, toward, tilt);
+            if (!tilted) continue;
+            const Eigen::Isometry3d& X = tilted->X_WE;
+            for (const bool sideways : {false, true}) {
+              Eigen::Isometry3d pre = X, up = X;
+              if (sideways) {
+                pre.translation() += X_WE_in.translation() - X_WE.translation();
+                up.translation() += X_WE_out.translation() - X_WE.translation();
+              } else {
+                pre.translation().z() += tc.preplace_height;
+                up.translation().z() += tc.retreat_height;
+              }
+              attempts.push_back({0.02, X, pre, up, sideways, tilt});
             }
-            attempts.push_back({0.02, X, pre, up, sideways, tilt});
           }
         }
+      }
+      // Each also with the gripper turned by a half turn about its approach (the same grasp,
+      // fingers swapped): with the arm plane fixed by a tilt, joint 5 alone sets the roll, and
+      // its range leaves a 0.8 rad gap.
+      {
+        const Eigen::Isometry3d half_turn(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()));
+        std::vector<Attempt> both;
+        for (const Attempt& t : attempts) {
+          both.push_back(t);
+          both.push_back({t.margin, t.X * half_turn, t.pre * half_turn, t.retreat * half_turn,
+                          t.sideways, t.tilt});
+        }
+        attempts = std::move(both);
       }
       core::Expected<engine::WholeBodyConfiguration> config =
           core::MakeError(core::ErrorCode::kUnreachable, "not planned");
@@ -644,7 +661,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       if (chosen->sideways) e.plan.X_WE_retreat = chosen->retreat;
       a.result["place_approach"] = chosen->sideways ? "horizontal" : chosen->tilt != 0 ? "tilted" : "vertical";
       a.result["place_tilt"] = chosen->tilt;
-      if (chosen->tilt != 0) a.result["placing_pose"]["tcp"] = codec::ToJson(chosen->X);
+      if (!chosen->X.isApprox(X_WE)) a.result["placing_pose"]["tcp"] = codec::ToJson(chosen->X);
       e.plan.base = config->base;
       e.plan.q = config->q;
       e.plan.keepout = keepout;

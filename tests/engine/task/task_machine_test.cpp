@@ -366,6 +366,46 @@ TEST(MotionPlanner, SupportConfigurationKeepsTheChassisOffTheSupport) {
   EXPECT_TRUE(CalcTcpPose(arm, c->base, c->q).isApprox(X_WE, 1e-6));
 }
 
+// Too high for a vertical tool (joint 4 bounds its TCP at about 0.22 m): the TCP 0.235 m high,
+// 0.06 m inside the table's near edge, tilted 0.25 rad about the closing axis so that it points
+// away from the robot. A stand is found with the chassis off the table, from which the arm also
+// reaches the pose 0.05 m back towards the robot (the horizontal way in).
+TEST(MotionPlanner, SupportConfigurationReachesATiltedPoseAboveAHighTable) {
+  const ArmModel arm = MakeYoubotArmModel();
+  std::vector<Eigen::Vector2d> pts;
+  for (double x = 0.75; x <= 1.25; x += 0.02) {
+    for (double y = -0.2; y <= 0.2; y += 0.02) pts.emplace_back(x, y);
+  }
+  Eigen::Matrix2Xd table(2, static_cast<Eigen::Index>(pts.size()));
+  for (std::size_t i = 0; i < pts.size(); ++i) table.col(static_cast<Eigen::Index>(i)) = pts[i];
+  Eigen::Isometry3d vertical = Eigen::Isometry3d::Identity();
+  vertical.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  vertical.translation() = Eigen::Vector3d(0.81, 0.0, 0.235);
+  ASSERT_NEAR(vertical.linear().col(2).z(), -1, 1e-12);
+  EXPECT_FALSE(SolveSupportConfiguration(arm, vertical, core::Pose2d{0, 0, 0}, table, 0.025, 0.02))
+      << "the vertical tool reaches 0.235 m: the test no longer tests the tilt";
+  Eigen::Isometry3d tilted = vertical;
+  const Eigen::Vector3d closing = vertical.linear().col(1);
+  tilted.linear() = Eigen::AngleAxisd(0.25, closing).toRotationMatrix() * vertical.linear();
+  ASSERT_GT(tilted.linear().col(2).x(), 0.2) << "the tool points away from the robot";
+  // The arm plane is fixed by the tilt, so joint 5 alone sets the roll about the approach, and
+  // its range has a 0.8 rad gap: this roll falls into it, the gripper turned by a half turn
+  // about its approach (the same grasp, fingers swapped) does not.
+  auto in_of = [](Eigen::Isometry3d X) {
+    X.translation() += Eigen::Vector3d(-0.05, 0, 0.01);
+    return X;
+  };
+  EXPECT_FALSE(SolveSupportConfiguration(arm, tilted, core::Pose2d{0, 0, 0}, table, 0.025, 0.02,
+                                         {in_of(tilted)}));
+  const Eigen::Isometry3d swapped = tilted * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ());
+  auto c = SolveSupportConfiguration(arm, swapped, core::Pose2d{0, 0, 0}, table, 0.025, 0.02,
+                                     {in_of(swapped)});
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_TRUE(IsFootprintClear(c->base, table, 0.025));
+  EXPECT_TRUE(CalcTcpPose(arm, c->base, c->q).isApprox(swapped, 1e-6));
+  EXPECT_TRUE(SolveArmSetpoint(arm, c->base, in_of(swapped), 0.02));
+}
+
 // A vertical 0.10 m lift the arm alone cannot follow (joint limits) from the stand it grasped
 // at: the base shifts along, and the arm reaches every pose of the segment from the base's
 // pose at the same fraction.

@@ -33,7 +33,8 @@ TEST_P(GraspPipelineTest, BestGraspHoldsTheTrueObjectBetweenItsPadsWithoutCollis
   RecordProperty("admissible", std::to_string(grasps.size()));
   const ScoredGrasp& best = grasps.front();
   // Seed 7.5: on the floor the small arm can only grasp from above.
-  if (GetParam().scene == "grasp_small_cube" || GetParam().scene == "grasp_bar" ||
+  if (GetParam().scene == "grasp_small_cube" || GetParam().scene == "grasp_tiny_cube" ||
+      GetParam().scene == "grasp_bar" ||
       GetParam().scene == "grasp_concave" || GetParam().scene == "grasp_small_sphere" ||
       GetParam().scene == "grasp_cluttered") {
     EXPECT_TRUE(best.grasp.vertical);
@@ -93,6 +94,9 @@ TEST_P(GraspPipelineTest, BestGraspHoldsTheTrueObjectBetweenItsPadsWithoutCollis
 INSTANTIATE_TEST_SUITE_P(
     SeedCases, GraspPipelineTest,
     testing::Values(Case{"grasp_small_cube", GraspAlgorithm::kApproximated},
+                    // 2.5 cm: lower than the fingers (tips 3 cm ahead of the TCP), so the grasp
+                    // is raised off the floor by selection.
+                    Case{"grasp_tiny_cube", GraspAlgorithm::kApproximated},
                     Case{"grasp_bar", GraspAlgorithm::kApproximated},
                     Case{"grasp_concave", GraspAlgorithm::kApproximated},
                     Case{"grasp_small_sphere", GraspAlgorithm::kApproximated},
@@ -100,6 +104,7 @@ INSTANTIATE_TEST_SUITE_P(
                     Case{"grasp_cylinder_on_cube", GraspAlgorithm::kApproximated},
                     Case{"grasp_cluttered", GraspAlgorithm::kApproximated},
                     Case{"grasp_small_cube", GraspAlgorithm::kExact},
+                    Case{"grasp_tiny_cube", GraspAlgorithm::kExact},
                     Case{"grasp_bar", GraspAlgorithm::kExact},
                     Case{"grasp_concave", GraspAlgorithm::kExact},
                     Case{"grasp_small_sphere", GraspAlgorithm::kExact},

@@ -68,6 +68,33 @@ TEST(SolvePlacingPose, BoxOnALargerBoxLandsFullyInsideItsTop) {
   EXPECT_DOUBLE_EQ(pose->inside_fraction, 1.0);
 }
 
+// The tilted placing pose: the approach leans the way asked, the object's lowest point is at the
+// release height, its centre stays over the same spot, and a tilt beyond what the object falls
+// back from (a 3 × 3 × 6 cm block standing: atan(1.5 / 3) = 0.46 rad) is refused.
+TEST(CalcTiltedPlacing, LeansTheToolTheWayAskedWithTheObjectsBottomAtReleaseHeight) {
+  const Box block{{1.0, 0.0, 0.03}, {0.03, 0.03, 0.06}, 0.4};
+  const Box table{{2.0, 1.0, 0.09}, {0.40, 0.30, 0.18}, 0.3};
+  const Matrix3Xd object = SampleBoxes({block}, 0.003);
+  const Isometry3d X_WE_grasp = TopDownGrasp({1.0, 0.0, 0.045});
+  const auto pose = SolvePlacingPose({}, object, X_WE_grasp, SampleBoxes({table}, 0.01));
+  ASSERT_TRUE(pose.has_value()) << pose.error().message;
+  const Vector2d toward = Vector2d(1, 1).normalized();
+  const auto tilted = CalcTiltedPlacing({}, *pose, object, toward, 0.25);
+  ASSERT_TRUE(tilted.has_value());
+  const Vector3d a = tilted->X_WE.linear().col(2);
+  EXPECT_NEAR(std::acos(-a.z()), 0.25, 1e-9) << "tilted by 0.25 rad from straight down";
+  EXPECT_NEAR(a.head<2>().normalized().dot(toward), 1.0, 1e-9) << "leaning along `toward`";
+  const Matrix3Xd placed = tilted->X_WE * X_WE_grasp.inverse() * object;
+  EXPECT_NEAR(placed.row(2).minCoeff(), pose->surface_height + PlaceParams{}.release_height, 1e-9);
+  const Vector3d middle = 0.5 * (placed.rowwise().minCoeff() + placed.rowwise().maxCoeff());
+  EXPECT_LT((middle.head<2>() - pose->X_WO.translation().head<2>()).norm(), 0.004);
+  EXPECT_GT(tilted->X_WE.translation().z(), pose->X_WE.translation().z()) << "the TCP rises";
+  EXPECT_GE(tilted->clearance, PlaceParams{}.edge_margin);
+  EXPECT_GT(tilted->tip_margin, 0.004);
+  EXPECT_FALSE(CalcTiltedPlacing({}, *pose, object, toward, 0.45).has_value())
+      << "the block would topple";
+}
+
 TEST(SolvePlacingPose, ElongatedObjectIsAlignedWithAnElongatedSurface) {
   const Box bar{{0.5, -0.5, 0.02}, {0.20, 0.04, 0.04}, 0.0};
   const Box shelf{{1.5, 0.5, 0.10}, {0.50, 0.12, 0.20}, 1.0};

@@ -20,6 +20,13 @@ struct SelectionParams {
   double limit_margin = 0.02;        ///< joint-limit safety margin [rad]
   int rho2_samples = 9;              ///< coarse ρ2 scan over the admissible range
   double floor_clearance = 0.002;    ///< gripper and links stay this far above z = 0 [m]
+  /// A grasp whose gripper would reach below floor_clearance is raised (along z) to
+  /// floor_clearance + floor_lift_clearance, by at most max_floor_lift, when each pad then
+  /// still holds floor_lift_contact of its object points and at least min_pad_points [m].
+  double floor_lift_clearance = 0.004;
+  double max_floor_lift = 0.03;
+  double floor_lift_contact = 0.5;
+  int min_pad_points = 5;
   double obstacle_margin = 0.0;      ///< cuboids grown by this against P_obst [m]
   double link_width = 0.06;          ///< cross-section of the arm-link cuboids [m]
   double contact_epsilon = 0.008;    ///< ε of C_f1, C_f2 (5.16): depth in front of each pad in
@@ -50,9 +57,11 @@ std::vector<Cuboid> CalcRobotCuboids(const engine::ArmModel& model,
 /// Feasibility (5.5.1, erratum 11): the whole-robot IK has a solution within the joint limits
 /// for some ρ2 of a coarse scan (ρ1 = 0, elbow up, ρ4 = CalcRho4Aligned for a vertical tool),
 /// the robot's cuboids at the grasp touch neither P_obst nor the floor nor (links and chassis)
-/// the target, and the gripper at the pre-grasp is free too. Then the stability and motion
-/// indices; the result is ranked by S, best first, and the refine_top best get ρ2 from
-/// engine::SolveRho2ByAscent (seed 3.1) when that configuration is collision-free.
+/// the target, and the gripper at the pre-grasp is free too. A grasp whose fingers would reach
+/// into the floor is first raised off it while its pads still hold the object (see
+/// SelectionParams::floor_lift_clearance); the ScoredGrasp's grasp.position is then the raised
+/// one. Then the stability and motion indices; the result is ranked by S, best first, and the
+/// refine_top best get ρ2 from engine::SolveRho2ByAscent (seed 3.1) when that configuration is collision-free.
 /// @param target the pre-processed object cloud P; @param obstacles P_obst [m], in W
 /// @returns kNoGraspFound (condition "no_candidates" or "infeasible") when nothing is left.
 core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& model,

@@ -1,4 +1,5 @@
 #pragma once
+#include <optional>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <vector>
@@ -88,5 +89,31 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
                                              const Eigen::Matrix3Xd& p_WObject,
                                              const Eigen::Isometry3d& X_WE_grasp,
                                              const Eigen::Matrix3Xd& p_WSupport);
+
+/// A placing pose with the tool tilted about its closing axis, from a vertical one (a vertical
+/// tool's TCP cannot rise above about 0.22 m, youbot-reference.md joint 4; tilted by 0.25 rad it
+/// reaches 0.26 m, by 0.45 rad 0.29 m). The arm's plane then holds the tilted approach, so the
+/// object is first turned about the vertical through its centre until the tilt points along
+/// `toward` (horizontal, from the robot over the surface); then tilted by `tilt` about a line
+/// through its centre parallel to the closing axis, and raised so that its lowest point is
+/// release_height above the surface. Let go there, it lands on that point and falls back flat.
+struct TiltedPlacing {
+  Eigen::Isometry3d X_WE;   ///< TCP at release
+  Eigen::Isometry3d X_WO;   ///< object frame at release (tilted)
+  double yaw = 0;           ///< the turn about the vertical [rad]
+  double clearance = 0;     ///< the turned (flat) footprint's distance from the hull edge [m]
+  double tip_margin = 0;    ///< how far the centroid lies on the bottom face's side of the
+                            ///< lowest point, horizontally [m]
+};
+/// @param placing a vertical-tool placing pose of SolvePlacingPose (its hull and X_WWp)
+/// @param p_WObject as given to SolvePlacingPose
+/// @returns nullopt when the grasp is not vertical, the turned footprint comes closer than
+///          edge_margin to the hull's edge, or the object would topple (tip_margin below
+///          min_tip_margin) [m].
+std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
+                                               const PlacingPose& placing,
+                                               const Eigen::Matrix3Xd& p_WObject,
+                                               const Eigen::Vector2d& toward, double tilt,
+                                               double min_tip_margin = 0.004);
 
 }  // namespace youbot::perception
