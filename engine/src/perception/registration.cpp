@@ -115,7 +115,7 @@ core::Expected<Eigen::Isometry3d> RegisterOriented(
     Eigen::Vector4f c = Eigen::Vector4f::Zero();
     for (const auto& p : *source) c.head<3>() += p.getVector3fMap();
     c /= static_cast<float>(source->size());
-    const float tau2 = static_cast<float>(params.fine_correspondence * params.fine_correspondence);
+    float tau2 = static_cast<float>(params.fine_correspondence * params.fine_correspondence);
     std::vector<int> nn(1);
     std::vector<float> d2(1);
     auto score = [&](const Eigen::Matrix4f& H) {
@@ -136,10 +136,17 @@ core::Expected<Eigen::Isometry3d> RegisterOriented(
       return H.matrix();
     };
     double best = -1, bx = 0, by = 0, byaw = 0;
-    // Two levels: the whole window at step, then ±step around the best at step / 2.
-    double step = params.search_step, yaw_step = params.search_yaw_step;
+    // The whole window at step, then ±step around the best at step / 2. A window wider than
+    // six steps each way is first searched coarser (step and τ doubled per level, so the grid
+    // stays about 13 × 13), and each finer level looks only around the best of the one before.
+    int coarse = 0;
+    while (params.search_translation > 12 * params.search_step * (1 << coarse)) ++coarse;
+    double step = params.search_step * (1 << coarse), yaw_step = params.search_yaw_step;
     double cx = 0, cy = 0, cyaw = 0, rx = params.search_translation, ryaw = params.search_rotation;
-    for (int level = 0; level < 2; ++level) {
+    for (int level = 0; level < coarse + 2; ++level) {
+      const double tau = params.fine_correspondence * (1 << std::max(0, coarse - level));
+      tau2 = static_cast<float>(tau * tau);
+      best = -1;  // scores at different τ do not compare
       for (double yaw = cyaw - ryaw; yaw <= cyaw + ryaw + 1e-9; yaw += yaw_step) {
         for (double x = cx - rx; x <= cx + rx + 1e-9; x += step) {
           for (double y = cy - rx; y <= cy + rx + 1e-9; y += step) {
@@ -149,7 +156,8 @@ core::Expected<Eigen::Isometry3d> RegisterOriented(
         }
       }
       cx = bx, cy = by, cyaw = byaw, rx = step, ryaw = yaw_step;
-      step /= 2, yaw_step /= 2;
+      step /= 2;
+      if (level >= coarse) yaw_step /= 2;
     }
     T = motion(bx, by, byaw);
   }

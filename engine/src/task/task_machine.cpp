@@ -481,6 +481,34 @@ class Machine {
     return Done();
   }
 
+  // Where to drive now on the way round the circle of view poses to `goal`: circle_step
+  // ahead on the circle in the circling direction (facing the centre), or `goal` itself once
+  // within that. Around the object, a carrot whose chassis meets obstacles seen so far moves
+  // out (circle_step_out, twice); nullopt when every one does.
+  std::optional<Pose2d> ArcCarrot(const Pose2d& pose, const Pose2d& goal, bool object,
+                                  double time) const {
+    const Eigen::Vector2d c = out_.next.p_WTarget.head<2>();
+    const double here = std::atan2(pose.y - c.y(), pose.x - c.x());
+    const double there = std::atan2(goal.y - c.y(), goal.x - c.x());
+    const double dir = out_.next.view_direction >= 0 ? 1.0 : -1.0;
+    double ahead = std::fmod(dir * (there - here) + 4 * core::kPi, 2 * core::kPi);
+    if (ahead > 2 * core::kPi - 0.3) ahead -= 2 * core::kPi;  // a little past it
+    if (ahead <= config_.circle_step) return goal;
+    const double angle = here + dir * config_.circle_step;
+    const Eigen::Matrix2Xd seen =
+        object ? CalcRecentPoints(out_.next.navigation.memory, time, config_.navigator.memory.map_ttl)
+               : Eigen::Matrix2Xd(2, 0);
+    for (int k = 0; k <= 2; ++k) {
+      const double r = out_.next.view_radius + k * config_.circle_step_out;
+      const Pose2d carrot{c.x() + r * std::cos(angle), c.y() + r * std::sin(angle),
+                          core::WrapAngle(angle + core::kPi)};
+      if (CountFootprintPoints(carrot, seen, config_.view_clearance) < config_.view_block_points) {
+        return carrot;
+      }
+    }
+    return std::nullopt;
+  }
+
   Pose2d ViewPose(int k, int views, double arc) const {
     const double offset = views <= 1 ? 0.0 : out_.next.view_direction * arc * k / (views - 1);
     const double angle = out_.next.view_heading + offset;
@@ -538,9 +566,19 @@ class Machine {
       if (Arrived(pose, goal, 0.02, 0.03)) {
         Emit(StopBase());
         EnterPhase(1);
-      } else {
-        DriveBase(pose, goal);
+        return Done();
       }
+      // Round the circle, not across it: a skipped view pose puts the next one opposite, and
+      // the straight way there runs over the object.
+      const std::optional<Pose2d> carrot = ArcCarrot(pose, goal, object, e.time);
+      if (!carrot) {
+        Emit(StopBase());
+        Say("no way round to view pose " + std::to_string(s().view + 1) +
+            " clear of the obstacles seen: circling ends");
+        EnterStep(s().step + 1);
+        return Done();
+      }
+      DriveBase(pose, *carrot);
       return Done();
     }
     Emit(StopBase());

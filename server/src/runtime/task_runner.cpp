@@ -391,8 +391,17 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       merge.planar = true;
       merge.normal_weight = 0.05;
       merge.search_translation = config_.merge_search;
+      merge.max_correction_translation = config_.merge_search + 0.02;
+      // Views a quarter circle apart share little of a thin can's side (15–18 % of a view's
+      // points at 2 mm RMS on a 2.6 cm can): that is still a registration.
+      merge.min_overlap = 0.1;
       merge.fine_correspondence = 0.004;
-      auto merged = perception::MergeViews(a.object_views, merge);
+      // The latest view is the reference: odometry drifts while circling (a few cm over the
+      // circle), and the grasp is executed from where the robot believes it is now, so the
+      // model belongs where the last view saw the object.
+      const std::vector<perception::PointCloud> newest_first(a.object_views.rbegin(),
+                                                             a.object_views.rend());
+      auto merged = perception::MergeViews(newest_first, merge);
       if (merged) {
         a.object_model = merged->cloud;
       } else {

@@ -96,13 +96,39 @@ TEST(MergeViews, AppendsRegisteredViewsWithTheirViewpoints) {
 // seen from two sides is the hard case: point-to-point ICP lays one view's two faces onto the
 // other's by a 90° turn. With the maximum-consensus search over like-oriented points every view
 // comes back onto the cube, and the merged cloud fits it as tightly as a single view does.
-TEST(MergeViews, OrientedMergeUndoesOdometryErrorsOnASmallCube) {
+// Four views of the demo cube round it, each with the odometry error errors[k] (dx, dy [m],
+// dyaw [rad]), or, with `scale`, the errors of odometry that integrates the base's motion from
+// view to view with these scale errors of (vx, vy, wz); the oriented merge must put every view
+// back onto the cube.
+void ExpectOrientedMergeUndoes(std::vector<Eigen::Vector3d> errors,
+                               const Eigen::Vector3d& scale = Eigen::Vector3d::Ones(),
+                               double search = 0.024) {
   const core::Scene scene = hw::MakeDemoScene();
   const core::SceneObject& cube = test::FindObject(scene, "cube");
   const Eigen::Vector3d p_WO = cube.X_WO.translation();
   const auto poses = test::ViewPoses(scene, p_WO, 4);
-  const std::vector<Eigen::Vector3d> errors = {  // dx, dy [m], dyaw [rad] of the odometry
-      {0, 0, 0}, {0.008, -0.004, 1.5 * kDeg}, {-0.006, 0.007, -1 * kDeg}, {0.003, 0.009, 2 * kDeg}};
+  if (errors.empty()) {
+    // Drive each leg in small steps at a constant body twist; odometry scales it.
+    core::Pose2d odo = poses[0];
+    errors.push_back(Eigen::Vector3d::Zero());
+    for (std::size_t k = 1; k < poses.size(); ++k) {
+      const int n = 200;
+      core::Pose2d truth = poses[k - 1];
+      for (int i = 0; i < n; ++i) {
+        const double f = 1.0 / (n - i);  // the rest of the leg, evenly
+        const double dyaw = core::WrapAngle(poses[k].yaw - truth.yaw) * f;
+        const double c = std::cos(truth.yaw), s = std::sin(truth.yaw);
+        const double dx = (poses[k].x - truth.x) * f, dy = (poses[k].y - truth.y) * f;
+        const double bx = c * dx + s * dy, by = -s * dx + c * dy;  // in the base frame
+        truth = {truth.x + dx, truth.y + dy, truth.yaw + dyaw};
+        const double oc = std::cos(odo.yaw), os = std::sin(odo.yaw);
+        odo = {odo.x + oc * scale.x() * bx - os * scale.y() * by,
+               odo.y + os * scale.x() * bx + oc * scale.y() * by, odo.yaw + scale.z() * dyaw};
+      }
+      errors.emplace_back(odo.x - poses[k].x, odo.y - poses[k].y,
+                          core::WrapAngle(odo.yaw - poses[k].yaw));
+    }
+  }
   hw::RaycastCameraConfig config;
   config.seed = 11;
   hw::RaycastCamera camera(scene, config);
@@ -134,7 +160,7 @@ TEST(MergeViews, OrientedMergeUndoesOdometryErrorsOnASmallCube) {
   RegistrationParams params;
   params.planar = true;
   params.normal_weight = 0.05;
-  params.search_translation = 0.024;
+  params.search_translation = search;
   params.fine_correspondence = 0.004;
   const auto merged = MergeViews(views, params);
   ASSERT_TRUE(merged);
@@ -149,6 +175,18 @@ TEST(MergeViews, OrientedMergeUndoesOdometryErrorsOnASmallCube) {
     EXPECT_LT(AngleOf(residual.linear()), 5 * kDeg) << "view " << k;
   }
   EXPECT_LT(cube_fit(merged->cloud.points), 0.002);
+}
+
+TEST(MergeViews, OrientedMergeUndoesOdometryErrorsOnASmallCube) {
+  ExpectOrientedMergeUndoes(
+      {{0, 0, 0}, {0.008, -0.004, 1.5 * kDeg}, {-0.006, 0.007, -1 * kDeg}, {0.003, 0.009, 2 * kDeg}});
+}
+
+// Odometry drift accumulates while circling: with 2 % scale errors (the simulation draws them
+// with σ = 1 %) the views put the cube up to 4.7 cm off, and they differ from each other by as
+// much; a 5 cm window is searched coarse to fine.
+TEST(MergeViews, OrientedMergeUndoesTheDriftOfACircleWithAWideWindow) {
+  ExpectOrientedMergeUndoes({}, Eigen::Vector3d(1.02, 0.98, 1.02), 0.05);
 }
 
 }  // namespace

@@ -103,6 +103,9 @@ struct TaskConfig {
   double view_clearance = 0.05;     ///< step 3: a view pose whose chassis comes this close to
   int view_block_points = 4;        ///< this many remembered obstacle points (3 cm cells; fewer
                                     ///< are stray pixels) is blocked [m]
+  double circle_step = 0.5;         ///< steps 3, 9: the base drives round the circle of view
+                                    ///< poses towards a point this far ahead on it [rad]
+  double circle_step_out = 0.15;    ///< … moved out by this (twice) when obstacles block it [m]
   double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
                                     ///< when two views are in hand already (an obstacle on
                                     ///< the circle) [s]

@@ -36,7 +36,8 @@ struct TaskRunnerConfig {
                                     ///< object's diagonal + 4 cm when longer) of the
                                     ///< nearest one (what the arm reaches from the near side) [m]
   double chassis_clearance = 0.025; ///< place base pose: chassis this far off the support [m]
-  double merge_search = 0.024;      ///< step 3: odometry drift searched for between views [m]
+  double merge_search = 0.05;       ///< step 3: odometry drift searched for between views [m]
+                                    ///< (1 % scale errors: up to 5 cm over the circle)
   hw::CameraMount camera_mount;     ///< X_BC: frames are re-expressed through odometry
   double publish_period = 0.25;     ///< wall time between two updates of a running task [s]
   int grasp_candidates = 12;        ///< best-ranked feasible grasps listed in the result
