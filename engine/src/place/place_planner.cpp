@@ -29,6 +29,7 @@ using Eigen::Vector3d;
 using Polygon = std::vector<Vector2d>;
 
 constexpr double kPi = 3.14159265358979323846;
+constexpr double kLaidTilt = 1.2;  // CalcTiltedPlacing: beyond this the object is laid on a side
 
 double SignedArea(const Polygon& p) {
   double a = 0;
@@ -384,25 +385,66 @@ std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
                         Eigen::Translation3d(-c);
   TiltedPlacing out;
   out.yaw = std::atan2(std::sin(yaw), std::cos(yaw));
-  out.clearance = std::numeric_limits<double>::infinity();
-  const Eigen::Matrix3Xd p_turned = T * p_flat;
-  for (const Vector2d& p : ThinXy(p_turned, params.object_grid)) {
-    out.clearance = std::min(out.clearance, SignedDistance(p, placing.hull));
+  auto clearance = [&](const Eigen::Matrix3Xd& p) {
+    double d = std::numeric_limits<double>::infinity();
+    for (const Vector2d& q : ThinXy(p, params.object_grid)) d = std::min(d, SignedDistance(q, placing.hull));
+    return d;
+  };
+  const bool laid = tilt > kLaidTilt;
+  if (!laid) {
+    out.clearance = clearance(T * p_flat);  // where it lands, flat again
+    if (out.clearance < params.edge_margin) return std::nullopt;
   }
-  if (out.clearance < params.edge_margin) return std::nullopt;
   // Tilt about the line through c along the turned closing axis, then up to release height.
   const Vector3d closing = (T.linear() * R_E.col(1)).normalized();
   T = Eigen::Translation3d(c) * Eigen::AngleAxisd(tilt, closing) * Eigen::Translation3d(-c) * T;
-  const Eigen::Matrix3Xd p_tilted = T * p_flat;
-  Eigen::Index lowest = 0;
-  p_tilted.row(2).minCoeff(&lowest);
-  T.translation().z() += placing.surface_height + params.release_height - p_tilted(2, lowest);
-  // Falls back flat when the centroid lies beyond the lowest point on the side the bottom face
-  // (its normal −z, tilted) looks to (the raise moves both alike).
-  const Vector2d n_b = (T.linear() * -Vector3d::UnitZ()).head<2>();
-  if (n_b.norm() < 1e-9) return std::nullopt;
-  out.tip_margin = (c.head<2>() - p_tilted.col(lowest).head<2>()).dot(n_b.normalized());
-  if (out.tip_margin < min_tip_margin) return std::nullopt;
+  Eigen::Matrix3Xd p_tilted = T * p_flat;
+  // Heights robustly: the 1 % quantile (a stray point below the object would fail the tests).
+  auto low_quantile = [](const Eigen::Matrix3Xd& p) {
+    std::vector<double> z(static_cast<std::size_t>(p.cols()));
+    for (Eigen::Index i = 0; i < p.cols(); ++i) z[static_cast<std::size_t>(i)] = p(2, i);
+    std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(z.size() / 100), z.end());
+    return z[z.size() / 100];
+  };
+  const double bottom = low_quantile(p_tilted);
+  const double raise = placing.surface_height + params.release_height - p_tilted.row(2).minCoeff();
+  T.translation().z() += raise;
+  p_tilted.row(2).array() += raise;
+  if (laid) {
+    // Laid on a side: that side must be flat, i.e. the points within 2 mm of the new bottom
+    // cover at least 70 % of the object's extent both along the closing axis and across it (a
+    // box's face does; a can's side is a 1.5 cm strip of its 3 cm: it would roll).
+    out.clearance = clearance(p_tilted);
+    if (out.clearance < params.edge_margin) return std::nullopt;
+    const Vector3d across = closing.cross(Vector3d::UnitZ()).normalized();
+    double lo[2] = {1e9, 1e9}, hi[2] = {-1e9, -1e9}, blo[2] = {1e9, 1e9}, bhi[2] = {-1e9, -1e9};
+    for (Eigen::Index i = 0; i < p_tilted.cols(); ++i) {
+      const Vector3d p = p_tilted.col(i);
+      const double u[2] = {p.dot(closing), p.dot(across)};
+      const bool on_bottom = p.z() <= bottom + raise + 0.002;
+      for (int k = 0; k < 2; ++k) {
+        lo[k] = std::min(lo[k], u[k]), hi[k] = std::max(hi[k], u[k]);
+        if (on_bottom) blo[k] = std::min(blo[k], u[k]), bhi[k] = std::max(bhi[k], u[k]);
+      }
+    }
+    for (int k = 0; k < 2; ++k) {
+      if (bhi[k] - blo[k] < 0.7 * (hi[k] - lo[k])) return std::nullopt;
+    }
+  } else {
+    // Falls back flat when the centre of mass lies beyond the bottom edge that goes down
+    // (opposite to where the tilted bottom face looks, n_b): w cos θ − h sin θ > 0 with w the
+    // object's half-extent that way and h the centre's height, as for a prism. The extent is
+    // taken over all heights: the camera rarely sees a side's foot.
+    const Vector2d n_b = (T.linear() * -Vector3d::UnitZ()).head<2>();
+    if (n_b.norm() < 1e-9) return std::nullopt;
+    double w = 0;
+    for (Eigen::Index i = 0; i < p_flat.cols(); ++i) {
+      w = std::max(w, (c.head<2>() - p_flat.col(i).head<2>()).dot(n_b.normalized()));
+    }
+    const double h = c.z() - low_quantile(p_flat);
+    out.tip_margin = w * std::cos(tilt) - h * std::sin(tilt);
+    if (out.tip_margin < min_tip_margin) return std::nullopt;
+  }
   out.X_WE = T * placing.X_WE;
   out.X_WO = T * placing.X_WO;
   return out;

@@ -484,7 +484,9 @@ class Machine {
   // Where to drive now on the way round the circle of view poses to `goal`: circle_step
   // ahead on the circle in the circling direction (facing the centre), or `goal` itself once
   // within that. Around the object, a carrot whose chassis meets obstacles seen so far moves
-  // out (circle_step_out, twice); nullopt when every one does.
+  // in or out (circle_step_out: in by one and two, then out by one and two); when every one
+  // does, `goal` itself if the straight way there passes the object at circle_min_pass or
+  // more; else nullopt.
   std::optional<Pose2d> ArcCarrot(const Pose2d& pose, const Pose2d& goal, bool object,
                                   double time) const {
     const Eigen::Vector2d c = out_.next.p_WTarget.head<2>();
@@ -498,7 +500,7 @@ class Machine {
     const Eigen::Matrix2Xd seen =
         object ? CalcRecentPoints(out_.next.navigation.memory, time, config_.navigator.memory.map_ttl)
                : Eigen::Matrix2Xd(2, 0);
-    for (int k = 0; k <= 2; ++k) {
+    for (const double k : {0.0, -1.0, -2.0, 1.0, 2.0}) {
       const double r = out_.next.view_radius + k * config_.circle_step_out;
       const Pose2d carrot{c.x() + r * std::cos(angle), c.y() + r * std::sin(angle),
                           core::WrapAngle(angle + core::kPi)};
@@ -506,6 +508,9 @@ class Machine {
         return carrot;
       }
     }
+    const Eigen::Vector2d a(pose.x, pose.y), b(goal.x, goal.y);
+    const double t = std::clamp((c - a).dot(b - a) / std::max(1e-9, (b - a).squaredNorm()), 0.0, 1.0);
+    if ((a + t * (b - a) - c).norm() >= config_.circle_min_pass) return goal;
     return std::nullopt;
   }
 

@@ -602,16 +602,20 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         Eigen::Isometry3d X, pre, retreat;
         bool sideways;
         double tilt;
+        Eigen::Isometry3d X_WO;  // the object at release
       };
-      std::vector<Attempt> attempts = {{0.05, X_WE, X_WE_pre, X_WE_retreat, false, 0},
-                                       {0.02, X_WE, X_WE_pre, X_WE_retreat, false, 0},
-                                       {0.02, X_WE, X_WE_in, X_WE_out, true, 0}};
+      const Eigen::Isometry3d& X_WO = s.place.X_WO;
+      std::vector<Attempt> attempts = {{0.05, X_WE, X_WE_pre, X_WE_retreat, false, 0, X_WO},
+                                       {0.02, X_WE, X_WE_pre, X_WE_retreat, false, 0, X_WO},
+                                       {0.02, X_WE, X_WE_in, X_WE_out, true, 0, X_WO}};
       // Last, the tool tilted about its closing axis (a higher TCP for the arm's pitch joints):
       // the object turned so that the tilt points away from the robot, in the arm's plane;
       // tilts from which it falls back flat when let go (CalcTiltedPlacing). Coming down from
       // above, or in from the robot's side.
       if (a.placing) {
-        for (const double tilt : {0.2, 0.35, 0.5}) {
+        // π/2 lays it on a side (a box; CalcTiltedPlacing refuses a can): a horizontal tool
+        // reaches far higher.
+        for (const double tilt : {0.2, 0.28, 0.35, 0.5, M_PI / 2}) {
           for (const double turn : {0.0, 0.4, -0.4}) {
             const Eigen::Vector2d toward = Eigen::Rotation2Dd(turn) * -back;
             const auto tilted = perception::CalcTiltedPlacing(
@@ -627,7 +631,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
                 pre.translation().z() += tc.preplace_height;
                 up.translation().z() += tc.retreat_height;
               }
-              attempts.push_back({0.02, X, pre, up, sideways, tilt});
+              attempts.push_back({0.02, X, pre, up, sideways, tilt, tilted->X_WO});
             }
           }
         }
@@ -641,7 +645,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         for (const Attempt& t : attempts) {
           both.push_back(t);
           both.push_back({t.margin, t.X * half_turn, t.pre * half_turn, t.retreat * half_turn,
-                          t.sideways, t.tilt});
+                          t.sideways, t.tilt, t.X_WO});
         }
         attempts = std::move(both);
       }
@@ -670,7 +674,10 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       if (chosen->sideways) e.plan.X_WE_retreat = chosen->retreat;
       a.result["place_approach"] = chosen->sideways ? "horizontal" : chosen->tilt != 0 ? "tilted" : "vertical";
       a.result["place_tilt"] = chosen->tilt;
-      if (!chosen->X.isApprox(X_WE)) a.result["placing_pose"]["tcp"] = codec::ToJson(chosen->X);
+      if (!chosen->X.isApprox(X_WE)) {
+        a.result["placing_pose"]["tcp"] = codec::ToJson(chosen->X);
+        a.result["placing_pose"]["object"] = codec::ToJson(chosen->X_WO);
+      }
       e.plan.base = config->base;
       e.plan.q = config->q;
       e.plan.keepout = keepout;

@@ -70,7 +70,8 @@ TEST(SolvePlacingPose, BoxOnALargerBoxLandsFullyInsideItsTop) {
 
 // The tilted placing pose: the approach leans the way asked, the object's lowest point is at the
 // release height, its centre stays over the same spot, and a tilt beyond what the object falls
-// back from (a 3 × 3 × 6 cm block standing: atan(1.5 / 3) = 0.46 rad) is refused.
+// back from (a 3 × 3 × 6 cm block standing: atan(1.5 / 3) = 0.46 rad across a face, 0.62 rad
+// over a corner) is refused.
 TEST(CalcTiltedPlacing, LeansTheToolTheWayAskedWithTheObjectsBottomAtReleaseHeight) {
   const Box block{{1.0, 0.0, 0.03}, {0.03, 0.03, 0.06}, 0.4};
   const Box table{{2.0, 1.0, 0.09}, {0.40, 0.30, 0.18}, 0.3};
@@ -91,8 +92,54 @@ TEST(CalcTiltedPlacing, LeansTheToolTheWayAskedWithTheObjectsBottomAtReleaseHeig
   EXPECT_GT(tilted->X_WE.translation().z(), pose->X_WE.translation().z()) << "the TCP rises";
   EXPECT_GE(tilted->clearance, PlaceParams{}.edge_margin);
   EXPECT_GT(tilted->tip_margin, 0.004);
-  EXPECT_FALSE(CalcTiltedPlacing({}, *pose, object, toward, 0.45).has_value())
+  EXPECT_FALSE(CalcTiltedPlacing({}, *pose, object, toward, 0.7).has_value())
       << "the block would topple";
+}
+
+// π/2 lays the object on a side: a cube held across two faces has a flat side there, so it is
+// laid on it, inside the top; held across its diagonal it would land on an edge, and a can's
+// side is round (it would roll): both refused.
+TEST(CalcTiltedPlacing, LaysABoxOnItsSideButNotACan) {
+  const Box table{{2.0, 1.0, 0.09}, {0.40, 0.30, 0.18}, 0.3};
+  const Matrix3Xd support = SampleBoxes({table}, 0.01);
+  const Vector2d toward(1, 0);
+  {
+    const Box cube{{1.0, 0.0, 0.015}, {0.03, 0.03, 0.03}, 0.0};
+    const Matrix3Xd object = SampleBoxes({cube}, 0.002);
+    const Isometry3d X_WE_grasp = TopDownGrasp({1.0, 0.0, 0.035});  // closing along y: a face normal
+    const auto pose = SolvePlacingPose({}, object, X_WE_grasp, support);
+    ASSERT_TRUE(pose.has_value()) << pose.error().message;
+    const Box turned{{1.0, 0.0, 0.015}, {0.03, 0.03, 0.03}, M_PI / 4};
+    const Matrix3Xd diagonal = SampleBoxes({turned}, 0.002);
+    const auto pose_diagonal = SolvePlacingPose({}, diagonal, X_WE_grasp, support);
+    ASSERT_TRUE(pose_diagonal.has_value());
+    EXPECT_FALSE(CalcTiltedPlacing({}, *pose_diagonal, diagonal, toward, M_PI / 2).has_value())
+        << "held across the diagonal: on an edge";
+    const auto laid = CalcTiltedPlacing({}, *pose, object, toward, M_PI / 2);
+    ASSERT_TRUE(laid.has_value());
+    EXPECT_NEAR(laid->X_WE.linear().col(2).z(), 0.0, 1e-9) << "the tool horizontal";
+    const Matrix3Xd placed = laid->X_WE * X_WE_grasp.inverse() * object;
+    EXPECT_NEAR(placed.row(2).minCoeff(), pose->surface_height + PlaceParams{}.release_height, 1e-9);
+    EXPECT_GE(laid->clearance, PlaceParams{}.edge_margin);
+  }
+  {
+    // An upright can, r = 1.5 cm, 7 cm high: its side and top, 2 mm apart.
+    std::vector<Vector3d> pts;
+    for (double z = 0; z <= 0.07; z += 0.002) {
+      for (double a = 0; a < 2 * M_PI; a += 0.002 / 0.015) {
+        pts.emplace_back(1.0 + 0.015 * std::cos(a), 0.015 * std::sin(a), z);
+      }
+    }
+    for (double r = 0; r < 0.015; r += 0.002) {
+      for (double a = 0; a < 2 * M_PI; a += 0.1) pts.emplace_back(1.0 + r * std::cos(a), r * std::sin(a), 0.07);
+    }
+    const Matrix3Xd can = ToMatrix(pts);
+    const Isometry3d X_WE_grasp = TopDownGrasp({1.0, 0.0, 0.05});
+    const auto pose = SolvePlacingPose({}, can, X_WE_grasp, support);
+    ASSERT_TRUE(pose.has_value()) << pose.error().message;
+    EXPECT_TRUE(CalcTiltedPlacing({}, *pose, can, toward, 0.2).has_value()) << "a small tilt";
+    EXPECT_FALSE(CalcTiltedPlacing({}, *pose, can, toward, M_PI / 2).has_value()) << "it would roll";
+  }
 }
 
 TEST(SolvePlacingPose, ElongatedObjectIsAlignedWithAnElongatedSurface) {

@@ -105,7 +105,9 @@ struct TaskConfig {
                                     ///< are stray pixels) is blocked [m]
   double circle_step = 0.5;         ///< steps 3, 9: the base drives round the circle of view
                                     ///< poses towards a point this far ahead on it [rad]
-  double circle_step_out = 0.15;    ///< … moved out by this (twice) when obstacles block it [m]
+  double circle_step_out = 0.1;     ///< … moved in or out by this when obstacles block it [m]
+  double circle_min_pass = 0.45;    ///< … or straight to the view pose when that way passes
+                                    ///< the object this far off (chassis half-width + 0.27) [m]
   double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
                                     ///< when two views are in hand already (an obstacle on
                                     ///< the circle) [s]

@@ -97,19 +97,21 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
 /// `toward` (horizontal, from the robot over the surface); then tilted by `tilt` about a line
 /// through its centre parallel to the closing axis, and raised so that its lowest point is
 /// release_height above the surface. Let go there, it lands on that point and falls back flat.
+/// A tilt above 1.2 rad (π/2: the tool horizontal) lays the object on a side instead, which
+/// must be flat (a box's face, not a can's side) and lie inside the hull.
 struct TiltedPlacing {
   Eigen::Isometry3d X_WE;   ///< TCP at release
   Eigen::Isometry3d X_WO;   ///< object frame at release (tilted)
   double yaw = 0;           ///< the turn about the vertical [rad]
   double clearance = 0;     ///< the turned (flat) footprint's distance from the hull edge [m]
   double tip_margin = 0;    ///< how far the centroid lies on the bottom face's side of the
-                            ///< lowest point, horizontally [m]
+                            ///< lowest point, horizontally [m] (0 when laid on a side)
 };
 /// @param placing a vertical-tool placing pose of SolvePlacingPose (its hull and X_WWp)
 /// @param p_WObject as given to SolvePlacingPose
-/// @returns nullopt when the grasp is not vertical, the turned footprint comes closer than
-///          edge_margin to the hull's edge, or the object would topple (tip_margin below
-///          min_tip_margin) [m].
+/// @returns nullopt when the grasp is not vertical, the footprint it lands on comes closer than
+///          edge_margin to the hull's edge, the object would topple (tip_margin below
+///          min_tip_margin) [m], or, laid, the side it is laid on is not flat.
 std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
                                                const PlacingPose& placing,
                                                const Eigen::Matrix3Xd& p_WObject,
