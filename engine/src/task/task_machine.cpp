@@ -809,7 +809,11 @@ class Machine {
           return Done();
         }
         Emit(StopBase());
-        auto q = SolveArmSetpoint(config_.arm, pose, p.X_WE_preplace, config_.segment_limit_margin);
+        // As at the place base: from where the base stopped (within its tolerance, 1 cm and
+        // 0.02 rad) the pre-place may be just out of the limits; a shorter way down then.
+        Eigen::Isometry3d X_pre = p.X_WE_preplace;
+        auto q = SolveApproachSetpoint(pose, p.X_WE, &X_pre);
+        if (q) s().place.X_WE_preplace = X_pre;
         if (!q && s().line_replans < 2) {
           // Stopped a little off, where the arm just misses: the nearest stand that reaches it.
           ++s().line_replans;
