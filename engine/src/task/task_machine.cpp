@@ -852,7 +852,16 @@ class Machine {
       }
       case kRetreat: {
         auto r = Line(e, kFold, &done);
-        if (!r || !done) return r;
+        if (!r) {
+          // The object is let go: a retreat the arm cannot finish (a joint limit a few mrad
+          // off) does not fail the task; the arm folds from here, and the camera check after
+          // backing off tells whether it stayed put.
+          Say("retreat stopped (" + r.error().message + "): folding from here");
+          MoveArm(config_.camera_clear_q);
+          EnterPhase(kFold);
+          return Done();
+        }
+        if (!done) return r;
         out_ = std::move(*r);
         MoveArm(config_.camera_clear_q);
         EnterPhase(kFold);
