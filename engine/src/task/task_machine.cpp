@@ -576,6 +576,11 @@ class Machine {
       // Round the circle, not across it: a skipped view pose puts the next one opposite, and
       // the straight way there runs over the object.
       const std::optional<Pose2d> carrot = ArcCarrot(pose, goal, object, e.time);
+      if (!carrot && object && s().view == 1 && s().view_direction > 0) {
+        s().view_direction = -1;  // from the first view pose: the other way round is open
+        Say("no way round to view pose 2 clear of the obstacles seen: circling the other way");
+        return Done();
+      }
       if (!carrot) {
         Emit(StopBase());
         Say("no way round to view pose " + std::to_string(s().view + 1) +
