@@ -326,6 +326,7 @@ class Machine {
     s().base_goal_set = false;
     s().view = 0;
     s().view_direction = 1;
+    s().approach_turns = 0;
     if (step == 3 || step == 9) {
       const Eigen::Vector2d d(s().pose.x - s().p_WTarget.x(), s().pose.y - s().p_WTarget.y());
       s().view_radius = d.norm();
@@ -449,7 +450,10 @@ class Machine {
     const Eigen::Vector2d p_target = surface ? s().p_WNearest.head<2>() : s().p_WTarget.head<2>();
     Eigen::Vector2d d = p_target - Eigen::Vector2d(pose.x, pose.y);
     if (d.norm() < 1e-6) d = Eigen::Vector2d(std::cos(pose.yaw), std::sin(pose.yaw));
-    const Eigen::Vector2d dir = d.normalized();
+    Eigen::Vector2d dir = d.normalized();
+    if (s().approach_turns > 0) {  // the goal on the robot's side was blocked: another bearing
+      dir = -Eigen::Vector2d(std::cos(s().approach_bearing), std::sin(s().approach_bearing));
+    }
     const double standoff = surface ? config_.surface_standoff : config_.object_standoff;
     const Eigen::Vector2d p_goal = p_target - standoff * dir;
     const Eigen::Vector2d look = s().p_WTarget.head<2>() - p_goal;
@@ -461,6 +465,20 @@ class Machine {
     UpdatePerceptions(config_.navigator, goal, e.time, e.rays, &s().navigation);
     auto step = SolveNavigationStep(config_.navigator, goal, pose, e.time, &s().navigation);
     if (!step) {
+      // A goal on (or too near) a perceived obstacle moves round the target, ±0.4 rad at a
+      // time from the robot's side, up to the far side.
+      if (step.error().condition == "goal_blocked" &&
+          s().approach_turns < config_.approach_turns) {
+        const double side = std::atan2(-d.y(), -d.x());  // target → robot
+        if (s().approach_turns == 0) s().approach_side = side;
+        ++s().approach_turns;
+        const int k = (s().approach_turns + 1) / 2;
+        s().approach_bearing = s().approach_side + (s().approach_turns % 2 ? 1.0 : -1.0) * 0.4 * k;
+        Emit(StopBase());
+        Say("approach goal blocked by an obstacle: trying " + Fmt(0.4 * k) + " rad round the " +
+            (surface ? "surface" : "object"));
+        return Done();
+      }
       if (step.error().code == core::ErrorCode::kNoPathFound) {
         return Fail(FailureReason::kNoPath, step.error().message);
       }

@@ -251,6 +251,39 @@ TEST(TaskMachine, CirclesTheOtherWayWhenAViewPoseIsBlocked) {
   for (const Eigen::Vector2d& p : visited) EXPECT_GT((p - blocked_at).norm(), 0.3) << p.transpose();
 }
 
+// A skipped view pose puts the next one opposite the robot: the base goes round the circle (or
+// stops circling), never straight across, which runs over the object.
+TEST(TaskMachine, NeverDrivesAcrossTheCircleOfViewPoses) {
+  Harness h;
+  const Eigen::Vector3d p_WO(1.0, 0.0, 0.015);
+  int views = 0;
+  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) return GraspsSynthesised{};
+    TargetSighted seen = Seen(p_WO);
+    if (r == PerceptionRequest::kAddObjectView && ++views == 2) {
+      // Seen from view pose 2: an obstacle at view pose 3, opposite where the robot arrived.
+      const Eigen::Vector2d arrival(1.0 - h.config.object_standoff, 0.0);  // from the origin
+      const Eigen::Vector2d centre = p_WO.head<2>() + 0.7 * (p_WO.head<2>() - arrival).normalized();
+      seen.obstacles.resize(2, 49);
+      for (int i = 0; i < 49; ++i) seen.obstacles.col(i) = centre + 0.05 * Eigen::Vector2d(i % 7 - 3, i / 7 - 3);
+    }
+    return seen;
+  };
+  h.RunUntil(3, 60.0);
+  ASSERT_EQ(h.state.step, 3);
+  double closest = 1e9;
+  while (h.state.step == 3 && h.robot.state().time < 200 && h.state.outcome == TaskOutcome::kRunning) {
+    h.RunUntil(4, 0.02);
+    const core::Pose2d& p = h.robot.state().odometry;
+    closest = std::min(closest, std::hypot(p.x - p_WO.x(), p.y - p_WO.y()));
+  }
+  EXPECT_EQ(views, 2) << "view pose 3 skipped, view pose 4 not reached across";
+  EXPECT_NE(std::find_if(h.log.begin(), h.log.end(),
+                         [](const std::string& m) { return m.find("skipped") != std::string::npos; }),
+            h.log.end());
+  EXPECT_GT(closest, 0.45) << "the base came close to the object";
+}
+
 TEST(TaskMachine, RetriesAnEmptyGraspAndGivesUpWithGraspFailed) {
   Harness h;
   h.robot.holdable_ = false;  // the fingers always close on nothing

@@ -103,6 +103,8 @@ struct TaskConfig {
   double view_clearance = 0.05;     ///< step 3: a view pose whose chassis comes this close to
   int view_block_points = 4;        ///< this many remembered obstacle points (3 cm cells; fewer
                                     ///< are stray pixels) is blocked [m]
+  int approach_turns = 15;          ///< steps 2, 8: a blocked approach goal moves round the
+                                    ///< target by ±0.4 rad at a time, this often at most
   double circle_step = 0.5;         ///< steps 3, 9: the base drives round the circle of view
                                     ///< poses towards a point this far ahead on it [rad]
   double circle_step_out = 0.1;     ///< … moved in or out by this when obstacles block it [m]
@@ -162,6 +164,9 @@ struct TaskState {
   core::Pose2d base_goal;           ///< approach goal or view pose (W) [m, rad]
   int view = 0;                     ///< view poses done (taken or skipped) in steps 3 / 9
   double view_direction = 1;        ///< +1 / −1: which way round the object the views go
+  int approach_turns = 0;           ///< steps 2, 8: approach goals found blocked so far …
+  double approach_bearing = 0;      ///< … and the bearing (target → goal) tried since [rad]
+  double approach_side = 0;         ///< the bearing target → robot when it was first blocked
   core::Pose2d view_pose;           ///< where the current view is taken
   double view_radius = 0;
   double view_heading = 0;
