@@ -118,10 +118,9 @@ TEST(TaskScenario, ConcaveObjectOnTheFloorOntoALowBox) {
 // The cube on a 6 cm block onto a 0.1 m box.
 TEST(TaskScenario, CubeOnARaisedBoxOntoABox) { RunScenario("scenario_cube_raised_box", 1); }
 
-// Known failure (seeds 1, 2: unreachable @ 12, "pre-place stand: rho2 = 0.3432 m is outside
-// its admissible range [-0.1192, 0.3336] m for this pose"; seed 3 passes): the can on a 5 cm
-// block onto the round table 0.15 m high.
-TEST(TaskScenario, DISABLED_CanOnARaisedBoxOntoARoundTable) {
+// The can on a 5 cm block onto the round table 0.15 m high (seeds 1-3 pass since 99b3aca; at
+// d705819 seeds 1, 2 failed at the pre-place stand, unreachable @ 12).
+TEST(TaskScenario, CanOnARaisedBoxOntoARoundTable) {
   RunScenario("scenario_can_raised_round_table", 1);
 }
 
@@ -156,12 +155,11 @@ TEST(TaskScenario, ObstacleBetweenRobotAndObject) {
 // object 1.8 m ahead: it has to leave through the open side and go round.
 TEST(TaskScenario, RobotInsideAUTrapOpeningAwayFromTheObject) { RunScenario("scenario_u_trap", 1); }
 
-// Known failure (seeds 1-3: no_path @ 2): the cube 0.7 m behind the closed side of a U (1.1 m
-// wide inside) whose open side faces the robot. The approach goal (0.65 m short of the cube on
-// the line from the robot) falls on the U's back wall, and the navigator refuses it ("the goal
-// is closer to a perceived obstacle than the robot radius") instead of the task choosing a free
-// goal round the cube.
-TEST(TaskScenario, DISABLED_ObjectBehindAUTrapOpeningTowardsTheRobot) {
+// The cube 0.7 m behind the closed side of a U (1.1 m wide inside) whose open side faces the
+// robot. The approach goal (0.65 m short of the cube on the line from the robot) falls on the
+// U's back wall; the task moves it round the cube until one is free (seeds 1-3 pass since
+// 2954c4c; before, no_path @ 2 on every seed).
+TEST(TaskScenario, ObjectBehindAUTrapOpeningTowardsTheRobot) {
   RunScenario("scenario_u_trap_object_behind", 1);
 }
 
@@ -170,10 +168,10 @@ TEST(TaskScenario, DISABLED_ObjectBehindAUTrapOpeningTowardsTheRobot) {
 // robot stops in the pocket for about 3 s, backs out and goes round (seed 1).
 TEST(TaskScenario, ObjectBehindAUPocketNearTheRobot) { RunScenario("scenario_u_trap_pocket", 1); }
 
-// Two walls with a 0.95 m gap between the robot (0.57 × 0.36 m) and the cube. Disabled as
-// flaky (d705819): seed 1 passes, seeds 2 and 3 fail (unreachable @ 12, "pre-place stand: joint
-// 4 would be at q = 3.4589 rad"), at the table after the passage, not in it.
-TEST(TaskScenario, DISABLED_NarrowPassageBetweenRobotAndObject) {
+// Two walls with a 0.95 m gap between the robot (0.57 × 0.36 m) and the cube (seeds 1-3 pass
+// since 99b3aca, also beside a task batch; at d705819 seeds 2 and 3 failed at the pre-place
+// stand after the passage, unreachable @ 12).
+TEST(TaskScenario, NarrowPassageBetweenRobotAndObject) {
   RunScenario("scenario_narrow_passage", 1);
 }
 
