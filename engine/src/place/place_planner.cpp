@@ -391,8 +391,9 @@ std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
     return d;
   };
   const bool laid = tilt > kLaidTilt;
+  const Eigen::Matrix3Xd p_turned = T * p_flat;  // where it lands, flat again (not laid)
   if (!laid) {
-    out.clearance = clearance(T * p_flat);  // where it lands, flat again
+    out.clearance = clearance(p_turned);
     if (out.clearance < params.edge_margin) return std::nullopt;
   }
   // Tilt about the line through c along the turned closing axis, then up to release height.
@@ -438,8 +439,8 @@ std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
     const Vector2d n_b = (T.linear() * -Vector3d::UnitZ()).head<2>();
     if (n_b.norm() < 1e-9) return std::nullopt;
     double w = 0;
-    for (Eigen::Index i = 0; i < p_flat.cols(); ++i) {
-      w = std::max(w, (c.head<2>() - p_flat.col(i).head<2>()).dot(n_b.normalized()));
+    for (Eigen::Index i = 0; i < p_turned.cols(); ++i) {
+      w = std::max(w, (c.head<2>() - p_turned.col(i).head<2>()).dot(n_b.normalized()));
     }
     const double h = c.z() - low_quantile(p_flat);
     out.tip_margin = w * std::cos(tilt) - h * std::sin(tilt);
