@@ -451,8 +451,12 @@ class Machine {
     Eigen::Vector2d d = p_target - Eigen::Vector2d(pose.x, pose.y);
     if (d.norm() < 1e-6) d = Eigen::Vector2d(std::cos(pose.yaw), std::sin(pose.yaw));
     Eigen::Vector2d dir = d.normalized();
-    if (s().approach_turns > 0) {  // the goal on the robot's side was blocked: another bearing
-      dir = -Eigen::Vector2d(std::cos(s().approach_bearing), std::sin(s().approach_bearing));
+    if (s().approach_turns > 0) {
+      // The goal on the robot's side was blocked: the bearing (target → goal) moves round the
+      // target from there, +0.4, −0.4, +0.8, −0.8 rad, …
+      const int k = (s().approach_turns + 1) / 2;
+      const double bearing = s().approach_side + (s().approach_turns % 2 ? 1.0 : -1.0) * 0.4 * k;
+      dir = -Eigen::Vector2d(std::cos(bearing), std::sin(bearing));
     }
     const double standoff = surface ? config_.surface_standoff : config_.object_standoff;
     const Eigen::Vector2d p_goal = p_target - standoff * dir;
@@ -469,11 +473,9 @@ class Machine {
       // time from the robot's side, up to the far side.
       if (step.error().condition == "goal_blocked" &&
           s().approach_turns < config_.approach_turns) {
-        const double side = std::atan2(-d.y(), -d.x());  // target → robot
-        if (s().approach_turns == 0) s().approach_side = side;
+        if (s().approach_turns == 0) s().approach_side = std::atan2(-d.y(), -d.x());
         ++s().approach_turns;
         const int k = (s().approach_turns + 1) / 2;
-        s().approach_bearing = s().approach_side + (s().approach_turns % 2 ? 1.0 : -1.0) * 0.4 * k;
         Emit(StopBase());
         Say("approach goal blocked by an obstacle: trying " + Fmt(0.4 * k) + " rad round the " +
             (surface ? "surface" : "object"));
@@ -499,14 +501,19 @@ class Machine {
     return Done();
   }
 
+  // Would the chassis at `pose` meet the obstacle points `seen` (view_block_points of them
+  // within view_clearance; fewer are stray pixels)?
+  bool Blocked(const Pose2d& pose, const Eigen::Matrix2Xd& seen) const {
+    return CountFootprintPoints(pose, seen, config_.view_clearance) >= config_.view_block_points;
+  }
+
   // Where to drive now on the way round the circle of view poses to `goal`: circle_step
   // ahead on the circle in the circling direction (facing the centre), or `goal` itself once
-  // within that. Around the object, a carrot whose chassis meets obstacles seen so far moves
-  // in or out (circle_step_out: in by one and two, then out by one and two); when every one
-  // does, `goal` itself if the straight way there passes the object at circle_min_pass or
-  // more; else nullopt.
-  std::optional<Pose2d> ArcCarrot(const Pose2d& pose, const Pose2d& goal, bool object,
-                                  double time) const {
+  // within that. A carrot Blocked by `seen` moves in or out (circle_step_out: in by one and
+  // two, then out by one and two); when every one is, `goal` itself if the straight way there
+  // passes the object at circle_min_pass or more; else nullopt.
+  std::optional<Pose2d> ArcCarrot(const Pose2d& pose, const Pose2d& goal,
+                                  const Eigen::Matrix2Xd& seen) const {
     const Eigen::Vector2d c = out_.next.p_WTarget.head<2>();
     const double here = std::atan2(pose.y - c.y(), pose.x - c.x());
     const double there = std::atan2(goal.y - c.y(), goal.x - c.x());
@@ -515,16 +522,11 @@ class Machine {
     if (ahead > 2 * core::kPi - 0.3) ahead -= 2 * core::kPi;  // a little past it
     if (ahead <= config_.circle_step) return goal;
     const double angle = here + dir * config_.circle_step;
-    const Eigen::Matrix2Xd seen =
-        object ? CalcRecentPoints(out_.next.navigation.memory, time, config_.navigator.memory.map_ttl)
-               : Eigen::Matrix2Xd(2, 0);
     for (const double k : {0.0, -1.0, -2.0, 1.0, 2.0}) {
       const double r = out_.next.view_radius + k * config_.circle_step_out;
       const Pose2d carrot{c.x() + r * std::cos(angle), c.y() + r * std::sin(angle),
                           core::WrapAngle(angle + core::kPi)};
-      if (CountFootprintPoints(carrot, seen, config_.view_clearance) < config_.view_block_points) {
-        return carrot;
-      }
+      if (!Blocked(carrot, seen)) return carrot;
     }
     const Eigen::Vector2d a(pose.x, pose.y), b(goal.x, goal.y);
     const double t = std::clamp((c - a).dot(b - a) / std::max(1e-9, (b - a).squaredNorm()), 0.0, 1.0);
@@ -549,15 +551,15 @@ class Machine {
       keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.2};
       UpdatePerceptions(config_.navigator, keep, e.time, e.rays, &s().navigation);
     }
+    // Obstacles seen so far (camera views, proximity rays on the way), for the object's circle.
+    const Eigen::Matrix2Xd seen =
+        object && s().phase == 0
+            ? CalcRecentPoints(s().navigation.memory, e.time, config_.navigator.memory.map_ttl)
+            : Eigen::Matrix2Xd(2, 0);
     if (object && s().phase == 0) {
-      // A view pose where the chassis would meet an obstacle seen so far (camera views,
-      // proximity rays on the way) is not driven to: the views go the other way round, or it
-      // is skipped.
-      const Eigen::Matrix2Xd seen =
-          CalcRecentPoints(s().navigation.memory, e.time, config_.navigator.memory.map_ttl);
-      while (s().view > 0 && s().view < views &&
-             CountFootprintPoints(ViewPose(s().view, views, arc), seen, config_.view_clearance) >=
-                 config_.view_block_points) {
+      // A view pose where the chassis would meet them is not driven to: the views go the other
+      // way round, or it is skipped.
+      while (s().view > 0 && s().view < views && Blocked(ViewPose(s().view, views, arc), seen)) {
         if (s().view == 1 && s().view_direction > 0) {
           s().view_direction = -1;
           Say("view pose 2 is blocked by an obstacle: circling the other way");
@@ -593,7 +595,7 @@ class Machine {
       }
       // Round the circle, not across it: a skipped view pose puts the next one opposite, and
       // the straight way there runs over the object.
-      const std::optional<Pose2d> carrot = ArcCarrot(pose, goal, object, e.time);
+      const std::optional<Pose2d> carrot = ArcCarrot(pose, goal, seen);
       if (!carrot && object && s().view == 1 && s().view_direction > 0) {
         s().view_direction = -1;  // from the first view pose: the other way round is open
         Say("no way round to view pose 2 clear of the obstacles seen: circling the other way");
@@ -880,12 +882,11 @@ class Machine {
           // off) does not fail the task; the arm folds from here, and the camera check after
           // backing off tells whether it stayed put.
           Say("retreat stopped (" + r.error().message + "): folding from here");
-          MoveArm(config_.camera_clear_q);
-          EnterPhase(kFold);
-          return Done();
+        } else if (!done) {
+          return r;
+        } else {
+          out_ = std::move(*r);
         }
-        if (!done) return r;
-        out_ = std::move(*r);
         MoveArm(config_.camera_clear_q);
         EnterPhase(kFold);
         return Done();

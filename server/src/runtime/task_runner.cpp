@@ -586,17 +586,11 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       const Eigen::Matrix2Xd keepout =
           ThinXy(a.support, std::max<Eigen::Index>(1, a.support.cols() / 3000));
       const Eigen::Isometry3d X_WE = s.place.X_WE;
-      Eigen::Isometry3d X_WE_pre = X_WE, X_WE_retreat = X_WE;
-      X_WE_pre.translation().z() += tc.preplace_height;
-      X_WE_retreat.translation().z() += tc.retreat_height;
       // From above with the full joint margin, then with less; last, for a pose too high for
       // the vertical tool to come down to (joint 4 bounds a vertical tool's TCP at about
       // 0.23 m), in and out horizontally from the robot's side, just above the release height.
       Eigen::Vector2d back(s.pose.x - X_WE.translation().x(), s.pose.y - X_WE.translation().y());
       back = back.norm() > 1e-6 ? back.normalized() : Eigen::Vector2d::UnitX();
-      Eigen::Isometry3d X_WE_in = X_WE, X_WE_out = X_WE;
-      X_WE_in.translation() += Eigen::Vector3d(0.05 * back.x(), 0.05 * back.y(), 0.01);
-      X_WE_out.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
       struct Attempt {
         double margin;
         Eigen::Isometry3d X, pre, retreat;
@@ -604,10 +598,22 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         double tilt;
         Eigen::Isometry3d X_WO;  // the object at release
       };
-      const Eigen::Isometry3d& X_WO = s.place.X_WO;
-      std::vector<Attempt> attempts = {{0.05, X_WE, X_WE_pre, X_WE_retreat, false, 0, X_WO},
-                                       {0.02, X_WE, X_WE_pre, X_WE_retreat, false, 0, X_WO},
-                                       {0.02, X_WE, X_WE_in, X_WE_out, true, 0, X_WO}};
+      // The way in and out of a release pose X: from above, or horizontally from the robot's side.
+      auto attempt = [&](double margin, const Eigen::Isometry3d& X, bool sideways, double tilt,
+                         const Eigen::Isometry3d& X_WO) {
+        Attempt t{margin, X, X, X, sideways, tilt, X_WO};
+        if (sideways) {
+          t.pre.translation() += Eigen::Vector3d(0.05 * back.x(), 0.05 * back.y(), 0.01);
+          t.retreat.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
+        } else {
+          t.pre.translation().z() += tc.preplace_height;
+          t.retreat.translation().z() += tc.retreat_height;
+        }
+        return t;
+      };
+      std::vector<Attempt> attempts = {attempt(0.05, X_WE, false, 0, s.place.X_WO),
+                                       attempt(0.02, X_WE, false, 0, s.place.X_WO),
+                                       attempt(0.02, X_WE, true, 0, s.place.X_WO)};
       // Last, the tool tilted about its closing axis (a higher TCP for the arm's pitch joints):
       // the object turned so that the tilt points away from the robot, in the arm's plane;
       // tilts from which it falls back flat when let go (CalcTiltedPlacing). Coming down from
@@ -621,17 +627,8 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
             const auto tilted = perception::CalcTiltedPlacing(
                 perception::PlaceParams{}, *a.placing, a.placed_object, toward, tilt);
             if (!tilted) continue;
-            const Eigen::Isometry3d& X = tilted->X_WE;
             for (const bool sideways : {false, true}) {
-              Eigen::Isometry3d pre = X, up = X;
-              if (sideways) {
-                pre.translation() += X_WE_in.translation() - X_WE.translation();
-                up.translation() += X_WE_out.translation() - X_WE.translation();
-              } else {
-                pre.translation().z() += tc.preplace_height;
-                up.translation().z() += tc.retreat_height;
-              }
-              attempts.push_back({0.02, X, pre, up, sideways, tilt, tilted->X_WO});
+              attempts.push_back(attempt(0.02, tilted->X_WE, sideways, tilt, tilted->X_WO));
             }
           }
         }

@@ -257,7 +257,7 @@ TEST(TaskMachine, NeverDrivesAcrossTheCircleOfViewPoses) {
   Harness h;
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.015);
   int views = 0;
-  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+  h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
     if (r == PerceptionRequest::kSynthesiseGrasps) return GraspsSynthesised{};
     TargetSighted seen = Seen(p_WO);
     if (r == PerceptionRequest::kAddObjectView && ++views == 2) {

@@ -164,9 +164,8 @@ struct TaskState {
   core::Pose2d base_goal;           ///< approach goal or view pose (W) [m, rad]
   int view = 0;                     ///< view poses done (taken or skipped) in steps 3 / 9
   double view_direction = 1;        ///< +1 / −1: which way round the object the views go
-  int approach_turns = 0;           ///< steps 2, 8: approach goals found blocked so far …
-  double approach_bearing = 0;      ///< … and the bearing (target → goal) tried since [rad]
-  double approach_side = 0;         ///< the bearing target → robot when it was first blocked
+  int approach_turns = 0;           ///< steps 2, 8: approach goals found blocked so far, and
+  double approach_side = 0;         ///< the bearing target → robot when the first was [rad]
   core::Pose2d view_pose;           ///< where the current view is taken
   double view_radius = 0;
   double view_heading = 0;
