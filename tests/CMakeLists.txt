@@ -14,19 +14,29 @@ if(support_srcs)
   target_link_libraries(youbot_test_support PUBLIC youbot::perception youbot::hw GTest::gtest)
 endif()
 
-# One gtest executable per folder: tests/<folder>/**/*_test.cpp.
+# One gtest executable per folder: tests/<folder>/**/*_test.cpp. SERIAL <gtest filter>: those
+# tests run alone (RUN_SERIAL), for tests on the wall clock that a loaded machine would starve.
 function(youbot_test_suite name folder label)
+  cmake_parse_arguments(PARSE_ARGV 3 arg "" "SERIAL" "")
   file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
   if(NOT srcs)
     return()
   endif()
   add_executable(${name} ${srcs})
-  target_link_libraries(${name} PRIVATE youbot_test_support GTest::gtest_main youbot::warnings ${ARGN})
+  target_link_libraries(${name} PRIVATE youbot_test_support GTest::gtest_main youbot::warnings
+                        ${arg_UNPARSED_ARGUMENTS})
   target_compile_definitions(${name} PRIVATE
     YOUBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     YOUBOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     YOUBOT_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  if(arg_SERIAL)
+    gtest_discover_tests(${name} TEST_FILTER "*-${arg_SERIAL}" DISCOVERY_TIMEOUT 60
+                         PROPERTIES LABELS ${label})
+    gtest_discover_tests(${name} TEST_FILTER "${arg_SERIAL}" DISCOVERY_TIMEOUT 60
+                         PROPERTIES LABELS ${label} RUN_SERIAL TRUE)
+  else()
+    gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 find_package(orocos_kdl QUIET)
@@ -79,10 +89,14 @@ endif()
 
 # tests/ros: the ROS backend. Unit tests of the driver's conventions and of our brics_actuator
 # messages (MD5 sums against genmsg and the real package), and integration tests over a real
-# rosmaster (Debian's) with youbot-ros-sim standing in for the youBot (docs/ros.md).
+# rosmaster (Debian's) with youbot-ros-sim standing in for the youBot (docs/ros.md). The whole
+# tasks over ROS run on the wall clock (/clock at real time): alone, as on the robot's own
+# computer; with a browser suite beside them on 2 cores a late joint state once made the gripper
+# close early.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TEST_ROSCPP REQUIRED IMPORTED_TARGET roscpp)
-youbot_test_suite(ros_tests ros integration youbot::hw_ros youbot::server_lib PkgConfig::TEST_ROSCPP)
+youbot_test_suite(ros_tests ros integration youbot::hw_ros youbot::server_lib PkgConfig::TEST_ROSCPP
+                  SERIAL "RosServer.*")
 if(TARGET ros_tests)
   target_include_directories(ros_tests PRIVATE ${PROJECT_SOURCE_DIR}/hw/src/ros ${YOUBOT_ROS_MSG_INCLUDE_DIR})
   add_dependencies(ros_tests youbot_server youbot_ros_sim youbot_ros_calibrate)

@@ -40,7 +40,7 @@ TEST(RosServer, PicksAndPlacesThroughTheDriversTopics) {
   ASSERT_TRUE(task.is_object()) << out << ReadFile(dir + "/task_server.err");
   std::printf("task over ROS: %s, %.1f s robot time, %.1f s wall\n", task.value("status", "?").c_str(),
               task["result"].value("duration", 0.0), wall);
-  EXPECT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
+  EXPECT_EQ(task.value("status", ""), "succeeded") << DescribeTask(task);
   EXPECT_EQ(*rc, 0);
   // Ground truth from the simulation behind the topics.
   auto scene = hw::LoadSceneFile(dir + "/after.json");

@@ -26,6 +26,26 @@
 
 namespace youbot::test {
 
+// A task resource as a failure message: the error first, then one line per event (the middle
+// of a long log is what a CI summary cuts, so nothing important waits for the end), then the
+// result's fields one per line.
+inline std::string DescribeTask(const nlohmann::json& task) {
+  std::ostringstream out;
+  out << "status " << task.value("status", "?");
+  if (task.contains("error") && task["error"].is_object()) out << ", error " << task["error"].dump();
+  out << "\n";
+  if (task.contains("events") && task["events"].is_array()) {
+    for (const nlohmann::json& e : task["events"]) {
+      out << "  t=" << e.value("time", 0.0) << " step " << e.value("step", -1) << ": "
+          << e.value("message", "") << "\n";
+    }
+  }
+  if (task.contains("result") && task["result"].is_object()) {
+    for (const auto& [key, value] : task["result"].items()) out << "  " << key << ": " << value.dump() << "\n";
+  }
+  return out.str();
+}
+
 inline core::Scene LoadScenarioScene(const std::string& name) {
   auto scene = hw::LoadSceneFile(std::string(YOUBOT_TEST_DATA_DIR) + "/scenes/" + name + ".json");
   if (!scene) throw std::runtime_error(name + ": " + scene.error().message);

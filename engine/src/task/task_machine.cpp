@@ -54,7 +54,8 @@ enum GraspPhase {
   kToGraspBase = 0, kToPregrasp, kCloseIn, kClosing, kVerify, kLift, kToCarry, kBackOff, kRefold
 };
 enum PlacePhase {
-  kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold, kToPreplaceStand, kBackAway
+  kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold, kToPreplaceStand, kBackAway,
+  kWithdraw
 };
 
 RobotCommand BaseCommand(const core::BaseTwist& twist) {
@@ -263,7 +264,7 @@ class Machine {
   core::Expected<TaskTransition> operator()(const PlaceMotionPlanned& e) {
     if (!s().awaiting || s().step != 11) return Busy("no place planning was requested");
     s().awaiting = false;
-    if (!e.ok) return Fail(FailureReason::kUnreachable, e.message);
+    if (!e.ok) return RetryPlace(e.message, false);
     const Eigen::Isometry3d X_WO = s().place.X_WO;
     s().place = e.plan;
     s().place.X_WO = X_WO;
@@ -638,7 +639,8 @@ class Machine {
     return q;
   }
 
-  // Drives along the current Cartesian segment with the base at `pose`.
+  // Drives along the current Cartesian segment with the base at `pose`. An error: the arm
+  // cannot follow it from where the base is (the caller decides what that fails).
   core::Expected<TaskTransition> Line(const CycleMeasured& e, int next_phase, bool* done) {
     *done = false;
     const double dt = std::max(0.0, e.time - s().line_last);
@@ -675,7 +677,7 @@ class Machine {
           return Done();
         }
       }
-      return Fail(FailureReason::kUnreachable, "arm IK on the segment: " + q.error().message);
+      return core::MakeError(core::ErrorCode::kUnreachable, "arm IK on the segment: " + q.error().message);
     }
     if (sline < 1.0 || !ArmAt(*q) ||
         (whole && !Arrived(pose, b1, config_.base_tolerance, config_.base_yaw_tolerance))) {
@@ -685,6 +687,44 @@ class Machine {
     *done = true;
     (void)next_phase;
     return Done();
+  }
+
+  // A place the arm cannot make from this side of the surface (step 11's plan, or step 12 before
+  // the release): with the object still held, approach the surface again, the approach goal
+  // turned round it (+0.8 rad, then −0.8), and view, solve and plan from there — up to
+  // max_place_attempts in all. `arm_down`: the arm is on its way down to the release; it backs
+  // up to the pre-place set-point first.
+  core::Expected<TaskTransition> RetryPlace(const std::string& why, bool arm_down) {
+    ++s().place_attempt;
+    if (s().place_attempt >= config_.max_place_attempts) {
+      return Fail(FailureReason::kUnreachable,
+                  why + " (" + std::to_string(s().place_attempt) + " place attempts)");
+    }
+    Say(why + ": approaching the surface from another side (place attempt " +
+        std::to_string(s().place_attempt + 1) + ")");
+    Emit(StopBase());
+    if (arm_down) {
+      if (s().step != 12) EnterStep(12);
+      MoveArm(s().place_q_preplace);
+      EnterPhase(kWithdraw);
+      return Done();
+    }
+    if (s().step == 12 && s().q_target != CarryPose(config_)) {
+      MoveArm(CarryPose(config_));
+      EnterPhase(kWithdraw);
+      return Done();
+    }
+    ApproachAgain();
+    return Done();
+  }
+  void ApproachAgain() {
+    if (s().place_attempt == 1) {  // the turns are counted from the first side
+      const Eigen::Vector2d d(s().pose.x - s().p_WNearest.x(), s().pose.y - s().p_WNearest.y());
+      s().place_side = std::atan2(d.y(), d.x());
+    }
+    EnterStep(8);
+    s().approach_side = s().place_side;
+    s().approach_turns = s().place_attempt % 2 ? 3 : 4;  // +0.8 rad, −0.8 rad (Approach)
   }
 
   core::Expected<TaskTransition> Retry(const std::string& why) {
@@ -729,7 +769,8 @@ class Machine {
         return Done();
       case kCloseIn: {
         auto r = Line(e, kClosing, &done);
-        if (!r || !done) return r;
+        if (!r) return Fail(FailureReason::kUnreachable, r.error().message);
+        if (!done) return r;
         out_ = std::move(*r);
         Emit(GripperCommand(config_.gripper_min));
         EnterPhase(kClosing);
@@ -750,7 +791,8 @@ class Machine {
       }
       case kLift: {
         auto r = Line(e, kToCarry, &done);
-        if (!r || !done) return r;
+        if (!r) return Fail(FailureReason::kUnreachable, r.error().message);
+        if (!done) return r;
         out_ = std::move(*r);
         if (!e.state.gripper_holding) return Retry("the object slipped out while lifting");
         MoveArm(CarryPose(config_));
@@ -766,7 +808,8 @@ class Machine {
         return Done();
       case kBackOff: {
         auto r = Line(e, kRefold, &done);
-        if (!r || !done) return r;
+        if (!r) return Fail(FailureReason::kUnreachable, r.error().message);
+        if (!done) return r;
         out_ = std::move(*r);
         MoveArm(config_.camera_clear_q);
         EnterPhase(kRefold);
@@ -811,10 +854,11 @@ class Machine {
             }
           }
           if (!stand) {
-            return Fail(FailureReason::kUnreachable,
-                        "pre-place: " + q.error().message + " (base " + Fmt(Distance(pose, p.base)) +
-                            " m, " + Fmt(std::abs(core::WrapAngle(pose.yaw - p.base.yaw))) +
-                            " rad off the planned stand)");
+            return RetryPlace("pre-place: " + q.error().message + " (base " +
+                                  Fmt(Distance(pose, p.base)) + " m, " +
+                                  Fmt(std::abs(core::WrapAngle(pose.yaw - p.base.yaw))) +
+                                  " rad off the planned stand)",
+                              false);
           }
           s().place.preplace_base = *stand;
           Say("pre-place from a stand " + Fmt(Distance(pose, *stand)) +
@@ -825,6 +869,7 @@ class Machine {
         }
         s().place.X_WE_preplace = X_pre;
         MoveArm(*q);
+        s().place_q_preplace = *q;
         EnterPhase(kToPreplace);
         return Done();
       }
@@ -838,7 +883,10 @@ class Machine {
         // 0.02 rad) the pre-place may be just out of the limits; a shorter way down then.
         Eigen::Isometry3d X_pre = p.X_WE_preplace;
         auto q = SolveApproachSetpoint(pose, p.X_WE, &X_pre);
-        if (q) s().place.X_WE_preplace = X_pre;
+        if (q) {
+          s().place.X_WE_preplace = X_pre;
+          s().place_q_preplace = *q;
+        }
         if (!q && s().line_replans < 2) {
           // Stopped a little off, where the arm just misses: the nearest stand that reaches it.
           ++s().line_replans;
@@ -847,7 +895,7 @@ class Machine {
             return Done();
           }
         }
-        if (!q) return Fail(FailureReason::kUnreachable, "pre-place stand: " + q.error().message);
+        if (!q) return RetryPlace("pre-place stand: " + q.error().message, false);
         MoveArm(*q);
         EnterPhase(kToPreplace);
         return Done();
@@ -858,7 +906,8 @@ class Machine {
         return Done();
       case kLower: {
         auto r = Line(e, kOpening, &done);
-        if (!r || !done) return r;
+        if (!r) return RetryPlace(r.error().message, true);
+        if (!done) return r;
         out_ = std::move(*r);
         Emit(GripperCommand(config_.gripper_max));
         EnterPhase(kOpening);
@@ -901,6 +950,16 @@ class Machine {
         s().line_base_to = {pose.x - config_.verify_backoff * std::cos(pose.yaw),
                             pose.y - config_.verify_backoff * std::sin(pose.yaw), pose.yaw};
         EnterPhase(kBackAway);
+        return Done();
+      case kWithdraw:  // a place attempt given up with the object held low: back up to the
+                       // pre-place set-point, fold to carrying, approach again
+        Emit(StopBase());
+        if (!ArmAt(s().q_target)) return Done();
+        if (s().q_target != CarryPose(config_)) {
+          MoveArm(CarryPose(config_));
+          return Done();
+        }
+        ApproachAgain();
         return Done();
       case kBackAway:
         if (in_phase < config_.verify_backoff_timeout &&

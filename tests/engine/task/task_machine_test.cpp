@@ -334,6 +334,60 @@ TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   EXPECT_GT(h.state.base_travel, 0.3);
 }
 
+// Step 11's plan finds no stand (or step 12 cannot come down): holding the object, the robot
+// approaches the surface again from another side, views and plans there; after
+// max_place_attempts it fails with unreachable.
+TEST(TaskMachine, ApproachesTheSurfaceFromAnotherSideWhenThePlaceIsUnreachable) {
+  Harness h;
+  const Eigen::Vector3d p_WO(1.0, 0.0, 0.033), p_WS(0.0, 1.6, 0.12);
+  std::vector<core::Pose2d> planned_from;
+  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+    switch (r) {
+      case PerceptionRequest::kSynthesiseGrasps: {
+        GraspsSynthesised g;
+        g.ok = true;
+        g.plan = VerticalGraspAt(h.config, p_WO);
+        return g;
+      }
+      case PerceptionRequest::kTrackObject: return ObjectTracked{};
+      case PerceptionRequest::kLookForSurface:
+      case PerceptionRequest::kAddSurfaceView: return Seen(p_WS);
+      case PerceptionRequest::kSolvePlacing: {
+        PlacingSolved p;
+        p.ok = true;
+        p.X_WE.translation() = p_WS + Eigen::Vector3d(0, 0, 0.05);
+        p.X_WO.translation() = p_WS + Eigen::Vector3d(0, 0, 0.02);
+        return p;
+      }
+      case PerceptionRequest::kPlanPlace: {
+        planned_from.push_back(s.pose);
+        PlaceMotionPlanned m;
+        m.message = "no whole-robot configuration reaches the TCP pose";
+        return m;
+      }
+      default: return Seen(p_WO);
+    }
+  };
+  h.RunUntil(13, 600.0);
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
+  EXPECT_EQ(h.state.failure, FailureReason::kUnreachable);
+  EXPECT_NE(h.state.message.find("(3 place attempts)"), std::string::npos) << h.state.message;
+  ASSERT_EQ(planned_from.size(), 3u);
+  const int again = static_cast<int>(std::count_if(h.log.begin(), h.log.end(), [](const std::string& m) {
+    return m.find("approaching the surface from another side") != std::string::npos;
+  }));
+  EXPECT_EQ(again, 2);
+  // Each plan from another stand: bearings round the surface at least 0.5 rad apart.
+  std::vector<double> bearing;
+  for (const core::Pose2d& p : planned_from) bearing.push_back(std::atan2(p.y - p_WS.y(), p.x - p_WS.x()));
+  for (std::size_t i = 0; i < bearing.size(); ++i) {
+    for (std::size_t j = i + 1; j < bearing.size(); ++j) {
+      EXPECT_GT(std::abs(core::WrapAngle(bearing[i] - bearing[j])), 0.5) << i << " " << j;
+    }
+  }
+  EXPECT_TRUE(h.robot.state().gripper_holding);  // never let go off the surface
+}
+
 TEST(TaskMachine, CancelStopsTheBaseAndHoldsTheArm) {
   Harness h;
   h.answer = [](PerceptionRequest, const TaskState&) { return TaskEvent{TargetSighted{}}; };

@@ -49,8 +49,8 @@ void RunScenario(const std::string& name, const core::Scene& scene, std::uint64_
   const auto truth = world.PlacedOn(object, surface);
   Report(name, seed, task, truth,
          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  EXPECT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
-  EXPECT_TRUE(truth) << task.dump(1);
+  EXPECT_EQ(task.value("status", ""), "succeeded") << DescribeTask(task);
+  EXPECT_TRUE(truth) << DescribeTask(task);
 }
 
 void RunScenario(const std::string& scene_file, std::uint64_t ci_seed) {
@@ -189,8 +189,8 @@ TEST(TaskScenario, ObjectMovedDuringTheApproachIsFollowed) {
   const auto truth = world.PlacedOn("cube", "table");
   Report("demo_object_moved", seed, task, truth,
          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  EXPECT_EQ(task.value("status", ""), "succeeded") << task.dump(1);
-  EXPECT_TRUE(truth) << task.dump(1);
+  EXPECT_EQ(task.value("status", ""), "succeeded") << DescribeTask(task);
+  EXPECT_TRUE(truth) << DescribeTask(task);
 }
 
 TEST(TaskScenario, InvisibleObjectColourFailsWithObjectNotFound) {

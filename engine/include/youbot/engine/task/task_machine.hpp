@@ -91,6 +91,8 @@ struct TaskConfig {
   double gripper_settle = 1.6;      ///< closing / opening takes at most this [s]
   double empty_margin = 0.004;      ///< closed within this of gripper_min = closed on nothing [m]
   int max_grasp_attempts = 3;       ///< grasps tried (re-synthesised) before grasp_failed
+  int max_place_attempts = 3;       ///< places tried (the surface approached again from
+                                    ///< another side) before unreachable
   double navigation_timeout = 90;   ///< steps 2, 8 [s]
   double motion_timeout = 30;       ///< any other phase [s]
   double segment_plan_margin = 0.03;  ///< joint margin a segment is planned with: where the
@@ -172,6 +174,10 @@ struct TaskState {
   GraspPlan grasp;
   PlacePlan place;
   int attempt = 0;                  ///< grasp attempts made
+  int place_attempt = 0;            ///< place attempts given up (steps 11, 12)
+  double place_side = 0;            ///< bearing surface → robot at the first one [rad]
+  core::ArmVector place_q_preplace = core::ArmVector::Zero();  ///< step 12: the pre-place's
+                                                               ///< arm set-point
   core::Pose2d pose;                ///< last measured base pose (odometry)
   core::ArmVector q = core::ArmVector::Zero();  ///< last measured arm joints
   core::ArmVector q_target = core::ArmVector::Zero();
