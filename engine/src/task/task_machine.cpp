@@ -704,7 +704,6 @@ class Machine {
         std::to_string(s().place_attempt + 1) + ")");
     Emit(StopBase());
     if (arm_down) {
-      if (s().step != 12) EnterStep(12);
       MoveArm(s().place_q_preplace);
       EnterPhase(kWithdraw);
       return Done();
