@@ -126,7 +126,9 @@ class Machine {
     if (!navigation && in_phase > config_.motion_timeout) {
       return Fail(FailureReason::kUnreachable, "motion of step " + std::to_string(s().step) +
                                                    " phase " + std::to_string(s().phase) +
-                                                   " did not complete in time");
+                                                   " did not complete in time (base at (" +
+                                                   Fmt(pose.x) + ", " + Fmt(pose.y) + ", " +
+                                                   Fmt(pose.yaw) + "))");
     }
     switch (s().step) {
       case 0: return Start(e);
@@ -351,6 +353,18 @@ class Machine {
   void DriveBase(const Pose2d& pose, const Pose2d& goal) {
     Emit(BaseCommand(CalcBaseApproachTwist(pose, goal, config_.base_gain, config_.base_speed,
                                            config_.base_yaw_rate)));
+  }
+  // Is the base, driven to `goal`, stuck (against something the plan did not see, or unable to
+  // turn beside it)? No progress (distance + 0.3 m/rad · yaw error down by 5 mm) for
+  // base_stuck_time.
+  bool BaseStuck(const Pose2d& pose, const Pose2d& goal) {
+    const double error = Distance(pose, goal) + 0.3 * std::abs(core::WrapAngle(pose.yaw - goal.yaw));
+    if (s().phase_start > s().base_progress_time || error < s().base_best_error - 0.005) {
+      s().base_best_error = error;
+      s().base_progress_time = s().time;
+      return false;
+    }
+    return s().time - s().base_progress_time > config_.base_stuck_time;
   }
   // Seconds a straight segment takes at cartesian_speed.
   double LineDuration() const {
@@ -748,11 +762,23 @@ class Machine {
     bool done = false;
     switch (s().phase) {
       case kToGraspBase: {
-        if (!Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance)) {
+        const bool arrived = Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance);
+        const bool stuck = !arrived && BaseStuck(pose, g.base);
+        if (!arrived && !stuck) {
           DriveBase(pose, g.base);
           return Done();
         }
         Emit(StopBase());
+        if (stuck) {
+          // Blocked short of the stand: grasp from here if the arm reaches the grasp.
+          const std::string off = Fmt(Distance(pose, g.base)) + " m, " +
+                                  Fmt(std::abs(core::WrapAngle(pose.yaw - g.base.yaw))) + " rad";
+          if (!SolveArmSetpoint(config_.arm, pose, g.X_WE, config_.segment_limit_margin)) {
+            return Fail(FailureReason::kUnreachable,
+                        "the base is blocked " + off + " off the grasp stand, out of the arm's reach");
+          }
+          Say("the base is blocked " + off + " off the grasp stand: grasping from there");
+        }
         // The pre-grasp of synthesis was checked with the whole robot; with the base standing
         // at the grasp it may be out of the arm's reach: come in along a shorter segment then.
         auto q = SolveApproachSetpoint(pose, g.X_WE, &s().grasp.X_WE_pregrasp);
@@ -830,7 +856,10 @@ class Machine {
     bool done = false;
     switch (s().phase) {
       case kToPlaceBase: {
-        if (!Arrived(pose, p.base, config_.base_tolerance, config_.base_yaw_tolerance)) {
+        // Blocked short of the stand (BaseStuck): the pre-place is solved from there, as when
+        // the base stops a little off.
+        if (!Arrived(pose, p.base, config_.base_tolerance, config_.base_yaw_tolerance) &&
+            !BaseStuck(pose, p.base)) {
           DriveBase(pose, p.base);
           return Done();
         }

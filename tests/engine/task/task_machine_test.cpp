@@ -334,6 +334,51 @@ TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   EXPECT_GT(h.state.base_travel, 0.3);
 }
 
+// The base blocked on its way to the grasp stand (here: it cannot move at all): within
+// base_stuck_time + a little it grasps from where it stands when the arm reaches the grasp
+// from there, and fails with a clear message when it does not, instead of waiting out the
+// motion timeout.
+TEST(TaskMachine, GraspsFromWhereTheBaseIsBlockedWhenTheArmReaches) {
+  for (const bool near : {true, false}) {
+    Harness h;
+    const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
+    h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
+      if (r == PerceptionRequest::kSynthesiseGrasps) {
+        GraspsSynthesised g;
+        g.ok = true;
+        g.plan = VerticalGraspAt(h.config, p_WO);
+        return g;
+      }
+      if (r == PerceptionRequest::kTrackObject) return ObjectTracked{};
+      return Seen(p_WO);
+    };
+    h.RunUntil(6, 200.0);
+    ASSERT_EQ(h.state.step, 6);
+    if (near) {  // 1.5 cm and 0.3 rad short of the stand: it could not turn beside something
+      core::Pose2d stand = h.state.grasp.base;
+      stand.x -= 0.015;
+      stand.yaw += 0.3;
+      h.robot.state().odometry = stand;
+    }
+    h.robot.stuck_ = true;
+    const double t0 = h.robot.state().time;
+    h.RunUntil(7, 20.0);
+    const bool said = std::any_of(h.log.begin(), h.log.end(), [](const std::string& m) {
+      return m.find("off the grasp stand: grasping from there") != std::string::npos;
+    });
+    if (near) {
+      EXPECT_TRUE(said);
+      EXPECT_EQ(h.state.step, 7) << h.state.message;
+      EXPECT_TRUE(h.robot.state().gripper_holding);
+    } else {
+      EXPECT_FALSE(said);
+      EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
+      EXPECT_NE(h.state.message.find("out of the arm's reach"), std::string::npos) << h.state.message;
+      EXPECT_LT(h.robot.state().time - t0, h.config.base_stuck_time + 1.0);
+    }
+  }
+}
+
 // Step 11's plan finds no stand (or step 12 cannot come down): holding the object, the robot
 // approaches the surface again from another side, views and plans there; after
 // max_place_attempts it fails with unreachable.

@@ -78,6 +78,8 @@ struct TaskConfig {
   double base_yaw_rate = 0.6;       ///< [rad/s]
   double base_tolerance = 0.01;     ///< arrived within [m] …
   double base_yaw_tolerance = 0.02; ///< … and [rad]
+  double base_stuck_time = 3;       ///< steps 6, 12: no progress to the stand for this long is
+                                    ///< blocked: go on from where the base is, if it can [s]
   double arm_tolerance = 0.015;     ///< joint moves converged within [rad]
   double cartesian_speed = 0.05;    ///< TCP speed of the straight-line segments [m/s]
   double lift_height = 0.10;        ///< grasp → lift [m]
@@ -189,6 +191,8 @@ struct TaskState {
   int line_replans = 0;             ///< re-plans of the segment from where it got stuck
   double line_last = 0;             ///< time of the segment's previous cycle [s]
   double base_travel = 0;           ///< path length of the base [m]
+  double base_best_error = 0;       ///< steps 6, 12: the base's least error so far on its way
+  double base_progress_time = -1;   ///< to the stand, and when it last shrank [s]
   std::array<double, kNumTaskSteps> step_seconds{};  ///< time spent per step [s]
   double tracking_correction = 0;   ///< |translation| of the ICP correction of step 5 [m]
 };
