@@ -354,17 +354,34 @@ class Machine {
     Emit(BaseCommand(CalcBaseApproachTwist(pose, goal, config_.base_gain, config_.base_speed,
                                            config_.base_yaw_rate)));
   }
-  // Is the base, driven to `goal`, stuck (against something the plan did not see, or unable to
-  // turn beside it)? No progress (distance + 0.3 m/rad · yaw error down by 5 mm) for
-  // base_stuck_time.
-  bool BaseStuck(const Pose2d& pose, const Pose2d& goal) {
-    const double error = Distance(pose, goal) + 0.3 * std::abs(core::WrapAngle(pose.yaw - goal.yaw));
-    if (s().phase_start > s().base_progress_time || error < s().base_best_error - 0.005) {
-      s().base_best_error = error;
+  // Is the base, driven to a stand, stuck (against something the plan did not see, or unable
+  // to turn beside it)? It has not moved (5 mm, 0.02 rad) for base_stuck_time.
+  bool BaseStuck(const Pose2d& pose) {
+    if (s().phase_start > s().base_progress_time || Distance(pose, s().base_progress_pose) > 0.005 ||
+        std::abs(core::WrapAngle(pose.yaw - s().base_progress_pose.yaw)) > 0.02) {
+      s().base_progress_pose = pose;
       s().base_progress_time = s().time;
       return false;
     }
     return s().time - s().base_progress_time > config_.base_stuck_time;
+  }
+  // Where to drive on the way to the grasp stand: straight there when that way passes the
+  // object at stand_pass_clearance or more (90 % of the stand's own distance, if less); else
+  // round the object on a circle through where the base is (ArcCarrot, the shorter way, clear
+  // of the grasp's obstacle points): a view pose on the far side would drive the chassis or the
+  // folded arm through the object and push it away.
+  Pose2d WayToGraspStand(const Pose2d& pose, const Pose2d& stand) {
+    const Eigen::Vector2d c = s().p_WTarget.head<2>();
+    const Eigen::Vector2d a(pose.x, pose.y), b(stand.x, stand.y);
+    const double t = std::clamp((c - a).dot(b - a) / std::max(1e-9, (b - a).squaredNorm()), 0.0, 1.0);
+    if ((a + t * (b - a) - c).norm() >= std::min(config_.stand_pass_clearance, 0.9 * (b - c).norm())) {
+      return stand;
+    }
+    const double here = std::atan2(a.y() - c.y(), a.x() - c.x());
+    const double there = std::atan2(b.y() - c.y(), b.x() - c.x());
+    s().view_direction = core::WrapAngle(there - here) >= 0 ? 1 : -1;
+    s().view_radius = std::max((a - c).norm(), config_.stand_pass_clearance + 0.1);
+    return ArcCarrot(pose, stand, s().grasp.keepout).value_or(stand);
   }
   // Seconds a straight segment takes at cartesian_speed.
   double LineDuration() const {
@@ -763,9 +780,9 @@ class Machine {
     switch (s().phase) {
       case kToGraspBase: {
         const bool arrived = Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance);
-        const bool stuck = !arrived && BaseStuck(pose, g.base);
+        const bool stuck = !arrived && BaseStuck(pose);
         if (!arrived && !stuck) {
-          DriveBase(pose, g.base);
+          DriveBase(pose, WayToGraspStand(pose, g.base));
           return Done();
         }
         Emit(StopBase());
@@ -859,7 +876,7 @@ class Machine {
         // Blocked short of the stand (BaseStuck): the pre-place is solved from there, as when
         // the base stops a little off.
         if (!Arrived(pose, p.base, config_.base_tolerance, config_.base_yaw_tolerance) &&
-            !BaseStuck(pose, p.base)) {
+            !BaseStuck(pose)) {
           DriveBase(pose, p.base);
           return Done();
         }

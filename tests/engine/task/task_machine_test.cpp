@@ -334,6 +334,41 @@ TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   EXPECT_GT(h.state.base_travel, 0.3);
 }
 
+// From a view pose on the far side of the object the base goes round it to the grasp stand,
+// never nearer than stand_pass_clearance (straight, it drove the chassis through the object).
+TEST(TaskMachine, GoesRoundTheObjectToAGraspStandOnTheFarSide) {
+  Harness h;
+  const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
+  h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) {
+      GraspsSynthesised g;
+      g.ok = true;
+      g.plan = VerticalGraspAt(h.config, p_WO);
+      return g;
+    }
+    if (r == PerceptionRequest::kTrackObject) return ObjectTracked{};
+    return Seen(p_WO);
+  };
+  h.RunUntil(6, 200.0);
+  ASSERT_EQ(h.state.step, 6);
+  const core::Pose2d stand = h.state.grasp.base;
+  // Opposite the stand, 0.7 m from the object, facing it.
+  const Eigen::Vector2d away = (p_WO.head<2>() - Eigen::Vector2d(stand.x, stand.y)).normalized();
+  const Eigen::Vector2d start = p_WO.head<2>() + 0.7 * away + 0.03 * Eigen::Vector2d(-away.y(), away.x());
+  h.robot.state().odometry = {start.x(), start.y(), std::atan2(-away.y(), -away.x())};
+  double nearest = 1e9;
+  while (h.state.outcome == TaskOutcome::kRunning && h.state.step == 6 && h.state.phase == 0 &&
+         h.robot.state().time < 300) {
+    h.RunUntil(7, 0.02);
+    const core::Pose2d& p = h.robot.state().odometry;
+    nearest = std::min(nearest, std::hypot(p.x - p_WO.x(), p.y - p_WO.y()));
+  }
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
+  EXPECT_GT(h.state.phase, 0);  // arrived at the stand
+  EXPECT_GE(nearest, std::min(h.config.stand_pass_clearance,
+                              0.9 * std::hypot(stand.x - p_WO.x(), stand.y - p_WO.y())) - 0.02);
+}
+
 // The base blocked on its way to the grasp stand (here: it cannot move at all): within
 // base_stuck_time + a little it grasps from where it stands when the arm reaches the grasp
 // from there, and fails with a clear message when it does not, instead of waiting out the

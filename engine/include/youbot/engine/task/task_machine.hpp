@@ -112,6 +112,8 @@ struct TaskConfig {
   double circle_step = 0.5;         ///< steps 3, 9: the base drives round the circle of view
                                     ///< poses towards a point this far ahead on it [rad]
   double circle_step_out = 0.1;     ///< … moved in or out by this when obstacles block it [m]
+  double stand_pass_clearance = 0.45;  ///< step 6: the way to the grasp stand goes round the
+                                    ///< object when straight it would pass nearer than this [m]
   double circle_min_pass = 0.45;    ///< … or straight to the view pose when that way passes
                                     ///< the object this far off (chassis half-width + 0.27) [m]
   double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
@@ -191,8 +193,8 @@ struct TaskState {
   int line_replans = 0;             ///< re-plans of the segment from where it got stuck
   double line_last = 0;             ///< time of the segment's previous cycle [s]
   double base_travel = 0;           ///< path length of the base [m]
-  double base_best_error = 0;       ///< steps 6, 12: the base's least error so far on its way
-  double base_progress_time = -1;   ///< to the stand, and when it last shrank [s]
+  core::Pose2d base_progress_pose;  ///< steps 6, 12: where the base last moved on its way to
+  double base_progress_time = -1;   ///< the stand, and when [s]
   std::array<double, kNumTaskSteps> step_seconds{};  ///< time spent per step [s]
   double tracking_correction = 0;   ///< |translation| of the ICP correction of step 5 [m]
 };
