@@ -2,7 +2,9 @@
 // Screenshots of each state go to tests/artifacts/web/.
 import { describe, it, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, watchConsole, shot, waitFor } from './harness.mjs';
+import { startServer, launchBrowser, watchConsole, shot, waitFor, artifacts } from './harness.mjs';
+import { writeFileSync } from 'node:fs';
+import { join } from 'node:path';
 
 let server, browser, page, errors;
 
@@ -157,7 +159,13 @@ describe('dashboard', { timeout: 400000 }, () => {
     await shot(page, '05-task-ended');
     assert.ok(drawn.path >= 2 && drawn.goal >= 1, `planned base path and goal drawn: ${JSON.stringify(drawn)}`);
     assert.ok(drawn.graspObstacles > 0, `obstacle perceptions drawn: ${JSON.stringify(drawn)}`);
-    taskEnd = { status, outcome: await page.textContent('#task-outcome'), candidates: drawn.candidates };
+    // The task as the API has it, one event per line, for the assertion below (and kept).
+    const list = (await server.api('GET', '/tasks')).json;
+    const tasks = Array.isArray(list) ? list : (list?.tasks ?? []);
+    const last = tasks.length ? (await server.api('GET', `/tasks/${tasks[tasks.length - 1].id}`)).json : null;
+    if (last) writeFileSync(join(artifacts, 'task-from-ui.json'), JSON.stringify(last, null, 1));
+    const log = last?.events?.map((e) => `  t=${e.time.toFixed(1)} step ${e.step}: ${e.message}`).join('\n') ?? '';
+    taskEnd = { status, outcome: await page.textContent('#task-outcome'), candidates: drawn.candidates, log };
     assert.ok(seen.size >= 3, `steps seen: ${[...seen]}`);
     assert.match(taskEnd.outcome, /Succeeded|Failed at step \d+|Cancelled/, 'outcome shown');
     const current = await page.locator('#task-steps li.current, #task-steps li.failed, #task-steps li.done').count();
@@ -166,7 +174,7 @@ describe('dashboard', { timeout: 400000 }, () => {
 
   it('the task submitted from the UI ends in success (fast simulation)', () => {
     assert.ok(taskEnd, 'the task ran');
-    assert.equal(taskEnd.status, 'succeeded', taskEnd.outcome);
+    assert.equal(taskEnd.status, 'succeeded', `${taskEnd.outcome}\n${taskEnd.log}`);
     assert.match(taskEnd.outcome, /Succeeded in/);
     assert.ok(taskEnd.candidates >= 1, 'grasp candidates drawn while it ran');
   });

@@ -661,7 +661,20 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         }
       }
       if (chosen == nullptr) {
-        e.message = config.error().message;
+        // Where it was asked to reach, and how far the support's points are from the robot
+        // and from it, for whoever reads the task's events.
+        double near_robot = std::numeric_limits<double>::infinity(), near_tcp = near_robot;
+        for (Eigen::Index i = 0; i < keepout.cols(); ++i) {
+          near_robot = std::min(near_robot, std::hypot(keepout(0, i) - s.pose.x, keepout(1, i) - s.pose.y));
+          near_tcp = std::min(near_tcp, (keepout.col(i) - X_WE.translation().head<2>()).norm());
+        }
+        char where[200];
+        std::snprintf(where, sizeof where,
+                      " (%zu attempts; TCP at (%.3f, %.3f, %.3f) m; %ld support points, the nearest "
+                      "%.3f m from the base and %.3f m from the TCP)",
+                      attempts.size(), X_WE.translation().x(), X_WE.translation().y(),
+                      X_WE.translation().z(), static_cast<long>(keepout.cols()), near_robot, near_tcp);
+        e.message = config.error().message + where;
         event = e;
         break;
       }
