@@ -451,4 +451,28 @@ std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
   return out;
 }
 
+std::optional<TiltedPlacing> CalcTurnedPlacing(const PlaceParams& params, const PlacingPose& placing,
+                                               const Eigen::Matrix3Xd& p_WObject,
+                                               const Eigen::Vector2d& toward) {
+  const Vector2d a = placing.X_WE.linear().col(2).head<2>();  // the approach, horizontally
+  if (p_WObject.cols() < 3 || a.norm() < 1e-6 || toward.norm() < 1e-9 || placing.hull.size() < 3) {
+    return std::nullopt;
+  }
+  const Eigen::Matrix3Xd p_flat = placing.X_WWp * p_WObject;
+  const Vector3d c = 0.5 * (p_flat.rowwise().minCoeff() + p_flat.rowwise().maxCoeff());
+  const double yaw = std::atan2(toward.y(), toward.x()) - std::atan2(a.y(), a.x());
+  const Eigen::Isometry3d T = Eigen::Translation3d(c) * Eigen::AngleAxisd(yaw, Vector3d::UnitZ()) *
+                              Eigen::Translation3d(-c);
+  TiltedPlacing out;
+  out.yaw = std::atan2(std::sin(yaw), std::cos(yaw));
+  out.clearance = std::numeric_limits<double>::infinity();
+  for (const Vector2d& q : ThinXy(T * p_flat, params.object_grid)) {
+    out.clearance = std::min(out.clearance, SignedDistance(q, placing.hull));
+  }
+  if (out.clearance < params.edge_margin) return std::nullopt;
+  out.X_WE = T * placing.X_WE;
+  out.X_WO = T * placing.X_WO;
+  return out;
+}
+
 }  // namespace youbot::perception

@@ -618,6 +618,16 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       // the object turned so that the tilt points away from the robot, in the arm's plane;
       // tilts from which it falls back flat when let go (CalcTiltedPlacing). Coming down from
       // above, or in from the robot's side.
+      // A grasp from the side or inclined: the stand must be on the side its approach comes
+      // from; the object turned so that it comes from the robot's (±0.4, ±0.8 rad off that).
+      if (a.placing) {
+        for (const double turn : {0.0, 0.4, -0.4, 0.8, -0.8}) {
+          const auto turned = perception::CalcTurnedPlacing(perception::PlaceParams{}, *a.placing,
+                                                            a.placed_object,
+                                                            Eigen::Rotation2Dd(turn) * -back);
+          if (turned) attempts.push_back(attempt(0.02, turned->X_WE, false, 0, turned->X_WO));
+        }
+      }
       if (a.placing) {
         // π/2 lays it on a side (a box; CalcTiltedPlacing refuses a can): a horizontal tool
         // reaches far higher.

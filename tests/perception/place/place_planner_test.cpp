@@ -96,6 +96,40 @@ TEST(CalcTiltedPlacing, LeansTheToolTheWayAskedWithTheObjectsBottomAtReleaseHeig
       << "the block would topple";
 }
 
+// An inclined grasp (approach 0.7 rad off vertical): the arm's plane holds the approach, so the
+// stand lies on the side it comes from. Turned about the vertical through the object's centre,
+// the approach comes from the robot's side (`toward` from the robot over the surface); heights
+// and the object's place stay, and it stays inside the top. A vertical grasp is not turned.
+TEST(CalcTurnedPlacing, TurnsAnInclinedApproachToComeFromTheRobotsSide) {
+  const Box block{{1.0, 0.0, 0.015}, {0.03, 0.03, 0.03}, 0.0};
+  const Box table{{2.0, 1.0, 0.09}, {0.40, 0.30, 0.18}, 0.3};
+  const Matrix3Xd object = SampleBoxes({block}, 0.002);
+  const Matrix3Xd support = SampleBoxes({table}, 0.01);
+  Isometry3d X_WE_grasp = TopDownGrasp({1.0, 0.0, 0.02});
+  X_WE_grasp.linear() = Eigen::AngleAxisd(0.7, Vector3d::UnitY()).toRotationMatrix() * X_WE_grasp.linear();
+  const auto pose = SolvePlacingPose({}, object, X_WE_grasp, support);
+  ASSERT_TRUE(pose.has_value()) << pose.error().message;
+  for (const Vector2d toward : {Vector2d(1, 0), Vector2d(-1, 1).normalized(), Vector2d(0, -1)}) {
+    const auto turned = CalcTurnedPlacing({}, *pose, object, toward);
+    ASSERT_TRUE(turned.has_value()) << toward.transpose();
+    const Vector3d a = turned->X_WE.linear().col(2);
+    EXPECT_NEAR(a.head<2>().normalized().dot(toward), 1.0, 1e-9) << "the approach comes from the robot's side";
+    EXPECT_NEAR(a.z(), pose->X_WE.linear().col(2).z(), 1e-9) << "as inclined as grasped";
+    EXPECT_NEAR(turned->X_WE.translation().z(), pose->X_WE.translation().z(), 1e-12);
+    const Matrix3Xd placed = turned->X_WE * X_WE_grasp.inverse() * object;
+    EXPECT_NEAR(placed.row(2).minCoeff(), pose->surface_height + PlaceParams{}.release_height, 1e-9);
+    const Vector3d middle = 0.5 * (placed.rowwise().minCoeff() + placed.rowwise().maxCoeff());
+    EXPECT_LT((middle.head<2>() - pose->X_WO.translation().head<2>()).norm(), 0.004) << "turned in place";
+    EXPECT_GE(turned->clearance, PlaceParams{}.edge_margin);
+    for (Eigen::Index i = 0; i < placed.cols(); i += 50) {
+      EXPECT_TRUE(InsideFootprint(placed.col(i), table, 0.0)) << placed.col(i).transpose();
+    }
+  }
+  const auto vertical = SolvePlacingPose({}, object, TopDownGrasp({1.0, 0.0, 0.02}), support);
+  ASSERT_TRUE(vertical.has_value());
+  EXPECT_FALSE(CalcTurnedPlacing({}, *vertical, object, Vector2d(1, 0)).has_value());
+}
+
 // π/2 lays the object on a side: a cube held across two faces has a flat side there, so it is
 // laid on it, inside the top; held across its diagonal it would land on an edge, and a can's
 // side is round (it would roll): both refused.

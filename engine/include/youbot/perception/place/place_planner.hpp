@@ -118,4 +118,15 @@ std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
                                                const Eigen::Vector2d& toward, double tilt,
                                                double min_tip_margin = 0.004);
 
+/// A placing pose for a grasp whose approach is not vertical (a side or inclined grasp): the
+/// arm's plane holds the approach, so the stand must lie on the side the approach comes from.
+/// SolvePlacingPose turns the object only to fit the hull; this turns it further about the
+/// vertical through its centre until the approach, horizontally, points along `toward`
+/// (horizontal, from the robot over the surface). Heights are kept.
+/// @returns nullopt for a vertical approach, or when the turned footprint comes closer than
+///          edge_margin to the hull's edge.
+std::optional<TiltedPlacing> CalcTurnedPlacing(const PlaceParams& params, const PlacingPose& placing,
+                                               const Eigen::Matrix3Xd& p_WObject,
+                                               const Eigen::Vector2d& toward);
+
 }  // namespace youbot::perception
