@@ -607,7 +607,12 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
           t.retreat.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
         } else {
           t.pre.translation().z() += tc.preplace_height;
-          t.retreat.translation().z() += tc.retreat_height;
+          // After the release the fingers withdraw along the approach: straight up only for a
+          // vertical tool (rising, an inclined one's lower finger drags the object off).
+          const Eigen::Vector3d approach = X.linear().col(2);
+          t.retreat.translation() += approach.head<2>().norm() > 0.1
+                                         ? Eigen::Vector3d(-tc.retreat_height * approach)
+                                         : Eigen::Vector3d(0, 0, tc.retreat_height);
         }
         return t;
       };
@@ -691,7 +696,10 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       e.ok = true;
       e.plan.X_WE = chosen->X;
       e.plan.X_WE_preplace = chosen->pre;
-      if (chosen->sideways) e.plan.X_WE_retreat = chosen->retreat;
+      // Straight up is the task's own (Rise: less when the whole robot reaches no higher).
+      if (chosen->sideways || chosen->X.linear().col(2).head<2>().norm() > 0.1) {
+        e.plan.X_WE_retreat = chosen->retreat;
+      }
       a.result["place_approach"] = chosen->sideways ? "horizontal" : chosen->tilt != 0 ? "tilted" : "vertical";
       a.result["place_tilt"] = chosen->tilt;
       if (!chosen->X.isApprox(X_WE)) {
