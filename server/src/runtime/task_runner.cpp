@@ -597,32 +597,29 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         bool sideways;
         double tilt;
         Eigen::Isometry3d X_WO;  // the object at release
+        bool along_approach;     // the retreat goes back along the approach, not up
       };
       // The way in and out of a release pose X: from above, or horizontally from the robot's side.
       auto attempt = [&](double margin, const Eigen::Isometry3d& X, bool sideways, double tilt,
                          const Eigen::Isometry3d& X_WO) {
-        Attempt t{margin, X, X, X, sideways, tilt, X_WO};
+        Attempt t{margin, X, X, X, sideways, tilt, X_WO, false};
         if (sideways) {
           t.pre.translation() += Eigen::Vector3d(0.05 * back.x(), 0.05 * back.y(), 0.01);
           t.retreat.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
         } else {
           t.pre.translation().z() += tc.preplace_height;
-          // After the release the fingers withdraw along the approach: straight up only for a
-          // vertical tool (rising, an inclined one's lower finger drags the object off).
+          // After the release the fingers of a side or inclined grasp withdraw along its
+          // approach (rising, the lower finger drags the object off); else straight up.
           const Eigen::Vector3d approach = X.linear().col(2);
-          t.retreat.translation() += approach.head<2>().norm() > 0.1
-                                         ? Eigen::Vector3d(-tc.retreat_height * approach)
-                                         : Eigen::Vector3d(0, 0, tc.retreat_height);
+          t.along_approach = tilt == 0 && approach.head<2>().norm() > 0.1;
+          t.retreat.translation() += t.along_approach ? Eigen::Vector3d(-tc.retreat_height * approach)
+                                                      : Eigen::Vector3d(0, 0, tc.retreat_height);
         }
         return t;
       };
       std::vector<Attempt> attempts = {attempt(0.05, X_WE, false, 0, s.place.X_WO),
                                        attempt(0.02, X_WE, false, 0, s.place.X_WO),
                                        attempt(0.02, X_WE, true, 0, s.place.X_WO)};
-      // Last, the tool tilted about its closing axis (a higher TCP for the arm's pitch joints):
-      // the object turned so that the tilt points away from the robot, in the arm's plane;
-      // tilts from which it falls back flat when let go (CalcTiltedPlacing). Coming down from
-      // above, or in from the robot's side.
       // A grasp from the side or inclined: the stand must be on the side its approach comes
       // from; the object turned so that it comes from the robot's (±0.4, ±0.8 rad off that).
       if (a.placing) {
@@ -633,6 +630,10 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
           if (turned) attempts.push_back(attempt(0.02, turned->X_WE, false, 0, turned->X_WO));
         }
       }
+      // Last, the tool tilted about its closing axis (a higher TCP for the arm's pitch joints):
+      // the object turned so that the tilt points away from the robot, in the arm's plane;
+      // tilts from which it falls back flat when let go (CalcTiltedPlacing). Coming down from
+      // above, or in from the robot's side.
       if (a.placing) {
         // π/2 lays it on a side (a box; CalcTiltedPlacing refuses a can): a horizontal tool
         // reaches far higher.
@@ -657,7 +658,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         for (const Attempt& t : attempts) {
           both.push_back(t);
           both.push_back({t.margin, t.X * half_turn, t.pre * half_turn, t.retreat * half_turn,
-                          t.sideways, t.tilt, t.X_WO});
+                          t.sideways, t.tilt, t.X_WO, t.along_approach});
         }
         attempts = std::move(both);
       }
@@ -676,19 +677,20 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
         }
       }
       if (chosen == nullptr) {
-        // Where it was asked to reach, and how far the support's points are from the robot
-        // and from it, for whoever reads the task's events.
-        double near_robot = std::numeric_limits<double>::infinity(), near_tcp = near_robot;
+        // Where it was asked to reach, and how near the support's points come to the robot,
+        // for whoever reads the task's events.
+        double near_robot = std::numeric_limits<double>::infinity();
         for (Eigen::Index i = 0; i < keepout.cols(); ++i) {
           near_robot = std::min(near_robot, std::hypot(keepout(0, i) - s.pose.x, keepout(1, i) - s.pose.y));
-          near_tcp = std::min(near_tcp, (keepout.col(i) - X_WE.translation().head<2>()).norm());
         }
-        char where[200];
+        const Eigen::Vector3d approach = X_WE.linear().col(2);
+        char where[240];
         std::snprintf(where, sizeof where,
-                      " (%zu attempts; TCP at (%.3f, %.3f, %.3f) m; %ld support points, the nearest "
-                      "%.3f m from the base and %.3f m from the TCP)",
+                      " (%zu attempts; TCP at (%.3f, %.3f, %.3f) m, approach %.2f rad off vertical; "
+                      "%ld support points, the nearest %.3f m from the base)",
                       attempts.size(), X_WE.translation().x(), X_WE.translation().y(),
-                      X_WE.translation().z(), static_cast<long>(keepout.cols()), near_robot, near_tcp);
+                      X_WE.translation().z(), std::acos(std::clamp(-approach.z(), -1.0, 1.0)),
+                      static_cast<long>(keepout.cols()), near_robot);
         e.message = config.error().message + where;
         event = e;
         break;
@@ -697,7 +699,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       e.plan.X_WE = chosen->X;
       e.plan.X_WE_preplace = chosen->pre;
       // Straight up is the task's own (Rise: less when the whole robot reaches no higher).
-      if (chosen->sideways || chosen->X.linear().col(2).head<2>().norm() > 0.1) {
+      if (chosen->sideways || chosen->along_approach) {
         e.plan.X_WE_retreat = chosen->retreat;
       }
       a.result["place_approach"] = chosen->sideways ? "horizontal" : chosen->tilt != 0 ? "tilted" : "vertical";
