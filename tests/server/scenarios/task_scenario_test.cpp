@@ -72,12 +72,11 @@ TEST(TaskScenario, DemoSceneCubeOntoTheTable) {
 // The 3 cm cube of the grasp issue onto a 6 cm box.
 TEST(TaskScenario, CubeOnTheFloorOntoALowBox) { RunScenario("scenario_cube_floor_low_box", 1); }
 
-// Disabled as flaky (d705819): the cube onto a 0.2 m box passes seeds 1 and 3 when run alone,
-// but seed 2 fails, and seed 1 failed too in a CI run beside other tests (unreachable @ 11: "no
-// whole-robot configuration reaches the TCP pose with the chassis clear of the support"). The
-// placing pose is at the edge of the vertical tool's reach (TCP 0.227 m), so the run turns on
-// millimetres of the merged object model.
-TEST(TaskScenario, DISABLED_CubeOnTheFloorOntoAHighBox) {
+// The cube onto a 0.2 m box: the placing pose is at the edge of the vertical tool's reach (TCP
+// 0.227 m). Flaky on d705819 (seed 2, and seed 1 beside other tests: unreachable @ 11); seeds
+// 1-3 pass since the tilted placings, the retreat that folds and the place retried from another
+// side (908e0de).
+TEST(TaskScenario, CubeOnTheFloorOntoAHighBox) {
   RunScenario("scenario_cube_floor_high_box", 1);
 }
 
@@ -139,10 +138,11 @@ TEST(TaskScenario, DISABLED_ConcaveObjectOnARaisedBoxOntoABox) {
   RunScenario("scenario_concave_raised_box", 1);
 }
 
-// Known failure (seed 1: unreachable @ 12, "pre-place: joint 4 would be at q = 3.7007 rad";
-// seed 2: unreachable @ 11; seed 3: unreachable @ 6, "motion of step 6 phase 0 did not complete
-// in time"): the cube on the 8 cm block onto a 0.15 m table.
-TEST(TaskScenario, DISABLED_RaisedObjectOntoAHigherTable) {
+// The cube on the 8 cm block onto a 0.15 m table. Failed on 5804911 (seed 1: unreachable @ 12,
+// "pre-place: joint 4 would be at q = 3.7007 rad"; seed 2: unreachable @ 11; seed 3:
+// unreachable @ 6, "motion of step 6 phase 0 did not complete in time"); seeds 1-3 and 7 pass
+// on 908e0de.
+TEST(TaskScenario, RaisedObjectOntoAHigherTable) {
   RunScenario("task_raised", LoadScenarioScene("task_raised"), 7, "cube", "table");
 }
 
