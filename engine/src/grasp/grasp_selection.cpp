@@ -207,7 +207,8 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
     redundancy.rho3 = 1;
     if (c.vertical) {
       // ρ4 aligned (seed 3.15): the arm plane points from the arm base to the grasp.
-      redundancy.rho4 = engine::CalcRho4Aligned(model, params.X_WB_now, c.position);
+      redundancy.rho4 = params.align_rho4 ? engine::CalcRho4Aligned(model, params.X_WB_now, c.position)
+                                          : params.X_WB_now.yaw;
     }
     const auto range = engine::CalcRho2Range(model, X_WE, redundancy, ik);
     if (!range) {

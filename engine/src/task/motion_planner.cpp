@@ -117,11 +117,12 @@ core::Expected<core::Pose2d> SolveSegmentBase(const ArmModel& model, const core:
 core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
     const ArmModel& model, const Eigen::Isometry3d& X_WE, const core::Pose2d& X_WB_now,
     const Eigen::Ref<const Eigen::Matrix2Xd>& keepout, double clearance, double limit_margin,
-    const std::vector<Eigen::Isometry3d>& also_reach) {
+    const std::vector<Eigen::Isometry3d>& also_reach, bool align_rho4) {
   IkOptions options;
   options.limit_margin = limit_margin;
   const Eigen::Vector3d p = X_WE.translation();
-  const double heading = std::atan2(p.y() - X_WB_now.y, p.x() - X_WB_now.x);
+  // ρ4 sampled round the bearing to the pose (aligned, 3.15), or round the base's heading.
+  const double heading = align_rho4 ? std::atan2(p.y() - X_WB_now.y, p.x() - X_WB_now.x) : X_WB_now.yaw;
   const Eigen::Vector3d approach = X_WE.linear().col(2);
   const bool vertical = approach.head<2>().norm() < 1e-6;
   double best_cost = std::numeric_limits<double>::infinity();

@@ -425,6 +425,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       sel.gripper = gen.gripper;
       sel.X_WB_now = s.pose;
       sel.q_now = s.q;
+      sel.align_rho4 = config_.align_rho4;
       auto ranked = perception::SelectGrasps(tc.arm, candidates, *oriented, a.obstacles, sel);
       a.result["admissible_grasps"] = candidates.size();
       json listed = json::array();  // what the dashboard draws: the best feasible, else admissible
@@ -668,7 +669,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       for (const Attempt& t : attempts) {
         auto c = engine::SolveSupportConfiguration(tc.arm, t.X, s.pose, keepout,
                                                    config_.chassis_clearance, t.margin,
-                                                   {t.pre, t.retreat});
+                                                   {t.pre, t.retreat}, config_.align_rho4);
         if (!config) config = c;  // the first error is the one reported
         if (c) {
           config = c;

@@ -67,5 +67,40 @@ TEST(SelectGrasps, RejectsGraspsOutOfTheArmsReachOrInsideObstacles) {
   EXPECT_FALSE(SelectGrasps(model, {high}, target, none));
 }
 
+// ρ4 resolution (seed 3.15) turns the base so that the arm plane points at a grasp off to the
+// side; with it off (seed 7.3's baseline) the base keeps its heading and moves sideways.
+TEST(SelectGrasps, AlignsTheArmPlaneWithTheGraspUnlessRho4ResolutionIsOff) {
+  OrientedCloud target;
+  const Eigen::Vector3d p(0.6, 0.6, 0.02);
+  target.points = p.replicate(1, 20) + 0.01 * Eigen::Matrix3Xd::Random(3, 20);
+  target.normals = Eigen::Matrix3Xd::Zero(3, 20);
+  target.normals.row(2).setOnes();
+  GraspCandidate c;
+  c.position = Eigen::Vector3d(p.x(), p.y(), 0.035);
+  c.approach = -Eigen::Vector3d::UnitZ();
+  c.opening = 0.04;
+  c.vertical = true;
+  const engine::ArmModel model = engine::MakeYoubotArmModel();
+  const Eigen::Matrix3Xd none(3, 0);
+  SelectionParams params;  // the base at the origin, heading +x
+  SelectionParams no_rho4 = params;
+  no_rho4.align_rho4 = false;
+  // A closing direction joint 5 realises both ways (its range has a gap).
+  core::Expected<std::vector<ScoredGrasp>> aligned = core::MakeError(core::ErrorCode::kInternal, "none"),
+                                           fixed = aligned;
+  for (int k = 0; k < 8 && !(aligned && fixed); ++k) {
+    c.closing = Eigen::Vector3d(std::cos(k * M_PI / 8), std::sin(k * M_PI / 8), 0);
+    aligned = SelectGrasps(model, {c}, target, none, params);
+    fixed = SelectGrasps(model, {c}, target, none, no_rho4);
+  }
+  ASSERT_TRUE(aligned) << aligned.error().message;
+  ASSERT_TRUE(fixed) << fixed.error().message;
+  const core::Pose2d& a = aligned->front().configuration.base;
+  const core::Pose2d& f = fixed->front().configuration.base;
+  EXPECT_NEAR(f.yaw, 0.0, 1e-9) << "heading kept";
+  EXPECT_GT(std::abs(a.yaw), 0.5) << "turned towards the grasp (π/4 off the heading)";
+  EXPECT_LT(std::hypot(a.x, a.y), std::hypot(f.x, f.y)) << "less base travel when aligned";
+}
+
 }  // namespace
 }  // namespace youbot::perception

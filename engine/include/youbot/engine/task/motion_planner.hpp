@@ -59,11 +59,13 @@ core::Expected<core::Pose2d> SolveSegmentBase(const ArmModel& model, const core:
 /// also reaches every pose of `also_reach` (pre-place, retreat) or, failing that, the point 60 %
 /// or 35 % of the way from X_WE to it (the task then uses that shorter segment) — or, last of
 /// all, with the base shifting along the segment (SolveSegmentBase) — and returns the one whose base
-/// is nearest X_WB_now (position plus 0.3 m per radian of yaw).
+/// is nearest X_WB_now (position plus 0.3 m per radian of yaw). align_rho4 false: ρ4 round the
+/// base's current heading instead of the bearing to the target (no ρ4 resolution, seed 7.3).
 /// @returns kUnreachable when no scanned solution qualifies.
 core::Expected<WholeBodyConfiguration> SolveSupportConfiguration(
     const ArmModel& model, const Eigen::Isometry3d& X_WE, const core::Pose2d& X_WB_now,
     const Eigen::Ref<const Eigen::Matrix2Xd>& keepout, double clearance = 0.04,
-    double limit_margin = 0.05, const std::vector<Eigen::Isometry3d>& also_reach = {});
+    double limit_margin = 0.05, const std::vector<Eigen::Isometry3d>& also_reach = {},
+    bool align_rho4 = true);
 
 }  // namespace youbot::engine

@@ -34,6 +34,8 @@ struct SelectionParams {
   double vertical_weight = 2.0;      ///< W of (5.20) for a vertical approach
   int refine_top = 3;                ///< best grasps whose ρ2 is refined by SolveRho2ByAscent
   bool use_spatial_index = true;
+  bool align_rho4 = true;            ///< ρ4 aligned with the grasp (3.15); false: ρ4 is the base's
+                                     ///< current heading (no resolution: seed 7.3's baseline)
 };
 
 /// A feasible grasp with its indices (5.13–5.19) and the motion that executes it.
@@ -55,7 +57,8 @@ std::vector<Cuboid> CalcRobotCuboids(const engine::ArmModel& model,
                                      double link_width);
 
 /// Feasibility (5.5.1, erratum 11): the whole-robot IK has a solution within the joint limits
-/// for some ρ2 of a coarse scan (ρ1 = 0, elbow up, ρ4 = CalcRho4Aligned for a vertical tool),
+/// for some ρ2 of a coarse scan (ρ1 = 0, elbow up, ρ4 = CalcRho4Aligned for a vertical tool, or
+/// the base's heading without ρ4 resolution: SelectionParams::align_rho4),
 /// the robot's cuboids at the grasp touch neither P_obst nor the floor nor (links and chassis)
 /// the target, and the gripper at the pre-grasp is free too. A grasp whose fingers would reach
 /// into the floor is first raised off it while its pads still hold the object (see

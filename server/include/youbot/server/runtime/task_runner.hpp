@@ -32,6 +32,8 @@ struct TaskRunnerConfig {
                                     ///< ignored by grasp selection [m]
   double own_body_radius = 0.5;     ///< obstacle points this close to the capturing base centre
                                     ///< are the robot itself [m]
+  bool align_rho4 = true;           ///< ρ4 aligned with the grasp and the place (seed 3.15); false
+                                    ///< keeps the base's heading (seed 7.3's baseline)
   double place_band = 0.12;         ///< placing uses the surface points within this (or the
                                     ///< object's diagonal + 4 cm when longer) of the
                                     ///< nearest one (what the arm reaches from the near side) [m]
