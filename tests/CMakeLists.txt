@@ -91,8 +91,7 @@ endif()
 # messages (MD5 sums against genmsg and the real package), and integration tests over a real
 # rosmaster (Debian's) with youbot-ros-sim standing in for the youBot (docs/ros.md). The whole
 # tasks over ROS run on the wall clock (/clock at real time): alone, as on the robot's own
-# computer; with a browser suite beside them on 2 cores a late joint state once made the gripper
-# close early.
+# computer (beside the browser suite on 2 cores, one missed its first grasp in a CI run).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TEST_ROSCPP REQUIRED IMPORTED_TARGET roscpp)
 youbot_test_suite(ros_tests ros integration youbot::hw_ros youbot::server_lib PkgConfig::TEST_ROSCPP
