@@ -63,8 +63,8 @@ void RunScenario(const std::string& scene_file, std::uint64_t ci_seed) {
 // seeds at the edge of the arm's reach (flaky under load), is DISABLED_, with the measured
 // failure (code @ step, seeds; task code of 5804911 or d705819) and its cause. ----
 
-// Seed 3 fails (unreachable @ 4: "18 admissible grasps, none feasible", 17 with the gripper on
-// the floor or an obstacle); it passed before 5804911's task changes.
+// Seed 3 failed on 5804911 (unreachable @ 4: "18 admissible grasps, none feasible", 17 with the
+// gripper on the floor or an obstacle); it passes since the grasps raised off the floor.
 TEST(TaskScenario, DemoSceneCubeOntoTheTable) {
   RunScenario("demo", hw::MakeDemoScene(), 1, "cube", "table");
 }
@@ -74,8 +74,7 @@ TEST(TaskScenario, CubeOnTheFloorOntoALowBox) { RunScenario("scenario_cube_floor
 
 // The cube onto a 0.2 m box: the placing pose is at the edge of the vertical tool's reach (TCP
 // 0.227 m). Flaky on d705819 (seed 2, and seed 1 beside other tests: unreachable @ 11); seeds
-// 1-3 pass since the tilted placings, the retreat that folds and the place retried from another
-// side (908e0de).
+// 1-3 pass on 908e0de.
 TEST(TaskScenario, CubeOnTheFloorOntoAHighBox) {
   RunScenario("scenario_cube_floor_high_box", 1);
 }
