@@ -364,6 +364,39 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
   return out;
 }
 
+namespace {
+
+// The object at release (placing.X_WWp · p_WObject) and the turn about the vertical through its
+// centre of mass — taken as the middle of its extent: the camera sees the top of an object best,
+// so the points' centroid lies too high — that sends the horizontal direction `from` onto
+// `toward`.
+struct Turn {
+  Eigen::Matrix3Xd p_flat;
+  Vector3d c;
+  Eigen::Isometry3d T;
+  double yaw = 0;  // wrapped [rad]
+};
+Turn CalcTurn(const PlacingPose& placing, const Eigen::Matrix3Xd& p_WObject, const Vector2d& from,
+              const Vector2d& toward) {
+  Turn t;
+  t.p_flat = placing.X_WWp * p_WObject;
+  t.c = 0.5 * (t.p_flat.rowwise().minCoeff() + t.p_flat.rowwise().maxCoeff());
+  const double yaw = std::atan2(toward.y(), toward.x()) - std::atan2(from.y(), from.x());
+  t.T = Eigen::Translation3d(t.c) * Eigen::AngleAxisd(yaw, Vector3d::UnitZ()) * Eigen::Translation3d(-t.c);
+  t.yaw = std::atan2(std::sin(yaw), std::cos(yaw));
+  return t;
+}
+
+// The smallest distance of the points (thinned to object_grid) inside the hull's edge [m].
+double CalcHullClearance(const PlaceParams& params, const std::vector<Vector2d>& hull,
+                         const Eigen::Matrix3Xd& p) {
+  double d = std::numeric_limits<double>::infinity();
+  for (const Vector2d& q : ThinXy(p, params.object_grid)) d = std::min(d, SignedDistance(q, hull));
+  return d;
+}
+
+}  // namespace
+
 std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
                                                const PlacingPose& placing,
                                                const Eigen::Matrix3Xd& p_WObject,
@@ -374,22 +407,14 @@ std::optional<TiltedPlacing> CalcTiltedPlacing(const PlaceParams& params,
       placing.hull.size() < 3) {
     return std::nullopt;
   }
-  const Eigen::Matrix3Xd p_flat = placing.X_WWp * p_WObject;  // the object at release
-  // Its centre of mass, taken as the middle of its extent: the camera sees the top of an object
-  // best, so the points' centroid lies too high.
-  const Vector3d c = 0.5 * (p_flat.rowwise().minCoeff() + p_flat.rowwise().maxCoeff());
   // Turn: x_G (where a tilt about y_G sends the approach) onto `toward`.
-  const Vector2d x_G = R_E.col(0).head<2>();
-  const double yaw = std::atan2(toward.y(), toward.x()) - std::atan2(x_G.y(), x_G.x());
-  Eigen::Isometry3d T = Eigen::Translation3d(c) * Eigen::AngleAxisd(yaw, Vector3d::UnitZ()) *
-                        Eigen::Translation3d(-c);
+  const Turn turn = CalcTurn(placing, p_WObject, R_E.col(0).head<2>(), toward);
+  const Eigen::Matrix3Xd& p_flat = turn.p_flat;
+  const Vector3d& c = turn.c;
+  Eigen::Isometry3d T = turn.T;
   TiltedPlacing out;
-  out.yaw = std::atan2(std::sin(yaw), std::cos(yaw));
-  auto clearance = [&](const Eigen::Matrix3Xd& p) {
-    double d = std::numeric_limits<double>::infinity();
-    for (const Vector2d& q : ThinXy(p, params.object_grid)) d = std::min(d, SignedDistance(q, placing.hull));
-    return d;
-  };
+  out.yaw = turn.yaw;
+  auto clearance = [&](const Eigen::Matrix3Xd& p) { return CalcHullClearance(params, placing.hull, p); };
   const bool laid = tilt > kLaidTilt;
   const Eigen::Matrix3Xd p_turned = T * p_flat;  // where it lands, flat again (not laid)
   if (!laid) {
@@ -458,20 +483,13 @@ std::optional<TiltedPlacing> CalcTurnedPlacing(const PlaceParams& params, const 
   if (p_WObject.cols() < 3 || a.norm() < 1e-6 || toward.norm() < 1e-9 || placing.hull.size() < 3) {
     return std::nullopt;
   }
-  const Eigen::Matrix3Xd p_flat = placing.X_WWp * p_WObject;
-  const Vector3d c = 0.5 * (p_flat.rowwise().minCoeff() + p_flat.rowwise().maxCoeff());
-  const double yaw = std::atan2(toward.y(), toward.x()) - std::atan2(a.y(), a.x());
-  const Eigen::Isometry3d T = Eigen::Translation3d(c) * Eigen::AngleAxisd(yaw, Vector3d::UnitZ()) *
-                              Eigen::Translation3d(-c);
+  const Turn turn = CalcTurn(placing, p_WObject, a, toward);
   TiltedPlacing out;
-  out.yaw = std::atan2(std::sin(yaw), std::cos(yaw));
-  out.clearance = std::numeric_limits<double>::infinity();
-  for (const Vector2d& q : ThinXy(T * p_flat, params.object_grid)) {
-    out.clearance = std::min(out.clearance, SignedDistance(q, placing.hull));
-  }
+  out.yaw = turn.yaw;
+  out.clearance = CalcHullClearance(params, placing.hull, turn.T * turn.p_flat);
   if (out.clearance < params.edge_margin) return std::nullopt;
-  out.X_WE = T * placing.X_WE;
-  out.X_WO = T * placing.X_WO;
+  out.X_WE = turn.T * placing.X_WE;
+  out.X_WO = turn.T * placing.X_WO;
   return out;
 }
 

@@ -82,6 +82,12 @@ double Distance(const Pose2d& a, const Pose2d& b) { return std::hypot(a.x - b.x,
 bool Arrived(const Pose2d& a, const Pose2d& goal, double tol, double yaw_tol) {
   return Distance(a, goal) < tol && std::abs(core::WrapAngle(a.yaw - goal.yaw)) < yaw_tol;
 }
+// How near the straight way from a to b passes the point c [m].
+double PassDistance(const Pose2d& a, const Pose2d& b, const Eigen::Vector2d& c) {
+  const Eigen::Vector2d pa(a.x, a.y), pb(b.x, b.y);
+  const double t = std::clamp((c - pa).dot(pb - pa) / std::max(1e-9, (pb - pa).squaredNorm()), 0.0, 1.0);
+  return (pa + t * (pb - pa) - c).norm();
+}
 ArmVector CarryPose(const TaskConfig& config) {
   return config.carry_q.isZero() ? FromCandle(config.arm, ArmVector::Zero()) : config.carry_q;
 }
@@ -373,15 +379,14 @@ class Machine {
   Pose2d WayToGraspStand(const Pose2d& pose, const Pose2d& stand) {
     const Eigen::Vector2d c = s().p_WTarget.head<2>();
     const Eigen::Vector2d a(pose.x, pose.y), b(stand.x, stand.y);
-    const double t = std::clamp((c - a).dot(b - a) / std::max(1e-9, (b - a).squaredNorm()), 0.0, 1.0);
-    if ((a + t * (b - a) - c).norm() >= std::min(config_.stand_pass_clearance, 0.9 * (b - c).norm())) {
+    if (PassDistance(pose, stand, c) >= std::min(config_.stand_pass_clearance, 0.9 * (b - c).norm())) {
       return stand;
     }
     const double here = std::atan2(a.y() - c.y(), a.x() - c.x());
     const double there = std::atan2(b.y() - c.y(), b.x() - c.x());
-    s().view_direction = core::WrapAngle(there - here) >= 0 ? 1 : -1;
-    s().view_radius = std::max((a - c).norm(), config_.stand_pass_clearance + 0.1);
-    return ArcCarrot(pose, stand, s().grasp.keepout).value_or(stand);
+    const double radius = std::max((a - c).norm(), config_.stand_pass_clearance + 0.1);
+    return ArcCarrot(pose, stand, s().grasp.keepout, radius, core::WrapAngle(there - here))
+        .value_or(stand);
   }
   // Seconds a straight segment takes at cartesian_speed.
   double LineDuration() const {
@@ -539,30 +544,28 @@ class Machine {
     return CountFootprintPoints(pose, seen, config_.view_clearance) >= config_.view_block_points;
   }
 
-  // Where to drive now on the way round the circle of view poses to `goal`: circle_step
-  // ahead on the circle in the circling direction (facing the centre), or `goal` itself once
+  // Where to drive now on the way round the circle of `radius` about the target to `goal`:
+  // circle_step ahead on it in the direction of `dir`'s sign (facing the centre), or `goal` itself once
   // within that. A carrot Blocked by `seen` moves in or out (circle_step_out: in by one and
   // two, then out by one and two); when every one is, `goal` itself if the straight way there
   // passes the object at circle_min_pass or more; else nullopt.
-  std::optional<Pose2d> ArcCarrot(const Pose2d& pose, const Pose2d& goal,
-                                  const Eigen::Matrix2Xd& seen) const {
+  std::optional<Pose2d> ArcCarrot(const Pose2d& pose, const Pose2d& goal, const Eigen::Matrix2Xd& seen,
+                                  double radius, double direction) const {
     const Eigen::Vector2d c = out_.next.p_WTarget.head<2>();
     const double here = std::atan2(pose.y - c.y(), pose.x - c.x());
     const double there = std::atan2(goal.y - c.y(), goal.x - c.x());
-    const double dir = out_.next.view_direction >= 0 ? 1.0 : -1.0;
+    const double dir = direction >= 0 ? 1.0 : -1.0;
     double ahead = std::fmod(dir * (there - here) + 4 * core::kPi, 2 * core::kPi);
     if (ahead > 2 * core::kPi - 0.3) ahead -= 2 * core::kPi;  // a little past it
     if (ahead <= config_.circle_step) return goal;
     const double angle = here + dir * config_.circle_step;
     for (const double k : {0.0, -1.0, -2.0, 1.0, 2.0}) {
-      const double r = out_.next.view_radius + k * config_.circle_step_out;
+      const double r = radius + k * config_.circle_step_out;
       const Pose2d carrot{c.x() + r * std::cos(angle), c.y() + r * std::sin(angle),
                           core::WrapAngle(angle + core::kPi)};
       if (!Blocked(carrot, seen)) return carrot;
     }
-    const Eigen::Vector2d a(pose.x, pose.y), b(goal.x, goal.y);
-    const double t = std::clamp((c - a).dot(b - a) / std::max(1e-9, (b - a).squaredNorm()), 0.0, 1.0);
-    if ((a + t * (b - a) - c).norm() >= config_.circle_min_pass) return goal;
+    if (PassDistance(pose, goal, c) >= config_.circle_min_pass) return goal;
     return std::nullopt;
   }
 
@@ -627,7 +630,8 @@ class Machine {
       }
       // Round the circle, not across it: a skipped view pose puts the next one opposite, and
       // the straight way there runs over the object.
-      const std::optional<Pose2d> carrot = ArcCarrot(pose, goal, seen);
+      const std::optional<Pose2d> carrot =
+          ArcCarrot(pose, goal, seen, s().view_radius, s().view_direction);
       if (!carrot && object && s().view == 1 && s().view_direction > 0) {
         s().view_direction = -1;  // from the first view pose: the other way round is open
         Say("no way round to view pose 2 clear of the obstacles seen: circling the other way");

@@ -113,6 +113,25 @@ GraspPlan VerticalGraspAt(const TaskConfig& config, const Eigen::Vector3d& p_WO)
   return g;
 }
 
+// Synthesis's answer: VerticalGraspAt the object.
+GraspsSynthesised GraspFound(const TaskConfig& config, const Eigen::Vector3d& p_WO) {
+  GraspsSynthesised g;
+  g.ok = true;
+  g.plan = VerticalGraspAt(config, p_WO);
+  return g;
+}
+
+// The answers of a pick with nothing in the way: the object seen where it is, grasped
+// vertically, not moved.
+std::function<TaskEvent(PerceptionRequest, const TaskState&)> PickAnswers(const TaskConfig& config,
+                                                                          const Eigen::Vector3d& p_WO) {
+  return [&config, p_WO](PerceptionRequest r, const TaskState&) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) return GraspFound(config, p_WO);
+    if (r == PerceptionRequest::kTrackObject) return ObjectTracked{};
+    return Seen(p_WO);
+  };
+}
+
 TEST(TaskMachine, StartsWithTheArmOutOfViewAndTheGripperOpen) {
   TaskConfig config;
   core::RobotState s;
@@ -292,10 +311,7 @@ TEST(TaskMachine, RetriesAnEmptyGraspAndGivesUpWithGraspFailed) {
   h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
     if (r == PerceptionRequest::kSynthesiseGrasps) {
       ++syntheses;
-      GraspsSynthesised g;
-      g.ok = true;
-      g.plan = VerticalGraspAt(h.config, p_WO);
-      return g;
+      return GraspFound(h.config, p_WO);
     }
     if (r == PerceptionRequest::kTrackObject) return ObjectTracked{};
     return Seen(p_WO);
@@ -311,12 +327,7 @@ TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   Harness h;
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
   h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
-    if (r == PerceptionRequest::kSynthesiseGrasps) {
-      GraspsSynthesised g;
-      g.ok = true;
-      g.plan = VerticalGraspAt(h.config, p_WO);
-      return g;
-    }
+    if (r == PerceptionRequest::kSynthesiseGrasps) return GraspFound(h.config, p_WO);
     if (r == PerceptionRequest::kTrackObject) {
       ObjectTracked t;
       t.ok = true;
@@ -329,7 +340,7 @@ TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   ASSERT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
   EXPECT_EQ(h.state.step, 7);
   EXPECT_EQ(h.state.attempt, 0);
-  EXPECT_NEAR(h.state.grasp.X_WE.translation().x(), 1.01, 1e-9);  // tracked  // tracked
+  EXPECT_NEAR(h.state.grasp.X_WE.translation().x(), 1.01, 1e-9);  // tracked
   EXPECT_TRUE(h.robot.state().gripper_holding);
   EXPECT_GT(h.state.base_travel, 0.3);
 }
@@ -339,16 +350,7 @@ TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
 TEST(TaskMachine, GoesRoundTheObjectToAGraspStandOnTheFarSide) {
   Harness h;
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
-  h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
-    if (r == PerceptionRequest::kSynthesiseGrasps) {
-      GraspsSynthesised g;
-      g.ok = true;
-      g.plan = VerticalGraspAt(h.config, p_WO);
-      return g;
-    }
-    if (r == PerceptionRequest::kTrackObject) return ObjectTracked{};
-    return Seen(p_WO);
-  };
+  h.answer = PickAnswers(h.config, p_WO);
   h.RunUntil(6, 200.0);
   ASSERT_EQ(h.state.step, 6);
   const core::Pose2d stand = h.state.grasp.base;
@@ -377,16 +379,7 @@ TEST(TaskMachine, GraspsFromWhereTheBaseIsBlockedWhenTheArmReaches) {
   for (const bool near : {true, false}) {
     Harness h;
     const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
-    h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
-      if (r == PerceptionRequest::kSynthesiseGrasps) {
-        GraspsSynthesised g;
-        g.ok = true;
-        g.plan = VerticalGraspAt(h.config, p_WO);
-        return g;
-      }
-      if (r == PerceptionRequest::kTrackObject) return ObjectTracked{};
-      return Seen(p_WO);
-    };
+    h.answer = PickAnswers(h.config, p_WO);
     h.RunUntil(6, 200.0);
     ASSERT_EQ(h.state.step, 6);
     if (near) {  // 1.5 cm and 0.3 rad short of the stand: it could not turn beside something
@@ -423,12 +416,7 @@ TEST(TaskMachine, ApproachesTheSurfaceFromAnotherSideWhenThePlaceIsUnreachable) 
   std::vector<core::Pose2d> planned_from;
   h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
     switch (r) {
-      case PerceptionRequest::kSynthesiseGrasps: {
-        GraspsSynthesised g;
-        g.ok = true;
-        g.plan = VerticalGraspAt(h.config, p_WO);
-        return g;
-      }
+      case PerceptionRequest::kSynthesiseGrasps: return GraspFound(h.config, p_WO);
       case PerceptionRequest::kTrackObject: return ObjectTracked{};
       case PerceptionRequest::kLookForSurface:
       case PerceptionRequest::kAddSurfaceView: return Seen(p_WS);
