@@ -33,6 +33,13 @@ constexpr double kContactOmega = 200.0;  // [rad/s] natural frequency of a conta
 constexpr double kContactZeta = 0.5;     // damping ratio of a contact pair
 constexpr double kFrictionSlip = 0.01;   // [m/s] regularisation speed of Coulomb friction
 constexpr double kFloorFriction = 0.6;
+// [m] lever arm of rolling and spinning resistance: the moment opposing a contact pair's relative
+// turning is kRollingLever · f_n per contact point. Rolling: hard plastic or wood on wood, about
+// 1 % of a 16 mm ball's radius; spinning: Coulomb friction over a contact patch of 0.5 mm radius
+// (2/3 · 0.6 · 0.5 mm). Without it a released ball rolls or spins on for ever at the speed the
+// release gave it: a point contact has no moment of its own.
+constexpr double kRollingLever = 2e-4;
+constexpr double kRollingSlip = 0.05;  // [rad/s] regularisation speed of that moment
 constexpr double kRobotFriction = 0.9;      // rubber pads, plastic links
 constexpr double kJointDamping = 0.05;      // [N·m·s/rad] viscous friction of every arm joint
 constexpr double kLimitMargin = 0.005;      // [rad] set-points stay this far inside the limits
@@ -395,12 +402,17 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
       const Vector3d v_t = v_rel - vn * c.n_W;
       const double slip = std::max(v_t.norm(), kFrictionSlip);
       const Vector3d f = fn * c.n_W - (mu * fn / slip) * v_t;
-      body_forces[ia] +=
-          SimTK::SpatialVec(ToVec3((c.p_W - poses_[i].translation()).cross(f)), ToVec3(f));
+      // Rolling and spinning resistance: a pure moment against the pair's relative turning.
+      Vector3d w_rel = w_[i];
+      if (k >= 0) w_rel -= w_[k];
+      const Vector3d m_roll =
+          -(kRollingLever * fn / std::max(w_rel.norm(), kRollingSlip)) * w_rel;
+      body_forces[ia] += SimTK::SpatialVec(
+          ToVec3((c.p_W - poses_[i].translation()).cross(f) + m_roll), ToVec3(f));
       if (k >= 0) {
         const SimTK::MobilizedBodyIndex ib = sh.bodies[k].index;
-        body_forces[ib] -=
-            SimTK::SpatialVec(ToVec3((c.p_W - poses_[k].translation()).cross(f)), ToVec3(f));
+        body_forces[ib] -= SimTK::SpatialVec(
+            ToVec3((c.p_W - poses_[k].translation()).cross(f) + m_roll), ToVec3(f));
       }
     }
     return static_cast<int>(contacts_.size());

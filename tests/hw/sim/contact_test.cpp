@@ -69,5 +69,26 @@ TEST(SimBackendContact, DemoSceneObjectsStayWhereTheyAre) {
   EXPECT_GT(sim.stats().locked_objects, 0) << "resting bodies should be locked";
 }
 
+// A ball dropped on a table's edge rolls off onto the floor and comes to rest there, as a real
+// ball does: the contact resists rolling (a point contact alone would let it roll on for ever).
+TEST(SimBackendContact, ABallKnockedOffATableEdgeRollsToRest) {
+  const core::Scene scene = test::SceneFromJson(
+      R"({"robot": {"x": -1}, "objects": [
+          {"id": "table", "shape": "box", "size": [0.4, 0.4, 0.12], "position": [1, 0, 0.06],
+           "fixed": true},
+          {"id": "ball", "shape": "sphere", "radius": 0.02, "mass": 0.05,
+           "position": [1.21, 0, 0.2]}]})");
+  SimBackend sim(test::FastSimConfig(scene));
+  test::SpinFor(&sim, 0.5);
+  const Eigen::Vector3d early = test::ObjectPose(sim, "ball").translation();
+  test::SpinFor(&sim, 14.5);  // it leaves the edge at 0.5 m/s and stops some 1.9 m on
+  const Eigen::Vector3d p = test::ObjectPose(sim, "ball").translation();
+  EXPECT_NEAR(p.z(), 0.02, 0.002) << "on the floor";
+  EXPECT_GT(p.x(), 1.21) << "off the table's edge";
+  EXPECT_GT((p - early).norm(), 0.05) << "it rolled";
+  test::SpinFor(&sim, 1.0);
+  EXPECT_LT((test::ObjectPose(sim, "ball").translation() - p).norm(), 1e-3) << "still rolling";
+}
+
 }  // namespace
 }  // namespace youbot::hw
