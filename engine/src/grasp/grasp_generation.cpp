@@ -103,6 +103,29 @@ class Tester {
     return true;
   }
 
+  // True when the object's faces under the pads are at least L_min + min_squeeze apart: closed
+  // fingers stop on the part instead of closing past it (a 1.5 cm wall in a gripper that closes
+  // to 2 cm is not held). Each face is the mean y_G of the contact test's points whose normal
+  // faces that pad, so that sensor noise, which widens a wall's extremes, averages out.
+  bool Squeezes(const std::vector<Local>& nb, double shift, double l1) const {
+    const double hl = 0.5 * l1, hw = 0.5 * g_.finger_width;
+    const double root = g_.finger_root(), tip = g_.tip_ahead;
+    const double c = std::cos(p_.friction_angle);
+    double sum[2] = {0, 0};
+    int count[2] = {0, 0};
+    for (const Local& q : nb) {
+      const double y = q.y + shift;
+      if (std::abs(q.x) >= hw || std::abs(y) >= hl || q.z <= root || q.z >= tip) continue;
+      if (std::abs(y) <= hl - p_.contact_depth) continue;
+      const int side = y > 0 ? 0 : 1;
+      if ((side == 0 ? q.n.y() : -q.n.y()) < c * q.n.norm()) continue;
+      sum[side] += y;
+      ++count[side];
+    }
+    if (count[0] == 0 || count[1] == 0) return false;
+    return sum[0] / count[0] - sum[1] / count[1] >= g_.min_opening() + p_.min_squeeze;
+  }
+
   // Box in F (lo, hi) that holds every region for every opening.
   void Bounds(bool phase_one, Vector3d* lo, Vector3d* hi) const {
     const double ym = std::max({g_.finger_thickness, 0.5 * g_.finger_length, p_.contact_depth});
@@ -220,7 +243,8 @@ struct Generator {
       if (!tester.Pass(nb, 0.5 * openings.front(), openings.front(), Tester::kPos)) continue;
       for (double l1 : openings) {
         if (0.5 * l1 <= params.contact_clearance) continue;
-        if (tester.Pass(nb, 0.5 * l1, l1, Tester::kNeg | Tester::kPalm)) {
+        if (tester.Pass(nb, 0.5 * l1, l1, Tester::kNeg | Tester::kPalm) &&
+            tester.Squeezes(nb, 0.5 * l1, l1)) {
           Add(R, O - 0.5 * l1 * s, l1, 1, i, vertical);
         }
       }
@@ -264,7 +288,9 @@ struct Generator {
           sides &= ~Tester::kPalm;
         }
         for (double l1 : openings) {
-          if (tester.Pass(nb, 0, l1, sides)) Add(R, p_G, l1, 2, i, vertical);
+          if (tester.Pass(nb, 0, l1, sides) && tester.Squeezes(nb, 0, l1)) {
+            Add(R, p_G, l1, 2, i, vertical);
+          }
         }
       }
     }

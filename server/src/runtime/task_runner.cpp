@@ -420,6 +420,7 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
       perception::GenerationParams gen;
       gen.gripper.finger_offset = tc.gripper_min;
       gen.gripper.stroke = tc.gripper_max - tc.gripper_min;
+      gen.min_squeeze = tc.empty_margin;  // what the grasp check in step 6 calls held
       const auto candidates = perception::GenerateGrasps(*oriented, gen);
       perception::SelectionParams sel;
       sel.gripper = gen.gripper;

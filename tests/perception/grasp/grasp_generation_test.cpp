@@ -1,5 +1,8 @@
 #include "youbot/perception/grasp/grasp_generation.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "support/perception_scenes.hpp"
@@ -75,6 +78,51 @@ TEST(GenerateGrasps, EveryCandidateIsCollisionFreeAgainstTheCloudAndFitsTheGripp
     if (c.vertical) {
       ASSERT_EQ(c.approach, Eigen::Vector3d(0, 0, -1));
     }
+  }
+}
+
+// Span of the true object between the pads of `c` (its surface points in the pads'
+// cross-section with |y_G| < l1/2) along the sliding axis; 0 when nothing is between them.
+double TrueSpanBetweenPads(const Eigen::Matrix3Xd& truth, const GraspCandidate& c,
+                           const GripperParams& g) {
+  const Eigen::Isometry3d X_GW = MakeGraspFrame(c.position, c.approach, c.closing).inverse();
+  double lo = 1, hi = -1;
+  for (int i = 0; i < truth.cols(); ++i) {
+    const Eigen::Vector3d p_G = X_GW * Eigen::Vector3d(truth.col(i));
+    if (std::abs(p_G.x()) > 0.5 * g.finger_width || std::abs(p_G.y()) > 0.5 * c.opening) continue;
+    if (p_G.z() > g.tip_ahead || p_G.z() < g.finger_root()) continue;
+    lo = std::min(lo, p_G.y());
+    hi = std::max(hi, p_G.y());
+  }
+  return hi > lo ? hi - lo : 0;
+}
+
+// The U's walls are 1.5 cm thick and the gripper closes to 2 cm: a grasp across a wall closes on
+// nothing. Every candidate must hold a part at least L_min wide between its pads (the cloud's
+// noise aside); without the squeeze test the same cloud gives such candidates.
+TEST(GenerateGrasps, NoCandidateClosesPastAPartThinnerThanTheClosedGripper) {
+  const core::Scene scene = test::LoadTestScene("grasp_concave");
+  const test::PipelineRun run = test::RunGraspPipeline(scene, GraspAlgorithm::kApproximated);
+  const GripperParams g = test::GripperFor(scene);
+  const Eigen::Matrix3Xd truth =
+      test::SampleObjectSurface(test::FindObject(scene, "target"), 0.001);
+  for (GraspAlgorithm algorithm : {GraspAlgorithm::kApproximated, GraspAlgorithm::kExact}) {
+    GenerationParams params;
+    params.algorithm = algorithm;
+    params.gripper = g;
+    const std::vector<GraspCandidate> grasps = GenerateGrasps(run.target, params);
+    ASSERT_FALSE(grasps.empty());
+    for (const GraspCandidate& c : grasps) {
+      ASSERT_GE(TrueSpanBetweenPads(truth, c, g), g.min_opening() - 0.001)
+          << "opening " << c.opening << " at " << c.position.transpose() << ", closing "
+          << c.closing.transpose();
+    }
+    params.min_squeeze = -g.min_opening();  // no squeeze test
+    int thin = 0;
+    for (const GraspCandidate& c : GenerateGrasps(run.target, params)) {
+      if (TrueSpanBetweenPads(truth, c, g) < g.min_opening() - 0.001) ++thin;
+    }
+    EXPECT_GT(thin, 0) << "the scene no longer has grasps across a wall to reject";
   }
 }
 
