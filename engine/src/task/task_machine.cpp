@@ -854,9 +854,15 @@ class Machine {
         return Done();
       case kBackOff: {
         auto r = Line(e, kRefold, &done);
-        if (!r) return Fail(FailureReason::kUnreachable, r.error().message);
-        if (!done) return r;
-        out_ = std::move(*r);
+        if (!r) {
+          // Nothing is held: a back-off the arm cannot finish (a joint limit a few mrad off)
+          // does not end the retries; the open gripper folds from here, as after a release.
+          Say("back-off stopped (" + r.error().message + "): folding from here");
+        } else if (!done) {
+          return r;
+        } else {
+          out_ = std::move(*r);
+        }
         MoveArm(config_.camera_clear_q);
         EnterPhase(kRefold);
         return Done();

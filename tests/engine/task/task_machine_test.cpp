@@ -323,6 +323,26 @@ TEST(TaskMachine, RetriesAnEmptyGraspAndGivesUpWithGraspFailed) {
   EXPECT_EQ(syntheses, h.config.max_grasp_attempts);  // re-synthesised before every retry
 }
 
+// A back-off the arm cannot finish (here: 0.6 m straight up from the floor with the base
+// standing) folds the open gripper from where it stopped and the retries go on; before, the
+// first such back-off failed the task as unreachable.
+TEST(TaskMachine, FoldsFromWhereABackOffStopsAndRetriesTheGrasp) {
+  Harness h;
+  h.robot.holdable_ = false;
+  h.config.lift_height = 0.6;
+  const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
+  h.answer = PickAnswers(h.config, p_WO);
+  h.RunUntil(7, 400.0);
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed) << h.state.message;
+  EXPECT_EQ(h.state.failure, FailureReason::kGraspFailed) << h.state.message;
+  EXPECT_EQ(h.state.attempt, h.config.max_grasp_attempts);
+  EXPECT_EQ(std::count_if(h.log.begin(), h.log.end(),
+                          [](const std::string& m) {
+                            return m.find("back-off stopped") != std::string::npos;
+                          }),
+            h.config.max_grasp_attempts - 1);
+}
+
 TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   Harness h;
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
