@@ -58,10 +58,10 @@ void RunScenario(const std::string& scene_file, std::uint64_t ci_seed) {
 }
 
 // ---- The scenario suite (issue 6). Every test runs one seed in CI (the number given);
-// scripts/bench/scenarios.sh runs them all, disabled ones included, on seeds 1-3
-// (docs/autonomy.md, "Scenario suite"). A scenario that fails on its CI seed, or fails on other
-// seeds at the edge of the arm's reach (flaky under load), is DISABLED_, with the measured
-// failure (code @ step, seeds; task code of 5804911 or d705819) and its cause. ----
+// scripts/bench/scenarios.sh runs them all on seeds 1-3 (docs/autonomy.md, "Scenario suite");
+// every one passes seeds 1-3 on 2d6d908. A scenario that fails on its CI seed, or on other
+// seeds (flaky under load), is to be DISABLED_ with the measured failure (code @ step, seeds,
+// commit) and its cause. ----
 
 // Seed 3 failed on 5804911 (unreachable @ 4: "18 admissible grasps, none feasible", 17 with the
 // gripper on the floor or an obstacle); it passes since the grasps raised off the floor.
@@ -79,11 +79,11 @@ TEST(TaskScenario, CubeOnTheFloorOntoAHighBox) {
   RunScenario("scenario_cube_floor_high_box", 1);
 }
 
-// Known failure (seeds 1-3: unreachable @ 11): the 15 cm bar is held, but plan_place finds no
-// base pose whose arm reaches the placing pose on the 0.2 m top ("no whole-robot configuration
-// reaches the TCP pose with the chassis clear of the support"). Before 5804911 it failed in
-// step 10: the bar did not fit into the 0.12 m placing band.
-TEST(TaskScenario, DISABLED_BarOnTheFloorOntoAHighBox) {
+// The 15 cm bar onto the 0.2 m box. Failed on every seed up to d705819 (unreachable @ 11: no
+// base pose whose arm reaches the placing pose on the 0.2 m top; before 5804911 unreachable @
+// 10, the bar did not fit the placing band) and on seed 1 on 908e0de (grasp_failed @ 12: it
+// fell off after a tilted release); seeds 1-3 pass on 2d6d908.
+TEST(TaskScenario, BarOnTheFloorOntoAHighBox) {
   RunScenario("scenario_bar_floor_high_box", 1);
 }
 
@@ -92,18 +92,16 @@ TEST(TaskScenario, CanOnTheFloorOntoARoundTable) {
   RunScenario("scenario_can_floor_round_table", 1);
 }
 
-// The cube onto a compound bench (top 0.5 × 0.3 m at 0.15 m on two legs). Seeds 2, 3 fail
-// (unreachable @ 12: "pre-place: joint 4 would be at q = 3.7140 rad, outside [0.0241, 3.4272]
-// rad"). Before 5804911 seed 2 was a false success: the fingers dragged the placed cube over the
-// top's end while the arm folded.
+// The cube onto a compound bench (top 0.5 × 0.3 m at 0.15 m on two legs). Seeds 2, 3 failed on
+// 5804911 (unreachable @ 12: "pre-place: joint 4 would be at q = 3.7140 rad, outside [0.0241,
+// 3.4272] rad"); seeds 1-3 pass on 2d6d908. Before 5804911 seed 2 was a false success: the
+// fingers dragged the placed cube over the top's end while the arm folded.
 TEST(TaskScenario, CubeOnTheFloorOntoABench) { RunScenario("scenario_cube_floor_bench", 1); }
 
-// Known failure (seeds 1, 2: object_not_found @ 4; seed 3: the task reports success but the
-// sphere rolls on the bench's top, not at rest): the closing fingers push the 32 mm sphere
-// away ("the gripper closed on nothing"), it rolls out of the camera's view, and the re-view
-// finds nothing. A released sphere keeps rolling on a flat top (1-5 mm/s: the contact model
-// has no rolling resistance); the look after placing sees it on the surface and reports success.
-TEST(TaskScenario, DISABLED_SphereOnTheFloorOntoABench) {
+// The 32 mm sphere onto the bench. Up to 908e0de the released sphere rolled or spun on (the
+// simulated contact had no rolling resistance; "not at rest" on seeds 1-3); seeds 1-3 pass
+// since 344dab3.
+TEST(TaskScenario, SphereOnTheFloorOntoABench) {
   RunScenario("scenario_sphere_floor_bench", 1);
 }
 
@@ -125,15 +123,17 @@ TEST(TaskScenario, CanOnARaisedBoxOntoARoundTable) {
 // The bar on a 5 cm block onto a 0.6 × 0.5 × 0.08 m box.
 TEST(TaskScenario, BarOnARaisedBoxOntoALowBox) { RunScenario("scenario_bar_raised_box", 1); }
 
-// Known failure (seed 1: unreachable @ 11, no stand reaches the placing pose on the 0.1 m box;
-// seeds 2, 3: the task reports success, but the released sphere rolls on, not at rest).
-TEST(TaskScenario, DISABLED_SphereOnARaisedBoxOntoABox) {
+// The sphere on a 6 cm block onto a 0.1 m box (failed as the sphere above, "not at rest", up
+// to 908e0de; seeds 1-3 pass since 344dab3).
+TEST(TaskScenario, SphereOnARaisedBoxOntoABox) {
   RunScenario("scenario_sphere_raised_box", 1);
 }
 
-// Known failure (seeds 1, 3: unreachable @ 11, no stand reaches the placing pose; seed 2:
-// grasp_failed @ 6, "the gripper closed on nothing" three times).
-TEST(TaskScenario, DISABLED_ConcaveObjectOnARaisedBoxOntoABox) {
+// The U-shaped object on a 4 cm block onto a 0.12 m box. On 908e0de seed 2 failed
+// (unreachable @ 6): two grasps across a 1.5 cm wall closed on nothing (the gripper closes to
+// 2 cm), then the back-off hit joint 4's limit. Seeds 1-3 pass since 2d6d908 (grasps must
+// squeeze the part).
+TEST(TaskScenario, ConcaveObjectOnARaisedBoxOntoABox) {
   RunScenario("scenario_concave_raised_box", 1);
 }
 
