@@ -43,9 +43,10 @@ struct GenerationParams {
   /// its face whose mean normal is within friction_angle of the pad's normal, i.e. the fingers
   /// close on two roughly antipodal faces (no pinching across an edge) [m], [rad].
   double contact_depth = 0.008;
-  /// The object points between the pads must span at least L_min + min_squeeze along the
-  /// sliding axis: a part thinner than the fully closed gripper, or hardly thicker, is not held
-  /// (the task calls a grasp that closes to within this of L_min empty) [m].
+  /// Squeeze test (both algorithms): the two faces under the pads (each the mean y_G of the
+  /// contact test's points facing that pad) must be at least L_min + min_squeeze apart: a part
+  /// thinner than the fully closed gripper, or hardly thicker, is not held (the task calls a
+  /// grasp that closes to within its empty margin of L_min empty; the runner passes that) [m].
   double min_squeeze = 0.004;
   double friction_angle = 0.44;     ///< ≈ 25°, friction coefficient ≈ 0.47
   double vertical_snap = 0.1745;    ///< approaches within this of straight down are snapped
