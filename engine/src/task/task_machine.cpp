@@ -724,6 +724,26 @@ class Machine {
     return Done();
   }
 
+  // Runs the segment of a gripper that holds nothing (after an empty grasp, after the release),
+  // then folds the arm out of the camera's view and enters `fold_phase`. A segment the arm
+  // cannot finish is said ("<what> stopped (…): folding from here") and folds from where it
+  // stopped.
+  core::Expected<TaskTransition> LineThenFold(const CycleMeasured& e, const std::string& what,
+                                              int fold_phase) {
+    bool done = false;
+    auto r = Line(e, fold_phase, &done);
+    if (!r) {
+      Say(what + " stopped (" + r.error().message + "): folding from here");
+    } else if (!done) {
+      return r;
+    } else {
+      out_ = std::move(*r);
+    }
+    MoveArm(config_.camera_clear_q);
+    EnterPhase(fold_phase);
+    return Done();
+  }
+
   // A place the arm cannot make from this side of the surface (step 11's plan, or step 12 before
   // the release): with the object still held, approach the surface again, the approach goal
   // turned round it (+0.8 rad, then −0.8), and view, solve and plan from there — up to
@@ -852,21 +872,10 @@ class Machine {
           EnterStep(7);
         }
         return Done();
-      case kBackOff: {
-        auto r = Line(e, kRefold, &done);
-        if (!r) {
-          // Nothing is held: a back-off the arm cannot finish (a joint limit a few mrad off)
-          // does not end the retries; the open gripper folds from here, as after a release.
-          Say("back-off stopped (" + r.error().message + "): folding from here");
-        } else if (!done) {
-          return r;
-        } else {
-          out_ = std::move(*r);
-        }
-        MoveArm(config_.camera_clear_q);
-        EnterPhase(kRefold);
-        return Done();
-      }
+      case kBackOff:
+        // Nothing is held: a back-off the arm cannot finish (a joint limit a few mrad off) does
+        // not end the retries; the open gripper folds from here, as after a release.
+        return LineThenFold(e, "back-off", kRefold);
       case kRefold:
         Emit(StopBase());
         if (ArmAt(s().q_target)) EnterStep(2);  // re-approach, re-view, re-synthesise
@@ -979,22 +988,11 @@ class Machine {
                   kRetreat);
         return Done();
       }
-      case kRetreat: {
-        auto r = Line(e, kFold, &done);
-        if (!r) {
-          // The object is let go: a retreat the arm cannot finish (a joint limit a few mrad
-          // off) does not fail the task; the arm folds from here, and the camera check after
-          // backing off tells whether it stayed put.
-          Say("retreat stopped (" + r.error().message + "): folding from here");
-        } else if (!done) {
-          return r;
-        } else {
-          out_ = std::move(*r);
-        }
-        MoveArm(config_.camera_clear_q);
-        EnterPhase(kFold);
-        return Done();
-      }
+      case kRetreat:
+        // The object is let go: a retreat the arm cannot finish (a joint limit a few mrad off)
+        // does not fail the task; the arm folds from here, and the camera check after backing
+        // off tells whether it stayed put.
+        return LineThenFold(e, "retreat", kFold);
       case kFold:
         Emit(StopBase());
         if (!ArmAt(s().q_target)) return Done();
