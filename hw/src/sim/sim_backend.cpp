@@ -33,13 +33,11 @@ constexpr double kContactOmega = 200.0;  // [rad/s] natural frequency of a conta
 constexpr double kContactZeta = 0.5;     // damping ratio of a contact pair
 constexpr double kFrictionSlip = 0.01;   // [m/s] regularisation speed of Coulomb friction
 constexpr double kFloorFriction = 0.6;
-// [m] lever arm of rolling and spinning resistance of a ball: the moment opposing a contact
-// pair's relative turning is kRollingLever · f_n per contact point when either body has a sphere
-// part. Rolling: hard plastic or wood on wood, about 1 % of a 16 mm ball's radius; spinning:
-// Coulomb friction over a contact patch of 0.5 mm radius (2/3 · 0.6 · 0.5 mm). Without it a
-// released ball rolls or spins on for ever at the speed the release gave it: its single contact
-// point has no moment of its own. Faces, rims and cylinder rings touch at several sampled
-// points, whose friction already resists their turning.
+// [m] lever arm of rolling and spinning resistance: the moment opposing a contact pair's relative
+// turning is kRollingLever · f_n per contact point. Rolling: hard plastic or wood on wood, about
+// 1 % of a 16 mm ball's radius; spinning: Coulomb friction over a contact patch of 0.5 mm radius
+// (2/3 · 0.6 · 0.5 mm). Without it a released ball rolls or spins on for ever at the speed the
+// release gave it: a point contact has no moment of its own.
 constexpr double kRollingLever = 2e-4;
 constexpr double kRollingSlip = 0.05;  // [rad/s] regularisation speed of that moment
 constexpr double kRobotFriction = 0.9;      // rubber pads, plastic links
@@ -177,7 +175,6 @@ struct ContactBody {
   double friction = 0.6;
   std::vector<ContactShape> shapes;
   bool is_link5 = false;  // carries the pads
-  bool round = false;     // has a sphere part: its contacts resist rolling (kRollingLever)
 };
 
 /// Everything the Simbody force elements read. Owned by World, declared before the system.
@@ -397,7 +394,6 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
     const double stiffness = m_eff * kContactOmega * kContactOmega / npts;
     const double damping = 2 * kContactZeta * m_eff * kContactOmega / npts;
     const SimTK::MobilizedBodyIndex ia = sh.bodies[i].index;
-    const bool round = sh.bodies[i].round || (k >= 0 && sh.bodies[k].round);
     for (const ContactPoint& c : contacts_) {
       Vector3d v_rel = v_[i] + w_[i].cross(c.p_W - poses_[i].translation());
       if (k >= 0) v_rel -= v_[k] + w_[k].cross(c.p_W - poses_[k].translation());
@@ -406,14 +402,11 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
       const Vector3d v_t = v_rel - vn * c.n_W;
       const double slip = std::max(v_t.norm(), kFrictionSlip);
       const Vector3d f = fn * c.n_W - (mu * fn / slip) * v_t;
-      // Rolling and spinning resistance of a ball: a pure moment against the pair's relative
-      // turning.
-      Vector3d m_roll = Vector3d::Zero();
-      if (round) {
-        Vector3d w_rel = w_[i];
-        if (k >= 0) w_rel -= w_[k];
-        m_roll = -(kRollingLever * fn / std::max(w_rel.norm(), kRollingSlip)) * w_rel;
-      }
+      // Rolling and spinning resistance: a pure moment against the pair's relative turning.
+      Vector3d w_rel = w_[i];
+      if (k >= 0) w_rel -= w_[k];
+      const Vector3d m_roll =
+          -(kRollingLever * fn / std::max(w_rel.norm(), kRollingSlip)) * w_rel;
       body_forces[ia] += SimTK::SpatialVec(
           ToVec3((c.p_W - poses_[i].translation()).cross(f) + m_roll), ToVec3(f));
       if (k >= 0) {
@@ -524,7 +517,6 @@ World::World(const SimConfig& config, const core::Scene& scene) {
     cb.friction = o.friction;
     for (const core::ShapePart& p : o.parts) {
       cb.shapes.push_back(internal::MakeContactShape(p, o.fixed ? 0.05 : 0.015));
-      cb.round = cb.round || p.kind == core::ShapeKind::kSphere;
     }
     if (o.fixed) {
       cb.kind = BodyKind::kGround;
