@@ -79,7 +79,7 @@ class Tester {
             (approx ? p_.approach_clearance > 0 : true)) {
           return false;
         }
-        if (in_width && ys > hl - p_.contact_depth && ys < hl && z > root && z < tip) {
+        if (InContactBand(x, ys, z, hl)) {
           (side == 0 ? contact_pos : contact_neg) += q.n;
         }
       }
@@ -108,15 +108,13 @@ class Tester {
   // to 2 cm is not held). Each face is the mean y_G of the contact test's points whose normal
   // faces that pad, so that sensor noise, which widens a wall's extremes, averages out.
   bool Squeezes(const std::vector<Local>& nb, double shift, double l1) const {
-    const double hl = 0.5 * l1, hw = 0.5 * g_.finger_width;
-    const double root = g_.finger_root(), tip = g_.tip_ahead;
+    const double hl = 0.5 * l1;
     const double c = std::cos(p_.friction_angle);
     double sum[2] = {0, 0};
     int count[2] = {0, 0};
     for (const Local& q : nb) {
       const double y = q.y + shift;
-      if (std::abs(q.x) >= hw || std::abs(y) >= hl || q.z <= root || q.z >= tip) continue;
-      if (std::abs(y) <= hl - p_.contact_depth) continue;
+      if (!InContactBand(q.x, std::abs(y), q.z, hl)) continue;
       const int side = y > 0 ? 0 : 1;
       if ((side == 0 ? q.n.y() : -q.n.y()) < c * q.n.norm()) continue;
       sum[side] += y;
@@ -124,6 +122,13 @@ class Tester {
     }
     if (count[0] == 0 || count[1] == 0) return false;
     return sum[0] / count[0] - sum[1] / count[1] >= g_.min_opening() + p_.min_squeeze;
+  }
+
+  // The contact test's region of the finger at +hl (ys: y_G mirrored onto that side): within
+  // contact_depth in front of the pad, across its width, between the finger root and the tip.
+  bool InContactBand(double x, double ys, double z, double hl) const {
+    return std::abs(x) < 0.5 * g_.finger_width && ys > hl - p_.contact_depth && ys < hl &&
+           z > g_.finger_root() && z < g_.tip_ahead;
   }
 
   // Box in F (lo, hi) that holds every region for every opening.
