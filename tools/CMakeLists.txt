@@ -5,9 +5,8 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/youbot_grasp.cpp)
                         RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
   target_link_libraries(youbot_grasp PRIVATE youbot::perception youbot::hw
                         nlohmann_json::nlohmann_json youbot::warnings)
-  # PCD reading (pcl::PCDReader) is the tool's only use of PCL's io component.
-  find_package(PCL 1.12 REQUIRED COMPONENTS io)
-  target_link_libraries(youbot_grasp PRIVATE ${PCL_IO_LIBRARIES})
+  # PCD files are read by perception::ParsePcd (pcd_format.cpp), not PCL's io component: PCL
+  # 1.13's reader crashes on malformed files (tests/fuzz/fuzz_pcd.cpp fuzzes ours).
 endif()
 
 # http-baseline: the minimal Beast server of scripts/bench/http-load.sh (the benchmark's baseline).

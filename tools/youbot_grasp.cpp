@@ -3,22 +3,24 @@
 //                [--gripper-offset M] [--robot X,Y,YAW] [--json]
 // Points are in `world` [m]. The PCD's VIEWPOINT (sensor origin) orients the normals; without
 // one (views merged from around the object) normals point away from the target's centroid.
-// Exit 0 with grasps, 3 with none, 2 on bad input.
+// Exit 0 with grasps, 3 with none (also when too few target points are left, e.g. no point of
+// --colour), 2 on bad input (with --json also {"error":{"code","message","details"}} on stdout).
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
-#include <pcl/io/pcd_io.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
 
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
 #include "youbot/perception/cloud/acquisition.hpp"
 #include "youbot/perception/cloud/colour_filter.hpp"
+#include "youbot/perception/cloud/pcd_format.hpp"
 #include "youbot/perception/cloud/preprocessing.hpp"
 #include "youbot/perception/grasp/grasp_generation.hpp"
 #include "youbot/perception/grasp/grasp_selection.hpp"
@@ -30,69 +32,67 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int kExitOk = 0, kExitUsage = 2, kExitNoGrasp = 3;
 
-int Usage(const std::string& why) {
-  std::cerr << "youbot-grasp: " << why << "\n"
-            << "usage: youbot-grasp CLOUD.pcd [--obstacles OBST.pcd] [--colour NAME]\n"
-               "                    [--algorithm approximated|exact] [--gripper-offset M]\n"
-               "                    [--robot X,Y,YAW] [--json]\n";
+bool g_json = false;  // --json: failures are also a JSON error object on stdout
+
+// Bad input: the reason on stderr (and, with --json, {"error":{"code","message","details"}} on
+// stdout), exit 2. `usage` adds the usage text.
+int Fail(const core::Error& error, const nlohmann::json& details, bool usage) {
+  std::cerr << "youbot-grasp: " << error.message << "\n";
+  if (usage) {
+    std::cerr << "usage: youbot-grasp CLOUD.pcd [--obstacles OBST.pcd] [--colour NAME]\n"
+                 "                    [--algorithm approximated|exact] [--gripper-offset M]\n"
+                 "                    [--robot X,Y,YAW] [--json]\n";
+  }
+  if (g_json) {
+    nlohmann::json d = details;
+    if (!error.condition.empty()) d["condition"] = error.condition;
+    const nlohmann::json out = {{"error", {{"code", std::string(core::to_string(error.code))},
+                                           {"message", error.message},
+                                           {"details", d}}}};
+    // Replace, not throw, on invalid UTF-8 (a file name, say).
+    std::cout << out.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << std::endl;
+  }
   return kExitUsage;
+}
+
+int Usage(const std::string& why) {
+  return Fail(core::Error{core::ErrorCode::kInvalidArgument, why, ""}, nlohmann::json::object(),
+              true);
+}
+
+int BadFile(const std::string& path, const core::Error& error) {
+  return Fail(error, {{"file", path}}, false);
 }
 
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-struct Loaded {
-  perception::PointCloud cloud;
-  bool has_rgb = false;
-  bool has_viewpoint = false;
-};
-
-// Reads XYZ or XYZRGB(A) points; NaN points (organised clouds) are dropped.
-bool LoadPcd(const std::string& path, Loaded* out, std::string* error) {
-  pcl::PCLPointCloud2 blob;
-  Eigen::Vector4f origin;
-  Eigen::Quaternionf orientation;
-  pcl::PCDReader reader;
-  int version = 0;
-  if (reader.read(path, blob, origin, orientation, version) < 0) {
-    *error = "cannot read PCD file " + path;
-    return false;
+// Reads and parses a PCD file. perception::ParsePcd validates the header before it reads any
+// data (PCL 1.13's reader crashed on an empty file or random bytes): XYZ or XYZRGB(A), ascii,
+// binary or binary_compressed; NaN points (organised clouds) are dropped.
+core::Expected<perception::PcdCloud> ReadPcd(const std::string& path) {
+  constexpr std::uintmax_t kMaxFileBytes = std::uintmax_t{2} << 30;  // 2 GiB: ~100 M XYZRGB points
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return core::MakeError(core::ErrorCode::kNotFound,
+                           "cannot read " + path + ": " +
+                               (std::filesystem::exists(path, ec) ? "not a regular file"
+                                                                  : "no such file"));
   }
-  bool has_x = false;
-  for (const auto& f : blob.fields) {
-    if (f.name == "x") has_x = true;
-    if (f.name == "rgb" || f.name == "rgba") out->has_rgb = true;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec || size > kMaxFileBytes) {
+    return core::MakeError(core::ErrorCode::kInvalidArgument,
+                           path + ": " + (ec ? ec.message() : "larger than 2 GiB"), "file_size");
   }
-  if (!has_x) {
-    *error = path + ": no x/y/z fields";
-    return false;
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes(static_cast<std::size_t>(size), '\0');
+  if (!in || !in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) {
+    return core::MakeError(core::ErrorCode::kNotFound, "cannot read " + path);
   }
-  std::vector<Eigen::Vector3d> pts;
-  auto keep = [&](float x, float y, float z) {
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) return false;
-    pts.emplace_back(x, y, z);
-    return true;
-  };
-  if (out->has_rgb) {
-    pcl::PointCloud<pcl::PointXYZRGB> cloud;
-    pcl::fromPCLPointCloud2(blob, cloud);
-    for (const auto& p : cloud) {
-      if (keep(p.x, p.y, p.z)) {
-        out->cloud.rgb.push_back((std::uint32_t{p.r} << 16) | (std::uint32_t{p.g} << 8) | p.b);
-      }
-    }
-  } else {
-    pcl::PointCloud<pcl::PointXYZ> cloud;
-    pcl::fromPCLPointCloud2(blob, cloud);
-    for (const auto& p : cloud) keep(p.x, p.y, p.z);
-  }
-  out->cloud.points.resize(3, static_cast<int>(pts.size()));
-  for (std::size_t i = 0; i < pts.size(); ++i) out->cloud.points.col(static_cast<int>(i)) = pts[i];
-  out->cloud.view.assign(pts.size(), 0);
-  out->cloud.viewpoints = {origin.head<3>().cast<double>()};
-  out->has_viewpoint = origin.head<3>().norm() > 0 || !orientation.matrix().isIdentity();
-  return true;
+  auto cloud = perception::ParsePcd(bytes);
+  if (!cloud) cloud.error().message = path + ": " + cloud.error().message;
+  return cloud;
 }
 
 // Without a VIEWPOINT in the file (merged views from around the object), each normal is
@@ -150,6 +150,8 @@ int main(int argc, char** argv) {
   double gripper_offset = 0.02;
   core::Pose2d robot;
   bool json = false;
+  // --json anywhere: a usage error found before it is reached is reported as JSON too.
+  for (int i = 1; i < argc; ++i) g_json = g_json || std::string(argv[i]) == "--json";
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&](std::string* out) {
@@ -198,62 +200,70 @@ int main(int argc, char** argv) {
 
   // Stage 1: acquisition (read, colour segmentation, floor removal).
   const auto t0 = Clock::now();
-  Loaded loaded;
-  std::string error;
-  if (!LoadPcd(cloud_path, &loaded, &error)) return Usage(error);
-  perception::PointCloud target = loaded.cloud;
+  const core::Expected<perception::PcdCloud> loaded = ReadPcd(cloud_path);
+  if (!loaded) return BadFile(cloud_path, loaded.error());
+  perception::PointCloud target = loaded->cloud;
   perception::PointCloud obstacles;
-  obstacles.viewpoints = loaded.cloud.viewpoints;
+  obstacles.viewpoints = loaded->cloud.viewpoints;
   obstacles.points.resize(3, 0);
   if (!colour.empty()) {
     const auto filters = perception::MakeDefaultColourFilters();
     const auto it = filters.find(colour);
     if (it == filters.end()) return Usage("unknown colour " + colour);
-    if (!loaded.has_rgb) return Usage("--colour needs an XYZRGB cloud");
+    if (!loaded->has_rgb) return Usage("--colour needs an XYZRGB cloud");
     // One N × 1 image: the colour conversion runs once over all points.
     std::vector<std::uint8_t> rgb;
-    rgb.reserve(3 * loaded.cloud.rgb.size());
-    for (std::uint32_t c : loaded.cloud.rgb) {
+    rgb.reserve(3 * loaded->cloud.rgb.size());
+    for (std::uint32_t c : loaded->cloud.rgb) {
       rgb.insert(rgb.end(), {std::uint8_t(c >> 16), std::uint8_t((c >> 8) & 0xFF),
                              std::uint8_t(c & 0xFF)});
     }
     const std::vector<std::uint8_t> mask =
-        loaded.cloud.empty() ? std::vector<std::uint8_t>{}
-                             : perception::CalcColourMask(rgb, loaded.cloud.size(), 1, it->second);
+        loaded->cloud.empty()
+            ? std::vector<std::uint8_t>{}
+            : perception::CalcColourMask(rgb, loaded->cloud.size(), 1, it->second);
     std::vector<int> in, out;
-    for (int i = 0; i < loaded.cloud.size(); ++i) (mask[i] ? in : out).push_back(i);
-    target = Subset(loaded.cloud, in);
-    obstacles = Subset(loaded.cloud, out);
+    for (int i = 0; i < loaded->cloud.size(); ++i) (mask[i] ? in : out).push_back(i);
+    target = Subset(loaded->cloud, in);
+    obstacles = Subset(loaded->cloud, out);
   }
   if (!obstacles_path.empty()) {
-    Loaded more;
-    if (!LoadPcd(obstacles_path, &more, &error)) return Usage(error);
-    perception::AppendCloud(more.cloud, &obstacles);
+    const core::Expected<perception::PcdCloud> more = ReadPcd(obstacles_path);
+    if (!more) return BadFile(obstacles_path, more.error());
+    perception::AppendCloud(more->cloud, &obstacles);
   }
   const perception::AcquisitionParams acquisition;
   obstacles = perception::DownsampleCloud(obstacles, acquisition.obstacle_voxel);
   perception::RemoveFloor(&obstacles, acquisition);
   const auto t1 = Clock::now();
 
-  if (!loaded.has_viewpoint) OrientOutwards(&target);
+  if (!loaded->has_viewpoint) OrientOutwards(&target);
 
   // Stage 2: pre-processing.
   const auto oriented = perception::PreprocessCloud(target);
   const auto t2 = Clock::now();
-  if (!oriented) return Usage("target cloud: " + oriented.error().message);
 
   // Stages 3 and 4.
   perception::GenerationParams gen;
   gen.algorithm = algorithm == "exact" ? perception::GraspAlgorithm::kExact
                                        : perception::GraspAlgorithm::kApproximated;
   gen.gripper.finger_offset = gripper_offset;
-  const std::vector<perception::GraspCandidate> candidates = perception::GenerateGrasps(*oriented, gen);
+  // Too few target points (e.g. no pixel of --colour) is a cloud without a grasp (exit 3), not
+  // bad input: the stages after pre-processing are skipped and report its error.
+  std::vector<perception::GraspCandidate> candidates;
+  if (oriented) candidates = perception::GenerateGrasps(*oriented, gen);
   const auto t3 = Clock::now();
   perception::SelectionParams sel;
   sel.gripper = gen.gripper;
   sel.X_WB_now = robot;
-  const auto grasps = perception::SelectGrasps(engine::MakeYoubotArmModel(), candidates, *oriented,
-                                               obstacles.points, sel);
+  core::Expected<std::vector<perception::ScoredGrasp>> grasps;
+  if (oriented) {
+    grasps = perception::SelectGrasps(engine::MakeYoubotArmModel(), candidates, *oriented,
+                                      obstacles.points, sel);
+  } else {
+    const core::Error& e = oriented.error();
+    grasps = tl::unexpected(core::Error{e.code, "target cloud: " + e.message, e.condition});
+  }
   const auto t4 = Clock::now();
 
   const std::size_t n = grasps ? grasps->size() : 0;
@@ -274,7 +284,7 @@ int main(int argc, char** argv) {
     }
     std::cout << out.dump() << std::endl;
   } else {
-    std::cout << "target points: " << target.size() << " (" << oriented->size()
+    std::cout << "target points: " << target.size() << " (" << (oriented ? oriented->size() : 0)
               << " after pre-processing), obstacle points: " << obstacles.size() << "\n"
               << "candidates (" << algorithm << "): " << candidates.size() << "\n"
               << "admissible: " << n << "\n";

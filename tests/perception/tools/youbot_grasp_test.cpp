@@ -3,9 +3,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <string>
-
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -65,6 +65,54 @@ int RunProgram(const std::string& args, std::string* stdout_text) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+// `bytes` as a file of its own (per process, as above).
+std::string WriteBytes(const std::string& name, const std::string& bytes) {
+  const std::string path = testing::TempDir() + name + "-" + std::to_string(::getpid()) + ".pcd";
+  std::ofstream(path, std::ios::binary) << bytes;
+  return path;
+}
+
+// A binary XYZRGB PCD of the faces of a 3 cm cube 1 m ahead (colour 0xRRGGBB), as the server's
+// GET /api/v1/camera/cloud.pcd writes it (TYPE F F F U).
+std::string CubePcd(std::uint32_t colour) {
+  std::string data;
+  int n = 0;
+  for (int face = 0; face < 6; ++face) {
+    for (int a = 0; a <= 15; ++a) {
+      for (int b = 0; b <= 15; ++b) {
+        float p[3];
+        const int axis = face / 2;
+        p[axis] = face % 2 ? 0.015f : -0.015f;
+        p[(axis + 1) % 3] = -0.015f + 0.002f * a;
+        p[(axis + 2) % 3] = -0.015f + 0.002f * b;
+        p[0] += 1.0f;
+        p[2] += 0.015f;
+        data.append(reinterpret_cast<const char*>(p), sizeof p);
+        data.append(reinterpret_cast<const char*>(&colour), 4);
+        ++n;
+      }
+    }
+  }
+  return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\n"
+         "COUNT 1 1 1 1\nWIDTH " + std::to_string(n) + "\nHEIGHT 1\nPOINTS " +
+         std::to_string(n) + "\nDATA binary\n" + data;
+}
+
+// Bad input with --json: exit 2 and one {"error":{"code","message","details"}} object on stdout.
+void ExpectJsonError(const std::string& pcd, const std::string& what,
+                     const std::string& condition = "") {
+  std::string out;
+  EXPECT_EQ(RunProgram(pcd + " --json", &out), 2) << what << "\n" << out;
+  nlohmann::json j;
+  ASSERT_NO_THROW(j = nlohmann::json::parse(out)) << what << ": stdout is not JSON: " << out;
+  ASSERT_TRUE(j.contains("error")) << what << ": " << out;
+  const nlohmann::json& e = j.at("error");
+  EXPECT_TRUE(e.at("code").is_string()) << what;
+  EXPECT_FALSE(e.at("message").get<std::string>().empty()) << what;
+  EXPECT_TRUE(e.at("details").is_object()) << what;
+  if (!condition.empty()) EXPECT_EQ(e.at("details").value("condition", ""), condition) << what;
+}
+
 class YoubotGraspTest : public testing::Test {
  protected:
   void SetUp() override {
@@ -103,6 +151,70 @@ TEST_F(YoubotGraspTest, ExitsThreeWithoutGraspAndTwoOnBadInput) {
   EXPECT_EQ(RunProgram("/nonexistent.pcd", &out), 2);
   EXPECT_EQ(RunProgram(pcd + " --algorithm fancy", &out), 2);
   EXPECT_EQ(RunProgram(pcd + " --colour mauve", &out), 2);
+}
+
+// PCL 1.13's reader, which the tool used, crashed (SIGSEGV) on these two.
+TEST_F(YoubotGraspTest, RefusesAnEmptyFileWithExitTwoAndAJsonError) {
+  const std::string pcd = WriteBytes("empty", "");
+  ExpectJsonError(pcd, "empty file", "pcd_header");
+  std::string out;
+  EXPECT_EQ(RunProgram(pcd, &out), 2);  // without --json too
+}
+
+TEST_F(YoubotGraspTest, RefusesRandomBytesWithExitTwo) {
+  for (unsigned seed = 42; seed < 50; ++seed) {
+    std::mt19937 rng(seed);
+    std::string bytes(std::uniform_int_distribution<int>(1, 4096)(rng), '\0');
+    for (char& c : bytes) c = static_cast<char>(rng());
+    // Odd seeds: the random bytes follow a plausible start of a header.
+    if (seed % 2) bytes = "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\n" + bytes;
+    ExpectJsonError(WriteBytes("random-" + std::to_string(seed), bytes),
+                    "random bytes, seed " + std::to_string(seed));
+  }
+}
+
+// PCL said "cannot read" with the usage text, but no JSON on stdout.
+TEST_F(YoubotGraspTest, RefusesATruncatedBinaryPcd) {
+  const std::string whole = CubePcd(0x22aa44);
+  std::string out;
+  const int whole_exit = RunProgram(WriteBytes("cube-whole", whole) + " --json", &out);
+  EXPECT_TRUE(whole_exit == 0 || whole_exit == 3) << whole_exit << " " << out;  // it is valid
+  const std::size_t header = whole.find("DATA binary\n") + 12;
+  for (const std::size_t size : {header, header + 5, header + (whole.size() - header) / 2,
+                                 whole.size() - 1}) {
+    ExpectJsonError(WriteBytes("cube-truncated", whole.substr(0, size)),
+                    "truncated to " + std::to_string(size) + " bytes", "pcd_data");
+  }
+}
+
+// PCL tried to allocate for 4e9 points (std::bad_alloc → abort).
+TEST_F(YoubotGraspTest, RefusesAnAbsurdPointCount) {
+  const std::string head = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n";
+  ExpectJsonError(WriteBytes("absurd", head + "WIDTH 4000000000\nHEIGHT 1\nPOINTS 4000000000\n"
+                                              "DATA ascii\n0 0 0\n"),
+                  "POINTS 4e9", "pcd_limits");
+  ExpectJsonError(WriteBytes("absurd", head + "WIDTH 4294967296\nHEIGHT 4294967296\nPOINTS 0\n"
+                                              "DATA binary\n"),
+                  "WIDTH × HEIGHT = 2^64", "pcd_limits");
+  ExpectJsonError(WriteBytes("absurd", head + "WIDTH 3\nHEIGHT 1\nPOINTS 3000000\nDATA binary\n"),
+                  "POINTS != WIDTH × HEIGHT", "pcd_header");
+}
+
+// It exited 2 with the usage text ("target cloud: only 0 object points left").
+TEST_F(YoubotGraspTest, ExitsThreeWithItsJsonWhenNoPointHasTheColour) {
+  const std::string grey = WriteBytes("grey-cube", CubePcd(0x808080));
+  std::string out;
+  ASSERT_EQ(RunProgram(grey + " --colour green --json", &out), 3) << out;
+  const nlohmann::json j = nlohmann::json::parse(out);
+  EXPECT_EQ(j.at("admissible").get<int>(), 0);
+  EXPECT_TRUE(j.at("best").is_null());
+  EXPECT_TRUE(j.at("grasps").is_array());
+  EXPECT_TRUE(j.at("grasps").empty());
+  for (const char* stage : {"acquisition", "preprocessing", "generation", "selection"}) {
+    EXPECT_GE(j.at("timings_ms").at(stage).get<double>(), 0.0) << stage;
+  }
+  EXPECT_EQ(RunProgram(grey + " --colour green", &out), 3) << out;  // text mode too
+  EXPECT_NE(out.find("admissible: 0"), std::string::npos) << out;
 }
 
 }  // namespace
