@@ -1,13 +1,19 @@
 #include "youbot/server/net/http_server.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <atomic>
+#include <cstring>
+#include <list>
+#include <optional>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
 
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -62,8 +68,10 @@ std::string MimeType(const std::string& path) {
   return "application/octet-stream";
 }
 
-std::string BearerToken(const http::request<http::string_body>& req,
-                        const std::map<std::string, std::string>& query) {
+// The presented token: "Bearer TOKEN" (scheme case-insensitive, RFC 7235) or ?token=; "" when
+// none; nullopt when an Authorization header is there but is not a bearer token.
+std::optional<std::string> BearerToken(const http::request<http::string_body>& req,
+                                       const std::map<std::string, std::string>& query) {
   const auto it = req.find(http::field::authorization);
   if (it != req.end()) {
     const std::string value(it->value());
@@ -72,7 +80,7 @@ std::string BearerToken(const http::request<http::string_body>& req,
                                                    [](char a, char b) { return std::tolower(a) == std::tolower(b); })) {
       return value.substr(prefix.size());
     }
-    return value;  // malformed header: treated as a (wrong) token
+    return std::nullopt;
   }
   const auto q = query.find("token");
   return q == query.end() ? std::string() : q->second;
@@ -93,20 +101,176 @@ std::map<std::string, std::string> ParseQuery(const std::string& query) {
   return out;
 }
 
+// ---------------------------------------------------------------- static files, host, framing
+
+StaticFiles::StaticFiles(const std::string& dir, std::size_t file_limit, std::size_t total_limit) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path root = fs::canonical(dir, ec);
+  if (ec || !fs::is_directory(root, ec)) return;
+  // The iterator follows no directory symlink; symlink_status sees links as links.
+  fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec), end;
+  std::size_t visited = 0;
+  for (; !ec && it != end && ++visited < 100000; it.increment(ec)) {
+    const fs::file_status st = it->symlink_status(ec);
+    if (ec || !fs::is_regular_file(st)) continue;
+    const std::uintmax_t size = it->file_size(ec);
+    if (ec || size > file_limit || bytes_ + size > total_limit) {
+      std::cerr << "{\"level\":\"warn\",\"msg\":\"static file not served (size limit)\",\"bytes\":" << size << "}"
+                << std::endl;
+      continue;
+    }
+    std::ifstream in(it->path(), std::ios::binary);
+    if (!in) continue;
+    std::string content(static_cast<std::size_t>(size), '\0');
+    in.read(content.data(), static_cast<std::streamsize>(size));
+    if (in.gcount() != static_cast<std::streamsize>(size)) continue;
+    const std::string rel = it->path().lexically_relative(root).generic_string();
+    bytes_ += content.size();
+    files_[rel] = File{std::make_shared<const std::string>(std::move(content)), MimeType(rel)};
+  }
+}
+
+const StaticFiles::File* StaticFiles::Find(const std::string& url_path) const {
+  std::string rel;
+  for (size_t i = 0; i < url_path.size(); ++i) {  // percent-decode ('+' is a plain '+' in paths)
+    if (url_path[i] == '%' && i + 2 < url_path.size() && std::isxdigit(static_cast<unsigned char>(url_path[i + 1])) &&
+        std::isxdigit(static_cast<unsigned char>(url_path[i + 2]))) {
+      rel += static_cast<char>(std::stoi(url_path.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      rel += url_path[i];
+    }
+  }
+  if (rel.empty() || rel[0] != '/') return nullptr;
+  rel.erase(0, 1);
+  auto find = [&](const std::string& key) -> const File* {
+    const auto it = files_.find(key);
+    return it == files_.end() ? nullptr : &it->second;
+  };
+  if (rel.empty()) return find("index.html");
+  if (rel.back() == '/') return find(rel + "index.html");
+  if (const File* f = find(rel)) return f;
+  return find(rel + "/index.html");
+}
+
+bool HostAllowed(const std::string& host_header, const HttpServerConfig& config) {
+  if (host_header.empty()) return true;  // HTTP/1.0: no browser sends a request without Host
+  std::string name;
+  if (host_header[0] == '[') {  // [v6]:port
+    const size_t close = host_header.find(']');
+    if (close == std::string::npos) return false;
+    name = host_header.substr(1, close - 1);
+  } else {
+    name = host_header.substr(0, host_header.rfind(':') == std::string::npos ? host_header.size()
+                                                                              : host_header.rfind(':'));
+  }
+  std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (name.empty()) return false;
+  beast::error_code ec;
+  (void)net::ip::make_address(name, ec);
+  if (!ec) return true;  // an IP literal cannot be rebound
+  if (name == "localhost" || name == config.host) return true;
+  for (const std::string& h : config.allowed_hosts) {
+    if (name == h) return true;
+  }
+  for (const std::string& o : config.allowed_origins) {  // scheme://name[:port]
+    const size_t scheme = o.find("://");
+    if (scheme == std::string::npos) continue;
+    std::string rest = o.substr(scheme + 3);
+    rest = rest.substr(0, rest.find('/'));
+    rest = rest.substr(0, rest.find(':'));
+    std::transform(rest.begin(), rest.end(), rest.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (name == rest) return true;
+  }
+  return false;
+}
+
+std::string FramingError(const http::request_header<>& header) {
+  const auto te = header.find(http::field::transfer_encoding);
+  if (te == header.end()) return {};
+  std::string v(te->value());
+  v.erase(0, v.find_first_not_of(" \t"));
+  v.erase(v.find_last_not_of(" \t") + 1);
+  std::transform(v.begin(), v.end(), v.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (v != "chunked") return "Transfer-Encoding must be exactly \"chunked\"";
+  if (header.count(http::field::transfer_encoding) > 1) return "Transfer-Encoding given twice";
+  if (header.find(http::field::content_length) != header.end()) {
+    return "Transfer-Encoding together with Content-Length";
+  }
+  return {};
+}
+
+// ---------------------------------------------------------------- the server
+
+class Session;
+
+/// Rate-limited warning: at most one line a second, with the count of those held back.
+class LogLimiter {
+ public:
+  void Warn(const std::string& what, const std::string& error) {
+    const auto now = std::chrono::steady_clock::now();
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (now - last_ < std::chrono::seconds(1)) {
+      ++suppressed_;
+      return;
+    }
+    std::cerr << "{\"level\":\"warn\",\"msg\":\"net\",\"what\":\"" << what << "\",\"error\":\"" << error
+              << "\",\"suppressed\":" << suppressed_ << "}" << std::endl;
+    suppressed_ = 0;
+    last_ = now;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::chrono::steady_clock::time_point last_{};
+  std::uint64_t suppressed_ = 0;
+};
+
 struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
-  Impl(net::io_context& ioc, HttpServerConfig config, const Router& router, Auth& auth)
-      : ioc(ioc), config(std::move(config)), router(router), auth(auth), acceptor(net::make_strand(ioc)) {}
+  Impl(net::io_context& ioc, HttpServerConfig cfg, const Router& router, Auth& auth)
+      : ioc(ioc),
+        config(std::move(cfg)),
+        router(router),
+        auth(auth),
+        acceptor(net::make_strand(ioc)),
+        backoff(acceptor.get_executor()),
+        files(config.web_dir.empty() ? StaticFiles() : StaticFiles(config.web_dir, config.static_file_limit,
+                                                                   config.static_total_limit)) {
+    cap = config.max_connections;
+    if (cap == 0) {
+      rlimit rl{};
+      const std::size_t limit = ::getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY
+                                    ? static_cast<std::size_t>(rl.rlim_cur)
+                                    : 65536;
+      cap = limit > config.connection_reserve + 16 ? limit - config.connection_reserve : 16;
+    }
+  }
 
   net::io_context& ioc;
   HttpServerConfig config;
   const Router& router;
   Auth& auth;
   tcp::acceptor acceptor;
+  net::steady_timer backoff;
+  std::chrono::milliseconds backoff_delay{0};
+  StaticFiles files;
   UpgradeHandler upgrade;
   RequestObserver observer;
   std::atomic<bool> stopped{false};
+  LogLimiter log;
+
+  // Connections: every HTTP session is listed (oldest first) so that the cap can evict; a
+  // WebSocket keeps its slot (counted in `open`) after the session hands it over.
+  std::size_t cap = 0;
+  std::atomic<std::size_t> open{0};
+  std::atomic<std::uint64_t> evicted{0}, refused{0}, accept_errors{0};
+  std::mutex sessions_mutex;
+  std::list<std::weak_ptr<Session>> sessions;
 
   void Accept();
+  void OnAccept(beast::error_code ec, tcp::socket socket);
+  bool MakeRoom();  // evicts one connection; false when none can go
   http::response<http::string_body> Handle(http::request<http::string_body>& req, const std::string& client,
                                            bool* upgrade_ok, Role* role_out);
   http::response<http::string_body> ServeStatic(const http::request<http::string_body>& req,
@@ -133,24 +297,90 @@ http::response<http::string_body> ToBeast(const ApiResponse& r, unsigned version
   return res;
 }
 
+http::response<http::string_body> Refusal(http::status status, const std::string& code, const std::string& message,
+                                          unsigned version) {
+  return ToBeast(ErrorResponse(status, code, message), version, false);
+}
+
+// HEAD: the headers of the GET answer, Content-Length included, and no body.
+void StripBodyForHead(http::verb method, http::response<http::string_body>& res) {
+  if (method != http::verb::head) return;
+  const std::size_t n = res.body().size();
+  res.body().clear();
+  res.content_length(n);
+}
+
+}  // namespace
+
+/// Releases its connection's place under the cap when the last owner (session or WebSocket) ends.
+struct ConnectionSlot {
+  explicit ConnectionSlot(std::shared_ptr<HttpServer::Impl> s) : server(std::move(s)) { server->open++; }
+  ~ConnectionSlot() { server->open--; }
+  std::shared_ptr<HttpServer::Impl> server;
+};
+
 class Session : public std::enable_shared_from_this<Session> {
  public:
   Session(tcp::socket&& socket, std::shared_ptr<HttpServer::Impl> server)
-      : stream_(std::move(socket)), server_(std::move(server)) {
+      : stream_(std::move(socket)), server_(std::move(server)), slot_(std::make_shared<ConnectionSlot>(server_)) {
     beast::error_code ec;
     const auto ep = stream_.socket().remote_endpoint(ec);
     client_ = ec ? "unknown" : ep.address().to_string();
   }
 
-  void Run() { net::dispatch(stream_.get_executor(), beast::bind_front_handler(&Session::Read, shared_from_this())); }
+  void Run() {
+    {
+      std::lock_guard<std::mutex> lock(server_->sessions_mutex);
+      server_->sessions.push_back(weak_from_this());
+      self_it_ = std::prev(server_->sessions.end());
+      listed_ = true;
+    }
+    net::dispatch(stream_.get_executor(), beast::bind_front_handler(&Session::Read, shared_from_this()));
+  }
+
+  ~Session() { Unlist(); }
+
+  /// Whether the cap may close this connection now: it waits for a request (or is unauthenticated).
+  bool idle() const { return waiting_; }
+  bool authenticated() const { return authenticated_; }
+
+  /// Closes the socket from any thread (eviction).
+  void Evict() {
+    net::post(stream_.get_executor(), [self = shared_from_this()] {
+      beast::error_code ignored;
+      self->stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
+      self->stream_.socket().close(ignored);
+    });
+  }
 
  private:
+  void Unlist() {
+    std::lock_guard<std::mutex> lock(server_->sessions_mutex);
+    if (listed_) {
+      server_->sessions.erase(self_it_);
+      listed_ = false;
+    }
+  }
+
   void Read() {
     parser_.emplace();
     parser_->header_limit(static_cast<std::uint32_t>(server_->config.header_limit));
     parser_->body_limit(server_->config.body_limit);
     stream_.expires_after(first_ ? server_->config.read_timeout : server_->config.idle_timeout);
     first_ = false;
+    waiting_ = true;
+    http::async_read_header(stream_, buffer_, *parser_,
+                            beast::bind_front_handler(&Session::OnHeader, shared_from_this()));
+  }
+
+  void OnHeader(beast::error_code ec, std::size_t) {
+    waiting_ = false;
+    if (ec) return OnRead(ec, 0);
+    const std::string framing = FramingError(parser_->get().base());
+    if (!framing.empty()) {  // smuggling: answer once and close, never read the body as a request
+      return Write(Refusal(http::status::bad_request, "bad_request", framing, 11));
+    }
+    stream_.expires_after(server_->config.read_timeout);
     http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&Session::OnRead, shared_from_this()));
   }
 
@@ -169,7 +399,7 @@ class Session : public std::enable_shared_from_this<Session> {
       if (ec != http::error::end_of_stream && ec != beast::error::timeout) {
         if (ec.category() == http::make_error_code(http::error::bad_target).category()) {
           // Malformed HTTP: answer once and close.
-          Write(ToBeast(ErrorResponse(http::status::bad_request, "bad_request", "malformed HTTP request"), 11, false));
+          Write(Refusal(http::status::bad_request, "bad_request", "malformed HTTP request", 11));
           return;
         }
         Fail(ec, "read");
@@ -183,6 +413,7 @@ class Session : public std::enable_shared_from_this<Session> {
     bool upgrade_ok = false;
     Role role = Role::kNone;
     http::response<http::string_body> res = server_->Handle(req, client_, &upgrade_ok, &role);
+    if (role != Role::kNone) authenticated_ = true;
     if (server_->observer) {
       const std::string target(req.target());
       server_->observer(std::string(req.method_string()), target.substr(0, target.find('?')),
@@ -190,8 +421,9 @@ class Session : public std::enable_shared_from_this<Session> {
                         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     }
     if (upgrade_ok && server_->upgrade) {
+      Unlist();
       stream_.expires_never();
-      server_->upgrade(std::move(stream_), std::move(req), role);
+      server_->upgrade(std::move(stream_), std::move(req), role, slot_);
       return;
     }
     Write(std::move(res));
@@ -220,32 +452,24 @@ class Session : public std::enable_shared_from_this<Session> {
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<void> res_;
   std::shared_ptr<HttpServer::Impl> server_;
+  std::shared_ptr<ConnectionSlot> slot_;
   std::string client_;
   bool first_ = true;
+  std::atomic<bool> waiting_{false}, authenticated_{false};
+  std::list<std::weak_ptr<Session>>::iterator self_it_;
+  bool listed_ = false;
 };
-
-}  // namespace
 
 http::response<http::string_body> HttpServer::Impl::ServeStatic(const http::request<http::string_body>& req,
                                                                  const std::string& path) {
-  namespace fs = std::filesystem;
-  auto not_found = [&] {
-    return ToBeast(ErrorResponse(http::status::not_found, "not_found", "no such file: " + path), req.version(),
-                   req.keep_alive());
-  };
-  if (config.web_dir.empty() || path.find("..") != std::string::npos || path.find('\0') != std::string::npos) {
-    return not_found();
+  const StaticFiles::File* f = files.Find(path);
+  if (!f) {
+    return ToBeast(ErrorResponse(http::status::not_found, "not_found", "no such file: " + path.substr(0, 200)),
+                   req.version(), req.keep_alive());
   }
-  fs::path file = fs::path(config.web_dir) / (path == "/" ? "index.html" : path.substr(1));
-  std::error_code ec;
-  if (fs::is_directory(file, ec)) file /= "index.html";
-  std::ifstream in(file, std::ios::binary);
-  if (!in) return not_found();
-  std::ostringstream content;
-  content << in.rdbuf();
   ApiResponse r;
-  r.content_type = MimeType(file.string());
-  r.raw = content.str();
+  r.content_type = f->mime;
+  r.raw = *f->content;
   auto res = ToBeast(r, req.version(), req.keep_alive());
   res.set(http::field::cache_control, "no-cache");
   return res;
@@ -254,10 +478,14 @@ http::response<http::string_body> HttpServer::Impl::ServeStatic(const http::requ
 http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::string_body>& req,
                                                            const std::string& client, bool* upgrade_ok,
                                                            Role* role_out) {
+  auto answer = [&](http::response<http::string_body> res) {
+    StripBodyForHead(req.method(), res);
+    return res;
+  };
   const std::string target(req.target());
   const size_t qpos = target.find('?');
   ApiRequest api;
-  api.method = req.method();
+  api.method = req.method() == http::verb::head ? http::verb::get : req.method();
   api.path = target.substr(0, qpos);
   if (qpos != std::string::npos) api.query = ParseQuery(target.substr(qpos + 1));
   api.body = std::move(req.body());
@@ -267,35 +495,47 @@ http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::s
     api.client_id = q->second.substr(0, 64);
   }
 
+  // Browsers: a page of another site must reach neither the API nor the files, whether by
+  // Origin (cross-site requests) or by a rebound DNS name (Host).
+  const auto host = req.find(http::field::host);
+  const std::string host_value = host == req.end() ? std::string() : std::string(host->value());
+  if (!HostAllowed(host_value, config)) {
+    return answer(Refusal(http::status::forbidden, "host_not_allowed",
+                          "Host " + host_value.substr(0, 100) + " is not allowed (start the server with --allow-host)",
+                          req.version()));
+  }
+  const auto origin = req.find(http::field::origin);
+  if (origin != req.end()) {
+    const std::string o(origin->value());
+    const bool same = host != req.end() && (o == "http://" + host_value || o == "https://" + host_value);
+    const bool listed = std::find(config.allowed_origins.begin(), config.allowed_origins.end(), o) !=
+                        config.allowed_origins.end();
+    if (!same && !listed) {
+      return answer(Refusal(http::status::forbidden, "origin_not_allowed",
+                            "Origin " + o.substr(0, 100) + " is not allowed (start the server with --allow-origin)",
+                            req.version()));
+    }
+  }
+
   const bool is_api = api.path.rfind("/api/", 0) == 0 || api.path == "/metrics";
   if (!is_api) {
     if (req.method() != http::verb::get && req.method() != http::verb::head) {
       return ToBeast(ErrorResponse(http::status::method_not_allowed, "method_not_allowed", "static files are read-only"),
                      req.version(), req.keep_alive());
     }
-    return ServeStatic(req, api.path);
-  }
-
-  // Browsers: a cross-site page must not drive the robot with a token it found.
-  const auto origin = req.find(http::field::origin);
-  if (origin != req.end()) {
-    const std::string o(origin->value());
-    const auto host = req.find(http::field::host);
-    const bool same = host != req.end() && (o == "http://" + std::string(host->value()) ||
-                                            o == "https://" + std::string(host->value()));
-    const bool listed = std::find(config.allowed_origins.begin(), config.allowed_origins.end(), o) !=
-                        config.allowed_origins.end();
-    if (!same && !listed) {
-      return ToBeast(ErrorResponse(http::status::forbidden, "origin_not_allowed",
-                                   "Origin " + o + " is not allowed (start the server with --allow-origin)"),
-                     req.version(), false);
-    }
+    return answer(ServeStatic(req, api.path));
   }
 
   const auto now = std::chrono::steady_clock::now();
-  const std::string token = BearerToken(req, api.query);
-  if (!token.empty()) {
-    api.role = auth.Authenticate(token);
+  const std::optional<std::string> token = BearerToken(req, api.query);
+  if (!token) {
+    ApiResponse r = ErrorResponse(http::status::unauthorized, "unauthorized",
+                                  "the Authorization header must be \"Bearer TOKEN\"");
+    r.headers.push_back({"WWW-Authenticate", "Bearer error=\"invalid_request\""});
+    return answer(ToBeast(r, req.version(), req.keep_alive()));
+  }
+  if (!token->empty()) {
+    api.role = auth.Authenticate(*token);
     if (api.role == Role::kNone) {
       // A throttled address gets 429 for every wrong token; a right one still passes, so that
       // a misbehaving script on the same host cannot lock the operator out of the e-stop.
@@ -303,15 +543,15 @@ http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::s
         ApiResponse r = ErrorResponse(http::status::too_many_requests, "too_many_requests",
                                       "too many failed logins from this address; retry later");
         r.headers.push_back({"Retry-After", std::to_string(Auth::kWindow.count())});
-        return ToBeast(r, req.version(), false);
+        return answer(ToBeast(r, req.version(), false));
       }
       auth.RecordFailure(client, now);
     }
   }
-  if (!token.empty() && api.role == Role::kNone && api.path != "/api/v1/health") {
+  if (!token->empty() && api.role == Role::kNone && api.path != "/api/v1/health") {
     ApiResponse r = ErrorResponse(http::status::unauthorized, "unauthorized", "the token is not valid");
     r.headers.push_back({"WWW-Authenticate", "Bearer error=\"invalid_token\""});
-    return ToBeast(r, req.version(), req.keep_alive());
+    return answer(ToBeast(r, req.version(), req.keep_alive()));
   }
   *role_out = api.role;
 
@@ -329,19 +569,67 @@ http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::s
     return {};
   }
   const ApiResponse r = router.Dispatch(std::move(api));
-  return ToBeast(r, req.version(), req.keep_alive());
+  return answer(ToBeast(r, req.version(), req.keep_alive()));
+}
+
+bool HttpServer::Impl::MakeRoom() {
+  std::shared_ptr<Session> victim;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mutex);
+    // Oldest first: idle unauthenticated, then idle authenticated (keep-alive), then any
+    // unauthenticated one. A new connection is the newest, so a flood evicts its own oldest.
+    for (int pass = 0; pass < 3 && !victim; ++pass) {
+      for (const auto& w : sessions) {
+        auto s = w.lock();
+        if (!s) continue;
+        const bool fits = pass == 0 ? s->idle() && !s->authenticated()
+                          : pass == 1 ? s->idle()
+                                      : !s->authenticated();
+        if (fits) {
+          victim = std::move(s);
+          break;
+        }
+      }
+    }
+  }
+  if (!victim) return false;
+  victim->Evict();
+  evicted++;
+  return true;
 }
 
 void HttpServer::Impl::Accept() {
   acceptor.async_accept(net::make_strand(ioc), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
-    if (self->stopped) return;
-    if (ec) {
-      Fail(ec, "accept");
-    } else {
-      std::make_shared<Session>(std::move(socket), self)->Run();
-    }
-    self->Accept();
+    self->OnAccept(ec, std::move(socket));
   });
+}
+
+void HttpServer::Impl::OnAccept(beast::error_code ec, tcp::socket socket) {
+  if (stopped) return;
+  if (ec) {
+    accept_errors++;
+    log.Warn("accept", ec.message());
+    // Out of descriptors (or another error): make room and retry later, not in a busy loop.
+    if (ec == net::error::no_descriptors || ec.value() == ENFILE || ec.value() == ENOBUFS || ec.value() == ENOMEM) {
+      MakeRoom();
+    }
+    backoff_delay = std::min(std::chrono::milliseconds(1000), std::max(std::chrono::milliseconds(10), backoff_delay * 2));
+    backoff.expires_after(backoff_delay);
+    backoff.async_wait([self = shared_from_this()](beast::error_code) {
+      if (!self->stopped) self->Accept();
+    });
+    return;
+  }
+  backoff_delay = std::chrono::milliseconds(0);
+  if (open >= cap && !MakeRoom()) {
+    refused++;
+    log.Warn("accept", "connection cap reached; refused");
+    beast::error_code ignored;
+    socket.close(ignored);
+  } else {
+    std::make_shared<Session>(std::move(socket), shared_from_this())->Run();
+  }
+  Accept();
 }
 
 HttpServer::HttpServer(net::io_context& ioc, HttpServerConfig config, const Router& router, Auth& auth)
@@ -378,7 +666,59 @@ void HttpServer::Stop() {
   net::post(impl_->acceptor.get_executor(), [impl = impl_] {
     beast::error_code ignored;
     impl->acceptor.close(ignored);
+    impl->backoff.cancel();
   });
+}
+
+HttpServer::Stats HttpServer::stats() const {
+  return {impl_->open.load(), impl_->cap, impl_->evicted.load(), impl_->refused.load(), impl_->accept_errors.load()};
+}
+
+std::string HttpServer::AnswerBytes(std::string_view bytes) {
+  std::string out;
+  beast::flat_buffer buffer;
+  auto put = [&](std::string_view b) {
+    auto mb = buffer.prepare(b.size());
+    std::memcpy(mb.data(), b.data(), b.size());
+    buffer.commit(b.size());
+  };
+  put(bytes);
+  auto serialize = [&](http::response<http::string_body>& res) {
+    std::ostringstream os;
+    os << res;
+    out += os.str();
+  };
+  for (int n = 0; n < 64 && buffer.size() > 0; ++n) {
+    http::request_parser<http::string_body> parser;
+    parser.header_limit(static_cast<std::uint32_t>(impl_->config.header_limit));
+    parser.body_limit(impl_->config.body_limit);
+    parser.eager(false);
+    beast::error_code ec;
+    std::size_t used = parser.put(buffer.data(), ec);  // the header
+    buffer.consume(used);
+    if (ec || !parser.is_header_done()) break;
+    if (!FramingError(parser.get().base()).empty()) {
+      auto res = Refusal(http::status::bad_request, "bad_request", "framing", 11);
+      serialize(res);
+      break;
+    }
+    parser.eager(true);
+    while (!ec && !parser.is_done() && buffer.size() > 0) {
+      used = parser.put(buffer.data(), ec);
+      buffer.consume(used);
+      if (used == 0) break;
+    }
+    if (!ec && !parser.is_done()) parser.put_eof(ec);
+    if (ec || !parser.is_done()) break;
+    http::request<http::string_body> req = parser.release();
+    bool upgrade_ok = false;
+    Role role = Role::kNone;
+    auto res = impl_->Handle(req, "fuzz", &upgrade_ok, &role);
+    if (upgrade_ok) break;
+    serialize(res);
+    if (res.need_eof()) break;
+  }
+  return out;
 }
 
 }  // namespace youbot::server

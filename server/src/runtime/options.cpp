@@ -37,7 +37,8 @@ bool ParseUnsigned(const std::string& s, std::uint64_t max, std::uint64_t* out) 
 std::string UsageText() {
   return "usage: youbot-server [--backend sim|ros] [--scene FILE] [--host ADDR] [--port N]\n"
          "                     [--speed F] [--seed N] [--data-dir DIR] [--token T] [--viewer-token T]\n"
-         "                     [--allow-origin ORIGIN]... [--web-dir DIR] [--run-task OBJECT:RELEASE]\n"
+         "                     [--allow-origin ORIGIN]... [--allow-host NAME]... [--web-dir DIR]\n"
+         "                     [--run-task OBJECT:RELEASE]\n"
          "  --backend ros only:  [--camera-mount H,F,L,PITCH,YAW] [--gripper-offset M] [name:=value]...\n";
 }
 
@@ -97,6 +98,8 @@ core::Expected<Options> ParseOptions(int argc, const char* const* argv) {
       o.run_task = value;
     } else if (name == "--allow-origin") {
       o.allowed_origins.push_back(value);
+    } else if (name == "--allow-host") {
+      o.allowed_hosts.push_back(value);
     } else if (name == "--web-dir") {
       o.web_dir = value;
     } else if (name == "--camera-mount") {

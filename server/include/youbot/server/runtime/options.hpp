@@ -20,6 +20,7 @@ struct Options {
   std::string viewer_token;          ///< read-only token (or env YOUBOT_VIEWER_TOKEN)
   std::string run_task;              ///< "OBJECT:RELEASE" = headless batch mode
   std::vector<std::string> allowed_origins;  ///< --allow-origin (repeatable)
+  std::vector<std::string> allowed_hosts;    ///< --allow-host (repeatable): Host names besides IPs and localhost
   std::string web_dir;               ///< --web-dir (default: the source tree's web/)
   // --backend ros only (docs/ros.md).
   std::vector<std::string> ros_args;  ///< `name:=value` arguments: ROS remappings / special keys
