@@ -15,8 +15,9 @@ std::string Join(const std::string& where, const std::string& key) {
   return where.empty() ? key : where + "." + key;
 }
 
-// Nesting depth of a JSON text, counted outside strings; cheap guard before the real parse.
-int MaxDepth(const std::string& text) {
+}  // namespace
+
+int JsonDepth(const std::string& text) {
   int depth = 0, max_depth = 0;
   bool in_string = false, escaped = false;
   for (const char c : text) {
@@ -33,8 +34,6 @@ int MaxDepth(const std::string& text) {
   return max_depth;
 }
 
-}  // namespace
-
 ApiResponse InvalidField(const std::string& field, const std::string& message) {
   return ErrorResponse(http::status::unprocessable_entity, "invalid_request", field + ": " + message,
                        {{"field", field}});
@@ -42,7 +41,7 @@ ApiResponse InvalidField(const std::string& field, const std::string& message) {
 
 Read<json> ParseObject(const std::string& body, bool empty_ok) {
   if (body.empty() && empty_ok) return json::object();
-  if (MaxDepth(body) > kMaxJsonDepth) {
+  if (JsonDepth(body) > kMaxJsonDepth) {
     return tl::unexpected(ErrorResponse(http::status::bad_request, "invalid_json",
                                         "JSON nested deeper than " + std::to_string(kMaxJsonDepth)));
   }

@@ -10,6 +10,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "youbot/server/api/codec.hpp"
 #include "youbot/server/net/stream_hub.hpp"
 
 namespace youbot::server {
@@ -75,12 +76,64 @@ std::string EncodeCloudFrame(const std::vector<CloudPointRgb>& points, double ti
   return out;
 }
 
+namespace {
+
+std::string StreamError(const std::string& code, const std::string& message) {
+  return json{{"type", "error"}, {"error", {{"code", code}, {"message", message}, {"details", json::object()}}}}
+      .dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+}  // namespace
+
+StreamReply HandleStreamMessage(const std::string& text, const StreamSubscription& current, double max_cloud_hz) {
+  if (codec::JsonDepth(text) > codec::kMaxJsonDepth) {
+    return {StreamError("invalid_json", "client messages nest at most " + std::to_string(codec::kMaxJsonDepth) +
+                                            " levels"),
+            std::nullopt};
+  }
+  const json m = json::parse(text, nullptr, false);
+  if (m.is_discarded() || !m.is_object()) return {StreamError("invalid_json", "client messages are JSON objects"), {}};
+  for (const auto& item : m.items()) {
+    if (item.key() != "subscribe" && item.key() != "unsubscribe" && item.key() != "cloud_hz" && item.key() != "id") {
+      return {StreamError("invalid_request",
+                          "unknown field " + item.key().substr(0, 64) + " (expected subscribe, unsubscribe, cloud_hz)"),
+              {}};
+    }
+  }
+  StreamSubscription next = current;
+  if (m.contains("cloud_hz")) {
+    const json& v = m["cloud_hz"];
+    if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() <= 0 || v.get<double>() > max_cloud_hz) {
+      return {StreamError("invalid_request", "cloud_hz must be a number in (0, " + std::to_string(max_cloud_hz) + "]"),
+              {}};
+    }
+    next.cloud_hz_requested = v.get<double>();
+  }
+  bool cloud = current.cloud_hz > 0;
+  for (const char* key : {"subscribe", "unsubscribe"}) {
+    if (!m.contains(key)) continue;
+    const json& list = m[key];
+    if (!list.is_array()) return {StreamError("invalid_request", std::string(key) + " must be an array of topics"), {}};
+    for (const json& t : list) {
+      const bool on = std::string(key) == "subscribe";
+      if (t == "state") next.state = on;
+      else if (t == "tasks") next.tasks = on;
+      else if (t == "cloud") cloud = on;
+      else return {StreamError("invalid_request", "unknown topic (expected state, tasks, cloud)"), {}};
+    }
+  }
+  next.cloud_hz = cloud ? next.cloud_hz_requested : 0.0;
+  json ack = {{"type", "subscribed"}, {"state", next.state}, {"tasks", next.tasks}, {"cloud_hz", next.cloud_hz}};
+  if (m.contains("id")) ack["id"] = m["id"];
+  return {ack.dump(-1, ' ', false, json::error_handler_t::replace), next};
+}
+
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
  public:
   enum class Kind { kState, kPlan, kControl, kCloud };
 
-  WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<StreamHub> hub, Role role)
-      : ws_(std::move(stream)), hub_(std::move(hub)), role_(role) {}
+  WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<StreamHub> hub, Role role, std::shared_ptr<void> slot)
+      : ws_(std::move(stream)), hub_(std::move(hub)), role_(role), slot_(std::move(slot)) {}
 
   void Start(beast::http::request<beast::http::string_body>&& req) {
     websocket::stream_base::timeout t;
@@ -195,9 +248,11 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
 
   void OnWrite(beast::error_code ec) {
     writing_ = false;
+    if (!queue_.empty()) {
+      queued_bytes_ -= queue_.front().payload->size();
+      queue_.pop_front();
+    }
     if (ec) return Fail();
-    queued_bytes_ -= queue_.front().payload->size();
-    queue_.pop_front();
     hub_->sent_messages++;
     if (!queue_.empty() && !closing_) Write();
   }
@@ -214,60 +269,30 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     Read();
   }
 
-  void Error(const std::string& code, const std::string& message) {
-    Enqueue(Kind::kControl,
-            std::make_shared<const std::string>(
-                json{{"type", "error"}, {"error", {{"code", code}, {"message", message}, {"details", json::object()}}}}
-                    .dump(-1, ' ', false, json::error_handler_t::replace)),
-            false);
-  }
-
   void HandleClientMessage(const std::string& text) {
-    const json m = json::parse(text, nullptr, false);
-    if (m.is_discarded() || !m.is_object()) return Error("invalid_json", "client messages are JSON objects");
-    for (const auto& item : m.items()) {
-      if (item.key() != "subscribe" && item.key() != "unsubscribe" && item.key() != "cloud_hz" && item.key() != "id") {
-        return Error("invalid_request", "unknown field " + item.key() + " (expected subscribe, unsubscribe, cloud_hz)");
-      }
+    StreamSubscription now;
+    now.state = state_;
+    now.tasks = tasks_;
+    now.cloud_hz = cloud_hz_;
+    now.cloud_hz_requested = cloud_hz_requested_;
+    StreamReply reply = HandleStreamMessage(text, now, hub_->limits().max_cloud_hz);
+    if (reply.next) {
+      state_ = reply.next->state;
+      tasks_ = reply.next->tasks;
+      cloud_hz_ = reply.next->cloud_hz;
+      cloud_hz_requested_ = reply.next->cloud_hz_requested;
     }
-    double hz = cloud_hz_requested_;
-    if (m.contains("cloud_hz")) {
-      const json& v = m["cloud_hz"];
-      if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() <= 0 ||
-          v.get<double>() > hub_->limits().max_cloud_hz) {
-        return Error("invalid_request", "cloud_hz must be a number in (0, " + std::to_string(hub_->limits().max_cloud_hz) + "]");
-      }
-      hz = v.get<double>();
-    }
-    bool state = state_, tasks = tasks_, cloud = cloud_hz_ > 0;
-    for (const char* key : {"subscribe", "unsubscribe"}) {
-      if (!m.contains(key)) continue;
-      const json& list = m[key];
-      if (!list.is_array()) return Error("invalid_request", std::string(key) + " must be an array of topics");
-      for (const json& t : list) {
-        const bool on = std::string(key) == "subscribe";
-        if (t == "state") state = on;
-        else if (t == "tasks") tasks = on;
-        else if (t == "cloud") cloud = on;
-        else return Error("invalid_request", "unknown topic (expected state, tasks, cloud)");
-      }
-    }
-    state_ = state;
-    tasks_ = tasks;
-    cloud_hz_requested_ = hz;
-    cloud_hz_ = cloud ? hz : 0.0;
-    json ack = {{"type", "subscribed"}, {"state", state_.load()}, {"tasks", tasks_.load()},
-                {"cloud_hz", cloud_hz_.load()}};
-    if (m.contains("id")) ack["id"] = m["id"];
-    Enqueue(Kind::kControl, std::make_shared<const std::string>(ack.dump(-1, ' ', false, json::error_handler_t::replace)),
-            false);
+    Enqueue(Kind::kControl, std::make_shared<const std::string>(std::move(reply.text)), false);
   }
 
   void DoClose(websocket::close_code code) {
     if (closing_) return;
     closing_ = true;
-    queue_.clear();
-    queued_bytes_ = 0;
+    // The front message may be in flight (its buffer is being written): keep it until OnWrite.
+    while (queue_.size() > (writing_ ? 1u : 0u)) {
+      queued_bytes_ -= queue_.back().payload->size();
+      queue_.pop_back();
+    }
     hub_->Leave(this);
     ws_.async_close(code, [self = shared_from_this()](beast::error_code) {});
   }
@@ -284,6 +309,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   websocket::stream<beast::tcp_stream> ws_;
   std::shared_ptr<StreamHub> hub_;
   Role role_;
+  std::shared_ptr<void> slot_;
   beast::flat_buffer buffer_;
   std::deque<Outgoing> queue_;
   std::size_t queued_bytes_ = 0;
@@ -296,8 +322,10 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   std::chrono::steady_clock::time_point last_cloud_;
 };
 
-void StreamHub::Accept(beast::tcp_stream&& stream, beast::http::request<beast::http::string_body>&& req, Role role) {
-  std::make_shared<WebSocketSession>(std::move(stream), shared_from_this(), role)->Start(std::move(req));
+void StreamHub::Accept(beast::tcp_stream&& stream, beast::http::request<beast::http::string_body>&& req, Role role,
+                       std::shared_ptr<void> slot) {
+  std::make_shared<WebSocketSession>(std::move(stream), shared_from_this(), role, std::move(slot))
+      ->Start(std::move(req));
 }
 
 void StreamHub::Join(const std::shared_ptr<WebSocketSession>& s) {

@@ -19,6 +19,8 @@ using Read = tl::expected<T, ApiResponse>;
 
 /// Largest nesting of arrays/objects accepted in a request body.
 inline constexpr int kMaxJsonDepth = 32;
+/// Nesting depth of a JSON text, counted outside strings: a cheap guard before the real parse.
+int JsonDepth(const std::string& text);
 
 /// Parses a request body that must be a JSON object (an empty body reads as {} when
 /// `empty_ok`). Malformed JSON, invalid UTF-8 and nesting deeper than kMaxJsonDepth → 400

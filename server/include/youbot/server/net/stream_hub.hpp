@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -34,8 +35,10 @@ class StreamHub : public std::enable_shared_from_this<StreamHub> {
   explicit StreamHub(StreamLimits limits = {}) : limits_(limits) {}
 
   /// Takes over an authenticated upgrade request (called by HttpServer).
+  /// `slot` is held as long as the session lives (the server's connection count).
   void Accept(boost::beast::tcp_stream&& stream,
-              boost::beast::http::request<boost::beast::http::string_body>&& req, Role role);
+              boost::beast::http::request<boost::beast::http::string_body>&& req, Role role,
+              std::shared_ptr<void> slot = nullptr);
 
   /// {"type":"state",...} to "state" subscribers; a queued, unsent state is replaced.
   void PublishState(const nlohmann::json& message);
@@ -84,6 +87,20 @@ struct CloudPointRgb {
 /// Back-projects the valid depth pixels of every stride-th row and column into W:
 /// p_C = ((u − cx)/fx·z, (v − cy)/fy·z, z), p_W = X_WC·p_C, with the pixel's colour.
 std::vector<CloudPointRgb> BackProject(const core::RgbdFrame& frame, int stride = 1);
+
+/// What a stream client asked for so far (its subscriptions).
+struct StreamSubscription {
+  bool state = false, tasks = false;
+  double cloud_hz = 0;            ///< 0 = no clouds
+  double cloud_hz_requested = 5;  ///< the rate used when "cloud" is subscribed
+};
+/// One client message (text) applied to `current`: the reply to send (a "subscribed" ack or an
+/// "error") and, when accepted, the new subscription. Pure; nesting deeper than 32 is refused.
+struct StreamReply {
+  std::string text;
+  std::optional<StreamSubscription> next;
+};
+StreamReply HandleStreamMessage(const std::string& text, const StreamSubscription& current, double max_cloud_hz);
 
 std::string EncodeCloudFrame(const std::vector<CloudPointRgb>& points, double time, double scale = 0.001);
 
