@@ -137,6 +137,24 @@ int main(int argc, char** argv) {
   });
   tasks.Attach();
   services.cancel_tasks = [&tasks](const std::string& reason) { tasks.CancelAll(reason); };
+  Store& db = **store;
+  services.on_estop = [&tasks, &db](bool latched) -> core::Expected<void> {
+    if (auto ok = db.SetFlag("estop", latched); !ok) return ok;
+    if (!latched) return {};
+    auto paused = tasks.Pause();
+    tasks.RequestCancelAll("estop");
+    return paused;
+  };
+  // The latch outlives the process: a server that stopped latched (kill -9 included) comes up
+  // latched, with the queue paused, until an operator releases it.
+  if (auto latched = db.GetFlag("estop"); !latched) {
+    std::cerr << "youbot-server: " << latched.error().message << "\n";
+    return 2;
+  } else if (*latched) {
+    loop.EngageEStop();
+    std::cerr << "{\"level\":\"warn\",\"msg\":\"the e-stop was engaged when the server stopped: it stays engaged\"}"
+              << std::endl;
+  }
 
   Router router;
   router.Add(http::verb::get, "/api/v1/health", Access::kOpen, [&](const ApiRequest&) {
@@ -189,10 +207,12 @@ int main(int argc, char** argv) {
   http_config.port = options->port;
   http_config.web_dir = options->web_dir.empty() ? std::string(YOUBOT_WEB_DIR) : options->web_dir;
   http_config.allowed_origins = options->allowed_origins;
+  http_config.allowed_hosts = options->allowed_hosts;
   HttpServer server(ioc, http_config, router, auth);
   server.set_upgrade_handler([hub](boost::beast::tcp_stream&& stream,
-                                   boost::beast::http::request<boost::beast::http::string_body>&& req, Role role) {
-    hub->Accept(std::move(stream), std::move(req), role);
+                                   boost::beast::http::request<boost::beast::http::string_body>&& req, Role role,
+                                   std::shared_ptr<void> slot) {
+    hub->Accept(std::move(stream), std::move(req), role, std::move(slot));
   });
   server.set_request_observer([&metrics](const std::string& method, const std::string& path, unsigned status,
                                          double seconds) {

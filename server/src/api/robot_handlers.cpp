@@ -55,6 +55,12 @@ json RobotToJson(const RobotSnapshot& s, const engine::ArmModel& arm, const std:
       {"fault", s.fault.empty() && !st.fault ? json(nullptr)
                                              : json{{"message", s.fault.empty() ? st.fault_message : s.fault}}},
       {"lease_holder", s.lease_holder.empty() ? json(nullptr) : json(s.lease_holder)},
+      {"estop_latency", s.estop_latency.count == 0 ? json(nullptr)
+                                                   : json{{"count", s.estop_latency.count},
+                                                          {"wall", s.estop_latency.wall},
+                                                          {"robot", s.estop_latency.robot}}},
+      {"watchdog", {{"stalls", s.stalls}, {"last_stall_seconds", s.last_stall_seconds},
+                    {"stalled_in", s.stall.empty() ? json(nullptr) : json(s.stall)}}},
   };
   return j;
 }
@@ -157,14 +163,26 @@ void RegisterRobotRoutes(Router& router, Services& sv) {
   });
 
   // E-stop: any authenticated role; idempotent; latched until an explicit release.
-  router.Add(http::verb::post, "/api/v1/robot/estop", Access::kViewer, [&sv](const ApiRequest&) {
-    const bool was = sv.loop.EngageEStop();
-    if (sv.cancel_tasks) sv.cancel_tasks("estop");
+  // The stop is applied before anything else, then stored (the server comes up latched after a
+  // restart), then the queue is paused and its tasks cancelled; none of it waits on the loop.
+  router.Add(http::verb::post, "/api/v1/robot/estop", Access::kViewer, [&sv](const ApiRequest& r) {
+    const bool was = sv.loop.EngageEStop(r.received);
+    if (sv.on_estop) {
+      if (auto ok = sv.on_estop(true); !ok) {
+        ApiResponse e = ErrorResponse(ok.error());
+        e.body["error"]["message"] = "the e-stop is engaged, but it could not be stored: " + ok.error().message;
+        return e;
+      }
+    }
     return codec::Ok({{"estop", true}, {"already_engaged", was}});
   });
   router.Add(http::verb::delete_, "/api/v1/robot/estop", Access::kOperator, [&sv](const ApiRequest&) {
+    // Stored first: a crash between the two leaves the robot latched, never released.
+    if (sv.on_estop && sv.loop.estop()) {
+      if (auto ok = sv.on_estop(false); !ok) return ErrorResponse(ok.error());
+    }
     const bool released = sv.loop.ReleaseEStop();
-    return codec::Ok({{"estop", false}, {"was_engaged", released}});
+    return codec::Ok({{"estop", false}, {"was_engaged", released}, {"queue", "paused"}});
   });
 }
 

@@ -45,6 +45,13 @@ void RegisterTaskRoutes(Router& router, TaskRunner& runner) {
       if (task.error().code == core::ErrorCode::kNotFound) {
         return codec::InvalidField(task.error().condition, task.error().message);
       }
+      if (task.error().condition == "estop") {
+        return ErrorResponse(http::status::conflict, "estop", task.error().message);
+      }
+      if (task.error().condition == "queue_full") {
+        return ErrorResponse(http::status::conflict, "queue_full", task.error().message,
+                             {{"limit", TaskRunner::kMaxQueued}});
+      }
       return ErrorResponse(task.error());
     }
     ApiResponse response = codec::Ok(*task, http::status::accepted);
@@ -52,10 +59,35 @@ void RegisterTaskRoutes(Router& router, TaskRunner& runner) {
     return response;
   });
 
-  router.Add(http::verb::get, "/api/v1/tasks", Access::kViewer, [&runner](const ApiRequest&) {
+  // The history, a page at a time: ?limit=N (1..200, default 100) newest tasks with id < before.
+  router.Add(http::verb::get, "/api/v1/tasks", Access::kViewer, [&runner](const ApiRequest& r) {
+    std::size_t limit = 100;
+    long long before = 0;
+    if (const auto it = r.query.find("limit"); it != r.query.end()) {
+      const auto n = ParseId(it->second);
+      if (!n || *n < 1 || *n > 200) return codec::InvalidField("limit", "an integer in 1..200");
+      limit = static_cast<std::size_t>(*n);
+    }
+    if (const auto it = r.query.find("before"); it != r.query.end()) {
+      const auto n = ParseId(it->second);
+      if (!n || *n < 1) return codec::InvalidField("before", "a task id (positive integer)");
+      before = *n;
+    }
+    TaskRunner::Page page = runner.List(limit, before);
     json list = json::array();
-    for (json& t : runner.List()) list.push_back(std::move(t));
-    return codec::Ok({{"tasks", list}});
+    for (json& t : page.tasks) list.push_back(std::move(t));
+    return codec::Ok({{"tasks", list},
+                      {"next_before", page.next_before > 0 ? json(page.next_before) : json(nullptr)},
+                      {"queue", page.paused ? "paused" : "running"}});
+  });
+
+  // After an e-stop the queue holds until an operator says so (a release never starts motion).
+  router.Add(http::verb::post, "/api/v1/tasks/resume", Access::kOperator, [&runner](const ApiRequest&) {
+    if (auto ok = runner.Resume(); !ok) {
+      if (ok.error().condition == "estop") return ErrorResponse(http::status::conflict, "estop", ok.error().message);
+      return ErrorResponse(ok.error());
+    }
+    return codec::Ok({{"queue", "running"}});
   });
 
   router.Add(http::verb::get, "/api/v1/tasks/{id}", Access::kViewer, [&runner](const ApiRequest& r) {

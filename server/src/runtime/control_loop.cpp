@@ -4,6 +4,8 @@
 #include <cmath>
 #include <iostream>
 
+#include <nlohmann/json.hpp>
+
 namespace youbot::server {
 
 using core::ErrorCode;
@@ -22,11 +24,17 @@ ControlLoop::~ControlLoop() { Stop(); }
 void ControlLoop::Start() {
   if (running_.exchange(true)) return;
   thread_ = std::thread([this] { Run(); });
+  watchdog_ = std::thread([this] { Watch(); });
 }
 
 void ControlLoop::Stop() {
   if (!running_.exchange(false)) return;
   thread_.join();
+  {
+    std::lock_guard<std::mutex> lock(watch_mutex_);
+    watch_cv_.notify_all();
+  }
+  watchdog_.join();
   // Leave the robot at rest: zero base, arm held where it is.
   core::RobotCommand stop;
   stop.has_base = true;
@@ -36,10 +44,10 @@ void ControlLoop::Stop() {
       stop.arm_mode = core::ArmMode::kPosition;
       stop.arm = state->q;
     }
-    (void)backend_.Send(stop);
+    (void)guarded_.Send(stop);
   }
   std::lock_guard<std::mutex> lock(mutex_);
-  for (auto& job : jobs_) job(backend_);  // answer late jobs rather than leave them hanging
+  for (auto& job : jobs_) Guarded("job", [&] { job(guarded_); });  // answer late jobs rather than leave them hanging
   jobs_.clear();
 }
 
@@ -132,17 +140,46 @@ core::Expected<void> ControlLoop::SetGripper(double opening, const std::string& 
   return {};
 }
 
-bool ControlLoop::EngageEStop() {
-  const bool was = estop_.exchange(true);
+core::Expected<void> ControlLoop::GuardedBackend::Send(const core::RobotCommand& command) {
+  std::lock_guard<std::mutex> lock(loop_.send_mutex_);
+  if (loop_.estop_) return MakeError(ErrorCode::kBusy, "the emergency stop is engaged", "estop");
+  return loop_.backend_.Send(command);
+}
+
+bool ControlLoop::EngageEStop(Clock::time_point received) {
+  double robot_before;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    robot_before = snapshot_.state.time;
+  }
+  bool was;
+  double robot_after = robot_before;
+  {
+    // From here no Send gets through, and the stop is applied now, not at the next cycle.
+    std::lock_guard<std::mutex> lock(send_mutex_);
+    was = estop_.exchange(true);
+    backend_.EmergencyStop();
+    if (!was) {
+      if (const auto st = backend_.ReadState(); st) robot_after = st->time;
+    }
+  }
+  const auto applied = Clock::now();
   std::lock_guard<std::mutex> lock(mutex_);
   teleop_target_ = {};
   teleop_robot_time_ = -1e9;
   arm_target_.reset();
   gripper_target_.reset();
+  if (!was) {
+    snapshot_.estop_latency.count++;
+    snapshot_.estop_latency.wall = std::chrono::duration<double>(applied - received).count();
+    snapshot_.estop_latency.robot = std::max(0.0, robot_after - robot_before);
+    snapshot_.estop = true;
+  }
   return was;
 }
 
 bool ControlLoop::ReleaseEStop() {
+  std::lock_guard<std::mutex> send_lock(send_mutex_);
   std::lock_guard<std::mutex> lock(mutex_);
   if (!estop_) return false;
   teleop_target_ = {};
@@ -159,18 +196,67 @@ void ControlLoop::Run() {
   while (running_) Cycle();
 }
 
+template <typename F>
+void ControlLoop::Guarded(const char* what, F&& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    std::cerr << nlohmann::json{{"level", "error"}, {"msg", "control loop caught an exception"}, {"in", what},
+                                {"what", e.what()}}
+                     .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
+              << std::endl;
+    std::lock_guard<std::mutex> lock(mutex_);
+    caught_ = std::string(what) + ": " + e.what();
+  } catch (...) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    caught_ = std::string(what) + ": unknown exception";
+  }
+}
+
+void ControlLoop::Watch() {
+  std::uint64_t reported_for = 0;  // start time of the cycle already reported
+  std::unique_lock<std::mutex> lock(watch_mutex_);
+  while (running_) {
+    watch_cv_.wait_for(lock, std::chrono::milliseconds(10));
+    const std::int64_t started = cycle_started_ns_;
+    if (started == 0) continue;
+    const double age = std::chrono::duration<double>(Clock::now().time_since_epoch()).count() - started * 1e-9;
+    if (age < config_.watchdog_stall || static_cast<std::uint64_t>(started) == reported_for) continue;
+    reported_for = static_cast<std::uint64_t>(started);
+    const std::string phase = phase_.load();
+    StateObserver observer;
+    RobotSnapshot snap;
+    {
+      std::lock_guard<std::mutex> state_lock(mutex_);
+      snapshot_.stalls++;
+      snapshot_.stall = phase;
+      snapshot_.mode = "fault";
+      snapshot_.fault = "the control loop has not completed a cycle for " + std::to_string(age) + " s (in " + phase + ")";
+      snap = snapshot_;
+      observer = observer_;
+    }
+    std::cerr << nlohmann::json{{"level", "error"}, {"msg", "control loop stalled"}, {"in", phase}, {"seconds", age}}
+                     .dump()
+              << std::endl;
+    if (observer) observer(snap);  // the stream shows the fault while the loop is stuck
+  }
+}
+
 void ControlLoop::Cycle() {
   const auto start = Clock::now();
+  cycle_started_ns_ = std::chrono::duration_cast<std::chrono::nanoseconds>(start.time_since_epoch()).count();
   std::deque<std::function<void(hw::RobotBackend&)>> jobs;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     jobs.swap(jobs_);
   }
-  for (auto& job : jobs) job(backend_);
+  phase_ = "job";
+  for (auto& job : jobs) Guarded("job", [&] { job(guarded_); });
 
-  // 1. E-stop first: it beats every set-point and every job.
+  // 1. E-stop first: it beats every set-point and every job (a job may have rebuilt the world).
+  phase_ = "commands";
   if (estop_) {
-    if (!estop_applied_) {
+    if (!estop_applied_ || !jobs.empty()) {
       backend_.EmergencyStop();
       estop_applied_ = true;
       base_sent_ = {};
@@ -217,7 +303,7 @@ void ControlLoop::Cycle() {
       }
     }
     if (cmd.has_base || cmd.has_gripper || cmd.arm_mode != core::ArmMode::kNone) {
-      if (auto ok = backend_.Send(cmd); !ok) {
+      if (auto ok = guarded_.Send(cmd); !ok && ok.error().condition != "estop") {
         std::lock_guard<std::mutex> lock(mutex_);
         snapshot_.fault = ok.error().message;
       }
@@ -225,10 +311,14 @@ void ControlLoop::Cycle() {
   }
 
   // 2. Let one period pass, then measure.
+  phase_ = "spin";
   std::string fault;
-  if (auto ok = backend_.Spin(config_.period); !ok) fault = ok.error().message;
-  const auto state = backend_.ReadState();
-  if (!state) fault = state.error().message;
+  core::Expected<core::RobotState> state = core::MakeError(ErrorCode::kHardwareFault, "no state read");
+  Guarded("spin", [&] {
+    if (auto ok = backend_.Spin(config_.period); !ok) fault = ok.error().message;
+    state = backend_.ReadState();
+    if (!state) fault = state.error().message;
+  });
 
   StateObserver observer;
   CycleHook hook;
@@ -236,10 +326,16 @@ void ControlLoop::Cycle() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (state) snapshot_.state = *state;
+    if (fault.empty() && !caught_.empty()) fault = "the control loop caught an exception in " + caught_;
+    caught_.clear();
     snapshot_.fault = fault;
     snapshot_.estop = estop_;
     snapshot_.cycle++;
     snapshot_.cycle_wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    if (!snapshot_.stall.empty()) {  // the watchdog reported this cycle: keep how long it took
+      snapshot_.last_stall_seconds = snapshot_.cycle_wall_seconds;
+      snapshot_.stall.clear();
+    }
     const bool teleop_live = snapshot_.state.time - teleop_robot_time_ < config_.teleop_ttl;
     const bool lease_live = !lease_holder_.empty() && Clock::now() < lease_expiry_;
     snapshot_.lease_holder = lease_live ? lease_holder_ : "";
@@ -256,8 +352,12 @@ void ControlLoop::Cycle() {
       last_publish_ = Clock::now();
     }
   }
-  if (hook) hook(backend_, snap);
-  if (observer) observer(snap);
+  phase_ = "task";
+  if (hook) Guarded("task", [&] { hook(guarded_, snap); });
+  phase_ = "publish";
+  if (observer) Guarded("publish", [&] { observer(snap); });
+  cycle_started_ns_ = 0;
+  phase_ = "idle";
 }
 
 }  // namespace youbot::server

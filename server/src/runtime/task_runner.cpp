@@ -125,7 +125,32 @@ core::Expected<void> TaskRunner::Load() {
     next_id_ = std::max(next_id_, id + 1);
     records_[id] = std::move(record);
   }
+  auto paused = store_.GetFlag("queue_paused");
+  if (!paused) return tl::unexpected(paused.error());
+  paused_ = *paused;
   return {};
+}
+
+core::Expected<void> TaskRunner::Pause() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  paused_ = true;
+  return store_.SetFlag("queue_paused", true);
+}
+
+core::Expected<void> TaskRunner::Resume() {
+  if (loop_.estop()) {
+    return core::MakeError(core::ErrorCode::kBusy, "the emergency stop is engaged; release it first", "estop");
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (auto ok = store_.SetFlag("queue_paused", false); !ok) return ok;
+  paused_ = false;
+  changed_.notify_all();
+  return {};
+}
+
+bool TaskRunner::paused() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return paused_;
 }
 
 void TaskRunner::Attach() {
@@ -145,7 +170,17 @@ core::Expected<json> TaskRunner::Submit(const std::string& object_colour,
     return core::MakeError(core::ErrorCode::kNotFound, "no colour named '" + release_colour + "'",
                            "release_colour");
   }
+  if (loop_.estop()) {
+    return core::MakeError(core::ErrorCode::kBusy, "the emergency stop is engaged: release it, then resume the queue",
+                           "estop");
+  }
   std::unique_lock<std::mutex> lock(mutex_);
+  if (queue_.size() >= kMaxQueued) {
+    return core::MakeError(core::ErrorCode::kBusy,
+                           std::to_string(queue_.size()) + " tasks are queued already (at most " +
+                               std::to_string(kMaxQueued) + "); wait or cancel some",
+                           "queue_full");
+  }
   const long long id = next_id_++;
   auto record = std::make_unique<Record>();
   record->object_filter = *object_filter;
@@ -172,11 +207,36 @@ core::Expected<json> TaskRunner::Submit(const std::string& object_colour,
   return object;
 }
 
-std::vector<json> TaskRunner::List() const {
+TaskRunner::Page TaskRunner::List(std::size_t limit, long long before) const {
   std::lock_guard<std::mutex> lock(mutex_);
-  std::vector<json> out;
-  for (const auto& [id, r] : records_) out.push_back(r->object);
-  return out;
+  Page page;
+  auto it = before > 0 ? records_.lower_bound(before) : records_.end();
+  while (it != records_.begin() && page.tasks.size() < limit) {
+    --it;
+    page.tasks.push_back(it->second->object);
+  }
+  if (it != records_.begin() && !page.tasks.empty()) page.next_before = page.tasks.back().value("id", 0LL);
+  std::reverse(page.tasks.begin(), page.tasks.end());  // oldest first
+  page.paused = paused_;
+  return page;
+}
+
+void TaskRunner::RequestCancelAll(const std::string& reason) {
+  std::vector<json> cancelled;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (long long id : queue_) {
+      json& o = records_.at(id)->object;
+      o["status"] = "cancelled";
+      o["finished_at"] = NowIso();
+      o["error"] = {{"code", "cancelled"}, {"message", "cancelled before it started (" + reason + ")"}};
+      cancelled.push_back(o);
+    }
+    queue_.clear();
+    if (running_id_ != 0) cancel_requested_[running_id_] = true;  // the loop ends it within a cycle
+  }
+  for (const json& o : cancelled) Publish(o, true);
+  changed_.notify_all();
 }
 
 core::Expected<json> TaskRunner::Get(long long id) const {
@@ -790,7 +850,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   if (!active_) {
     if (snap.estop) return;  // queued tasks wait for the release
     std::unique_lock<std::mutex> lock(mutex_);
-    if (queue_.empty()) return;
+    if (queue_.empty() || paused_) return;  // after an e-stop: until an operator resumes
     const long long id = queue_.front();
     queue_.pop_front();
     Record& r = *records_.at(id);

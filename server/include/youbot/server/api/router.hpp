@@ -1,4 +1,5 @@
 #pragma once
+#include <chrono>
 #include <functional>
 #include <map>
 #include <string>
@@ -24,6 +25,7 @@ struct ApiRequest {
   std::string body;                                 ///< raw body (JSON parsed by the handler)
   Role role = Role::kNone;
   std::string client_id = "anonymous";              ///< X-Client-Id header (control lease owner)
+  std::chrono::steady_clock::time_point received = std::chrono::steady_clock::now();  ///< request parsed
 };
 
 struct ApiResponse {

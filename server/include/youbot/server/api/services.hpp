@@ -22,6 +22,9 @@ struct Services {
   std::string backend_name;
   /// Called before a scene load / reset: cancel tasks and wait until none runs.
   std::function<void(const std::string& reason)> cancel_tasks;
+  /// The e-stop was engaged (true) or is about to be released (false): store the latch; on
+  /// engage also pause the task queue and cancel its tasks without waiting.
+  std::function<core::Expected<void>(bool latched)> on_estop;
 };
 
 void RegisterRobotRoutes(Router& router, Services& services);

@@ -29,6 +29,15 @@ struct ControlLoopConfig {
   double teleop_max_acceleration = 1.0;  ///< [m/s²] ramp of the set-point (braking is the backend's)
   double lease_ttl = 2.0;          ///< [s] of wall time a control lease lasts without renewal
   double state_publish_period = 0.05;  ///< [s] wall time between state publications (20 Hz)
+  double watchdog_stall = 0.25;    ///< [s] of wall time a cycle may take before the watchdog reports a stall
+};
+
+/// The last engagement of the e-stop that latched it: from the request reaching the server to
+/// the zero set-point applied to the robot.
+struct EStopLatency {
+  std::uint64_t count = 0;  ///< engagements measured so far
+  double wall = 0;          ///< [s] wall time
+  double robot = 0;         ///< [s] robot time (from the last state read before the request)
 };
 
 /// What the API and the stream show of the robot now.
@@ -41,6 +50,10 @@ struct RobotSnapshot {
   double cycle_wall_seconds = 0;   ///< duration of the last cycle [s]
   double gripper_min = 0, gripper_max = 0;  ///< opening range [m]
   std::string lease_holder;        ///< client id holding the control lease ("" = none)
+  EStopLatency estop_latency;
+  std::uint64_t stalls = 0;        ///< cycles the watchdog saw run longer than watchdog_stall
+  double last_stall_seconds = 0;   ///< [s] wall time of the longest cycle of the last stall
+  std::string stall;               ///< what the loop was doing during a stall now ("" = none)
 };
 
 /// The one thread that talks to the hardware: each cycle it drains posted jobs, applies the
@@ -73,9 +86,12 @@ class ControlLoop {
   /// Gripper opening [m] within [gripper_min, gripper_max], else kInvalidArgument.
   core::Expected<void> SetGripper(double opening, const std::string& client);
 
-  /// Latches the e-stop: motion stops within one cycle; tasks see it through Snapshot().
-  /// Idempotent, any role. Returns true when it was already engaged.
-  bool EngageEStop();
+  /// Latches the e-stop and applies it on the calling thread at once (the backend's
+  /// EmergencyStop is thread-safe); from then on every Send of the loop, its jobs and its hook is
+  /// refused until ReleaseEStop. Tasks see it through Snapshot(). Idempotent, any role.
+  /// `received`: when the request reached the server (for the latency figure).
+  /// Returns true when it was already engaged.
+  bool EngageEStop(std::chrono::steady_clock::time_point received = std::chrono::steady_clock::now());
   /// Releases the latch without resuming motion (set-points are cleared to "stay").
   /// Returns false when it was not engaged.
   bool ReleaseEStop();
@@ -95,16 +111,46 @@ class ControlLoop {
  private:
   void Run();
   void Cycle();
+  void Watch();
+  template <typename F>
+  void Guarded(const char* what, F&& f);  // runs f; an exception becomes a logged fault
+
+  /// What jobs and the hook see of the backend: Send is refused while the e-stop is latched,
+  /// under the same lock that latches it, so nothing moves the robot after an e-stop.
+  class GuardedBackend final : public hw::RobotBackend {
+   public:
+    explicit GuardedBackend(ControlLoop& loop) : loop_(loop) {}
+    std::string name() const override { return loop_.backend_.name(); }
+    core::Expected<void> Spin(double dt) override { return loop_.backend_.Spin(dt); }
+    core::Expected<core::RobotState> ReadState() override { return loop_.backend_.ReadState(); }
+    core::Expected<void> Send(const core::RobotCommand& command) override;
+    core::Expected<core::RgbdFrame> ReadCamera() override { return loop_.backend_.ReadCamera(); }
+    core::Expected<std::vector<core::ProximityReading>> ReadProximity() override {
+      return loop_.backend_.ReadProximity();
+    }
+    void EmergencyStop() noexcept override { loop_.backend_.EmergencyStop(); }
+    double base_command_timeout() const override { return loop_.backend_.base_command_timeout(); }
+
+   private:
+    ControlLoop& loop_;
+  };
   bool Post(std::function<void(hw::RobotBackend&)> job);
   core::Expected<void> TakeLease(const std::string& client);
 
   hw::RobotBackend& backend_;
+  GuardedBackend guarded_{*this};
   const engine::ArmModel& arm_;
   ControlLoopConfig config_;
   double gripper_min_, gripper_max_;
 
   std::thread thread_;
+  std::thread watchdog_;
   std::atomic<bool> running_{false};
+  std::mutex send_mutex_;  // held while latching the e-stop and around every Send
+  std::mutex watch_mutex_;
+  std::condition_variable watch_cv_;
+  std::atomic<std::int64_t> cycle_started_ns_{0};  // steady clock of the running cycle's start, 0 = between
+  std::atomic<const char*> phase_{"idle"};         // what the cycle is doing (for the watchdog)
   std::atomic<bool> estop_{false};
   std::atomic<bool> task_active_{false};
 
@@ -126,6 +172,7 @@ class ControlLoop {
   // Loop-thread state.
   core::BaseTwist base_sent_;
   bool estop_applied_ = false;
+  std::string caught_;  // guarded by mutex_: the last exception caught in this cycle
   std::chrono::steady_clock::time_point last_publish_;
 };
 
@@ -135,7 +182,13 @@ core::Expected<T> ControlLoop::RunOnLoop(std::function<core::Expected<T>(hw::Rob
   auto promise = std::make_shared<std::promise<core::Expected<T>>>();
   std::future<core::Expected<T>> result = promise->get_future();
   if (!Post([job = std::move(job), promise](hw::RobotBackend& backend) {
-        promise->set_value(job(backend));
+        try {
+          promise->set_value(job(backend));
+        } catch (const std::exception& e) {  // a job never takes the loop down: it answers an error
+          promise->set_value(core::MakeError(core::ErrorCode::kInternal, std::string("the job failed: ") + e.what()));
+        } catch (...) {
+          promise->set_value(core::MakeError(core::ErrorCode::kInternal, "the job failed"));
+        }
       })) {
     return core::MakeError(core::ErrorCode::kHardwareFault, "the control loop is not running");
   }

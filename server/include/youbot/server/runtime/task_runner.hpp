@@ -68,12 +68,33 @@ class TaskRunner {
   void Attach();
 
   /// Queues a task. kNotFound (condition "object_colour" / "release_colour") for a colour that is
-  /// not a named filter. @returns the task object (status "queued").
+  /// not a named filter; kBusy "estop" while the e-stop is latched, "queue_full" past kMaxQueued.
+  /// @returns the task object (status "queued").
   core::Expected<nlohmann::json> Submit(const std::string& object_colour,
                                         const std::string& release_colour);
 
-  /// Every task, oldest first.
-  std::vector<nlohmann::json> List() const;
+  /// At most this many tasks wait in the queue (the running one not counted); beyond: kBusy
+  /// "queue_full".
+  static constexpr std::size_t kMaxQueued = 16;
+
+  /// A page of the history: the `limit` newest tasks with id < `before` (0 = no bound), oldest
+  /// first; next_before = the smallest id listed when older tasks exist, else 0.
+  struct Page {
+    std::vector<nlohmann::json> tasks;
+    long long next_before = 0;
+    bool paused = false;
+  };
+  Page List(std::size_t limit = 100, long long before = 0) const;
+
+  /// The queue holds (no task starts) until Resume; persisted, so it survives a restart. Called
+  /// when the e-stop is engaged.
+  core::Expected<void> Pause();
+  /// Lets queued tasks start again; kBusy "estop" while the e-stop is latched.
+  core::Expected<void> Resume();
+  bool paused() const;
+  /// Cancels every queued task now and asks the running one to end within a cycle; returns at
+  /// once (the e-stop's path: it must not wait on the loop).
+  void RequestCancelAll(const std::string& reason);
   /// kNotFound for an unknown id.
   core::Expected<nlohmann::json> Get(long long id) const;
   /// Cancels a queued task at once, a running one within a cycle (the robot is brought to
@@ -127,6 +148,7 @@ class TaskRunner {
   std::deque<long long> queue_;
   long long next_id_ = 1;
   long long running_id_ = 0;
+  bool paused_ = false;
   std::map<long long, bool> cancel_requested_;
 
   std::unique_ptr<Active> active_;  // loop thread only
