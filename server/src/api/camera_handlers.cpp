@@ -18,6 +18,13 @@ using Frame = std::shared_ptr<const core::RgbdFrame>;
 
 namespace {
 
+ApiResponse ColourPutError(const core::Error& e) {
+  if (e.condition == "limit_reached") {
+    return ErrorResponse(http::status::conflict, "limit_reached", e.message, {{"limit", ColourRegistry::kMaxColours}});
+  }
+  return ErrorResponse(e);
+}
+
 tl::expected<Frame, ApiResponse> LiveFrame(Services& sv) {
   auto frame = sv.loop.RunOnLoop<Frame>([](hw::RobotBackend& b) -> core::Expected<Frame> {
     auto f = b.ReadCamera();
@@ -192,7 +199,7 @@ void RegisterColourRoutes(Router& router, Services& sv) {
     if (!body) return body.error();
     const auto f = ColourFilterFromJson(*body);
     if (!f) return codec::InvalidField(f.error().first, f.error().second);
-    if (auto ok = sv.colours.Put(name, *f); !ok) return ErrorResponse(ok.error());
+    if (auto ok = sv.colours.Put(name, *f); !ok) return ColourPutError(ok.error());
     json j = ToJson(*f);
     j["name"] = name;
     return codec::Ok(j);
@@ -237,7 +244,7 @@ void RegisterColourRoutes(Router& router, Services& sv) {
     }
     const auto fitted = perception::FitColourFilter(samples);
     if (!fitted) return ErrorResponse(fitted.error());
-    if (auto ok = sv.colours.Put(name, *fitted); !ok) return ErrorResponse(ok.error());
+    if (auto ok = sv.colours.Put(name, *fitted); !ok) return ColourPutError(ok.error());
     json j = ToJson(*fitted);
     j["name"] = name;
     j["samples"] = samples.size() / 3;

@@ -84,6 +84,16 @@ core::Expected<perception::ColourFilter> ColourRegistry::Get(const std::string& 
 
 core::Expected<void> ColourRegistry::Put(const std::string& name, const perception::ColourFilter& filter) {
   if (auto ok = perception::ValidateColourFilter(filter); !ok) return ok;
+  std::lock_guard<std::mutex> put_lock(put_mutex_);  // the count check and the write as one
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (filters_.count(name) == 0 && filters_.size() >= kMaxColours) {
+      return core::MakeError(core::ErrorCode::kBusy,
+                             std::to_string(filters_.size()) + " colours are stored (at most " +
+                                 std::to_string(kMaxColours) + "); delete one first",
+                             "limit_reached");
+    }
+  }
   if (auto ok = store_.PutColour(name, ToJson(filter).dump()); !ok) return ok;
   std::lock_guard<std::mutex> lock(mutex_);
   filters_[name] = filter;

@@ -1,6 +1,9 @@
 #include "youbot/server/runtime/store.hpp"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <memory>
 
@@ -19,6 +22,14 @@ struct Statement {
 }  // namespace
 
 core::Expected<std::unique_ptr<Store>> Store::Open(const std::string& path) {
+  // Owner-only, like the token beside it: created 0600 (SQLite gives its -wal and -shm files the
+  // database's mode), and an older database made with the umask's mode is narrowed.
+  if (path != ":memory:") {
+    const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+    if (fd < 0) return core::MakeError(core::ErrorCode::kHardwareFault, "cannot create " + path, "storage");
+    ::close(fd);
+    for (const std::string& f : {path, path + "-wal", path + "-shm"}) (void)::chmod(f.c_str(), 0600);
+  }
   sqlite3* db = nullptr;
   if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr) !=
       SQLITE_OK) {

@@ -21,7 +21,9 @@ class ColourRegistry {
   std::map<std::string, perception::ColourFilter> All() const;
   core::Expected<perception::ColourFilter> Get(const std::string& name) const;
   /// Validates and persists (acknowledged only after the write).
+  /// kBusy "limit_reached" for a new name when kMaxColours are stored (replacing one is fine).
   core::Expected<void> Put(const std::string& name, const perception::ColourFilter& filter);
+  static constexpr std::size_t kMaxColours = 64;
   core::Expected<bool> Delete(const std::string& name);
   core::Expected<void> RestoreDefaults();
 
@@ -30,6 +32,7 @@ class ColourRegistry {
 
  private:
   Store& store_;
+  std::mutex put_mutex_;
   mutable std::mutex mutex_;
   std::map<std::string, perception::ColourFilter> filters_;
 };
