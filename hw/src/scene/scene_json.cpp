@@ -35,6 +35,22 @@ std::string Num(double x) {
   return os.str();
 }
 
+Ex<void> CheckInRange(double x, double lo, double hi, const std::string& where) {
+  if (x < lo || x > hi) {
+    return Invalid(where + " = " + Num(x) + ": must be in [" + Num(lo) + ", " + Num(hi) + "]");
+  }
+  return {};
+}
+
+Ex<void> CheckInWorld(const Eigen::Vector3d& p, const std::string& where) {
+  if (std::abs(p.x()) > kWorldHalfWidth || std::abs(p.y()) > kWorldHalfWidth || p.z() < -kWorldHalfWidth ||
+      p.z() > kWorldHeight) {
+    return Invalid(where + " = [" + Num(p.x()) + ", " + Num(p.y()) + ", " + Num(p.z()) + "]: outside the world (|x|, |y| <= " +
+                   Num(kWorldHalfWidth) + " m, z <= " + Num(kWorldHeight) + " m)");
+  }
+  return {};
+}
+
 Ex<void> CheckKeys(const json& j, const std::string& where,
                    std::initializer_list<const char*> allowed) {
   if (!j.is_object()) return Invalid(where + ": must be a JSON object");
@@ -149,6 +165,10 @@ Ex<void> ReadPrimitiveSize(const json& j, const std::string& where, core::ShapeP
           return Invalid(where + ".size[" + std::to_string(i) + "] = " + Num((*size)[i]) +
                          ": must be > 0");
         }
+        if (Ex<void> ok = CheckInRange((*size)[i], kMinSize, kMaxSize, where + ".size[" + std::to_string(i) + "]");
+            !ok) {
+          return ok;
+        }
       }
       part->size = *size;
       return {};
@@ -156,6 +176,7 @@ Ex<void> ReadPrimitiveSize(const json& j, const std::string& where, core::ShapeP
     case core::ShapeKind::kSphere: {
       const Ex<double> r = ReadPositive(j, "radius", where);
       if (!r) return tl::unexpected(r.error());
+      if (Ex<void> ok = CheckInRange(*r, kMinSize, kMaxSize, where + ".radius"); !ok) return ok;
       part->radius = *r;
       return {};
     }
@@ -164,6 +185,8 @@ Ex<void> ReadPrimitiveSize(const json& j, const std::string& where, core::ShapeP
       if (!r) return tl::unexpected(r.error());
       const Ex<double> l = ReadPositive(j, "length", where);
       if (!l) return tl::unexpected(l.error());
+      if (Ex<void> ok = CheckInRange(*r, kMinSize, kMaxSize, where + ".radius"); !ok) return ok;
+      if (Ex<void> ok = CheckInRange(*l, kMinSize, kMaxSize, where + ".length"); !ok) return ok;
       part->radius = *r;
       part->length = *l;
       return {};
@@ -236,6 +259,7 @@ Ex<core::SceneObject> ReadObject(const json& j, const std::string& where) {
   }
   const Ex<Eigen::Isometry3d> X_WO = ReadPose(j, where, true);
   if (!X_WO) return tl::unexpected(X_WO.error());
+  if (Ex<void> ok = CheckInWorld(X_WO->translation(), where + ".position"); !ok) return tl::unexpected(ok.error());
   object.X_WO = *X_WO;
   if (j.contains("colour")) {
     const Ex<Eigen::Vector3d> c = ReadColour(j.at("colour"), where + ".colour");
@@ -248,7 +272,7 @@ Ex<core::SceneObject> ReadObject(const json& j, const std::string& where) {
   }
   const Ex<double> friction = ReadOptional(j, "friction", where, object.friction);
   if (!friction) return tl::unexpected(friction.error());
-  if (*friction < 0) return Invalid(where + ".friction = " + Num(*friction) + ": must be >= 0");
+  if (Ex<void> ok = CheckInRange(*friction, 0, 10, where + ".friction"); !ok) return tl::unexpected(ok.error());
   object.friction = *friction;
 
   if (*kind == core::ShapeKind::kCompound) {
@@ -256,6 +280,10 @@ Ex<core::SceneObject> ReadObject(const json& j, const std::string& where) {
     const json& parts = j.at("parts");
     if (!parts.is_array() || parts.empty()) {
       return Invalid(where + ".parts: must be a non-empty array");
+    }
+    if (parts.size() > kMaxParts) {
+      return Invalid(where + ".parts: " + std::to_string(parts.size()) + " parts (at most " +
+                     std::to_string(kMaxParts) + ")");
     }
     for (std::size_t i = 0; i < parts.size(); ++i) {
       const std::string pw = where + ".parts[" + std::to_string(i) + "]";
@@ -272,6 +300,9 @@ Ex<core::SceneObject> ReadObject(const json& j, const std::string& where) {
       if (Ex<void> s = ReadPrimitiveSize(pj, pw, &part); !s) return tl::unexpected(s.error());
       const Ex<Eigen::Isometry3d> X_OS = ReadPose(pj, pw, false);
       if (!X_OS) return tl::unexpected(X_OS.error());
+      if (X_OS->translation().cwiseAbs().maxCoeff() > kMaxSize) {
+        return Invalid(pw + ".position: more than " + Num(kMaxSize) + " m from the compound's origin");
+      }
       part.X_OS = *X_OS;
       object.parts.push_back(part);
     }
@@ -291,21 +322,21 @@ Ex<core::SceneObject> ReadObject(const json& j, const std::string& where) {
   } else if (j.contains("mass")) {
     const Ex<double> m = ReadPositive(j, "mass", where);
     if (!m) return tl::unexpected(m.error());
+    if (Ex<void> ok = CheckInRange(*m, kMinMass, kMaxMass, where + ".mass"); !ok) return tl::unexpected(ok.error());
     object.mass = *m;
   } else {
     double volume = 0;
     for (const core::ShapePart& p : object.parts) volume += Volume(p);
     object.mass = kDefaultDensity * volume;
+    if (object.mass > kMaxMass) {
+      return Invalid(where + ": a free object of " + Num(object.mass) + " kg at 500 kg/m³ (at most " + Num(kMaxMass) +
+                     " kg: give its mass, or make it fixed)");
+    }
+    object.mass = std::max(object.mass, kMinMass);
   }
   return object;
 }
 
-Ex<void> CheckInRange(double x, double lo, double hi, const std::string& where) {
-  if (x < lo || x > hi) {
-    return Invalid(where + " = " + Num(x) + ": must be in [" + Num(lo) + ", " + Num(hi) + "]");
-  }
-  return {};
-}
 
 std::string ColourToHex(const Eigen::Vector3d& c) {
   char buf[8];
@@ -375,6 +406,9 @@ core::Expected<core::Scene> ParseScene(const std::string& json_text) {
     for (const Ex<double>* e : {&x, &y, &yaw, &offset}) {
       if (!*e) return tl::unexpected(e->error());
     }
+    if (Ex<void> ok = CheckInRange(*x, -kWorldHalfWidth, kWorldHalfWidth, "robot.x"); !ok) return tl::unexpected(ok.error());
+    if (Ex<void> ok = CheckInRange(*y, -kWorldHalfWidth, kWorldHalfWidth, "robot.y"); !ok) return tl::unexpected(ok.error());
+    if (Ex<void> ok = CheckInRange(*yaw, -100, 100, "robot.yaw"); !ok) return tl::unexpected(ok.error());
     if (Ex<void> ok = CheckInRange(*offset, 0.0, 0.1, "robot.gripper_offset"); !ok) {
       return tl::unexpected(ok.error());
     }
@@ -426,6 +460,10 @@ core::Expected<core::Scene> ParseScene(const std::string& json_text) {
   if (j.contains("objects")) {
     const json& objects = j.at("objects");
     if (!objects.is_array()) return Invalid("objects: must be an array");
+    if (objects.size() > kMaxObjects) {
+      return Invalid("objects: " + std::to_string(objects.size()) + " objects (at most " + std::to_string(kMaxObjects) +
+                     ")");
+    }
     for (std::size_t i = 0; i < objects.size(); ++i) {
       Ex<core::SceneObject> o = ReadObject(objects.at(i), "objects[" + std::to_string(i) + "]");
       if (!o) return tl::unexpected(o.error());
@@ -473,6 +511,18 @@ core::Expected<core::Scene> ParseScene(const std::string& json_text) {
     }
   }
   return scene;
+}
+
+core::Expected<void> ValidateObjectPose(const core::SceneObject& object, const Eigen::Isometry3d& X_WO) {
+  if (!X_WO.matrix().allFinite()) return Invalid("pose: must be finite");
+  if (Ex<void> ok = CheckInWorld(X_WO.translation(), "pose.position"); !ok) return ok;
+  core::SceneObject moved = object;
+  moved.X_WO = X_WO;
+  const double z_min = internal::CalcLowestPoint(moved);
+  if (z_min < -internal::kOverlapTolerance) {
+    return Invalid("pose: \"" + object.id + "\" would reach " + Num(-z_min) + " m below the floor");
+  }
+  return {};
 }
 
 core::Expected<core::Scene> LoadSceneFile(const std::string& path) {

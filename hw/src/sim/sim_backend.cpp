@@ -657,8 +657,29 @@ struct SimBackend::Impl {
   SimTK::Integrator& integ() { return *world->integrator; }
   const SimTK::State& state() const { return world->integrator->getState(); }
 
+  /// The world and the camera of `scene`, built from scratch: touches nothing of a running
+  /// simulation, so it can run on any thread while the old world goes on.
+  static std::pair<std::unique_ptr<World>, std::unique_ptr<RaycastCamera>> Construct(const SimConfig& config,
+                                                                                     const core::Scene& scene) {
+    auto world = std::make_unique<World>(config, scene);
+    RaycastCameraConfig cc;
+    cc.intrinsics = MakeCameraIntrinsics(config.camera_width, config.camera_height,
+                                         58.0 * core::kPi / 180, 45.0 * core::kPi / 180);
+    cc.noise = config.camera_noise;
+    cc.seed = config.seed;
+    auto camera = std::make_unique<RaycastCamera>(scene, cc);
+    return {std::move(world), std::move(camera)};
+  }
+
   void Build() {
-    world = std::make_unique<World>(config, scene);
+    auto built = Construct(config, scene);
+    Install(std::move(built.first), std::move(built.second));
+  }
+
+  /// Makes a constructed world the simulation's, at its start (mutex held).
+  void Install(std::unique_ptr<World> w, std::unique_ptr<RaycastCamera> c) {
+    world = std::move(w);
+    camera = std::move(c);
     opening = gripper_max();
     opening_target = opening;
     UpdatePads();
@@ -667,12 +688,6 @@ struct SimBackend::Impl {
     std::normal_distribution<double> n(0.0, config.odometry.scale_sigma);
     odo_scale = Eigen::Vector3d(1 + n(rng), 1 + n(rng), 1 + n(rng));
     odometry = scene.robot;
-    RaycastCameraConfig cc;
-    cc.intrinsics = MakeCameraIntrinsics(config.camera_width, config.camera_height,
-                                         58.0 * core::kPi / 180, 45.0 * core::kPi / 180);
-    cc.noise = config.camera_noise;
-    cc.seed = config.seed;
-    camera = std::make_unique<RaycastCamera>(scene, cc);
     have_frame = false;
     paced = false;
     faulted = false;
@@ -1204,12 +1219,50 @@ core::Scene SimBackend::CurrentScene() const {
   return out;
 }
 
-core::Expected<void> SimBackend::LoadScene(const core::Scene& scene) {
+struct PreparedScene::Data {
+  core::Scene scene;
+  std::unique_ptr<World> world;
+  std::unique_ptr<RaycastCamera> camera;
+};
+PreparedScene::PreparedScene() = default;
+PreparedScene::~PreparedScene() = default;
+PreparedScene::PreparedScene(PreparedScene&&) noexcept = default;
+PreparedScene& PreparedScene::operator=(PreparedScene&&) noexcept = default;
+
+core::Expected<PreparedScene> SimBackend::PrepareScene(const core::Scene& scene) const {
   const core::Expected<core::Scene> valid = ParseScene(SceneToJson(scene));
   if (!valid) return tl::unexpected(valid.error());
+  SimConfig config;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    config = impl_->config;
+  }
+  PreparedScene prepared;
+  prepared.data_ = std::make_unique<PreparedScene::Data>();
+  prepared.data_->scene = scene;
+  try {  // outside the lock: the running simulation goes on meanwhile
+    auto built = Impl::Construct(config, scene);
+    prepared.data_->world = std::move(built.first);
+    prepared.data_->camera = std::move(built.second);
+  } catch (const std::exception& e) {
+    return core::MakeError(core::ErrorCode::kInvalidArgument,
+                           std::string("the simulation cannot build this scene: ") + e.what());
+  }
+  return prepared;
+}
+
+void SimBackend::InstallScene(PreparedScene&& prepared) {
+  YOUBOT_THROW_UNLESS(prepared.data_ && prepared.data_->world);
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  impl_->scene = scene;
-  impl_->Build();
+  impl_->scene = std::move(prepared.data_->scene);
+  impl_->Install(std::move(prepared.data_->world), std::move(prepared.data_->camera));
+  prepared.data_.reset();
+}
+
+core::Expected<void> SimBackend::LoadScene(const core::Scene& scene) {
+  auto prepared = PrepareScene(scene);
+  if (!prepared) return tl::unexpected(prepared.error());
+  InstallScene(std::move(*prepared));
   return {};
 }
 
@@ -1230,6 +1283,7 @@ core::Expected<void> SimBackend::SetObjectPose(const std::string& id, const Isom
       return core::MakeError(core::ErrorCode::kInvalidArgument,
                              "object \"" + id + "\" is fixed and cannot be moved");
     }
+    if (auto ok = ValidateObjectPose(m.scene.objects[i], X_WO); !ok) return ok;
     if (m.world->shared.held == static_cast<int>(i)) m.Release();
     m.Unlock(i);
     SimTK::State& s = m.integ().updAdvancedState();

@@ -32,11 +32,20 @@ void RegisterSimRoutes(Router& router, Services& sv) {
     if (!sv.sim) return NoSim();
     const auto body = codec::ParseObject(r.body);
     if (!body) return body.error();
+    // One load at a time: a second PUT meanwhile is refused, so loads never take both HTTP threads.
+    std::unique_lock<std::mutex> loading(sv.scene_mutex, std::try_to_lock);
+    if (!loading.owns_lock()) {
+      return ErrorResponse(http::status::conflict, "busy", "another scene is being loaded; retry when it is done");
+    }
     const auto scene = hw::ParseScene(r.body);
     if (!scene) return codec::InvalidField("scene", scene.error().message);
+    // Built here, beside the running simulation; only the swap runs between two control cycles.
+    auto prepared = sv.sim->PrepareScene(*scene);
+    if (!prepared) return codec::InvalidField("scene", prepared.error().message);
     if (sv.cancel_tasks) sv.cancel_tasks("scene_loaded");
-    const auto ok = sv.loop.RunOnLoop<bool>([&sv, &scene](hw::RobotBackend&) -> core::Expected<bool> {
-      if (auto loaded = sv.sim->LoadScene(*scene); !loaded) return tl::unexpected(loaded.error());
+    auto world = std::make_shared<hw::PreparedScene>(std::move(*prepared));
+    const auto ok = sv.loop.RunOnLoop<bool>([&sv, world](hw::RobotBackend&) -> core::Expected<bool> {
+      sv.sim->InstallScene(std::move(*world));
       return true;
     });
     if (!ok) return ok.error().code == core::ErrorCode::kInvalidArgument ? codec::InvalidField("scene", ok.error().message)
@@ -68,6 +77,7 @@ void RegisterSimRoutes(Router& router, Services& sv) {
       if (auto moved = sv.sim->SetObjectPose(id, *X_WO); !moved) return tl::unexpected(moved.error());
       return true;
     });
+    if (!ok && ok.error().code == core::ErrorCode::kInvalidArgument) return codec::InvalidField("pose", ok.error().message);
     if (!ok) return ErrorResponse(ok.error());
     return codec::Ok({{"id", id}, {"pose", codec::ToJson(*X_WO)}});
   });

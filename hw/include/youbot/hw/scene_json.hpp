@@ -19,10 +19,24 @@ namespace youbot::hw {
 /// - no object reaches more than 1 mm below the floor, no two objects overlap by more than 1 mm
 ///   at their start poses, and no object overlaps the robot's chassis (0.570 × 0.357 m,
 ///   0.015–0.137 m above the floor) at its start pose.
+/// - bounds, so that the simulation can always build and integrate it: at most kMaxObjects
+///   objects and kMaxParts parts per compound; sizes, radii and lengths in [kMinSize, kMaxSize];
+///   positions within |x|, |y| <= kWorldHalfWidth and z <= kWorldHeight (parts within kMaxSize
+///   of their compound); masses in [kMinMass, kMaxMass]; friction in [0, 10].
 /// Fixed objects get mass 0; a free object without `mass` gets 500 kg/m³ × volume.
 /// @returns the scene, or kInvalidArgument whose message names the offending field, e.g.
 ///          "objects[2].size[1] = -0.1: must be > 0".
 core::Expected<core::Scene> ParseScene(const std::string& json_text);
+
+inline constexpr std::size_t kMaxObjects = 200;
+inline constexpr std::size_t kMaxParts = 16;
+inline constexpr double kMinSize = 1e-3, kMaxSize = 20;        ///< [m]
+inline constexpr double kWorldHalfWidth = 50, kWorldHeight = 10;  ///< [m]
+inline constexpr double kMinMass = 1e-4, kMaxMass = 1000;       ///< [kg]
+
+/// Whether free object `object` may be put at X_WO (PUT /api/v1/sim/objects/{id}/pose): finite,
+/// within the world's bounds and not below the floor. kInvalidArgument naming the reason.
+core::Expected<void> ValidateObjectPose(const core::SceneObject& object, const Eigen::Isometry3d& X_WO);
 
 /// Reads `path` and parses it with ParseScene().
 /// @returns kNotFound if the file cannot be read, else as ParseScene().

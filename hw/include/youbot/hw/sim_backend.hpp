@@ -52,6 +52,20 @@ struct SimStats {
   int contact_points = 0;           ///< contact points in the last force evaluation
 };
 
+/// A scene validated and built into a simulation world, not yet running (SimBackend::PrepareScene).
+class PreparedScene {
+ public:
+  PreparedScene();
+  ~PreparedScene();
+  PreparedScene(PreparedScene&&) noexcept;
+  PreparedScene& operator=(PreparedScene&&) noexcept;
+
+ private:
+  friend class SimBackend;
+  struct Data;
+  std::unique_ptr<Data> data_;
+};
+
 /// The simulated youBot (seed appendix B, JyouBot) on Simbody 3.7: planar base under
 /// velocity set-points with force limits, the 5 arm joints with URDF geometry
 /// (engine::MakeYoubotArmModel), the seed's dynamic parameters (appendix D), joint limits,
@@ -101,12 +115,17 @@ class SimBackend final : public RobotBackend {
   /// Replaces the world with `scene` and resets robot, time, odometry and noise.
   /// @returns kInvalidArgument (the scene is re-validated) and leaves the old world untouched.
   core::Expected<void> LoadScene(const core::Scene& scene);
+  /// LoadScene in two halves: validating and building the new world (slow, any thread, the
+  /// running simulation untouched), then swapping it in (fast; e.g. between two control cycles).
+  core::Expected<PreparedScene> PrepareScene(const core::Scene& scene) const;
+  void InstallScene(PreparedScene&& prepared);
 
   /// Back to the loaded scene's start: robot, objects, time 0, odometry, noise streams.
   void Reset();
 
   /// Teleports free object `id` to X_WO, at rest. kNotFound for an unknown id,
-  /// kInvalidArgument for a fixed object or a non-finite pose.
+  /// kInvalidArgument for a fixed object or a pose ValidateObjectPose refuses (non-finite,
+  /// outside the world, below the floor).
   core::Expected<void> SetObjectPose(const std::string& id, const Eigen::Isometry3d& X_WO);
 
   /// Ground-truth pose of object `id` in W. kNotFound for an unknown id.

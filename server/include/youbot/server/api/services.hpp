@@ -1,5 +1,6 @@
 #pragma once
 #include <functional>
+#include <mutex>
 #include <string>
 
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
@@ -25,6 +26,7 @@ struct Services {
   /// The e-stop was engaged (true) or is about to be released (false): store the latch; on
   /// engage also pause the task queue and cancel its tasks without waiting.
   std::function<core::Expected<void>(bool latched)> on_estop;
+  std::mutex scene_mutex;  ///< held while a scene is loaded (one at a time)
 };
 
 void RegisterRobotRoutes(Router& router, Services& services);
