@@ -13,9 +13,31 @@ info:
 
     Auth: `Authorization: Bearer TOKEN`, or `?token=TOKEN` for browsers and the WebSocket. Two
     roles: the operator token may do everything; the viewer token only reads (and may engage the
-    e-stop). Only `GET /api/v1/health` and the dashboard's static files are open. Browsers: a
+    e-stop). Only `GET /api/v1/health` and the dashboard's static files are open. An
+    `Authorization` header that is not `Bearer TOKEN` (scheme in any case) is 401. Browsers: a
     request with an `Origin` other than the server's own (or one given with `--allow-origin`) is
-    refused with 403 `origin_not_allowed`. After 20 failed logins within 60 s an address gets 429.
+    refused with 403 `origin_not_allowed`, and one whose `Host` is a name other than `localhost`,
+    the `--host` value or one given with `--allow-host` / `--allow-origin` (DNS rebinding; IP
+    literals are always fine) with 403 `host_not_allowed` — API and static files alike. After 20
+    failed logins within 60 s an address gets 429.
+
+    Static files: the regular files under the web directory (no symlinks, devices or FIFOs, none
+    over 8 MiB, 64 MiB in all), read once at start and served from memory; any other path is 404.
+    `HEAD` answers the `GET` headers without a body.
+
+    E-stop: `POST /api/v1/robot/estop` applies the stop on the request's own thread (not at the next
+    control cycle) and stores the latch before it answers; a server that stopped latched (even by
+    kill -9) comes up latched. Engaging cancels the running and queued tasks and pauses the queue;
+    while latched, `POST /api/v1/tasks` is 409 `estop`. Releasing never starts motion: the queue
+    stays paused (also across restarts) until `POST /api/v1/tasks/resume`.
+
+    Bounds a runaway script meets: at most 16 tasks queued (409 `queue_full`, `details.limit`), at
+    most 64 colour filters (409 `limit_reached`), the task history a page at a time, scenes of at
+    most 200 objects (see `Scene`), one scene load at a time (409 `busy`). Connections: at most the
+    descriptor limit less 64; at the cap the oldest idle unauthenticated connection is closed first.
+    Requests with ambiguous framing (a `Transfer-Encoding` other than `chunked`, or together with
+    `Content-Length`) are 400 and the connection is closed. JSON bodies and stream messages nest
+    at most 32 levels (400 `invalid_json`).
 
     Control: one controller at a time. A direct control command (teleop, arm, gripper) takes a
     control lease for 2 s, renewed by each command; a different client (header `X-Client-Id`, or
@@ -235,7 +257,7 @@ paths:
       tags: [robot]
       operationId: engageEstop
       x-access: viewer
-      summary: Engage the emergency stop (any valid token, idempotent); stops all motion within one control period and cancels tasks.
+      summary: Engage the emergency stop (any valid token, idempotent); applied at once, stored before the answer, cancels tasks and pauses the queue.
       responses:
         '200':
           description: Latched.
@@ -247,7 +269,7 @@ paths:
       tags: [robot]
       operationId: releaseEstop
       x-access: operator
-      summary: Release the latch (operator); motion does not resume by itself.
+      summary: Release the latch (operator); motion does not resume by itself and the task queue stays paused until POST /api/v1/tasks/resume.
       responses:
         '200':
           description: Released (or was not engaged).
@@ -480,7 +502,10 @@ paths:
       tags: [tasks]
       operationId: listTasks
       x-access: viewer
-      summary: Every task, oldest first (history persists across restarts).
+      summary: A page of the task history, oldest first (history persists across restarts).
+      parameters:
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 200, default: 100}, description: 'The newest this many tasks (with id < before).'}
+        - {name: before, in: query, schema: {type: integer, minimum: 1}, description: 'Only tasks with a smaller id (the previous page''s next_before).'}
       responses:
         '200':
           description: Tasks.
@@ -509,6 +534,25 @@ paths:
         '403': {$ref: '#/components/responses/Forbidden'}
         '409': {$ref: '#/components/responses/Conflict'}
         '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/v1/tasks/resume:
+    post:
+      tags: [tasks]
+      operationId: resumeTasks
+      x-access: operator
+      summary: Resume the task queue after an e-stop (the queue stays paused after a release, also across restarts); 409 `estop` while the e-stop is latched.
+      responses:
+        '200':
+          description: The queue runs again.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [queue]
+                properties:
+                  queue: {const: running}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
   /api/v1/tasks/{id}:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
@@ -577,6 +621,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
         '422': {$ref: '#/components/responses/Unprocessable'}
   /api/v1/sim/reset:
     post:
@@ -646,7 +691,7 @@ components:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}
     Conflict:
-      description: 'Wrong state (`busy`): details.condition is `estop`, `lease_held` or `task_running`.'
+      description: 'Wrong state: `busy` (details.condition is `estop`, `lease_held` or `task_running`), `estop` (a task submitted or the queue resumed while the e-stop is latched), `queue_full` or `limit_reached` (details.limit).'
       content:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}
@@ -805,6 +850,7 @@ components:
         estop: {type: boolean}
         already_engaged: {type: boolean}
         was_engaged: {type: boolean}
+        queue: {enum: [running, paused], description: 'After a release: the task queue (paused until resumed).'}
     Robot:
       type: object
       required: [backend, time, mode, estop, base, arm, gripper, fault]
@@ -842,6 +888,23 @@ components:
             - {type: 'null'}
             - {type: object, required: [message], properties: {message: {type: string}}}
         lease_holder: {type: [string, 'null']}
+        estop_latency:
+          description: 'The last engagement that latched the e-stop: from the request reaching the server to the zero set-point applied [s], in wall and robot time (robot time from the last state read before the request).'
+          oneOf:
+            - {type: 'null'}
+            - type: object
+              required: [count, wall, robot]
+              properties:
+                count: {type: integer}
+                wall: {type: number}
+                robot: {type: number}
+        watchdog:
+          type: object
+          description: 'Control-loop stalls: cycles that took longer than 0.25 s of wall time (the loop reports fault while one lasts).'
+          properties:
+            stalls: {type: integer}
+            last_stall_seconds: {type: number}
+            stalled_in: {type: [string, 'null'], description: 'What the loop is doing during a stall now (job, commands, spin, task, publish).'}
         limits:
           type: object
           description: 'GET /robot only: the bounds the server enforces (teleop [m/s, rad/s, s], joints [rad]).'
@@ -945,12 +1008,14 @@ components:
         result: {type: [object, 'null'], description: 'Duration (simulated s), base travel [m], admissible grasps, chosen grasp, grasp_candidates (the 12 best-ranked feasible grasps, or the admissible ones when none is feasible: position, approach, closing, opening, vertical, feasible, score), placing pose.'}
     TaskList:
       type: object
-      required: [tasks]
+      required: [tasks, next_before, queue]
       properties:
         tasks: {type: array, items: {$ref: '#/components/schemas/Task'}}
+        next_before: {type: [integer, 'null'], description: 'Pass as `before` for the next older page; null when this page reaches the oldest task.'}
+        queue: {enum: [running, paused], description: 'paused: after an e-stop, until POST /api/v1/tasks/resume.'}
     Scene:
       type: object
-      description: The contracts' scene JSON (robot, objects with shapes box/sphere/cylinder/prism/compound, lighting, floor); no objects = an empty floor.
+      description: 'The contracts'' scene JSON (robot, objects with shapes box/sphere/cylinder/prism/compound, lighting, floor); no objects = an empty floor. Bounds: at most 200 objects and 16 parts per compound; sizes, radii and lengths 0.001-20 m; positions |x|, |y| <= 50 m, z <= 10 m, nothing below the floor; masses 0.0001-1000 kg (a free object''s default mass, 500 kg/m³, too); friction 0-10.'
       properties:
         name: {type: string}
         robot: {type: object}
