@@ -888,6 +888,7 @@ components:
             - {type: 'null'}
             - {type: object, required: [message], properties: {message: {type: string}}}
         lease_holder: {type: [string, 'null']}
+        queue: {enum: [running, paused], description: 'The task queue: paused after an e-stop until POST /api/v1/tasks/resume.'}
         estop_latency:
           description: 'The last engagement that latched the e-stop: from the request reaching the server to the zero set-point applied [s], in wall and robot time (robot time from the last state read before the request).'
           oneOf:

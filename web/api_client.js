@@ -103,6 +103,7 @@ export class ApiClient {
   gripper(state) { return this.put('/robot/gripper', { state }); }
   engageEstop() { return this.post('/robot/estop'); }
   releaseEstop() { return this.del('/robot/estop'); }
+  resumeTasks() { return this.post('/tasks/resume'); }
   cameraInfo() { return this.get('/camera/info'); }
   colours() { return this.get('/colours'); }
   putColour(name, filter) { return this.put('/colours/' + encodeURIComponent(name), filter); }

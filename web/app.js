@@ -45,6 +45,7 @@ function onState(s) {
   modeBadge.dataset.mode = s.mode;
   timeBadge.textContent = `t = ${s.time.toFixed(1)} s`;
   estop.show(s.estop, true);
+  estop.showQueue(s.queue, s.estop);
   if (s.fault) notify('Robot fault: ' + s.fault.message);
   const now = performance.now();
   if (now - lastStateAt > 200) { showJoints(s); lastStateAt = now; }

@@ -138,6 +138,7 @@ int main(int argc, char** argv) {
   tasks.Attach();
   services.cancel_tasks = [&tasks](const std::string& reason) { tasks.CancelAll(reason); };
   Store& db = **store;
+  services.queue_paused = [&tasks] { return tasks.paused(); };
   services.on_estop = [&tasks, &db](bool latched) -> core::Expected<void> {
     if (auto ok = db.SetFlag("estop", latched); !ok) return ok;
     if (!latched) return {};
@@ -171,6 +172,7 @@ int main(int argc, char** argv) {
   loop.set_state_observer([&](const RobotSnapshot& snapshot) {
     nlohmann::json state = RobotToJson(snapshot, arm, services.backend_name);
     state["type"] = "state";
+    state["queue"] = tasks.paused() ? "paused" : "running";
     hub->PublishState(state);
   });
   router.Add(http::verb::get, "/metrics", Access::kViewer, [&](const ApiRequest&) {

@@ -69,15 +69,34 @@ export function setupEstop({ api, notify }) {
       notify('E-stop request failed: ' + e.message + '. Use the robot\'s hardware stop!');
     }
   });
+  // After a release the queue stays paused until the operator resumes it (a release never
+  // starts motion by itself).
+  const resume = document.getElementById('queue-resume');
+  const queueBanner = document.getElementById('queue-banner');
+  const showQueue = (queue, latched) => {
+    const paused = queue === 'paused';
+    resume.hidden = !paused || latched;
+    queueBanner.hidden = !paused || latched;
+    document.body.dataset.queue = paused ? 'paused' : 'running';
+  };
   release.addEventListener('click', async () => {
     try {
       const r = await api.releaseEstop();
       engagedAt = 0;
       show(r.estop);
-      notify('E-stop released; motion does not resume by itself.', 'info', 3000);
+      showQueue(r.queue ?? 'paused', r.estop);
+      notify('E-stop released; motion does not resume by itself. Queued tasks wait for "Resume tasks".', 'info', 4000);
     } catch (e) {
       notify('Could not release the e-stop: ' + e.message);
     }
   });
-  return { show };
+  resume.addEventListener('click', async () => {
+    try {
+      const r = await api.resumeTasks();
+      showQueue(r.queue, false);
+    } catch (e) {
+      notify('Could not resume the task queue: ' + e.message);
+    }
+  });
+  return { show, showQueue };
 }

@@ -68,6 +68,7 @@ json RobotToJson(const RobotSnapshot& s, const engine::ArmModel& arm, const std:
 void RegisterRobotRoutes(Router& router, Services& sv) {
   router.Add(http::verb::get, "/api/v1/robot", Access::kViewer, [&sv](const ApiRequest&) {
     json j = RobotToJson(sv.loop.Snapshot(), sv.arm, sv.backend_name);
+    if (sv.queue_paused) j["queue"] = sv.queue_paused() ? "paused" : "running";
     const ControlLoopConfig& c = sv.loop.config();
     j["limits"] = {{"teleop_max_speed", c.teleop_max_speed}, {"teleop_max_yaw_rate", c.teleop_max_yaw_rate},
                    {"teleop_ttl", c.teleop_ttl}, {"lease_ttl", c.lease_ttl},

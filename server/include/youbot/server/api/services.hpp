@@ -27,6 +27,8 @@ struct Services {
   /// engage also pause the task queue and cancel its tasks without waiting.
   std::function<core::Expected<void>(bool latched)> on_estop;
   std::mutex scene_mutex;  ///< held while a scene is loaded (one at a time)
+  /// Whether the task queue is paused (after an e-stop): "queue" of the robot object.
+  std::function<bool()> queue_paused;
 };
 
 void RegisterRobotRoutes(Router& router, Services& services);
