@@ -31,6 +31,14 @@ find_package(Threads REQUIRED)
 
 include(cmake/YoubotHelpers.cmake)
 
+# libFuzzer targets only (clang; scripts/fuzz.sh build configures build-fuzz/ with it): none of
+# the project's libraries, so the sanitized build stays small (tests/fuzz/CMakeLists.txt).
+option(YOUBOT_FUZZ "Build only the fuzz targets of tests/fuzz" OFF)
+if(YOUBOT_FUZZ)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
+
 add_subdirectory(engine)
 add_subdirectory(hw)
 add_subdirectory(server)

@@ -15,6 +15,7 @@ BUILD_PKGS=(
   liborocos-kdl-dev             # benchmark baseline: numerical IK
   libsqlite3-dev sqlite3        # persistence
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang libclang-rt-14-dev      # scripts/fuzz.sh: libFuzzer + ASan/UBSan runtimes (clang 14)
   libroscpp-dev python3-rosmaster ros-message-generation # --backend ros (ROS 1 from Debian)
   libsensor-msgs-dev libgeometry-msgs-dev libnav-msgs-dev
   chromium                      # dashboard tests: playwright-core drives Debian's chromium

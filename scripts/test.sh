@@ -9,4 +9,5 @@ scripts/web-deps.sh
 start=$(date +%s)
 scripts/build.sh
 echo "build: $(( $(date +%s) - start )) s"
+scripts/fuzz.sh build  # the libFuzzer targets (clang, build-fuzz/); ctest label fuzz runs them
 ctest --test-dir "${BUILD_DIR:-build}" --output-on-failure -j "${JOBS:-2}" --timeout 900 "$@"

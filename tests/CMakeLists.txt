@@ -100,3 +100,17 @@ if(TARGET ros_tests)
   target_include_directories(ros_tests PRIVATE ${PROJECT_SOURCE_DIR}/hw/src/ros ${YOUBOT_ROS_MSG_INCLUDE_DIR})
   add_dependencies(ros_tests youbot_server youbot_ros_sim youbot_ros_calibrate)
 endif()
+
+# ---------------------------------------------------------------------------------------------
+# Fuzzing (tests/fuzz, docs/fuzzing.md). One ctest per libFuzzer target tests/fuzz/fuzz_*.cpp:
+# `scripts/fuzz.sh run TARGET 60` fuzzes it for 60 s from a copy of tests/fuzz/corpus/TARGET and
+# fails on any finding, and when build-fuzz/bin/TARGET is missing (no silent skip). The targets
+# are built apart, with clang and sanitizers, by `scripts/fuzz.sh build` (scripts/test.sh runs
+# it after the main build). A new fuzz_*.cpp is registered here by itself.
+file(GLOB youbot_fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_*.cpp)
+foreach(fuzz_source IN LISTS youbot_fuzz_sources)
+  get_filename_component(fuzz_target ${fuzz_source} NAME_WE)
+  add_test(NAME ${fuzz_target} COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh run ${fuzz_target} 60
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(${fuzz_target} PROPERTIES LABELS fuzz TIMEOUT 240 PROCESSORS 1)
+endforeach()
