@@ -29,7 +29,7 @@ case "${1:-}" in
         -DCMAKE_CXX_COMPILER="${FUZZ_CXX:-clang++}" -DCMAKE_C_COMPILER="${FUZZ_CC:-clang}" \
         >"$FUZZ_BUILD_DIR/configure.log" 2>&1 || { cat "$FUZZ_BUILD_DIR/configure.log"; exit 1; }
     fi
-    ninja -C "$FUZZ_BUILD_DIR" -j "${JOBS:-$(nproc)}" $(targets)
+    ninja -C "$FUZZ_BUILD_DIR" -j "${JOBS:-$(nproc)}"  # all: every youbot_fuzz_target()
     echo "fuzz build: $(( $(date +%s) - start )) s"
     ;;
   run)
