@@ -10,8 +10,10 @@ let server;
 before(async () => { server = await startServer(); });
 after(async () => {
   if (server) {
-    // Leave a shared server as found: e-stop released, default colours, the scene reset.
+    // Leave a shared server as found: e-stop released and the task queue resumed (a release
+    // leaves it paused), default colours, the scene reset.
     await call(server, 'DELETE', '/api/v1/robot/estop');
+    await call(server, 'POST', '/api/v1/tasks/resume');
     await call(server, 'POST', '/api/v1/colours/defaults');
     await call(server, 'POST', '/api/v1/sim/reset');
   }

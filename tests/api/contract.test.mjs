@@ -8,7 +8,10 @@ import { Validator } from '@seriousme/openapi-schema-validator';
 let server;
 before(async () => { server = await startServer(); });
 after(async () => {
-  if (server) await call(server, 'DELETE', '/api/v1/robot/estop');
+  if (server) {  // a release leaves the task queue paused: resume it for the shared server's next file
+    await call(server, 'DELETE', '/api/v1/robot/estop');
+    await call(server, 'POST', '/api/v1/tasks/resume');
+  }
   await server?.stop();
 });
 
@@ -91,9 +94,13 @@ test('task responses match the spec', async () => {
   assert.equal(created.status, 202);
   assert.ok(['queued', 'running'].includes(created.json.status));
   await checked('GET', '/api/v1/tasks');
+  await checked('GET', '/api/v1/tasks?limit=1');
+  await checked('GET', '/api/v1/tasks?limit=0');
   await checked('GET', `/api/v1/tasks/${created.json.id}`);
   await checked('POST', '/api/v1/tasks', { body: { object_colour: 'chartreuse', release_colour: 'blue' } });
   const cancelled = await checked('POST', `/api/v1/tasks/${created.json.id}/cancel`);
   assert.ok(['cancelled', 'succeeded', 'failed'].includes(cancelled.json.status));
   await checked('GET', '/api/v1/tasks/no-such-task');
+  await checked('POST', '/api/v1/tasks/resume', { token: server.viewerToken });  // 403
+  await checked('POST', '/api/v1/tasks/resume');
 });

@@ -11,7 +11,10 @@ const corpus = JSON.parse(readFileSync(join(dirname(fileURLToPath(import.meta.ur
 let server;
 before(async () => { server = await startServer(); });
 after(async () => {
-  if (server) await call(server, 'DELETE', '/api/v1/robot/estop');
+  if (server) {  // a release leaves the task queue paused: resume it for the shared server's next file
+    await call(server, 'DELETE', '/api/v1/robot/estop');
+    await call(server, 'POST', '/api/v1/tasks/resume');
+  }
   await server?.stop();
 });
 

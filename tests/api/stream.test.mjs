@@ -41,6 +41,8 @@ async function until(what, pred, timeoutMs) {
 
 test('a running task is streamed: its object on every step and what it plans', async () => {
   assert.equal((await call(server, 'POST', '/api/v1/sim/reset')).status, 200);
+  // On a shared server an earlier file's e-stop release may have left the queue paused.
+  assert.equal((await call(server, 'POST', '/api/v1/tasks/resume')).status, 200);
   const { ws, messages } = await openStream(server.viewerToken ?? server.token);
   try {
     const submitted = await call(server, 'POST', '/api/v1/tasks', { body: { object_colour: 'green', release_colour: 'blue' } });
