@@ -78,9 +78,11 @@ function stalledClient() {
 }
 const metric = async (name) => Number(new RegExp(`^${name} (\\S+)`, 'm').exec((await must('GET', '/metrics')).text)?.[1]);
 /// Keeps 20 stalled clients connected while loading (the server closes clients that stop reading).
+const connected = [];  // youbot_ws_clients samples while loading
 async function keepStalled() {
   while (loading) {
     const have = await metric('youbot_ws_clients');
+    connected.push(have);
     for (let i = have; i < 20 && loading; i++) await stalledClient();
     await sleep(500);
   }
@@ -130,7 +132,7 @@ try {
   const baseline = await measure('baseline (no load)', false);
   loading = true;
   const load = [...Array.from({ length: 8 }, viewer), keepStalled()];
-  await until('20 stalled stream clients', async () => (await metric('youbot_ws_clients')) >= 20, { timeoutMs: 120000 });
+  await until('20 stalled stream clients opened', () => stalled.length >= 20, { timeoutMs: 120000 });
   const loaded = await measure('loaded (8 cloud.ply viewers, 20 stalled stream clients, a task)', true);
   loading = false;
   await Promise.all(load);
@@ -151,7 +153,10 @@ if (results) {
     console.log(`  server, robot [ms]  ${JSON.stringify(fig(r.robot))}`);
     console.log(`  client round trip [ms]  ${JSON.stringify(fig(r.rtt))}`);
   }
-  console.log(`\ncloud.ply downloads during the loaded phase: ${cloudDownloads}; stalled stream clients opened: ${stalled.length}`);
+  const avg = connected.reduce((a, b) => a + b, 0) / Math.max(1, connected.length);
+  console.log(`\ncloud.ply downloads during the loaded phase: ${cloudDownloads}; stalled stream clients opened: ` +
+              `${stalled.length} (the server closes those that stop reading; connected at a time: ` +
+              `min ${Math.min(...connected)}, mean ${avg.toFixed(1)}, max ${Math.max(...connected)})`);
 }
 if (failures.length) {
   console.error(`${failures.length} failed request(s)`);

@@ -164,6 +164,9 @@ test('1,100 idle connections against a 1,024 fd limit: the e-stop still answers,
     assert.equal(stop.status, 200, 'the operator e-stop through the flood');
     assert.equal((await call(s, 'GET', '/api/v1/robot', { timeoutMs: 60000 })).json.estop, true);
     assert.equal((await call(s, 'DELETE', '/api/v1/robot/estop', { timeoutMs: 60000 })).status, 200);
+    // At its cap the server makes room by closing idle unauthenticated connections.
+    await until('the server closes some of the idle connections', () => lines.some((l) => l.closed_by_server > 0),
+                { timeoutMs: 120000 });
   } finally {
     flood.stdin.end();
     await new Promise((r) => (flood.exitCode === null ? flood.once('exit', r) : r()));
