@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <vector>
 
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -344,13 +345,15 @@ class Session : public std::enable_shared_from_this<Session> {
   bool idle() const { return waiting_; }
   bool authenticated() const { return authenticated_; }
 
-  /// Closes the socket from any thread (eviction).
-  void Evict() {
+  /// Closes the socket from any thread (eviction). False when it is being evicted already.
+  bool Evict() {
+    if (evicting_.exchange(true)) return false;
     net::post(stream_.get_executor(), [self = shared_from_this()] {
       beast::error_code ignored;
       self->stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
       self->stream_.socket().close(ignored);
     });
+    return true;
   }
 
  private:
@@ -455,7 +458,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::shared_ptr<ConnectionSlot> slot_;
   std::string client_;
   bool first_ = true;
-  std::atomic<bool> waiting_{false}, authenticated_{false};
+  std::atomic<bool> waiting_{false}, authenticated_{false}, evicting_{false};
   std::list<std::weak_ptr<Session>>::iterator self_it_;
   bool listed_ = false;
 };
@@ -573,29 +576,30 @@ http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::s
 }
 
 bool HttpServer::Impl::MakeRoom() {
-  std::shared_ptr<Session> victim;
+  std::vector<std::weak_ptr<Session>> listed;
   {
     std::lock_guard<std::mutex> lock(sessions_mutex);
-    // Oldest first: idle unauthenticated, then idle authenticated (keep-alive), then any
-    // unauthenticated one. A new connection is the newest, so a flood evicts its own oldest.
-    for (int pass = 0; pass < 3 && !victim; ++pass) {
-      for (const auto& w : sessions) {
-        auto s = w.lock();
-        if (!s) continue;
-        const bool fits = pass == 0 ? s->idle() && !s->authenticated()
-                          : pass == 1 ? s->idle()
-                                      : !s->authenticated();
-        if (fits) {
-          victim = std::move(s);
-          break;
-        }
-      }
+    listed.assign(sessions.begin(), sessions.end());
+  }
+  // Locked outside the mutex: the last reference to a session may drop here, and its destructor
+  // takes the mutex. Oldest first: idle unauthenticated, then idle authenticated (keep-alive),
+  // then any unauthenticated one. A new connection is the newest, so a flood evicts its own oldest.
+  std::vector<std::shared_ptr<Session>> alive;
+  alive.reserve(listed.size());
+  for (const auto& w : listed) {
+    if (auto s = w.lock()) alive.push_back(std::move(s));
+  }
+  for (int pass = 0; pass < 3; ++pass) {
+    for (const auto& s : alive) {
+      const bool fits = pass == 0 ? s->idle() && !s->authenticated()
+                        : pass == 1 ? s->idle()
+                                    : !s->authenticated();
+      if (!fits || !s->Evict()) continue;
+      evicted++;
+      return true;
     }
   }
-  if (!victim) return false;
-  victim->Evict();
-  evicted++;
-  return true;
+  return false;
 }
 
 void HttpServer::Impl::Accept() {
@@ -678,6 +682,7 @@ std::string HttpServer::AnswerBytes(std::string_view bytes) {
   std::string out;
   beast::flat_buffer buffer;
   auto put = [&](std::string_view b) {
+    if (b.empty()) return;  // memcpy from a null pointer is undefined even for 0 bytes
     auto mb = buffer.prepare(b.size());
     std::memcpy(mb.data(), b.data(), b.size());
     buffer.commit(b.size());
