@@ -53,3 +53,22 @@ youbot_fuzz_target(fuzz_scene SOURCES ${scene_srcs}
 
 # perception::ParsePcd: the PCD reader of youbot-grasp (pure; no PCL).
 youbot_fuzz_target(fuzz_pcd SOURCES ${src}/engine/src/perception/pcd_format.cpp)
+
+# The HTTP request path (HttpServer::AnswerBytes): parser, framing, Host/Origin, auth, router,
+# codec, static files, with the kinematics routes (their handlers read every kind of body field).
+set(server_src ${src}/server/src)
+youbot_fuzz_target(fuzz_http
+  SOURCES ${server_src}/net/http_server.cpp ${server_src}/api/router.cpp ${server_src}/api/codec.cpp
+          ${server_src}/api/auth.cpp ${server_src}/api/error_response.cpp
+          ${server_src}/api/kinematics_handlers.cpp
+          ${src}/engine/src/kinematics/youbot_kinematics.cpp
+          ${src}/engine/src/redundancy/redundancy_resolution.cpp
+  INCLUDES ${src}/server/include ${src}/hw/include
+  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads
+  DEFINITIONS YOUBOT_WEB_DIR="${src}/web")
+
+# The stream's client-message handler (HandleStreamMessage).
+youbot_fuzz_target(fuzz_stream
+  SOURCES ${server_src}/net/websocket_session.cpp ${server_src}/api/codec.cpp ${server_src}/api/error_response.cpp
+  INCLUDES ${src}/server/include ${src}/hw/include
+  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads)
