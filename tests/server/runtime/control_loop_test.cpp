@@ -3,6 +3,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <future>
+#include <stdexcept>
 #include <mutex>
 #include <random>
 #include <thread>
@@ -141,6 +143,58 @@ TEST_F(ControlLoopTest, RefusesTeleopBeyondItsBoundsInsteadOfClamping) {
   core::ArmVector outside = arm_.q_min;
   outside[2] -= 0.1;
   EXPECT_EQ(loop_->MoveArm(outside, "test").error().code, core::ErrorCode::kJointLimit);
+}
+
+// What a task or a posted job sends after an e-stop is refused: the stop is applied on the
+// engaging thread, and every later Send goes through the same lock (today's code let the cycle
+// hook's and the jobs' commands through, and applied the stop only at the next cycle).
+TEST_F(ControlLoopTest, NothingTheLoopRunsMovesTheRobotAfterAnEStop) {
+  loop_->EngageEStop();
+  const auto sent = loop_->RunOnLoop<bool>([](hw::RobotBackend& backend) -> core::Expected<bool> {
+    core::RobotCommand drive;
+    drive.has_base = true;
+    drive.base = {0.3, 0, 0};
+    if (auto ok = backend.Send(drive); !ok) return tl::unexpected(ok.error());
+    return true;
+  });
+  ASSERT_FALSE(sent.has_value());
+  EXPECT_EQ(sent.error().condition, "estop");
+  const double t = Now();
+  WaitUntil(t + 0.5);
+  for (const Sample& s : SamplesAfter(t)) EXPECT_LT(s.speed, 0.005);
+  EXPECT_EQ(loop_->Snapshot().estop_latency.count, 1u);
+}
+
+// A job that throws answers its caller with an error and the loop goes on.
+TEST_F(ControlLoopTest, AJobThatThrowsIsAnErrorNotAnAbort) {
+  const auto r = loop_->RunOnLoop<bool>([](hw::RobotBackend&) -> core::Expected<bool> {
+    throw std::runtime_error("Inertia matrix contains a NaN");
+  });
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, core::ErrorCode::kInternal);
+  const double t = Now();
+  WaitUntil(t + 0.1);  // robot time still advances
+}
+
+// A cycle that takes too long is reported while it lasts, not only afterwards.
+TEST_F(ControlLoopTest, TheWatchdogReportsAStalledCycle) {
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
+  auto stuck = std::async(std::launch::async, [&] {
+    return loop_->RunOnLoop<bool>([released](hw::RobotBackend&) -> core::Expected<bool> {
+      released.wait();
+      return true;
+    }, std::chrono::minutes(5));
+  });
+  while (loop_->Snapshot().stall.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const RobotSnapshot during = loop_->Snapshot();
+  EXPECT_EQ(during.mode, "fault");
+  EXPECT_EQ(during.stall, "job");
+  EXPECT_EQ(during.stalls, 1u);
+  release.set_value();
+  EXPECT_TRUE(stuck.get().has_value());
+  while (!loop_->Snapshot().stall.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_GE(loop_->Snapshot().last_stall_seconds, loop_->config().watchdog_stall);
 }
 
 }  // namespace

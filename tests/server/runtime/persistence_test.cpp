@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <filesystem>
+#include <map>
 #include <thread>
 #include <vector>
 
@@ -52,7 +53,8 @@ TEST(Persistence, KillNineDuringWritesLosesNothingAcknowledged) {
     std::thread writer([&] {
       for (int i = 0; i < 100000 && !stop; ++i) {
         try {
-          const auto r = test::Request(s.port(), "PUT", "/api/v1/colours/c" + std::to_string(i), Filter(i), s.token());
+          // 48 names, rewritten in turn: the server stores at most 64 colours.
+          const auto r = test::Request(s.port(), "PUT", "/api/v1/colours/c" + std::to_string(i % 48), Filter(i), s.token());
           if (r.status == 200) {
             std::lock_guard<std::mutex> lock(mutex);
             acknowledged.push_back(i);
@@ -78,10 +80,15 @@ TEST(Persistence, KillNineDuringWritesLosesNothingAcknowledged) {
   test::ServerProcess s;
   ASSERT_TRUE(s.Start({"--data-dir", dir, "--speed", "0"}));
   const auto all = test::Request(s.port(), "GET", "/api/v1/colours", "", s.token()).json();
-  for (const int i : acknowledged) {
-    EXPECT_TRUE(all["colours"].contains("c" + std::to_string(i))) << "acknowledged colour c" << i << " was lost";
-  }
-  s.Stop(SIGTERM);
+  // Each name holds its last acknowledged write, or the one write after it that was in flight.
+  std::map<int, int> last;
+  for (const int i : acknowledged) last[i % 48] = i;
+  for (const auto& [name, i] : last) {
+    const std::string key = "c" + std::to_string(name);
+    ASSERT_TRUE(all["colours"].contains(key)) << "acknowledged colour " << key << " was lost";
+    const double hue = all["colours"][key]["hue"][0].get<double>();
+    EXPECT_TRUE(hue == i % 360 || hue == (i + 48) % 360) << key << ": acknowledged write " << i << " lost (hue " << hue << ")";
+  }  s.Stop(SIGTERM);
   std::filesystem::remove_all(dir);
 }
 
