@@ -46,9 +46,12 @@ void ControlLoop::Stop() {
     }
     (void)guarded_.Send(stop);
   }
-  std::lock_guard<std::mutex> lock(mutex_);
-  for (auto& job : jobs_) Guarded("job", [&] { job(guarded_); });  // answer late jobs rather than leave them hanging
-  jobs_.clear();
+  std::deque<std::function<void(hw::RobotBackend&)>> late;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    late.swap(jobs_);
+  }
+  for (auto& job : late) Guarded("job", [&] { job(guarded_); });  // answer late jobs rather than leave them hanging
 }
 
 RobotSnapshot ControlLoop::Snapshot() const {
@@ -228,6 +231,7 @@ void ControlLoop::Watch() {
     RobotSnapshot snap;
     {
       std::lock_guard<std::mutex> state_lock(mutex_);
+      if (cycle_started_ns_ != started) continue;  // it ended meanwhile
       snapshot_.stalls++;
       snapshot_.stall = phase;
       snapshot_.mode = "fault";
@@ -332,10 +336,6 @@ void ControlLoop::Cycle() {
     snapshot_.estop = estop_;
     snapshot_.cycle++;
     snapshot_.cycle_wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    if (!snapshot_.stall.empty()) {  // the watchdog reported this cycle: keep how long it took
-      snapshot_.last_stall_seconds = snapshot_.cycle_wall_seconds;
-      snapshot_.stall.clear();
-    }
     const bool teleop_live = snapshot_.state.time - teleop_robot_time_ < config_.teleop_ttl;
     const bool lease_live = !lease_holder_.empty() && Clock::now() < lease_expiry_;
     snapshot_.lease_holder = lease_live ? lease_holder_ : "";
@@ -356,7 +356,14 @@ void ControlLoop::Cycle() {
   if (hook) Guarded("task", [&] { hook(guarded_, snap); });
   phase_ = "publish";
   if (observer) Guarded("publish", [&] { observer(snap); });
-  cycle_started_ns_ = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!snapshot_.stall.empty()) {  // the watchdog reported this cycle: keep how long it took
+      snapshot_.last_stall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+      snapshot_.stall.clear();
+    }
+    cycle_started_ns_ = 0;  // under the lock: the watchdog cannot report a cycle that just ended
+  }
   phase_ = "idle";
 }
 
