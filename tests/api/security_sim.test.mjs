@@ -132,7 +132,8 @@ test('2,000 spheres in one scene are 422 (at most 200 objects); two such PUTs at
   const max = await call(server, 'PUT', '/api/v1/sim/scene', { body: scene(spheres.slice(0, 201)), timeoutMs: 120000 });
   assertInvalid(max, 'objects', '201 spheres');
   try {
-    const puts = [1, 2].map(() => call(server, 'PUT', '/api/v1/sim/scene', { body: scene(spheres), timeoutMs: 120000 }));
+    // Two at once (four, so that they overlap even on a loaded machine): each is refused for its size.
+    const puts = [1, 2, 3, 4].map(() => call(server, 'PUT', '/api/v1/sim/scene', { body: scene(spheres), timeoutMs: 120000 }));
     const stop = await call(server, 'POST', '/api/v1/robot/estop', { timeoutMs: 60000 });
     assert.equal(stop.status, 200, stop.text);
     assert.equal((await robot()).estop, true);
