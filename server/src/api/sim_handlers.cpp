@@ -32,13 +32,14 @@ void RegisterSimRoutes(Router& router, Services& sv) {
     if (!sv.sim) return NoSim();
     const auto body = codec::ParseObject(r.body);
     if (!body) return body.error();
-    // One load at a time: a second PUT meanwhile is refused, so loads never take both HTTP threads.
+    // Validated first (bounded: at most 200 objects), so a bad scene is always 422. Then one load
+    // at a time: a second PUT meanwhile is refused, so loads never take both HTTP threads.
+    const auto scene = hw::ParseScene(r.body);
+    if (!scene) return codec::InvalidField("scene", scene.error().message);
     std::unique_lock<std::mutex> loading(sv.scene_mutex, std::try_to_lock);
     if (!loading.owns_lock()) {
       return ErrorResponse(http::status::conflict, "busy", "another scene is being loaded; retry when it is done");
     }
-    const auto scene = hw::ParseScene(r.body);
-    if (!scene) return codec::InvalidField("scene", scene.error().message);
     // Built here, beside the running simulation; only the swap runs between two control cycles.
     auto prepared = sv.sim->PrepareScene(*scene);
     if (!prepared) return codec::InvalidField("scene", prepared.error().message);
