@@ -1,12 +1,13 @@
 // E-stop latency under load: from the request reaching the server to the zero set-point applied
 // to the robot (GET /api/v1/robot `estop_latency`, wall and robot time), and the client's round
-// trip of POST /api/v1/robot/estop. First a baseline with no load, then with the load of the issue:
+// trip of POST /api/v1/robot/estop (from a worker thread that does nothing else). First a baseline with no load, then with the load of the issue:
 // 8 viewers downloading /api/v1/camera/cloud.ply in loops, 20 stream clients subscribed to state
 // and clouds at 15 Hz that never read (kept at 20: the server closes stalled ones), and a
 // pick-and-place task running at each engagement. Its own server (sim, --speed 1, own data dir,
 // fixed tokens) on loopback; it stops by itself. Exit 1 on a failed request.
 //   node scripts/bench/estop-latency.mjs [engagements=40]
 import { loadavg, cpus } from 'node:os';
+import { Worker } from 'node:worker_threads';
 import net from 'node:net';
 import { randomBytes } from 'node:crypto';
 import { startServer, call, until } from '../../tests/api/harness.mjs';
@@ -33,6 +34,25 @@ async function must(method, path, options = {}) {
 }
 const robot = async () => (await must('GET', '/api/v1/robot')).json;
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// The e-stop is sent from a worker thread of its own, so that the round trip does not include this
+// thread's event loop (busy reading the viewers' clouds).
+const prober = new Worker(`
+  const { parentPort, workerData } = require('node:worker_threads');
+  parentPort.on('message', async () => {
+    const t0 = performance.now();
+    try {
+      const res = await fetch(workerData.url + '/api/v1/robot/estop', { method: 'POST',
+        headers: { authorization: 'Bearer ' + workerData.token }, signal: AbortSignal.timeout(60000) });
+      const text = await res.text();
+      parentPort.postMessage({ rtt: performance.now() - t0, status: res.status, text });
+    } catch (e) {
+      parentPort.postMessage({ rtt: performance.now() - t0, status: 'no answer (' + (e.cause?.code ?? e.message) + ')', text: '' });
+    }
+  });`, { eval: true, workerData: { url: server.url, token: server.token } });
+function engage() {
+  return new Promise((resolve) => { prober.once('message', resolve); prober.postMessage('engage'); });
+}
 
 // ---- load ---------------------------------------------------------------------------------------
 let loading = false;
@@ -105,10 +125,13 @@ async function measure(name, withTask) {
   for (let i = 0; i < engagements; i++) {
     if (withTask) await taskRunning();
     await sleep(200 + Math.random() * 800);
-    const t0 = performance.now();
-    const r = await must('POST', '/api/v1/robot/estop');
-    rtt.push(performance.now() - t0);
-    if (r.json.already_engaged) fail('the e-stop was already engaged');
+    const r = await engage();
+    if (r.status !== 200) {
+      fail(`POST /api/v1/robot/estop: ${r.status} ${r.text.slice(0, 200)}`);
+      throw new Error('the e-stop failed');
+    }
+    rtt.push(r.rtt);
+    if (JSON.parse(r.text).already_engaged) fail('the e-stop was already engaged');
     const l = await until('estop_latency.count to increment', async () => {
       const x = (await robot()).estop_latency;
       return x && x.count > count ? x : null;
@@ -142,6 +165,7 @@ try {
 } finally {
   loading = false;
   stalled.forEach((s) => s.destroy());
+  await prober.terminate();
   await server.stop();
 }
 
