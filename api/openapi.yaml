@@ -513,6 +513,7 @@ paths:
             application/json:
               schema: {$ref: '#/components/schemas/TaskList'}
         '401': {$ref: '#/components/responses/Unauthorized'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
     post:
       tags: [tasks]
       operationId: createTask
