@@ -208,6 +208,14 @@ describe('dashboard', { timeout: 400000 }, () => {
     await page.click('#estop-release');
     await waitFor(async () => !(await robot()).estop, { what: 'released' });
     await waitFor(async () => (await page.getAttribute('#estop', 'aria-pressed')) === 'false', { what: 'released shown' });
+    // A release never starts motion: the queue stays paused until the operator presses "Resume tasks".
+    await waitFor(() => page.isVisible('#queue-resume'), { what: 'Resume tasks shown' });
+    assert.equal(await page.isVisible('#queue-banner'), true);
+    assert.equal((await server.api('GET', '/tasks')).json.queue, 'paused');
+    await shot(page, '06b-queue-paused');
+    await page.click('#queue-resume');
+    await waitFor(async () => (await server.api('GET', '/tasks')).json.queue === 'running', { what: 'queue resumed' });
+    await waitFor(async () => !(await page.isVisible('#queue-resume')), { what: 'Resume tasks hidden' });
   });
 
   it('drives with a held key (dead-man) and the e-stop stops the motion', async () => {
