@@ -212,7 +212,7 @@ describe('dashboard', { timeout: 400000 }, () => {
     await waitFor(() => page.isVisible('#queue-resume'), { what: 'Resume tasks shown' });
     assert.equal(await page.isVisible('#queue-banner'), true);
     assert.equal((await server.api('GET', '/tasks')).json.queue, 'paused');
-    await shot(page, '06b-queue-paused');
+    await shot(page, '06c-queue-paused');
     await page.click('#queue-resume');
     await waitFor(async () => (await server.api('GET', '/tasks')).json.queue === 'running', { what: 'queue resumed' });
     await waitFor(async () => !(await page.isVisible('#queue-resume')), { what: 'Resume tasks hidden' });
