@@ -209,9 +209,10 @@ describe('dashboard', { timeout: 400000 }, () => {
     await waitFor(async () => !(await robot()).estop, { what: 'released' });
     await waitFor(async () => (await page.getAttribute('#estop', 'aria-pressed')) === 'false', { what: 'released shown' });
     // A release never starts motion: the queue stays paused until the operator presses "Resume tasks".
-    await waitFor(() => page.isVisible('#queue-resume'), { what: 'Resume tasks shown' });
-    assert.equal(await page.isVisible('#queue-banner'), true);
     assert.equal((await server.api('GET', '/tasks')).json.queue, 'paused');
+    // Both together (a state message sent before the release may still arrive and hide them).
+    await waitFor(async () => (await page.isVisible('#queue-resume')) && (await page.isVisible('#queue-banner')),
+                  { what: 'Resume tasks and the paused-queue banner shown' });
     await shot(page, '06c-queue-paused');
     await page.click('#queue-resume');
     await waitFor(async () => (await server.api('GET', '/tasks')).json.queue === 'running', { what: 'queue resumed' });
