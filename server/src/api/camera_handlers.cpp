@@ -26,13 +26,11 @@ ApiResponse ColourPutError(const core::Error& e) {
 }
 
 tl::expected<Frame, ApiResponse> LiveFrame(Services& sv) {
-  auto frame = sv.loop.RunOnLoop<Frame>([](hw::RobotBackend& b) -> core::Expected<Frame> {
-    auto f = b.ReadCamera();
-    if (!f) return tl::unexpected(f.error());
-    return std::make_shared<const core::RgbdFrame>(std::move(*f));
-  });
-  if (!frame) return tl::unexpected(ErrorResponse(frame.error()));
-  return *frame;
+  // Not through the loop: during a task's perception a cycle can take seconds (issue 17), and a
+  // camera request waiting for it timed out with 503.
+  auto f = sv.loop.ReadCamera();
+  if (!f) return tl::unexpected(ErrorResponse(f.error()));
+  return std::make_shared<const core::RgbdFrame>(std::move(*f));
 }
 
 ApiResponse Binary(const std::string& type, std::string bytes) {

@@ -181,6 +181,14 @@ bool ControlLoop::EngageEStop(Clock::time_point received) {
   return was;
 }
 
+core::Expected<core::RgbdFrame> ControlLoop::ReadCamera() {
+  try {
+    return backend_.ReadCamera();
+  } catch (const std::exception& e) {
+    return MakeError(ErrorCode::kHardwareFault, std::string("camera: ") + e.what());
+  }
+}
+
 bool ControlLoop::ReleaseEStop() {
   std::lock_guard<std::mutex> send_lock(send_mutex_);
   std::lock_guard<std::mutex> lock(mutex_);

@@ -7,8 +7,9 @@
 
 namespace youbot::hw {
 
-/// The only way to reach a robot, simulated or real (seed appendix B, JyouBot). Its sole caller
-/// is server/runtime/control_loop (one thread); engine/ never sees this header.
+/// The only way to reach a robot, simulated or real (seed appendix B, JyouBot). Its caller is
+/// server/runtime/control_loop: its thread for everything, other threads only for the calls
+/// marked safe from any thread; engine/ never sees this header.
 class RobotBackend {
  public:
   virtual ~RobotBackend() = default;
@@ -27,7 +28,9 @@ class RobotBackend {
   /// base_command_timeout() the backend brakes by itself.
   virtual core::Expected<void> Send(const core::RobotCommand& command) = 0;
 
-  /// Latest RGB-D frame of the base camera, with its intrinsics and pose X_WC.
+  /// Latest RGB-D frame of the base camera, with its intrinsics and pose X_WC. Safe to call from
+  /// any thread (the server's camera requests read it beside the control loop), as are
+  /// EmergencyStop() and ReadState().
   virtual core::Expected<core::RgbdFrame> ReadCamera() = 0;
 
   /// Latest proximity rays around the base (expressed in B).

@@ -108,6 +108,10 @@ class ControlLoop {
 
   const ControlLoopConfig& config() const { return config_; }
 
+  /// The latest camera frame, read on the calling thread (the backends guard their camera with
+  /// their own lock), so a camera request never waits for a long cycle of the loop.
+  core::Expected<core::RgbdFrame> ReadCamera();
+
  private:
   void Run();
   void Cycle();
