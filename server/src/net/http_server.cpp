@@ -40,10 +40,11 @@ void Fail(beast::error_code ec, const char* what) {
             << ec.message() << "\"}" << std::endl;
 }
 
-std::string UrlDecode(const std::string& s) {
+// Percent-decoding; '+' is a space in a query string, a plain '+' in a path.
+std::string UrlDecode(const std::string& s, bool plus_is_space = true) {
   std::string out;
   for (size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '+') {
+    if (s[i] == '+' && plus_is_space) {
       out += ' ';
     } else if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
                std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
@@ -133,16 +134,7 @@ StaticFiles::StaticFiles(const std::string& dir, std::size_t file_limit, std::si
 }
 
 const StaticFiles::File* StaticFiles::Find(const std::string& url_path) const {
-  std::string rel;
-  for (size_t i = 0; i < url_path.size(); ++i) {  // percent-decode ('+' is a plain '+' in paths)
-    if (url_path[i] == '%' && i + 2 < url_path.size() && std::isxdigit(static_cast<unsigned char>(url_path[i + 1])) &&
-        std::isxdigit(static_cast<unsigned char>(url_path[i + 2]))) {
-      rel += static_cast<char>(std::stoi(url_path.substr(i + 1, 2), nullptr, 16));
-      i += 2;
-    } else {
-      rel += url_path[i];
-    }
-  }
+  std::string rel = UrlDecode(url_path, /*plus_is_space=*/false);
   if (rel.empty() || rel[0] != '/') return nullptr;
   rel.erase(0, 1);
   auto find = [&](const std::string& key) -> const File* {
