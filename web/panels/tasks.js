@@ -95,8 +95,15 @@ export function setupTasks({ api, notify, store, onTask }) {
     }
   }
 
+  // A task only moves forward: queued, running, then ended, its events growing. Answers cross on
+  // the wire (a poll sent before the stream's final message can arrive after it), so an update
+  // older than what is shown is dropped instead of taking the view back to a running step.
+  const rank = (t) => (ended(t) ? 2 : t.status === 'running' ? 1 : 0);
+  const older = (n, o) => !!o && (rank(n) < rank(o) ||
+    (rank(n) === rank(o) && (n.events?.length ?? 0) < (o.events?.length ?? 0)));
+
   function update(t) {
-    if (!t || t.id === undefined) return;
+    if (!t || t.id === undefined || older(t, tasks.get(t.id))) return;
     tasks.set(t.id, t);
     render();
   }
@@ -104,8 +111,12 @@ export function setupTasks({ api, notify, store, onTask }) {
   async function reload() {
     try {
       const list = await api.tasks();
+      const known = new Map(tasks);
       tasks.clear();
-      for (const t of list.tasks) tasks.set(t.id, t);
+      for (const t of list.tasks) {
+        const o = known.get(t.id);
+        tasks.set(t.id, older(t, o) ? o : t);
+      }
       render();
     } catch (e) {
       if (e.status !== 0) notify('Tasks: ' + e.message);
