@@ -114,6 +114,10 @@ int main(int argc, char** argv) {
   task_config.task.gripper_min = gripper_offset;
   task_config.task.gripper_max = gripper_offset + 0.023;
   task_config.camera_mount = camera_mount;
+  // Faithful time: the simulated world lives through the robot's thinking (--speed 0: at least
+  // its wall time; else speed × it), a real robot's world needs no help.
+  task_config.think_factor =
+      options->backend == "sim" ? options->think_scale * (options->speed > 0 ? options->speed : 1.0) : 0.0;
   auto hub = std::make_shared<StreamHub>();
   Metrics metrics;
   TaskRunner tasks(loop, **store, colours, task_config);

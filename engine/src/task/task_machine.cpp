@@ -126,9 +126,11 @@ class Machine {
     s().pose = pose;
     s().q = e.state.q;
     s().time = e.time;
-    if (s().awaiting) return Done();  // the runner answers before the next cycle
-    const double in_phase = e.time - s().phase_start;
+    // Waiting for an answer: only time and pose move on. A look of the search or the approach
+    // lets the base go on (the answer comes a few cycles later); any other step waits for it.
     const bool navigation = s().step == 1 || s().step == 2 || s().step == 7 || s().step == 8;
+    if (s().awaiting || (s().look_pending && !navigation)) return Done();
+    const double in_phase = e.time - s().phase_start;
     if (!navigation && in_phase > config_.motion_timeout) {
       return Fail(FailureReason::kUnreachable, "motion of step " + std::to_string(s().step) +
                                                    " phase " + std::to_string(s().phase) +
@@ -156,9 +158,12 @@ class Machine {
   }
 
   core::Expected<TaskTransition> operator()(const TargetSighted& e) {
-    if (!s().awaiting) return Busy("no camera look was requested");
-    s().awaiting = false;
+    if (!s().awaiting && !s().look_pending) return Busy("no camera look was requested");
+    const bool look = s().look_pending;
+    s().awaiting = s().look_pending = false;
     const int step = s().step;
+    const bool navigation = step == 1 || step == 2 || step == 7 || step == 8;
+    if (look && !navigation) return Done();  // answered after the step had moved on
     if (e.found) {
       s().target_known = true;
       s().p_WTarget = e.p_WCentroid;
@@ -470,9 +475,9 @@ class Machine {
     turn.wz = config_.search_yaw_rate;
     // Look while standing first, then turn between looks.
     Emit(BaseCommand(e.time - s().step_start < 0.2 ? core::BaseTwist{} : turn));
-    if (e.time - s().last_look >= config_.look_period) {
+    if (!s().look_pending && e.time - s().last_look >= config_.look_period) {
       s().last_look = e.time;
-      s().awaiting = true;
+      s().look_pending = true;
       out_.request = look;
     }
     return Done();
@@ -530,9 +535,9 @@ class Machine {
       return Done();
     }
     Emit(BaseCommand(step->twist));
-    if (e.time - s().last_look >= config_.look_period) {  // track it with the camera
+    if (!s().look_pending && e.time - s().last_look >= config_.look_period) {  // track it
       s().last_look = e.time;
-      s().awaiting = true;
+      s().look_pending = true;
       out_.request = surface ? PerceptionRequest::kLookForSurface : PerceptionRequest::kLookForObject;
     }
     return Done();

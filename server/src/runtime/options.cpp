@@ -36,7 +36,7 @@ bool ParseUnsigned(const std::string& s, std::uint64_t max, std::uint64_t* out) 
 
 std::string UsageText() {
   return "usage: youbot-server [--backend sim|ros] [--scene FILE] [--host ADDR] [--port N]\n"
-         "                     [--speed F] [--seed N] [--data-dir DIR] [--token T] [--viewer-token T]\n"
+         "                     [--speed F] [--think-scale F] [--seed N] [--data-dir DIR] [--token T] [--viewer-token T]\n"
          "                     [--allow-origin ORIGIN]... [--allow-host NAME]... [--web-dir DIR]\n"
          "                     [--run-task OBJECT:RELEASE]\n"
          "  --backend ros only:  [--camera-mount H,F,L,PITCH,YAW] [--gripper-offset M] [name:=value]...\n";
@@ -78,6 +78,11 @@ core::Expected<Options> ParseOptions(int argc, const char* const* argv) {
     } else if (name == "--speed") {
       if (!ParseDouble(value, &o.speed) || o.speed < 0 || o.speed > 1000) {
         return MakeError(ErrorCode::kInvalidArgument, "--speed must be a number in [0, 1000] (0 = as fast as possible)");
+      }
+    } else if (name == "--think-scale") {
+      if (!ParseDouble(value, &o.think_scale) || o.think_scale < 0.1 || o.think_scale > 100) {
+        return MakeError(ErrorCode::kInvalidArgument,
+                         "--think-scale must be a number in [0.1, 100] (1 = this computer's speed)");
       }
     } else if (name == "--seed") {
       if (!ParseUnsigned(value, std::numeric_limits<std::uint64_t>::max(), &o.seed)) {

@@ -3,6 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <future>
+
+#include <pthread.h>
+#include <time.h>
+#include <thread>
 #include <iostream>
 #include <limits>
 
@@ -76,35 +81,121 @@ struct TaskRunner::Record {
   perception::ColourFilter object_filter, release_filter;
 };
 
-struct TaskRunner::Active {
-  long long id = 0;
+// What perception keeps over a task: the views, the model, the obstacles, the placing, and the
+// result fields they fill. Owned by whoever answers a request: the worker while a job runs, the
+// loop thread otherwise (a job holds it by shared_ptr, so a task may end while one runs).
+struct TaskRunner::Workspace {
   perception::ColourFilter object_filter, release_filter;
-  engine::TaskState state;
-  bool cancel_sent = false;
-  std::deque<std::pair<double, core::Pose2d>> odometry;
   std::vector<perception::PointCloud> object_views, surface_views;
-  std::vector<core::Pose2d> object_view_poses;
   perception::PointCloud object_model;
   Eigen::Matrix3Xd obstacles = Eigen::Matrix3Xd(3, 0);
   Eigen::Matrix3Xd support = Eigen::Matrix3Xd(3, 0);
   std::optional<perception::PlacingPose> placing;  // step 10's, with the object it placed
   Eigen::Matrix3Xd placed_object = Eigen::Matrix3Xd(3, 0);
+  double perception_wall = 0;
+  json result = json::object();
+  // The base's odometry over the last cycles (the loop appends, perception reads): frames are
+  // re-expressed through the pose measured nearest their time.
+  mutable std::mutex odometry_mutex;
+  std::deque<std::pair<double, core::Pose2d>> odometry;
+};
+
+// One request on the worker: its answer, and when it was asked (robot and wall time).
+struct Answer {
+  std::optional<engine::TaskEvent> event;
+  std::string error;  // what the worker caught
+  double wall_seconds = 0;  // from the request to the answer
+  double cpu_end = 0;       // the worker thread's CPU clock when it answered [s]
+};
+
+struct TaskRunner::Active {
+  long long id = 0;
+  engine::TaskState state;
+  std::shared_ptr<Workspace> ws = std::make_shared<Workspace>();
+  // The request the worker is answering, if any.
+  struct Job {
+    engine::PerceptionRequest request;
+    std::future<Answer> answer;
+    double robot_time = 0;  // when it was asked
+    Clock::time_point wall = Clock::now();
+    double cpu_launch = 0;  // the worker's CPU clock then [s]
+    std::optional<Answer> got;  // taken from `answer`, not yet delivered
+  };
+  std::optional<Job> job;
+  json result = json::object();  // ws->result as of the last answer (what the loop publishes)
+  Eigen::Matrix3Xd plan_obstacles = Eigen::Matrix3Xd(3, 0);  // ws->obstacles, the same
+  double think_seconds = 0;       // robot time spent waiting for answers
+  double perception_wall = 0;     // ws->perception_wall as of the last answer
   double start_time = 0;
   Clock::time_point wall_start = Clock::now();
   Clock::time_point last_publish = Clock::now(), last_plan{};
   int plan_step = -1;               // step and base goal of the last plan message
   std::optional<core::Pose2d> plan_goal;
-  double perception_wall = 0;
   int last_step = -1;
   json events = json::array();
-  json result = json::object();
+};
+
+// One thread answering perception requests in order (std::async would start a thread each).
+class TaskRunner::Worker {
+ public:
+  Worker() : thread_([this] { Run(); }) {
+    if (pthread_getcpuclockid(thread_.native_handle(), &clock_) != 0) clock_ = CLOCK_MONOTONIC;
+  }
+  /// CPU time the worker thread has used [s] (the wall clock if the system has no such clock):
+  /// what its answers cost on a computer of its own, whatever else a shared machine runs.
+  double CpuSeconds() const {
+    timespec t{};
+    clock_gettime(clock_, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+  }
+  ~Worker() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+      jobs_.clear();  // their futures report broken promises; nobody waits on them any more
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  void Post(std::function<void()> job) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      jobs_.push_back(std::move(job));
+    }
+    cv_.notify_one();
+  }
+
+ private:
+  void Run() {
+    for (;;) {
+      std::function<void()> job;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        cv_.wait(lock, [this] { return stop_ || !jobs_.empty(); });
+        if (stop_) return;
+        job = std::move(jobs_.front());
+        jobs_.pop_front();
+      }
+      job();
+    }
+  }
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<std::function<void()>> jobs_;
+  bool stop_ = false;
+  std::thread thread_;
+  clockid_t clock_ = CLOCK_MONOTONIC;
 };
 
 TaskRunner::TaskRunner(ControlLoop& loop, Store& store, ColourRegistry& colours,
                        TaskRunnerConfig config)
-    : loop_(loop), store_(store), colours_(colours), config_(std::move(config)) {}
+    : loop_(loop), store_(store), colours_(colours), config_(std::move(config)),
+      worker_(std::make_unique<Worker>()) {}
 
-TaskRunner::~TaskRunner() { loop_.set_cycle_hook(nullptr); }
+TaskRunner::~TaskRunner() {
+  loop_.set_cycle_hook(nullptr);
+  worker_.reset();  // finishes the job it runs (it may read the camera through the loop)
+}
 
 core::Expected<void> TaskRunner::Load() {
   auto tasks = store_.Tasks();
@@ -272,11 +363,11 @@ core::Expected<json> TaskRunner::Cancel(long long id) {
     changed_.notify_all();
     return copy;
   }
-  cancel_requested_[id] = true;  // the loop ends it within a cycle
-  lock.unlock();
-  auto done = WaitFinished(id, std::chrono::milliseconds(3000));
-  if (done) return *done;
-  return Get(id);
+  // Running: the loop ends it at its next cycle (the robot brought to rest, a pending
+  // perception answer discarded) and publishes the end on the stream; no HTTP thread waits.
+  cancel_requested_[id] = true;
+  o["cancel_requested"] = true;
+  return o;
 }
 
 void TaskRunner::CancelAll(const std::string& reason) {
@@ -289,7 +380,7 @@ void TaskRunner::CancelAll(const std::string& reason) {
   (void)reason;
   for (long long id : ids) Cancel(id);
   std::unique_lock<std::mutex> lock(mutex_);
-  changed_.wait_for(lock, std::chrono::seconds(5), [this] { return running_id_ == 0; });
+  changed_.wait_for(lock, std::chrono::seconds(5), [this] { return running_id_ == 0; });  // a cycle or two
 }
 
 std::optional<json> TaskRunner::WaitFinished(long long id, std::chrono::milliseconds timeout) {
@@ -343,11 +434,11 @@ struct Look {
 
 }  // namespace
 
-std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::PerceptionRequest request,
-                                                      hw::RobotBackend& backend) {
+std::optional<engine::TaskEvent> TaskRunner::Perceive(Workspace& a, const engine::TaskState& s,
+                                                      engine::PerceptionRequest request,
+                                                      hw::RobotBackend& backend) const {
   using engine::PerceptionRequest;
   const auto wall0 = Clock::now();
-  const engine::TaskState& s = a.state;
   const engine::TaskConfig& tc = config_.task;
 
   // One frame, re-expressed through odometry (a real robot knows X_WC only through it).
@@ -356,11 +447,14 @@ std::optional<engine::TaskEvent> TaskRunner::Perceive(Active& a, engine::Percept
     auto frame = backend.ReadCamera();
     if (!frame) return out;
     core::Pose2d pose = s.pose;
-    double best = std::numeric_limits<double>::infinity();
-    for (const auto& [t, p] : a.odometry) {
-      if (std::abs(t - frame->time) < best) {
-        best = std::abs(t - frame->time);
-        pose = p;
+    {
+      double best = std::numeric_limits<double>::infinity();
+      std::lock_guard<std::mutex> lock(a.odometry_mutex);
+      for (const auto& [t, p] : a.odometry) {
+        if (std::abs(t - frame->time) < best) {
+          best = std::abs(t - frame->time);
+          pose = p;
+        }
       }
     }
     frame->X_WC = hw::CalcCameraPose(pose, config_.camera_mount);
@@ -823,9 +917,9 @@ json TaskRunner::PlanJson(const Active& a) const {
   }
   plan["obstacles"] = std::move(nav);
   json cloud = json::array();
-  const auto n = static_cast<std::size_t>(a.obstacles.cols());
+  const auto n = static_cast<std::size_t>(a.plan_obstacles.cols());
   for (std::size_t i = 0, stride = n / cap + 1; i < n; i += stride) {
-    const auto c = a.obstacles.col(static_cast<Eigen::Index>(i));
+    const auto c = a.plan_obstacles.col(static_cast<Eigen::Index>(i));
     cloud.push_back({Mm(c.x()), Mm(c.y()), Mm(c.z())});
   }
   plan["grasp_obstacles"] = std::move(cloud);
@@ -834,6 +928,41 @@ json TaskRunner::PlanJson(const Active& a) const {
 
 // ---------------------------------------------------------------------------------------------
 // The cycle hook.
+
+void TaskRunner::Launch(Active& a, engine::PerceptionRequest request, hw::RobotBackend& backend) {
+  using engine::PerceptionRequest;
+  // A look while searching or approaching is quick and the base keeps its set-point (which the
+  // backend lets expire after base_command_timeout); anything else is thought over standing.
+  if (request != PerceptionRequest::kLookForObject && request != PerceptionRequest::kLookForSurface) {
+    core::RobotCommand hold;
+    hold.has_base = true;
+    backend.Send(hold);
+  }
+  auto promise = std::make_shared<std::promise<Answer>>();
+  a.job = Active::Job{request, promise->get_future(), a.state.time, Clock::now(),
+                      worker_->CpuSeconds(), std::nullopt};
+  worker_->Post([this, ws = a.ws, state = a.state, request, &backend, promise,
+                 asked = a.job->wall] {
+    Answer out;
+    try {
+      if (request == PerceptionRequest::kAddObjectView && state.view == 0) {
+        ws->object_views.clear();  // a new round of views (a retry starts over)
+        ws->obstacles.resize(3, 0);
+      }
+      if (request == PerceptionRequest::kAddSurfaceView && state.view == 0) ws->surface_views.clear();
+      out.event = Perceive(*ws, state, request, backend);
+    } catch (const std::exception& e) {
+      out.error = std::string("perception: ") + e.what();
+    } catch (...) {
+      out.error = "perception: unknown exception";
+    }
+    // From the request, not from the start of the work: a job queued behind another kept
+    // the robot's computer busy too.
+    out.wall_seconds = std::chrono::duration<double>(Clock::now() - asked).count();
+    out.cpu_end = worker_->CpuSeconds();
+    promise->set_value(std::move(out));
+  });
+}
 
 void TaskRunner::Apply(Active& a, engine::TaskTransition t, hw::RobotBackend& backend) {
   a.state = std::move(t.next);
@@ -856,8 +985,8 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     Record& r = *records_.at(id);
     active_ = std::make_unique<Active>();
     active_->id = id;
-    active_->object_filter = r.object_filter;
-    active_->release_filter = r.release_filter;
+    active_->ws->object_filter = r.object_filter;
+    active_->ws->release_filter = r.release_filter;
     active_->start_time = snap.state.time;
     running_id_ = id;
     r.object["status"] = "running";
@@ -869,8 +998,11 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     changed_.notify_all();
   }
   Active& a = *active_;
-  a.odometry.emplace_back(snap.state.time, snap.state.odometry);
-  while (a.odometry.size() > 50) a.odometry.pop_front();
+  {
+    std::lock_guard<std::mutex> lock(a.ws->odometry_mutex);
+    a.ws->odometry.emplace_back(snap.state.time, snap.state.odometry);
+    while (a.ws->odometry.size() > 50) a.ws->odometry.pop_front();
+  }
 
   bool cancel = false;
   {
@@ -878,14 +1010,56 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     cancel = cancel_requested_.count(a.id) > 0;
   }
   const engine::TaskConfig& tc = config_.task;
-  core::Expected<engine::TaskTransition> t =
-      core::MakeError(core::ErrorCode::kInternal, "no event");
+  // The answer to the pending request, once it is ready and its robot time has passed.
+  std::optional<Answer> answer;
+  if (a.job && !snap.estop && !cancel) {
+    Active::Job& job = *a.job;
+    const double factor = config_.think_factor;
+    const double waited = snap.state.time - job.robot_time;
+    const auto ready = [&] {
+      return job.got || job.answer.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+    };
+    if (!ready() && factor > 0) {
+      // A simulation running ahead of the thinking (--speed 0) is held back: this cycle ends
+      // when the answer comes or the worker has caught up with the world, within a period.
+      const double ahead = waited / factor - (worker_->CpuSeconds() - job.cpu_launch);
+      if (ahead > 0) {
+        job.answer.wait_for(std::chrono::duration<double>(std::min(ahead, loop_.config().period)));
+      }
+    }
+    if (ready() && !job.got) job.got = job.answer.get();
+    // Delivered once the world has lived through what it cost: the worker's CPU time from the
+    // request to the answer (a job queued behind another waited for that one too).
+    if (job.got && waited >= (job.got->cpu_end - job.cpu_launch) * factor) answer = std::move(job.got);
+  }
+  // A rejected event is a bug in the runner: end the task rather than loop on it.
+  auto step = [&](core::Expected<engine::TaskTransition> t) {
+    if (!t) {
+      a.state.outcome = engine::TaskOutcome::kFailed;
+      a.state.failure = engine::FailureReason::kUnreachable;
+      a.state.message = "internal: " + t.error().message;
+      return;
+    }
+    const engine::PerceptionRequest request = t->request;
+    Apply(a, std::move(*t), backend);
+    if (request == engine::PerceptionRequest::kNone ||
+        a.state.outcome != engine::TaskOutcome::kRunning) {
+      return;
+    }
+    if (a.job) {  // the machine asks for nothing while it awaits an answer
+      a.state.outcome = engine::TaskOutcome::kFailed;
+      a.state.failure = engine::FailureReason::kUnreachable;
+      a.state.message = "internal: a second perception request while one is pending";
+      return;
+    }
+    Launch(a, request, backend);
+  };
   if (snap.estop) {
-    t = engine::Transition(a.state, engine::EStopLatched{}, tc);
+    step(engine::Transition(a.state, engine::EStopLatched{}, tc));
   } else if (cancel) {
-    t = engine::Transition(a.state, engine::CancelRequested{}, tc);
+    step(engine::Transition(a.state, engine::CancelRequested{}, tc));
   } else if (!a.state.started) {
-    t = engine::Transition(a.state, engine::TaskStarted{snap.state.time, snap.state}, tc);
+    step(engine::Transition(a.state, engine::TaskStarted{snap.state.time, snap.state}, tc));
   } else {
     engine::CycleMeasured cycle;
     cycle.time = snap.state.time;
@@ -903,31 +1077,23 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
         cycle.rays.push_back(r);
       }
     }
-    t = engine::Transition(a.state, cycle, tc);
-  }
-  for (int i = 0; t; ++i) {
-    const engine::PerceptionRequest request = t->request;
-    Apply(a, std::move(*t), backend);
-    if (request == engine::PerceptionRequest::kNone || i >= 8) {
-      t = core::MakeError(core::ErrorCode::kInternal, "done");
-      break;
+    // While a request is pending the machine only takes the time and the pose (and asks for
+    // nothing new).
+    step(engine::Transition(a.state, cycle, tc));
+    if (answer && a.state.outcome == engine::TaskOutcome::kRunning) {
+      a.think_seconds += snap.state.time - a.job->robot_time;
+      a.job.reset();
+      // The worker is done with the workspace: publish what it found.
+      a.result = a.ws->result;
+      a.plan_obstacles = a.ws->obstacles;
+      a.perception_wall = a.ws->perception_wall;
+      if (answer->event) {
+        step(engine::Transition(a.state, *answer->event, tc));
+      } else {
+        step(core::MakeError(core::ErrorCode::kInternal,
+                             answer->error.empty() ? "no answer to the request" : answer->error));
+      }
     }
-    if (request == engine::PerceptionRequest::kAddObjectView && a.state.view == 0) {
-      a.object_views.clear();  // a new round of views (a retry starts over)
-      a.obstacles.resize(3, 0);
-    }
-    if (request == engine::PerceptionRequest::kAddSurfaceView && a.state.view == 0) {
-      a.surface_views.clear();
-    }
-    auto event = Perceive(a, request, backend);
-    if (!event) break;
-    t = engine::Transition(a.state, *event, tc);
-  }
-  if (!t && t.error().code != core::ErrorCode::kInternal) {
-    // A rejected event is a bug in the runner: end the task rather than loop on it.
-    a.state.outcome = engine::TaskOutcome::kFailed;
-    a.state.failure = engine::FailureReason::kUnreachable;
-    a.state.message = "internal: " + t.error().message;
   }
 
   // Publish: step changes and the end are persisted.
@@ -939,6 +1105,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   result["duration"] = s.time - a.start_time;
   result["wall_seconds"] = std::chrono::duration<double>(Clock::now() - a.wall_start).count();
   result["perception_wall_seconds"] = a.perception_wall;
+  result["think_seconds"] = a.think_seconds;
   result["base_travel"] = s.base_travel;
   result["retries"] = s.attempt;
   result["grasp_tracking_correction"] = s.tracking_correction;

@@ -158,7 +158,9 @@ struct TaskState {
   bool started = false;
   double time = 0;                  ///< time of the last cycle [s]
   double step_start = 0, phase_start = 0;
-  bool awaiting = false;            ///< a perception request is outstanding
+  bool awaiting = false;            ///< a perception request is outstanding; the robot waits
+  bool look_pending = false;        ///< a look of steps 1, 2, 7, 8 is outstanding; the robot keeps
+                                    ///< searching or driving (other steps wait for it)
   double last_look = -1e9;
   double searched = 0;              ///< yaw turned in this search [rad]
   double last_yaw = 0;

@@ -14,6 +14,8 @@ struct Options {
   std::string host = "127.0.0.1";
   std::uint16_t port = 8080;         ///< 0 = any free port
   double speed = 1.0;                ///< simulation time factor; 0 = as fast as possible
+  double think_scale = 1.0;          ///< sim: the robot's thinking takes this × its wall time of
+                                     ///< robot time (3 = an on-board computer 3× slower)
   std::uint64_t seed = 1;
   std::string data_dir = "./youbot-data";
   std::string token;                 ///< operator token (or env YOUBOT_TOKEN)

@@ -44,13 +44,23 @@ struct TaskRunnerConfig {
   double publish_period = 0.25;     ///< wall time between two updates of a running task [s]
   int grasp_candidates = 12;        ///< best-ranked feasible grasps listed in the result
   int plan_max_points = 1500;       ///< obstacle points per plan message (thinned beyond)
+  /// Faithful time: robot seconds that must pass for each second of CPU time the worker spends
+  /// thinking (perception and planning) before its answer reaches the machine. CPU time, not
+  /// wall time: what the answer costs on a computer of its own, whatever else a shared machine
+  /// runs beside it. The loop keeps cycling meanwhile; a simulation running ahead of the worker
+  /// (--speed 0) is held back to it. 1 = a world that does not wait for the computer; 3 = a
+  /// computer three times slower than this one; 0 = answers as soon as they are ready (a real
+  /// robot, whose world needs no help).
+  double think_factor = 1.0;
 };
 
 /// The pick-and-place task queue and its driver (contracts: task object, /api/v1/tasks).
-/// Tasks run first in, first out, one at a time, inside the control loop's cycle hook: each
-/// cycle it reads the proximity rays, runs engine::Transition, answers the machine's perception
-/// requests (camera frames → perception / grasp / placing, synchronously) and sends the
-/// set-points. Every change of status or step is persisted through the Store.
+/// Tasks run first in, first out, one at a time, driven by the control loop's cycle hook: each
+/// cycle it reads the proximity rays, runs engine::Transition and sends the set-points. The
+/// machine's perception requests (camera frames → perception / grasp / placing) run on a worker
+/// thread; the answer reaches the machine on a later cycle (after think_factor × its CPU time
+/// of robot time), and every cycle meanwhile still applies the e-stop and cancels, publishes and
+/// returns within its period. Every change of status or step is persisted through the Store.
 /// Thread-safe: HTTP handlers call Submit/List/Get/Cancel; OnCycle runs on the loop thread.
 class TaskRunner {
  public:
@@ -97,8 +107,10 @@ class TaskRunner {
   void RequestCancelAll(const std::string& reason);
   /// kNotFound for an unknown id.
   core::Expected<nlohmann::json> Get(long long id) const;
-  /// Cancels a queued task at once, a running one within a cycle (the robot is brought to
-  /// rest). kNotFound for an unknown id; kBusy (condition "task_finished") when it has ended.
+  /// Cancels a queued task at once (its object: status "cancelled"); asks a running one to end
+  /// at the loop's next cycle and returns at once (its object: still "running", with
+  /// "cancel_requested": true; the end is published as usual). kNotFound for an unknown id;
+  /// kBusy (condition "task_finished") when it has ended.
   core::Expected<nlohmann::json> Cancel(long long id);
   /// Cancels every queued and running task and waits (≤ 5 s) until none runs.
   void CancelAll(const std::string& reason);
@@ -128,14 +140,20 @@ class TaskRunner {
  private:
   struct Record;
   struct Active;
+  struct Workspace;
+  class Worker;
   /// Stores (when `persist`) and announces a task object; call without mutex_ held.
   void Publish(const nlohmann::json& object, bool persist);
   nlohmann::json PlanJson(const Active& active) const;
   std::function<void(const nlohmann::json&)> event_observer_;
   std::function<void(const nlohmann::json&)> plan_observer_;
   void Apply(Active& active, engine::TaskTransition transition, hw::RobotBackend& backend);
-  std::optional<engine::TaskEvent> Perceive(Active& active, engine::PerceptionRequest request,
-                                            hw::RobotBackend& backend);
+  /// Answers one perception request (worker thread): reads and writes only `workspace`.
+  std::optional<engine::TaskEvent> Perceive(Workspace& workspace, const engine::TaskState& state,
+                                            engine::PerceptionRequest request,
+                                            hw::RobotBackend& backend) const;
+  /// Hands `request` to the worker (the base held still unless it is a look while moving).
+  void Launch(Active& active, engine::PerceptionRequest request, hw::RobotBackend& backend);
 
   ControlLoop& loop_;
   Store& store_;
@@ -152,6 +170,7 @@ class TaskRunner {
   std::map<long long, bool> cancel_requested_;
 
   std::unique_ptr<Active> active_;  // loop thread only
+  std::unique_ptr<Worker> worker_;  // last: joined first on destruction
 };
 
 }  // namespace youbot::server
