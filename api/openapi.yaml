@@ -577,10 +577,19 @@ paths:
       tags: [tasks]
       operationId: cancelTask
       x-access: operator
-      summary: Cancel a queued or running task; the robot is brought to rest.
+      summary: Cancel a queued or running task; the robot is brought to rest. Answers at once.
       responses:
         '200':
-          description: The task (status cancelled, or its final status if it had already ended).
+          description: A queued task, now cancelled.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Task'}
+        '202':
+          description: >-
+            A running task, asked to end: it still says `running`, with `cancel_requested: true`;
+            the control loop ends it at its next cycle (the robot brought to rest) and the end
+            (`cancelled`, or `failed` if it failed first) comes on the stream's `tasks` topic and
+            from `GET /api/v1/tasks/{id}`.
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Task'}
@@ -1007,7 +1016,8 @@ components:
               time: {type: number}
               step: {type: integer}
               message: {type: string}
-        result: {type: [object, 'null'], description: 'Duration (simulated s), base travel [m], admissible grasps, chosen grasp, grasp_candidates (the 12 best-ranked feasible grasps, or the admissible ones when none is feasible: position, approach, closing, opening, vertical, feasible, score), placing pose.'}
+        cancel_requested: {type: boolean, description: 'Set once a cancel was asked while it ran (POST /api/v1/tasks/{id}/cancel → 202); the task then ends at the next control cycle.'}
+        result: {type: [object, 'null'], description: 'Duration (simulated s; with faithful time it includes the thinking: think_seconds of robot time waited for perception and planning answers, perception_wall_seconds of wall time they took), base travel [m], admissible grasps, chosen grasp, grasp_candidates (the 12 best-ranked feasible grasps, or the admissible ones when none is feasible: position, approach, closing, opening, vertical, feasible, score), placing pose.'}
     TaskList:
       type: object
       required: [tasks, next_before, queue]

@@ -1,7 +1,7 @@
 // Scripted calls against the live server; every response is validated against api/openapi.yaml.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, call } from './harness.mjs';
+import { startServer, call, until } from './harness.mjs';
 import { assertConforms, spec } from './spec.mjs';
 import { Validator } from '@seriousme/openapi-schema-validator';
 
@@ -99,7 +99,22 @@ test('task responses match the spec', async () => {
   await checked('GET', `/api/v1/tasks/${created.json.id}`);
   await checked('POST', '/api/v1/tasks', { body: { object_colour: 'chartreuse', release_colour: 'blue' } });
   const cancelled = await checked('POST', `/api/v1/tasks/${created.json.id}/cancel`);
-  assert.ok(['cancelled', 'succeeded', 'failed'].includes(cancelled.json.status));
+  // Queued: cancelled at once (200). Running: asked to end (202, still running), ended within
+  // a few cycles; an ended one would be 409.
+  if (cancelled.status === 202) {
+    assert.equal(cancelled.json.status, 'running', cancelled.text);
+    assert.equal(cancelled.json.cancel_requested, true, cancelled.text);
+    const end = await until('the cancelled task ends', async () => {
+      const t = (await call(server, 'GET', `/api/v1/tasks/${created.json.id}`)).json;
+      return t.status !== 'running' && t;
+    });
+    assert.ok(['cancelled', 'failed'].includes(end.status), JSON.stringify(end.error));
+  } else if (cancelled.status === 409) {  // it had ended by itself meanwhile
+    assert.equal(cancelled.json.error.code, 'task_finished', cancelled.text);
+  } else {
+    assert.equal(cancelled.status, 200, cancelled.text);
+    assert.equal(cancelled.json.status, 'cancelled', cancelled.text);
+  }
   await checked('GET', '/api/v1/tasks/no-such-task');
   await checked('POST', '/api/v1/tasks/resume', { token: server.viewerToken });  // 403
   await checked('POST', '/api/v1/tasks/resume');

@@ -69,7 +69,9 @@ test('at most 16 queued tasks: 40 quick submissions, the rest 409 queue_full', a
     for (const id of ids) await call(server, 'POST', `/api/v1/tasks/${id}/cancel`);
     await call(server, 'POST', '/api/v1/tasks/resume');
   }
-  for (const id of ids) assert.equal((await call(server, 'GET', `/api/v1/tasks/${id}`)).json.status, 'cancelled');
+  for (const id of ids) {  // a running one ends at the next cycle (202 at once)
+    await until(`task ${id} cancelled`, async () => (await call(server, 'GET', `/api/v1/tasks/${id}`)).json.status === 'cancelled');
+  }
 });
 
 test('at most 64 stored colour filters: beyond, 409 limit_reached; replacing a name still works', async () => {

@@ -91,7 +91,7 @@ export function setupTasks({ api, notify, store, onTask }) {
       outcome.textContent = `Queued${ahead ? `, ${ahead} ahead` : ''}.`;
     } else {
       const last = t.events && t.events[t.events.length - 1];
-      outcome.textContent = last ? last.message : 'Running…';
+      outcome.textContent = t.cancel_requested ? 'Cancelling…' : last ? last.message : 'Running…';
     }
   }
 

@@ -109,7 +109,9 @@ void RegisterTaskRoutes(Router& router, TaskRunner& runner) {
                  if (task.error().code == core::ErrorCode::kNotFound) return NoTask(text);
                  return ErrorResponse(http::status::conflict, "task_finished", task.error().message);
                }
-               return codec::Ok(*task);
+               // A running task ends at the loop's next cycle: 202, the end comes on the stream.
+               const bool pending = task->value("status", "") == "running";
+               return codec::Ok(*task, pending ? http::status::accepted : http::status::ok);
              });
 }
 
