@@ -344,6 +344,14 @@ void ControlLoop::Cycle() {
     snapshot_.estop = estop_;
     snapshot_.cycle++;
     snapshot_.cycle_wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    if (last_cycle_start_ != Clock::time_point{}) {
+      const double period = std::chrono::duration<double>(start - last_cycle_start_).count();
+      const auto& b = RobotSnapshot::kPeriodBuckets;
+      snapshot_.period_counts[static_cast<std::size_t>(
+          std::lower_bound(b.begin(), b.end(), period) - b.begin())]++;
+      snapshot_.period_max = std::max(snapshot_.period_max, period);
+    }
+    last_cycle_start_ = start;
     const bool teleop_live = snapshot_.state.time - teleop_robot_time_ < config_.teleop_ttl;
     const bool lease_live = !lease_holder_.empty() && Clock::now() < lease_expiry_;
     snapshot_.lease_holder = lease_live ? lease_holder_ : "";

@@ -56,6 +56,22 @@ std::string Metrics::Render(const StreamHub::Stats& stream, const RobotSnapshot&
   out << "# HELP youbot_control_loop_cycle_wall_seconds Wall time of the last control cycle.\n"
          "# TYPE youbot_control_loop_cycle_wall_seconds gauge\n"
       << "youbot_control_loop_cycle_wall_seconds " << robot.cycle_wall_seconds << "\n";
+  out << "# HELP youbot_control_loop_period_wall_seconds Wall time between the starts of two control cycles.\n"
+         "# TYPE youbot_control_loop_period_wall_seconds histogram\n";
+  {
+    std::uint64_t cumulative = 0;
+    for (std::size_t i = 0; i < RobotSnapshot::kPeriodBuckets.size(); ++i) {
+      cumulative += robot.period_counts[i];
+      out << "youbot_control_loop_period_wall_seconds_bucket{le=\"" << RobotSnapshot::kPeriodBuckets[i]
+          << "\"} " << cumulative << "\n";
+    }
+    cumulative += robot.period_counts.back();
+    out << "youbot_control_loop_period_wall_seconds_bucket{le=\"+Inf\"} " << cumulative << "\n"
+        << "youbot_control_loop_period_wall_seconds_count " << cumulative << "\n";
+  }
+  out << "# HELP youbot_control_loop_period_max_seconds Longest wall time between two cycle starts.\n"
+         "# TYPE youbot_control_loop_period_max_seconds gauge\n"
+      << "youbot_control_loop_period_max_seconds " << robot.period_max << "\n";
   out << "# HELP youbot_control_loop_cycles_total Control cycles run.\n# TYPE youbot_control_loop_cycles_total counter\n"
       << "youbot_control_loop_cycles_total " << robot.cycle << "\n";
   out << "# HELP youbot_robot_time_seconds Robot (simulated) time.\n# TYPE youbot_robot_time_seconds gauge\n"

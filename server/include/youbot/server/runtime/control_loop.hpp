@@ -1,4 +1,5 @@
 #pragma once
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -54,6 +55,12 @@ struct RobotSnapshot {
   std::uint64_t stalls = 0;        ///< cycles the watchdog saw run longer than watchdog_stall
   double last_stall_seconds = 0;   ///< [s] wall time of the longest cycle of the last stall
   std::string stall;               ///< what the loop was doing during a stall now ("" = none)
+  /// Wall time between the starts of two cycles, counted by bucket since the loop started:
+  /// period_counts[i] cycles took at most kPeriodBuckets[i] (the last one: more than all).
+  static constexpr std::array<double, 14> kPeriodBuckets = {
+      0.005, 0.01, 0.015, 0.019, 0.0205, 0.021, 0.022, 0.025, 0.03, 0.04, 0.06, 0.1, 0.25, 1.0};
+  std::array<std::uint64_t, kPeriodBuckets.size() + 1> period_counts{};
+  double period_max = 0;           ///< [s] longest period since the loop started
 };
 
 /// The one thread that talks to the hardware: each cycle it drains posted jobs, applies the
@@ -178,6 +185,7 @@ class ControlLoop {
   bool estop_applied_ = false;
   std::string caught_;  // guarded by mutex_: the last exception caught in this cycle
   std::chrono::steady_clock::time_point last_publish_;
+  std::chrono::steady_clock::time_point last_cycle_start_{};  // loop thread
 };
 
 template <typename T>
