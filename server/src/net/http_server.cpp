@@ -268,6 +268,11 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
                                            bool* upgrade_ok, Role* role_out);
   http::response<http::string_body> ServeStatic(const http::request<http::string_body>& req,
                                                 const std::string& path);
+  // The stages of Handle: a refusal, or nullopt to go on.
+  std::optional<ApiResponse> CheckHost(const http::request<http::string_body>& req) const;
+  std::optional<ApiResponse> CheckOrigin(const http::request<http::string_body>& req) const;
+  std::optional<ApiResponse> Authenticate(const http::request<http::string_body>& req,
+                                          const std::string& client, ApiRequest* api);
 };
 
 namespace {
@@ -470,10 +475,71 @@ http::response<http::string_body> HttpServer::Impl::ServeStatic(const http::requ
   return res;
 }
 
+// The request pipeline, in this order, each stage answering or passing on:
+//   CheckHost → CheckOrigin → ServeStatic (anything outside /api and /metrics) → Authenticate
+//   (token → role) → Upgrade (the stream) | Router (which checks the route's access level).
+// Host and Origin come first so that a page of another site reaches neither files nor the API.
+
+std::optional<ApiResponse> HttpServer::Impl::CheckHost(const http::request<http::string_body>& req) const {
+  const auto host = req.find(http::field::host);
+  const std::string value = host == req.end() ? std::string() : std::string(host->value());
+  if (HostAllowed(value, config)) return std::nullopt;
+  ApiResponse r = ErrorResponse(http::status::forbidden, "host_not_allowed",
+                                "Host " + value.substr(0, 100) + " is not allowed (start the server with --allow-host)");
+  r.close = true;
+  return r;
+}
+
+std::optional<ApiResponse> HttpServer::Impl::CheckOrigin(const http::request<http::string_body>& req) const {
+  const auto origin = req.find(http::field::origin);
+  if (origin == req.end()) return std::nullopt;  // not a browser's cross-site request
+  const auto host = req.find(http::field::host);
+  const std::string o(origin->value());
+  const std::string h = host == req.end() ? std::string() : std::string(host->value());
+  const bool same = host != req.end() && (o == "http://" + h || o == "https://" + h);
+  const bool listed = std::find(config.allowed_origins.begin(), config.allowed_origins.end(), o) !=
+                      config.allowed_origins.end();
+  if (same || listed) return std::nullopt;
+  ApiResponse r = ErrorResponse(http::status::forbidden, "origin_not_allowed",
+                                "Origin " + o.substr(0, 100) + " is not allowed (start the server with --allow-origin)");
+  r.close = true;
+  return r;
+}
+
+std::optional<ApiResponse> HttpServer::Impl::Authenticate(const http::request<http::string_body>& req,
+                                                          const std::string& client, ApiRequest* api) {
+  const auto now = std::chrono::steady_clock::now();
+  const std::optional<std::string> token = BearerToken(req, api->query);
+  if (!token) {
+    ApiResponse r = ErrorResponse(http::status::unauthorized, "unauthorized",
+                                  "the Authorization header must be \"Bearer TOKEN\"");
+    r.headers.push_back({"WWW-Authenticate", "Bearer error=\"invalid_request\""});
+    return r;
+  }
+  if (token->empty()) return std::nullopt;  // no token: role none (the router admits open routes)
+  api->role = auth.Authenticate(*token);
+  if (api->role != Role::kNone) return std::nullopt;
+  // A throttled address gets 429 for every wrong token; a right one still passes, so that a
+  // misbehaving script on the same host cannot lock the operator out of the e-stop.
+  if (auth.IsThrottled(client, now)) {
+    ApiResponse r = ErrorResponse(http::status::too_many_requests, "too_many_requests",
+                                  "too many failed logins from this address; retry later");
+    r.headers.push_back({"Retry-After", std::to_string(Auth::kWindow.count())});
+    r.close = true;
+    return r;
+  }
+  auth.RecordFailure(client, now);
+  if (api->path == "/api/v1/health") return std::nullopt;  // health answers anyone
+  ApiResponse r = ErrorResponse(http::status::unauthorized, "unauthorized", "the token is not valid");
+  r.headers.push_back({"WWW-Authenticate", "Bearer error=\"invalid_token\""});
+  return r;
+}
+
 http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::string_body>& req,
                                                            const std::string& client, bool* upgrade_ok,
                                                            Role* role_out) {
-  auto answer = [&](http::response<http::string_body> res) {
+  auto answer = [&](const ApiResponse& r) {
+    auto res = ToBeast(r, req.version(), req.keep_alive() && !r.close);
     StripBodyForHead(req.method(), res);
     return res;
   };
@@ -490,81 +556,36 @@ http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::s
     api.client_id = q->second.substr(0, 64);
   }
 
-  // Browsers: a page of another site must reach neither the API nor the files, whether by
-  // Origin (cross-site requests) or by a rebound DNS name (Host).
-  const auto host = req.find(http::field::host);
-  const std::string host_value = host == req.end() ? std::string() : std::string(host->value());
-  if (!HostAllowed(host_value, config)) {
-    return answer(Refusal(http::status::forbidden, "host_not_allowed",
-                          "Host " + host_value.substr(0, 100) + " is not allowed (start the server with --allow-host)",
-                          req.version()));
-  }
-  const auto origin = req.find(http::field::origin);
-  if (origin != req.end()) {
-    const std::string o(origin->value());
-    const bool same = host != req.end() && (o == "http://" + host_value || o == "https://" + host_value);
-    const bool listed = std::find(config.allowed_origins.begin(), config.allowed_origins.end(), o) !=
-                        config.allowed_origins.end();
-    if (!same && !listed) {
-      return answer(Refusal(http::status::forbidden, "origin_not_allowed",
-                            "Origin " + o.substr(0, 100) + " is not allowed (start the server with --allow-origin)",
-                            req.version()));
-    }
-  }
-
+  if (auto refused = CheckHost(req)) return answer(*refused);
+  if (auto refused = CheckOrigin(req)) return answer(*refused);
   const bool is_api = api.path.rfind("/api/", 0) == 0 || api.path == "/metrics";
   if (!is_api) {
     if (req.method() != http::verb::get && req.method() != http::verb::head) {
-      return ToBeast(ErrorResponse(http::status::method_not_allowed, "method_not_allowed", "static files are read-only"),
-                     req.version(), req.keep_alive());
+      return answer(ErrorResponse(http::status::method_not_allowed, "method_not_allowed", "static files are read-only"));
     }
-    return answer(ServeStatic(req, api.path));
+    auto res = ServeStatic(req, api.path);
+    StripBodyForHead(req.method(), res);
+    return res;
   }
-
-  const auto now = std::chrono::steady_clock::now();
-  const std::optional<std::string> token = BearerToken(req, api.query);
-  if (!token) {
-    ApiResponse r = ErrorResponse(http::status::unauthorized, "unauthorized",
-                                  "the Authorization header must be \"Bearer TOKEN\"");
-    r.headers.push_back({"WWW-Authenticate", "Bearer error=\"invalid_request\""});
-    return answer(ToBeast(r, req.version(), req.keep_alive()));
-  }
-  if (!token->empty()) {
-    api.role = auth.Authenticate(*token);
-    if (api.role == Role::kNone) {
-      // A throttled address gets 429 for every wrong token; a right one still passes, so that
-      // a misbehaving script on the same host cannot lock the operator out of the e-stop.
-      if (auth.IsThrottled(client, now)) {
-        ApiResponse r = ErrorResponse(http::status::too_many_requests, "too_many_requests",
-                                      "too many failed logins from this address; retry later");
-        r.headers.push_back({"Retry-After", std::to_string(Auth::kWindow.count())});
-        return answer(ToBeast(r, req.version(), false));
-      }
-      auth.RecordFailure(client, now);
-    }
-  }
-  if (!token->empty() && api.role == Role::kNone && api.path != "/api/v1/health") {
-    ApiResponse r = ErrorResponse(http::status::unauthorized, "unauthorized", "the token is not valid");
-    r.headers.push_back({"WWW-Authenticate", "Bearer error=\"invalid_token\""});
-    return answer(ToBeast(r, req.version(), req.keep_alive()));
-  }
+  if (auto refused = Authenticate(req, client, &api)) return answer(*refused);
   *role_out = api.role;
 
   if (beast::websocket::is_upgrade(req)) {
     if (api.path != "/api/v1/stream" || !upgrade) {
-      return ToBeast(ErrorResponse(http::status::not_found, "not_found", "no WebSocket at " + api.path),
-                     req.version(), false);
+      ApiResponse r = ErrorResponse(http::status::not_found, "not_found", "no WebSocket at " + api.path);
+      r.close = true;
+      return answer(r);
     }
     if (api.role == Role::kNone) {  // rejected before the handshake completes
-      return ToBeast(ErrorResponse(http::status::unauthorized, "unauthorized", "a valid token is required"),
-                     req.version(), false);
+      ApiResponse r = ErrorResponse(http::status::unauthorized, "unauthorized", "a valid token is required");
+      r.close = true;
+      return answer(r);
     }
     req.body() = std::move(api.body);
     *upgrade_ok = true;
     return {};
   }
-  const ApiResponse r = router.Dispatch(std::move(api));
-  return answer(ToBeast(r, req.version(), req.keep_alive()));
+  return answer(router.Dispatch(std::move(api)));
 }
 
 bool HttpServer::Impl::MakeRoom() {

@@ -34,6 +34,7 @@ struct ApiResponse {
   std::string content_type;   ///< non-empty: `raw` is sent with this type (images, clouds)
   std::string raw;
   std::vector<std::pair<std::string, std::string>> headers;
+  bool close = false;         ///< close the connection after this answer
 };
 
 using Handler = std::function<ApiResponse(const ApiRequest&)>;
