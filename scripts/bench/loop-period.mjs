@@ -75,7 +75,7 @@ async function run(server, label) {
   const before = await histogram(server);
   const load = Array.from({ length: 8 }, viewer);
   const post = await call(server, 'POST', '/api/v1/tasks', { body: { object_colour: 'green', release_colour: 'blue' } });
-  if (post.status !== 201) throw new Error(`POST /tasks: ${post.status} ${post.text}`);
+  if (post.status !== 202) throw new Error(`POST /tasks: ${post.status} ${post.text}`);
   let task = post.json;
   while (!['succeeded', 'failed', 'cancelled'].includes(task.status)) {
     await sleep(100);

@@ -268,5 +268,35 @@ TEST(TaskScenario, CancelBringsTheRobotToRest) {
   EXPECT_EQ(second_end->value("status", ""), "cancelled");
 }
 
+// Faithful time: grasp synthesis runs on the worker while the loop keeps cycling and the world
+// keeps running, so step 4 lasts cycles of robot time (before, the loop's hook computed it
+// inside one cycle with the simulated clock stopped: 0.0 s), and the robot holds still
+// meanwhile.
+TEST(TaskThinking, TheLoopKeepsCyclingAndTheWorldRunsWhileTheRobotThinks) {
+  TaskWorld world(hw::MakeDemoScene(), ScenarioSeed(1));
+  const long long id = world.Submit("green", "blue");
+  ASSERT_TRUE(world.WaitForStep(id, 4, std::chrono::minutes(2)));
+  const server::RobotSnapshot at4 = world.loop->Snapshot();
+  double fastest = 0;  // the base's speed while step 4 lasts
+  std::uint64_t last_cycle = at4.cycle;
+  for (;;) {
+    const auto t = world.runner->Get(id);
+    ASSERT_TRUE(t);
+    if (t->value("step", 0) != 4 || t->value("status", "") != "running") break;
+    const server::RobotSnapshot snap = world.loop->Snapshot();
+    last_cycle = snap.cycle;
+    fastest = std::max(fastest, std::hypot(snap.state.base_velocity.vx, snap.state.base_velocity.vy));
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  const auto task = world.Wait(id, std::chrono::minutes(4));
+  EXPECT_EQ(task.value("status", ""), "succeeded") << DescribeTask(task);
+  const nlohmann::json& r = task["result"];
+  EXPECT_GE(last_cycle - at4.cycle, 2u) << "the loop cycled while grasp synthesis ran";
+  EXPECT_GT(r["step_durations"].value("grasp_synthesis", 0.0), 0.02) << r.dump(1);
+  EXPECT_GT(r.value("think_seconds", 0.0), 0.0) << r.dump(1);
+  EXPECT_GT(r.value("perception_wall_seconds", 0.0), 0.0) << r.dump(1);
+  EXPECT_LT(fastest, 0.05) << "the base holds still while the robot thinks";
+}
+
 }  // namespace
 }  // namespace youbot::test
