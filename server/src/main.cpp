@@ -107,7 +107,11 @@ int main(int argc, char** argv) {
     camera_mount = config.camera_mount;
   }
 
-  ControlLoop loop(*backend, arm, gripper_offset, gripper_offset + 0.023);
+  ControlLoopConfig loop_config;
+  // A paced loop (the real robot, or a simulation at a speed) runs at real-time priority where
+  // the system allows it; a free-running simulation (--speed 0) would hold a core with it.
+  if (options->backend != "sim" || options->speed > 0) loop_config.realtime_priority = 20;
+  ControlLoop loop(*backend, arm, gripper_offset, gripper_offset + 0.023, loop_config);
   Services services{arm, loop, colours, sim, backend->name(), nullptr};
   TaskRunnerConfig task_config;  // pick-and-place tasks (docs/autonomy.md)
   task_config.task.arm = arm;
@@ -183,6 +187,11 @@ int main(int argc, char** argv) {
     ApiResponse r;
     r.content_type = "text/plain; version=0.0.4";
     r.raw = metrics.Render(hub->stats(), loop.Snapshot(), loop.config().period);
+    const std::string sched = loop.scheduling();
+    r.raw += "# HELP youbot_control_loop_realtime_priority SCHED_FIFO priority of the control loop thread (0: normal).\n"
+             "# TYPE youbot_control_loop_realtime_priority gauge\n"
+             "youbot_control_loop_realtime_priority " +
+             (sched.rfind("SCHED_FIFO ", 0) == 0 ? sched.substr(11) : std::string("0")) + "\n";
     return r;
   });
   CloudStreamer clouds(loop, hub);

@@ -622,8 +622,15 @@ struct SimBackend::Impl {
   SimConfig config;
   core::Scene scene;  // as loaded (start poses)
   std::unique_ptr<World> world;
-  std::unique_ptr<RaycastCamera> camera;
+  std::unique_ptr<RaycastCamera> camera;  // proximity rays (under `mutex`)
   mutable std::mutex mutex;
+  // The camera's frames are rendered by a copy of it outside `mutex` (a frame takes
+  // milliseconds, and the control loop's physics step takes `mutex` every cycle). Lock order:
+  // render_mutex, then mutex.
+  std::mutex render_mutex;
+  std::unique_ptr<RaycastCamera> render_camera;  // under render_mutex
+  std::uint64_t generation = 0;  // +1 when a frame being rendered goes stale: a new world, an
+                                 // object moved by hand (under mutex)
 
   // Gripper (kinematic fingers, coupled).
   double opening = 0;         // pad-to-pad [m]
@@ -680,6 +687,8 @@ struct SimBackend::Impl {
   void Install(std::unique_ptr<World> w, std::unique_ptr<RaycastCamera> c) {
     world = std::move(w);
     camera = std::move(c);
+    render_camera = std::make_unique<RaycastCamera>(*camera);
+    ++generation;
     opening = gripper_max();
     opening_target = opening;
     UpdatePads();
@@ -1157,19 +1166,32 @@ core::Expected<void> SimBackend::Send(const core::RobotCommand& command) {
 }
 
 core::Expected<core::RgbdFrame> SimBackend::ReadCamera() {
-  std::lock_guard<std::mutex> lock(impl_->mutex);
   Impl& m = *impl_;
+  std::lock_guard<std::mutex> render(m.render_mutex);  // one render at a time
+  std::unique_lock<std::mutex> lock(m.mutex);
   if (m.faulted) return core::MakeError(core::ErrorCode::kHardwareFault, m.fault_message);
   const double t = m.integ().getTime();
   const double period = m.config.camera_rate > 0 ? 1.0 / m.config.camera_rate : 0.0;
-  if (!m.have_frame || t - m.frame.time >= period - 1e-9) {
-    m.UpdateCameraScene();
-    const Isometry3d X_WC = CalcCameraPose(m.BasePose(m.state()), m.config.camera_mount);
-    m.frame = m.camera->Render(X_WC, t, m.RobotBoxes(X_WC));
+  if (m.have_frame && t - m.frame.time < period - 1e-9) return m.frame;
+  // What the frame needs, taken under the lock; the rendering itself without it.
+  std::vector<std::pair<std::size_t, Isometry3d>> poses;
+  for (std::size_t i = 0; i < m.scene.objects.size(); ++i) {
+    if (!m.scene.objects[i].fixed) poses.emplace_back(i, m.ObjectPose(i));
+  }
+  const Isometry3d X_WC = CalcCameraPose(m.BasePose(m.state()), m.config.camera_mount);
+  const std::vector<ExtraBox> boxes = m.RobotBoxes(X_WC);
+  const std::uint64_t generation = m.generation;
+  RaycastCamera& camera = *m.render_camera;  // replaced only under render_mutex, held here
+  lock.unlock();
+  for (const auto& [i, X_WO] : poses) camera.SetObjectPose(i, X_WO);
+  core::RgbdFrame frame = camera.Render(X_WC, t, boxes);
+  lock.lock();
+  if (generation == m.generation) {
+    m.frame = frame;
     m.have_frame = true;
     ++m.camera_frames;
   }
-  return m.frame;
+  return frame;
 }
 
 core::Expected<std::vector<core::ProximityReading>> SimBackend::ReadProximity() {
@@ -1253,6 +1275,7 @@ core::Expected<PreparedScene> SimBackend::PrepareScene(const core::Scene& scene)
 
 void SimBackend::InstallScene(PreparedScene&& prepared) {
   YOUBOT_THROW_UNLESS(prepared.data_ && prepared.data_->world);
+  std::lock_guard<std::mutex> render(impl_->render_mutex);  // no frame is being rendered
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->scene = std::move(prepared.data_->scene);
   impl_->Install(std::move(prepared.data_->world), std::move(prepared.data_->camera));
@@ -1267,6 +1290,7 @@ core::Expected<void> SimBackend::LoadScene(const core::Scene& scene) {
 }
 
 void SimBackend::Reset() {
+  std::lock_guard<std::mutex> render(impl_->render_mutex);  // no frame is being rendered
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->Build();
 }
@@ -1292,6 +1316,7 @@ core::Expected<void> SimBackend::SetObjectPose(const std::string& id, const Isom
     m.rest_time[i] = 0;
     m.Reinitialize(SimTK::Stage::Instance);
     m.have_frame = false;
+    ++m.generation;  // a frame being rendered now shows the old pose: not kept
     return {};
   }
   return core::MakeError(core::ErrorCode::kNotFound, "object \"" + id + "\": unknown id");

@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 
 #include <nlohmann/json.hpp>
+#include <pthread.h>
+#include <sched.h>
 
 namespace youbot::server {
 
@@ -202,7 +205,28 @@ bool ControlLoop::ReleaseEStop() {
   return true;
 }
 
+std::string ControlLoop::scheduling() const {
+  const int p = fifo_priority_;
+  return p > 0 ? "SCHED_FIFO " + std::to_string(p) : "normal";
+}
+
 void ControlLoop::Run() {
+  if (config_.realtime_priority > 0) {
+    // A robot's control loop must not wait behind the planner, the HTTP threads or another
+    // process on a loaded computer.
+    sched_param param{};
+    param.sched_priority = config_.realtime_priority;
+    const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param);
+    if (err == 0) {
+      fifo_priority_ = config_.realtime_priority;
+    } else {
+      std::cerr << nlohmann::json{{"level", "warn"},
+                                  {"msg", "control loop: SCHED_FIFO refused, normal scheduling"},
+                                  {"error", std::strerror(err)}}
+                       .dump()
+                << std::endl;
+    }
+  }
   last_publish_ = Clock::now() - std::chrono::seconds(1);
   while (running_) Cycle();
 }

@@ -6,6 +6,9 @@
 #include <future>
 
 #include <pthread.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 #include <time.h>
 #include <thread>
 #include <iostream>
@@ -167,6 +170,8 @@ class TaskRunner::Worker {
 
  private:
   void Run() {
+    // Thinking is background work: the control loop and the HTTP threads go first.
+    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
     for (;;) {
       std::function<void()> job;
       {

@@ -31,6 +31,9 @@ struct ControlLoopConfig {
   double lease_ttl = 2.0;          ///< [s] of wall time a control lease lasts without renewal
   double state_publish_period = 0.05;  ///< [s] wall time between state publications (20 Hz)
   double watchdog_stall = 0.25;    ///< [s] of wall time a cycle may take before the watchdog reports a stall
+  /// > 0: the loop thread asks for SCHED_FIFO at this priority (a paced loop only: a free-running
+  /// simulation would hold a core); without the privilege it stays as it is (said on stderr).
+  int realtime_priority = 0;
 };
 
 /// The last engagement of the e-stop that latched it: from the request reaching the server to
@@ -82,6 +85,8 @@ class ControlLoop {
   void Stop();
 
   RobotSnapshot Snapshot() const;
+  /// What the loop thread got: "SCHED_FIFO N", or "normal" (asked for none, or refused).
+  std::string scheduling() const;
   void set_state_observer(StateObserver observer);
   void set_cycle_hook(CycleHook hook);
 
@@ -186,6 +191,7 @@ class ControlLoop {
   std::string caught_;  // guarded by mutex_: the last exception caught in this cycle
   std::chrono::steady_clock::time_point last_publish_;
   std::chrono::steady_clock::time_point last_cycle_start_{};  // loop thread
+  std::atomic<int> fifo_priority_{0};  // granted SCHED_FIFO priority, 0 = normal
 };
 
 template <typename T>
