@@ -103,12 +103,11 @@ struct TaskRunner::Workspace {
   std::deque<std::pair<double, core::Pose2d>> odometry;
 };
 
-// One request on the worker: its answer, and when it was asked (robot and wall time).
+// What the worker answers to one request.
 struct Answer {
   std::optional<engine::TaskEvent> event;
   std::string error;  // what the worker caught
-  double wall_seconds = 0;  // from the request to the answer
-  double cpu_end = 0;       // the worker thread's CPU clock when it answered [s]
+  double cpu_end = 0;  // the worker thread's CPU clock when it answered [s]
 };
 
 struct TaskRunner::Active {
@@ -120,7 +119,6 @@ struct TaskRunner::Active {
     engine::PerceptionRequest request;
     std::future<Answer> answer;
     double robot_time = 0;  // when it was asked
-    Clock::time_point wall = Clock::now();
     double cpu_launch = 0;  // the worker's CPU clock then [s]
     std::optional<Answer> got;  // taken from `answer`, not yet delivered
   };
@@ -944,10 +942,9 @@ void TaskRunner::Launch(Active& a, engine::PerceptionRequest request, hw::RobotB
     backend.Send(hold);
   }
   auto promise = std::make_shared<std::promise<Answer>>();
-  a.job = Active::Job{request, promise->get_future(), a.state.time, Clock::now(),
-                      worker_->CpuSeconds(), std::nullopt};
-  worker_->Post([this, ws = a.ws, state = a.state, request, &backend, promise,
-                 asked = a.job->wall] {
+  a.job = Active::Job{request, promise->get_future(), a.state.time, worker_->CpuSeconds(),
+                      std::nullopt};
+  worker_->Post([this, ws = a.ws, state = a.state, request, &backend, promise] {
     Answer out;
     try {
       if (request == PerceptionRequest::kAddObjectView && state.view == 0) {
@@ -961,9 +958,8 @@ void TaskRunner::Launch(Active& a, engine::PerceptionRequest request, hw::RobotB
     } catch (...) {
       out.error = "perception: unknown exception";
     }
-    // From the request, not from the start of the work: a job queued behind another kept
-    // the robot's computer busy too.
-    out.wall_seconds = std::chrono::duration<double>(Clock::now() - asked).count();
+    // The cost counts from the request, not from the start of the work: a job queued behind
+    // another kept the robot's computer busy too.
     out.cpu_end = worker_->CpuSeconds();
     promise->set_value(std::move(out));
   });
