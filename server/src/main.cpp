@@ -122,6 +122,7 @@ int main(int argc, char** argv) {
   // its wall time; else speed × it), a real robot's world needs no help.
   task_config.think_factor =
       options->backend == "sim" ? options->think_scale * (options->speed > 0 ? options->speed : 1.0) : 0.0;
+  task_config.hold_world = options->backend == "sim" && options->speed == 0;  // free-running only
   auto hub = std::make_shared<StreamHub>();
   Metrics metrics;
   TaskRunner tasks(loop, **store, colours, task_config);

@@ -351,7 +351,7 @@ void ControlLoop::Cycle() {
   std::string fault;
   core::Expected<core::RobotState> state = core::MakeError(ErrorCode::kHardwareFault, "no state read");
   Guarded("spin", [&] {
-    if (auto ok = backend_.Spin(config_.period); !ok) fault = ok.error().message;
+    if (auto ok = backend_.Spin(hold_world_ ? 0.0 : config_.period); !ok) fault = ok.error().message;
     state = backend_.ReadState();
     if (!state) fault = state.error().message;
   });

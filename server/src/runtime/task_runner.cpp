@@ -197,6 +197,7 @@ TaskRunner::TaskRunner(ControlLoop& loop, Store& store, ColourRegistry& colours,
 
 TaskRunner::~TaskRunner() {
   loop_.set_cycle_hook(nullptr);
+  loop_.set_hold_world(false);
   worker_.reset();  // finishes the job it runs (it may read the camera through the loop)
 }
 
@@ -978,6 +979,7 @@ void TaskRunner::Apply(Active& a, engine::TaskTransition t, hw::RobotBackend& ba
 
 void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   if (!active_) {
+    loop_.set_hold_world(false);
     if (snap.estop) return;  // queued tasks wait for the release
     std::unique_lock<std::mutex> lock(mutex_);
     if (queue_.empty() || paused_) return;  // after an e-stop: until an operator resumes
@@ -1013,6 +1015,12 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   const engine::TaskConfig& tc = config_.task;
   // The answer to the pending request, once it is ready and its robot time has passed.
   std::optional<Answer> answer;
+  bool hold = false;  // hold the world during the next cycle
+  struct Release {    // whatever this cycle ends in
+    ControlLoop& loop;
+    const bool& hold;
+    ~Release() { loop.set_hold_world(hold); }
+  } release{loop_, hold};
   if (a.job && !snap.estop && !cancel) {
     Active::Job& job = *a.job;
     const double factor = config_.think_factor;
@@ -1021,10 +1029,12 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
       return job.got || job.answer.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
     };
     if (!ready() && factor > 0) {
-      // A simulation running ahead of the thinking (--speed 0) is held back: this cycle ends
-      // when the answer comes or the worker has caught up with the world, within a period.
+      // The world ahead of the thinking: a free-running simulation (--speed 0) is held (the
+      // next cycles let no robot time pass) until the worker's CPU time has caught up, however
+      // little of the machine it gets; this cycle waits for the answer up to a period meanwhile.
       const double ahead = waited / factor - (worker_->CpuSeconds() - job.cpu_launch);
       if (ahead > 0) {
+        hold = config_.hold_world;
         job.answer.wait_for(std::chrono::duration<double>(std::min(ahead, loop_.config().period)));
       }
     }
@@ -1160,6 +1170,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     plan_observer_(ended ? json{{"task_id", a.id}, {"active", false}} : PlanJson(a));
   }
   if (ended) {
+    hold = false;  // the world goes on without the task
     active_.reset();
     loop_.set_task_active(false);
     changed_.notify_all();

@@ -111,6 +111,9 @@ class ControlLoop {
 
   /// While true, operator commands get kBusy "task_running" (the task runner owns the robot).
   void set_task_active(bool active) { task_active_ = active; }
+  /// While set, a cycle lets no robot time pass (Spin(0)): the task runner holds a free-running
+  /// simulation back to what its thinking has cost so far (faithful time). Never on a robot.
+  void set_hold_world(bool hold) { hold_world_ = hold; }
 
   /// Runs `job` on the loop thread between two cycles and returns its result; kHardwareFault
   /// when the loop is not running or did not get to it within `timeout`.
@@ -169,6 +172,7 @@ class ControlLoop {
   std::atomic<const char*> phase_{"idle"};         // what the cycle is doing (for the watchdog)
   std::atomic<bool> estop_{false};
   std::atomic<bool> task_active_{false};
+  std::atomic<bool> hold_world_{false};
 
   mutable std::mutex mutex_;  // guards everything below
   std::deque<std::function<void(hw::RobotBackend&)>> jobs_;

@@ -52,6 +52,9 @@ struct TaskRunnerConfig {
   /// computer three times slower than this one; 0 = answers as soon as they are ready (a real
   /// robot, whose world needs no help).
   double think_factor = 1.0;
+  /// The world may be held (no robot time passes in a cycle) while it is ahead of the thinking:
+  /// a free-running simulation (--speed 0). Else the loop only waits up to a period per cycle.
+  bool hold_world = true;
 };
 
 /// The pick-and-place task queue and its driver (contracts: task object, /api/v1/tasks).
