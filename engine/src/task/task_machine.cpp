@@ -79,6 +79,9 @@ RobotCommand GripperCommand(double opening) {
 }
 
 double Distance(const Pose2d& a, const Pose2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+// Steps that drive the base to find or reach a target (search 1, 7; approach 2, 8): no motion
+// timeout, and their camera looks run beside the motion.
+bool Navigates(int step) { return step == 1 || step == 2 || step == 7 || step == 8; }
 bool Arrived(const Pose2d& a, const Pose2d& goal, double tol, double yaw_tol) {
   return Distance(a, goal) < tol && std::abs(core::WrapAngle(a.yaw - goal.yaw)) < yaw_tol;
 }
@@ -128,7 +131,7 @@ class Machine {
     s().time = e.time;
     // Waiting for an answer: only time and pose move on. A look of the search or the approach
     // lets the base go on (the answer comes a few cycles later); any other step waits for it.
-    const bool navigation = s().step == 1 || s().step == 2 || s().step == 7 || s().step == 8;
+    const bool navigation = Navigates(s().step);
     if (s().awaiting || (s().look_pending && !navigation)) return Done();
     const double in_phase = e.time - s().phase_start;
     if (!navigation && in_phase > config_.motion_timeout) {
@@ -162,8 +165,7 @@ class Machine {
     const bool look = s().look_pending;
     s().awaiting = s().look_pending = false;
     const int step = s().step;
-    const bool navigation = step == 1 || step == 2 || step == 7 || step == 8;
-    if (look && !navigation) return Done();  // answered after the step had moved on
+    if (look && !Navigates(step)) return Done();  // answered after the step had moved on
     if (e.found) {
       s().target_known = true;
       s().p_WTarget = e.p_WCentroid;
