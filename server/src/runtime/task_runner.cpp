@@ -6,9 +6,6 @@
 #include <future>
 
 #include <pthread.h>
-#include <sys/resource.h>
-#include <sys/syscall.h>
-#include <unistd.h>
 #include <time.h>
 #include <thread>
 #include <iostream>
@@ -168,8 +165,6 @@ class TaskRunner::Worker {
 
  private:
   void Run() {
-    // Thinking is background work: the control loop and the HTTP threads go first.
-    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
     for (;;) {
       std::function<void()> job;
       {
@@ -1044,25 +1039,21 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     if (job.got && waited >= (job.got->cpu_end - job.cpu_launch) * factor) answer = std::move(job.got);
   }
   // A rejected event is a bug in the runner: end the task rather than loop on it.
+  auto internal = [&](const std::string& what) {
+    a.state.outcome = engine::TaskOutcome::kFailed;
+    a.state.failure = engine::FailureReason::kUnreachable;
+    a.state.message = "internal: " + what;
+  };
   auto step = [&](core::Expected<engine::TaskTransition> t) {
-    if (!t) {
-      a.state.outcome = engine::TaskOutcome::kFailed;
-      a.state.failure = engine::FailureReason::kUnreachable;
-      a.state.message = "internal: " + t.error().message;
-      return;
-    }
+    if (!t) return internal(t.error().message);
     const engine::PerceptionRequest request = t->request;
     Apply(a, std::move(*t), backend);
     if (request == engine::PerceptionRequest::kNone ||
         a.state.outcome != engine::TaskOutcome::kRunning) {
       return;
     }
-    if (a.job) {  // the machine asks for nothing while it awaits an answer
-      a.state.outcome = engine::TaskOutcome::kFailed;
-      a.state.failure = engine::FailureReason::kUnreachable;
-      a.state.message = "internal: a second perception request while one is pending";
-      return;
-    }
+    // The machine asks for nothing while it awaits an answer.
+    if (a.job) return internal("a second perception request while one is pending");
     Launch(a, request, backend);
   };
   if (snap.estop) {
@@ -1101,8 +1092,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
       if (answer->event) {
         step(engine::Transition(a.state, *answer->event, tc));
       } else {
-        step(core::MakeError(core::ErrorCode::kInternal,
-                             answer->error.empty() ? "no answer to the request" : answer->error));
+        internal(answer->error.empty() ? "no answer to the request" : answer->error);
       }
     }
   }
