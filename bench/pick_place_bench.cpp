@@ -53,7 +53,7 @@ Run RunDemoTask(std::uint64_t seed, bool align_rho4) {
     rc.task.arm = arm;
     rc.task.gripper_min = g;
     rc.task.gripper_max = g + 0.023;
-    rc.align_rho4 = align_rho4;
+    rc.answers.align_rho4 = align_rho4;
     server::TaskRunner runner(loop, **store, colours, rc);
     if (runner.Load()) {
       runner.Attach();

@@ -3,7 +3,7 @@ target_include_directories(youbot_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 find_package(SQLite3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)  # camera images: JPEG/PNG codecs
 target_link_libraries(youbot_server_lib
-  PUBLIC youbot::perception youbot::hw_sim youbot::hw_ros nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC youbot::task youbot::hw_sim youbot::hw_ros nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE SQLite::SQLite3 ${OpenCV_LIBS})
 target_compile_definitions(youbot_server_lib PUBLIC
   YOUBOT_VERSION="${PROJECT_VERSION}" YOUBOT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")

@@ -40,11 +40,11 @@ function(youbot_test_suite name folder label)
 endfunction()
 
 find_package(orocos_kdl QUIET)
-youbot_test_suite(engine_tests engine unit youbot::engine ${orocos_kdl_LIBRARIES})
+youbot_test_suite(engine_tests engine unit youbot::task ${orocos_kdl_LIBRARIES})
 if(TARGET engine_tests AND orocos_kdl_FOUND)
   target_include_directories(engine_tests PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 endif()
-youbot_test_suite(perception_tests perception unit youbot::perception youbot::hw)
+youbot_test_suite(perception_tests perception unit youbot::task youbot::hw)
 youbot_test_suite(hw_tests hw integration youbot::hw_sim youbot::hw)
 youbot_test_suite(server_tests server integration youbot::server_lib)
 

@@ -3,23 +3,16 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <iostream>
 #include <future>
 
 #include <pthread.h>
 #include <time.h>
 #include <thread>
-#include <iostream>
 #include <limits>
 
 #include "youbot/core/frames.hpp"
-#include "youbot/engine/task/motion_planner.hpp"
 #include "youbot/hw/raycast_camera.hpp"
-#include "youbot/perception/cloud/acquisition.hpp"
-#include "youbot/perception/cloud/preprocessing.hpp"
-#include "youbot/perception/cloud/registration.hpp"
-#include "youbot/perception/grasp/grasp_generation.hpp"
-#include "youbot/perception/grasp/grasp_selection.hpp"
-#include "youbot/perception/place/place_planner.hpp"
 #include "youbot/server/api/codec.hpp"
 
 namespace youbot::server {
@@ -50,21 +43,6 @@ json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); 
 
 double Mm(double v) { return std::round(v * 1000) / 1000; }  // wire size of plan points
 
-// x, y of every stride-th point (keep-out and obstacle sets of the planners, thinned).
-Eigen::Matrix2Xd ThinXy(const Eigen::Matrix3Xd& p, Eigen::Index stride) {
-  Eigen::Matrix2Xd out(2, (p.cols() + stride - 1) / stride);
-  for (Eigen::Index i = 0, j = 0; i < p.cols(); i += stride, ++j) out.col(j) = p.col(i).head<2>();
-  return out;
-}
-
-json GraspJson(const perception::GraspCandidate& g, std::optional<double> score) {
-  json j = {{"position", Vec(g.position)}, {"approach", Vec(g.approach)},
-            {"closing", Vec(g.closing)},   {"opening", g.opening},
-            {"vertical", g.vertical},      {"feasible", score.has_value()}};
-  if (score) j["score"] = *score;
-  return j;
-}
-
 const char* NavigationModeName(engine::NavigationMode m) {
   switch (m) {
     case engine::NavigationMode::kReactive: return "reactive";
@@ -81,21 +59,16 @@ struct TaskRunner::Record {
   perception::ColourFilter object_filter, release_filter;
 };
 
-// What perception keeps over a task: the views, the model, the obstacles, the placing, and the
-// result fields they fill. Owned by whoever answers a request: the worker while a job runs, the
-// loop thread otherwise (a job holds it by shared_ptr, so a task may end while one runs).
+// The answers over a task (the engine's TaskAnswers: views, model, obstacles, placing) and the
+// odometry frames are re-expressed through. Used by the worker while a job runs, by the loop
+// thread otherwise (a job holds it by shared_ptr, so a task may end while one runs).
 struct TaskRunner::Workspace {
-  perception::ColourFilter object_filter, release_filter;
-  std::vector<perception::PointCloud> object_views, surface_views;
-  perception::PointCloud object_model;
-  Eigen::Matrix3Xd obstacles = Eigen::Matrix3Xd(3, 0);
-  Eigen::Matrix3Xd support = Eigen::Matrix3Xd(3, 0);
-  std::optional<perception::PlacingPose> placing;  // step 10's, with the object it placed
-  Eigen::Matrix3Xd placed_object = Eigen::Matrix3Xd(3, 0);
-  double perception_wall = 0;
-  json result = json::object();
-  // The base's odometry over the last cycles (the loop appends, perception reads): frames are
-  // re-expressed through the pose measured nearest their time.
+  explicit Workspace(engine::TaskAnswers a) : answers(std::move(a)) {}
+  engine::TaskAnswers answers;
+  double perception_wall = 0;  // wall time spent answering [s]
+  // The base's odometry over the last cycles (the loop appends, the worker reads): a frame is
+  // re-expressed through the pose measured nearest its time (a real robot knows X_WC only
+  // through it).
   mutable std::mutex odometry_mutex;
   std::deque<std::pair<double, core::Pose2d>> odometry;
 };
@@ -110,7 +83,7 @@ struct Answer {
 struct TaskRunner::Active {
   long long id = 0;
   engine::TaskState state;
-  std::shared_ptr<Workspace> ws = std::make_shared<Workspace>();
+  std::shared_ptr<Workspace> ws;
   // The request the worker is answering, if any.
   struct Job {
     engine::PerceptionRequest request;
@@ -120,8 +93,8 @@ struct TaskRunner::Active {
     std::optional<Answer> got;  // taken from `answer`, not yet delivered
   };
   std::optional<Job> job;
-  json result = json::object();  // ws->result as of the last answer (what the loop publishes)
-  Eigen::Matrix3Xd plan_obstacles = Eigen::Matrix3Xd(3, 0);  // ws->obstacles, the same
+  engine::TaskFindings findings;  // ws's as of the last answer (what the loop publishes)
+  Eigen::Matrix3Xd plan_obstacles = Eigen::Matrix3Xd(3, 0);  // ws's obstacles, the same
   double think_seconds = 0;       // robot time spent waiting for answers
   double perception_wall = 0;     // ws->perception_wall as of the last answer
   double start_time = 0;
@@ -422,460 +395,6 @@ void TaskRunner::Publish(const json& object, bool persist) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Perception: the machine's requests, answered from camera frames.
-
-namespace {
-
-struct Look {
-  bool ok = false;
-  perception::SegmentedClouds clouds;
-};
-
-}  // namespace
-
-std::optional<engine::TaskEvent> TaskRunner::Perceive(Workspace& a, const engine::TaskState& s,
-                                                      engine::PerceptionRequest request,
-                                                      hw::RobotBackend& backend) const {
-  using engine::PerceptionRequest;
-  const auto wall0 = Clock::now();
-  const engine::TaskConfig& tc = config_.task;
-
-  // One frame, re-expressed through odometry (a real robot knows X_WC only through it).
-  auto look = [&](const perception::ColourFilter& filter) {
-    Look out;
-    auto frame = backend.ReadCamera();
-    if (!frame) return out;
-    core::Pose2d pose = s.pose;
-    {
-      double best = std::numeric_limits<double>::infinity();
-      std::lock_guard<std::mutex> lock(a.odometry_mutex);
-      for (const auto& [t, p] : a.odometry) {
-        if (std::abs(t - frame->time) < best) {
-          best = std::abs(t - frame->time);
-          pose = p;
-        }
-      }
-    }
-    frame->X_WC = hw::CalcCameraPose(pose, config_.camera_mount);
-    perception::AcquisitionParams params;
-    params.stride = config_.camera_stride;
-    auto clouds = perception::AcquireClouds(*frame, filter, params);
-    if (!clouds) return out;
-    out.ok = true;
-    out.clouds = std::move(*clouds);
-    return out;
-  };
-  auto sighting = [&](const Look& l) {
-    engine::TargetSighted e;
-    if (!l.ok || l.clouds.target.empty()) return e;
-    const Eigen::Matrix3Xd& p = l.clouds.target.points;
-    e.found = true;
-    e.points = static_cast<int>(p.cols());
-    e.p_WCentroid = perception::CalcCentroid(p);
-    double best = std::numeric_limits<double>::infinity();
-    for (Eigen::Index i = 0; i < p.cols(); ++i) {
-      const double d = std::hypot(p(0, i) - s.pose.x, p(1, i) - s.pose.y);
-      if (d < best) {
-        best = d;
-        e.p_WNearest = p.col(i);
-      }
-    }
-    return e;
-  };
-  // Obstacle points within `radius` (x, y) of p_WO and at least z_min high, without the robot
-  // itself (points near the capturing base centre).
-  auto around = [&](const perception::PointCloud& obst, const Eigen::Vector3d& p_WO, double radius,
-                    double z_min) {
-    std::vector<Eigen::Index> keep;
-    for (Eigen::Index i = 0; i < obst.points.cols(); ++i) {
-      const Eigen::Vector3d p = obst.points.col(i);
-      if (p.z() < z_min || (p - p_WO).head<2>().norm() > radius) continue;
-      if (std::hypot(p.x() - s.pose.x, p.y() - s.pose.y) < config_.own_body_radius) continue;
-      keep.push_back(i);
-    }
-    return Eigen::Matrix3Xd(obst.points(Eigen::all, keep));
-  };
-
-  std::optional<engine::TaskEvent> event;
-  switch (request) {
-    case PerceptionRequest::kNone:
-      break;
-    case PerceptionRequest::kLookForObject:
-      event = sighting(look(a.object_filter));
-      break;
-    case PerceptionRequest::kLookForSurface:
-      event = sighting(look(a.release_filter));
-      break;
-    case PerceptionRequest::kAddObjectView: {
-      Look l = look(a.object_filter);
-      engine::TargetSighted e = sighting(l);
-      if (e.found) {
-        a.object_views.push_back(l.clouds.target);
-        const Eigen::Matrix3Xd kept = around(l.clouds.obstacles, e.p_WCentroid,
-                                             config_.obstacle_radius, -1e9);
-        a.obstacles.conservativeResize(3, a.obstacles.cols() + kept.cols());
-        a.obstacles.rightCols(kept.cols()) = kept;
-        // What stands around it (not the robot, not floor noise), for choosing view poses.
-        const Eigen::Matrix3Xd near = around(l.clouds.obstacles, e.p_WCentroid, 1.5, 0.03);
-        e.obstacles = ThinXy(near, near.cols() / 3000 + 1);
-      }
-      event = e;
-      break;
-    }
-    case PerceptionRequest::kAddSurfaceView: {
-      Look l = look(a.release_filter);
-      const engine::TargetSighted e = sighting(l);
-      if (e.found) a.surface_views.push_back(l.clouds.target);
-      event = e;
-      break;
-    }
-    case PerceptionRequest::kSynthesiseGrasps: {
-      engine::GraspsSynthesised e;
-      if (a.object_views.empty()) {
-        e.reason = engine::FailureReason::kObjectNotFound;
-        e.message = "no view of the object was acquired";
-        event = e;
-        break;
-      }
-      // Views differ by the odometry's drift while circling (planar: x, y, yaw); a small
-      // symmetric object defeats plain ICP, hence the normal-aware consensus search
-      // (perception/cloud/registration.hpp).
-      perception::RegistrationParams merge;
-      merge.planar = true;
-      merge.normal_weight = 0.05;
-      merge.search_translation = config_.merge_search;
-      merge.max_correction_translation = config_.merge_search + 0.02;
-      // Views a quarter circle apart share little of a thin can's side (15–18 % of a view's
-      // points at 2 mm RMS on a 2.6 cm can): that is still a registration.
-      merge.min_overlap = 0.1;
-      merge.fine_correspondence = 0.004;
-      // The latest view is the reference: odometry drifts while circling (a few cm over the
-      // circle), and the grasp is executed from where the robot believes it is now, so the
-      // model belongs where the last view saw the object.
-      const std::vector<perception::PointCloud> newest_first(a.object_views.rbegin(),
-                                                             a.object_views.rend());
-      auto merged = perception::MergeViews(newest_first, merge);
-      if (merged) {
-        a.object_model = merged->cloud;
-      } else {
-        a.object_model = a.object_views.front();
-        for (std::size_t i = 1; i < a.object_views.size(); ++i) {
-          perception::AppendCloud(a.object_views[i], &a.object_model);
-        }
-      }
-      auto oriented = perception::PreprocessCloud(a.object_model);
-      if (!oriented) {
-        e.reason = engine::FailureReason::kNoGrasp;
-        e.message = "pre-processing: " + oriented.error().message;
-        event = e;
-        break;
-      }
-      perception::GenerationParams gen;
-      gen.gripper.finger_offset = tc.gripper_min;
-      gen.gripper.stroke = tc.gripper_max - tc.gripper_min;
-      gen.min_squeeze = tc.empty_margin;  // what the grasp check in step 6 calls held
-      const auto candidates = perception::GenerateGrasps(*oriented, gen);
-      perception::SelectionParams sel;
-      sel.gripper = gen.gripper;
-      sel.X_WB_now = s.pose;
-      sel.q_now = s.q;
-      sel.align_rho4 = config_.align_rho4;
-      auto ranked = perception::SelectGrasps(tc.arm, candidates, *oriented, a.obstacles, sel);
-      a.result["admissible_grasps"] = candidates.size();
-      json listed = json::array();  // what the dashboard draws: the best feasible, else admissible
-      if (ranked) {
-        for (const perception::ScoredGrasp& g : *ranked) {
-          if (static_cast<int>(listed.size()) >= config_.grasp_candidates) break;
-          listed.push_back(GraspJson(g.grasp, g.score));
-        }
-      } else {
-        for (const perception::GraspCandidate& g : candidates) {
-          if (static_cast<int>(listed.size()) >= config_.grasp_candidates) break;
-          listed.push_back(GraspJson(g, std::nullopt));
-        }
-      }
-      a.result["grasp_candidates"] = std::move(listed);
-      if (!ranked) {
-        e.reason = candidates.empty() ? engine::FailureReason::kNoGrasp
-                                      : engine::FailureReason::kUnreachable;
-        e.message = std::to_string(candidates.size()) + " admissible grasps, none feasible: " +
-                    ranked.error().message;
-        a.result["feasible_grasps"] = 0;
-        event = e;
-        break;
-      }
-      const perception::ScoredGrasp& best = ranked->front();
-      e.ok = true;
-      e.plan.X_WE = best.X_WE;
-      e.plan.X_WE_pregrasp = best.X_WE_pregrasp;
-      e.plan.base = best.configuration.base;
-      e.plan.redundancy = best.redundancy;
-      e.plan.opening = best.grasp.opening;
-      e.plan.admissible = static_cast<int>(candidates.size());
-      e.plan.feasible = static_cast<int>(ranked->size());
-      e.plan.score = best.score;
-      // What the chassis keeps off when lifting moves the base (whole-robot segment).
-      e.plan.keepout = ThinXy(a.obstacles, std::max<Eigen::Index>(1, a.obstacles.cols() / 3000));
-      a.result["feasible_grasps"] = ranked->size();
-      a.result["chosen_grasp"] = {{"position", Vec(best.grasp.position)},
-                                  {"approach", Vec(best.grasp.approach)},
-                                  {"closing", Vec(best.grasp.closing)},
-                                  {"opening", best.grasp.opening},
-                                  {"vertical", best.grasp.vertical},
-                                  {"score", best.score},
-                                  {"base", codec::ToJson(best.configuration.base)},
-                                  {"rho2", best.redundancy.rho2}};
-      event = e;
-      break;
-    }
-    case PerceptionRequest::kTrackObject: {
-      engine::ObjectTracked e;
-      Look l = look(a.object_filter);
-      if (l.ok && l.clouds.target.size() >= 30 && a.object_model.size() >= 10) {
-        perception::RegistrationParams params;
-        params.planar = true;
-        auto reg = perception::RegisterClouds(a.object_model.points, l.clouds.target.points,
-                                              Eigen::Isometry3d::Identity(), params);
-        if (reg) {
-          const Eigen::Isometry3d motion = reg->T.inverse();
-          if (motion.translation().norm() < 0.1) {
-            e.ok = true;
-            e.X_motion = motion;
-            a.object_model.points = motion * a.object_model.points;
-          }
-        }
-      }
-      event = e;
-      break;
-    }
-    case PerceptionRequest::kSolvePlacing: {
-      engine::PlacingSolved e;
-      int n = 0;
-      for (const auto& v : a.surface_views) n += v.size();
-      a.support.resize(3, n);
-      int k = 0;
-      for (const auto& v : a.surface_views) {
-        a.support.middleCols(k, v.size()) = v.points;
-        k += v.size();
-      }
-      if (n == 0 || a.object_model.empty()) {
-        e.message = "no view of the release surface";
-        event = e;
-        break;
-      }
-      // Without the flying pixels at the object's edges (density filter, seed 5.4): one stray
-      // point below or beside it would set the release height or veto a fit.
-      const Eigen::Matrix3Xd object =
-          a.object_model.points(Eigen::all, perception::CalcDensityFilter(a.object_model.points, 10, 3.0));
-      // Only the band of the surface the arm reaches from its near side (a vertical tool
-      // reaches about 0.15 m past the chassis front): points within place_band of the nearest,
-      // widened for an object longer than that (a 15 cm bar fits no 12 cm strip).
-      const double extent = object.cols() ? (object.topRows<2>().rowwise().maxCoeff() -
-                                             object.topRows<2>().rowwise().minCoeff()).norm()
-                                          : 0.0;
-      const double place_band = std::max(config_.place_band, extent + 0.04);
-      double nearest = std::numeric_limits<double>::infinity();
-      for (Eigen::Index i = 0; i < a.support.cols(); ++i) {
-        nearest = std::min(nearest, std::hypot(a.support(0, i) - s.pose.x, a.support(1, i) - s.pose.y));
-      }
-      std::vector<Eigen::Index> band;
-      for (Eigen::Index i = 0; i < a.support.cols(); ++i) {
-        if (std::hypot(a.support(0, i) - s.pose.x, a.support(1, i) - s.pose.y) <=
-            nearest + place_band) {
-          band.push_back(i);
-        }
-      }
-      Eigen::Matrix3Xd reachable(3, static_cast<Eigen::Index>(band.size()));
-      for (std::size_t i = 0; i < band.size(); ++i) {
-        reachable.col(static_cast<Eigen::Index>(i)) = a.support.col(band[i]);
-      }
-      auto placing = perception::SolvePlacingPose(perception::PlaceParams{}, object,
-                                                  s.grasp.X_WE, reachable);
-      if (!placing) {
-        e.reason = placing.error().condition == "object_larger_than_surface"
-                       ? engine::FailureReason::kUnreachable
-                       : engine::FailureReason::kReleaseSurfaceNotFound;
-        e.message = placing.error().message;
-        event = e;
-        break;
-      }
-      e.ok = true;
-      e.X_WE = placing->X_WE;
-      e.X_WO = placing->X_WO;
-      a.placing = *placing;
-      a.placed_object = object;
-      a.result["placing_pose"] = {{"object", codec::ToJson(placing->X_WO)},
-                                  {"tcp", codec::ToJson(placing->X_WE)},
-                                  {"surface_height", placing->surface_height},
-                                  {"clearance", placing->clearance},
-                                  {"concave", placing->concave}};
-      event = e;
-      break;
-    }
-    case PerceptionRequest::kVerifyPlacement: {
-      engine::PlacementVerified e;
-      Look l = look(a.object_filter);
-      const Eigen::Matrix3Xd& p = l.clouds.target.points;
-      if (l.ok && p.cols() >= 20) {
-        const double top = a.result.contains("placing_pose")
-                               ? a.result["placing_pose"].value("surface_height", 0.0)
-                               : s.place.X_WO.translation().z();
-        const Eigen::Vector3d c = perception::CalcCentroid(p);
-        const double highest = p.row(2).maxCoeff();
-        const double off = (c - s.place.X_WO.translation()).head<2>().norm();
-        e.seen = true;
-        e.on_surface = highest > top + 0.005 && off < 0.12;
-        e.message = std::to_string(p.cols()) + " points, highest " + std::to_string(highest) +
-                    " m (surface " + std::to_string(top) + " m), " + std::to_string(off) +
-                    " m from the placing pose";
-        a.result["placement_seen"] = {{"points", p.cols()}, {"highest", highest},
-                                      {"offset", off}, {"on_surface", e.on_surface}};
-      } else {
-        a.result["placement_seen"] = nullptr;
-      }
-      event = e;
-      break;
-    }
-    case PerceptionRequest::kPlanPlace: {
-      engine::PlaceMotionPlanned e;
-      const Eigen::Matrix2Xd keepout =
-          ThinXy(a.support, std::max<Eigen::Index>(1, a.support.cols() / 3000));
-      const Eigen::Isometry3d X_WE = s.place.X_WE;
-      // From above with the full joint margin, then with less; last, for a pose too high for
-      // the vertical tool to come down to (joint 4 bounds a vertical tool's TCP at about
-      // 0.23 m), in and out horizontally from the robot's side, just above the release height.
-      Eigen::Vector2d back(s.pose.x - X_WE.translation().x(), s.pose.y - X_WE.translation().y());
-      back = back.norm() > 1e-6 ? back.normalized() : Eigen::Vector2d::UnitX();
-      struct Attempt {
-        double margin;
-        Eigen::Isometry3d X, pre, retreat;
-        bool sideways;
-        double tilt;
-        Eigen::Isometry3d X_WO;  // the object at release
-        bool along_approach;     // the retreat goes back along the approach, not up
-      };
-      // The way in and out of a release pose X: from above, or horizontally from the robot's side.
-      auto attempt = [&](double margin, const Eigen::Isometry3d& X, bool sideways, double tilt,
-                         const Eigen::Isometry3d& X_WO) {
-        Attempt t{margin, X, X, X, sideways, tilt, X_WO, false};
-        if (sideways) {
-          t.pre.translation() += Eigen::Vector3d(0.05 * back.x(), 0.05 * back.y(), 0.01);
-          t.retreat.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
-        } else {
-          t.pre.translation().z() += tc.preplace_height;
-          // After the release the fingers of a side or inclined grasp withdraw along its
-          // approach (rising, the lower finger drags the object off); else straight up.
-          const Eigen::Vector3d approach = X.linear().col(2);
-          t.along_approach = tilt == 0 && approach.head<2>().norm() > 0.1;
-          t.retreat.translation() += t.along_approach ? Eigen::Vector3d(-tc.retreat_height * approach)
-                                                      : Eigen::Vector3d(0, 0, tc.retreat_height);
-        }
-        return t;
-      };
-      std::vector<Attempt> attempts = {attempt(0.05, X_WE, false, 0, s.place.X_WO),
-                                       attempt(0.02, X_WE, false, 0, s.place.X_WO),
-                                       attempt(0.02, X_WE, true, 0, s.place.X_WO)};
-      // A grasp from the side or inclined: the stand must be on the side its approach comes
-      // from; the object turned so that it comes from the robot's (±0.4, ±0.8 rad off that).
-      if (a.placing) {
-        for (const double turn : {0.0, 0.4, -0.4, 0.8, -0.8}) {
-          const auto turned = perception::CalcTurnedPlacing(perception::PlaceParams{}, *a.placing,
-                                                            a.placed_object,
-                                                            Eigen::Rotation2Dd(turn) * -back);
-          if (turned) attempts.push_back(attempt(0.02, turned->X_WE, false, 0, turned->X_WO));
-        }
-      }
-      // Last, the tool tilted about its closing axis (a higher TCP for the arm's pitch joints):
-      // the object turned so that the tilt points away from the robot, in the arm's plane;
-      // tilts from which it falls back flat when let go (CalcTiltedPlacing). Coming down from
-      // above, or in from the robot's side.
-      if (a.placing) {
-        // π/2 lays it on a side (a box; CalcTiltedPlacing refuses a can): a horizontal tool
-        // reaches far higher.
-        for (const double tilt : {0.2, 0.28, 0.35, 0.5, M_PI / 2}) {
-          for (const double turn : {0.0, 0.4, -0.4}) {
-            const Eigen::Vector2d toward = Eigen::Rotation2Dd(turn) * -back;
-            const auto tilted = perception::CalcTiltedPlacing(
-                perception::PlaceParams{}, *a.placing, a.placed_object, toward, tilt);
-            if (!tilted) continue;
-            for (const bool sideways : {false, true}) {
-              attempts.push_back(attempt(0.02, tilted->X_WE, sideways, tilt, tilted->X_WO));
-            }
-          }
-        }
-      }
-      // Each also with the gripper turned by a half turn about its approach (the same grasp,
-      // fingers swapped): with the arm plane fixed by a tilt, joint 5 alone sets the roll, and
-      // its range leaves a 0.8 rad gap.
-      {
-        const Eigen::Isometry3d half_turn(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()));
-        std::vector<Attempt> both;
-        for (const Attempt& t : attempts) {
-          both.push_back(t);
-          both.push_back({t.margin, t.X * half_turn, t.pre * half_turn, t.retreat * half_turn,
-                          t.sideways, t.tilt, t.X_WO, t.along_approach});
-        }
-        attempts = std::move(both);
-      }
-      core::Expected<engine::WholeBodyConfiguration> config =
-          core::MakeError(core::ErrorCode::kUnreachable, "not planned");
-      const Attempt* chosen = nullptr;
-      for (const Attempt& t : attempts) {
-        auto c = engine::SolveSupportConfiguration(tc.arm, t.X, s.pose, keepout,
-                                                   config_.chassis_clearance, t.margin,
-                                                   {t.pre, t.retreat}, config_.align_rho4);
-        if (!config) config = c;  // the first error is the one reported
-        if (c) {
-          config = c;
-          chosen = &t;
-          break;
-        }
-      }
-      if (chosen == nullptr) {
-        // Where it was asked to reach, and how near the support's points come to the robot,
-        // for whoever reads the task's events.
-        double near_robot = std::numeric_limits<double>::infinity();
-        for (Eigen::Index i = 0; i < keepout.cols(); ++i) {
-          near_robot = std::min(near_robot, std::hypot(keepout(0, i) - s.pose.x, keepout(1, i) - s.pose.y));
-        }
-        const Eigen::Vector3d approach = X_WE.linear().col(2);
-        char where[240];
-        std::snprintf(where, sizeof where,
-                      " (%zu attempts; TCP at (%.3f, %.3f, %.3f) m, approach %.2f rad off vertical; "
-                      "%ld support points, the nearest %.3f m from the base)",
-                      attempts.size(), X_WE.translation().x(), X_WE.translation().y(),
-                      X_WE.translation().z(), std::acos(std::clamp(-approach.z(), -1.0, 1.0)),
-                      static_cast<long>(keepout.cols()), near_robot);
-        e.message = config.error().message + where;
-        event = e;
-        break;
-      }
-      e.ok = true;
-      e.plan.X_WE = chosen->X;
-      e.plan.X_WE_preplace = chosen->pre;
-      // Straight up is the task's own (Rise: less when the whole robot reaches no higher).
-      if (chosen->sideways || chosen->along_approach) {
-        e.plan.X_WE_retreat = chosen->retreat;
-      }
-      a.result["place_approach"] = chosen->sideways ? "horizontal" : chosen->tilt != 0 ? "tilted" : "vertical";
-      a.result["place_tilt"] = chosen->tilt;
-      if (!chosen->X.isApprox(X_WE)) {
-        a.result["placing_pose"]["tcp"] = codec::ToJson(chosen->X);
-        a.result["placing_pose"]["object"] = codec::ToJson(chosen->X_WO);
-      }
-      e.plan.base = config->base;
-      e.plan.q = config->q;
-      e.plan.keepout = keepout;
-      a.result["place_base"] = codec::ToJson(config->base);
-      event = e;
-      break;
-    }
-  }
-  a.perception_wall += std::chrono::duration<double>(Clock::now() - wall0).count();
-  return event;
-}
-
-// ---------------------------------------------------------------------------------------------
 // What the robot plans and perceives, for the dashboard (stream message `plan`).
 
 json TaskRunner::PlanJson(const Active& a) const {
@@ -885,9 +404,9 @@ json TaskRunner::PlanJson(const Active& a) const {
   const bool navigating = s.step == 2 || s.step == 8;
   if (s.base_goal_set) {
     goal = s.base_goal;
-  } else if ((s.step == 5 || s.step == 6) && a.result.contains("chosen_grasp")) {
+  } else if ((s.step == 5 || s.step == 6) && a.findings.chosen_grasp) {
     goal = s.grasp.base;
-  } else if (s.step >= 11 && a.result.contains("place_base")) {
+  } else if (s.step >= 11 && a.findings.place_base) {
     goal = s.place.base;
   }
   json path = json::array({json::array({Mm(s.pose.x), Mm(s.pose.y)})});
@@ -942,18 +461,30 @@ void TaskRunner::Launch(Active& a, engine::PerceptionRequest request, hw::RobotB
                       std::nullopt};
   worker_->Post([this, ws = a.ws, state = a.state, request, &backend, promise] {
     Answer out;
+    const auto wall0 = Clock::now();
     try {
-      if (request == PerceptionRequest::kAddObjectView && state.view == 0) {
-        ws->object_views.clear();  // a new round of views (a retry starts over)
-        ws->obstacles.resize(3, 0);
-      }
-      if (request == PerceptionRequest::kAddSurfaceView && state.view == 0) ws->surface_views.clear();
-      out.event = Perceive(*ws, state, request, backend);
+      const engine::FrameSource camera = [&]() -> core::Expected<core::RgbdFrame> {
+        auto frame = backend.ReadCamera();
+        if (!frame) return frame;
+        core::Pose2d pose = state.pose;
+        double best = std::numeric_limits<double>::infinity();
+        std::lock_guard<std::mutex> lock(ws->odometry_mutex);
+        for (const auto& [t, p] : ws->odometry) {
+          if (std::abs(t - frame->time) < best) {
+            best = std::abs(t - frame->time);
+            pose = p;
+          }
+        }
+        frame->X_WC = hw::CalcCameraPose(pose, config_.camera_mount);
+        return frame;
+      };
+      out.event = ws->answers.Answer(state, request, camera);
     } catch (const std::exception& e) {
       out.error = std::string("perception: ") + e.what();
     } catch (...) {
       out.error = "perception: unknown exception";
     }
+    ws->perception_wall += std::chrono::duration<double>(Clock::now() - wall0).count();
     // The cost counts from the request, not from the start of the work: a job queued behind
     // another kept the robot's computer busy too.
     out.cpu_end = worker_->CpuSeconds();
@@ -983,8 +514,8 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     Record& r = *records_.at(id);
     active_ = std::make_unique<Active>();
     active_->id = id;
-    active_->ws->object_filter = r.object_filter;
-    active_->ws->release_filter = r.release_filter;
+    active_->ws = std::make_shared<Workspace>(engine::TaskAnswers(
+        config_.task, config_.answers, r.object_filter, r.release_filter, config_.grasp_synthesiser));
     active_->start_time = snap.state.time;
     running_id_ = id;
     r.object["status"] = "running";
@@ -1086,8 +617,8 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
       a.think_seconds += snap.state.time - a.job->robot_time;
       a.job.reset();
       // The worker is done with the workspace: publish what it found.
-      a.result = a.ws->result;
-      a.plan_obstacles = a.ws->obstacles;
+      a.findings = a.ws->answers.findings();
+      a.plan_obstacles = a.ws->answers.obstacles();
       a.perception_wall = a.ws->perception_wall;
       if (answer->event) {
         step(engine::Transition(a.state, *answer->event, tc));
@@ -1102,7 +633,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   const bool ended = s.outcome != engine::TaskOutcome::kRunning;
   const bool step_changed = s.step != a.last_step;
   a.last_step = s.step;
-  json result = a.result;
+  json result = codec::ToJson(a.findings);
   result["duration"] = s.time - a.start_time;
   result["wall_seconds"] = std::chrono::duration<double>(Clock::now() - a.wall_start).count();
   result["perception_wall_seconds"] = a.perception_wall;

@@ -14,6 +14,7 @@
 
 #include "youbot/core/error.hpp"
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/engine/task/task_answers.hpp"
 #include "youbot/engine/task/task_machine.hpp"
 #include "youbot/hw/raycast_camera.hpp"
 #include "youbot/hw/robot_backend.hpp"
@@ -27,22 +28,11 @@ namespace youbot::server {
 /// Tuning of the runner (the machine's own constants are engine::TaskConfig).
 struct TaskRunnerConfig {
   engine::TaskConfig task;          ///< arm, gripper range and motion constants
-  int camera_stride = 1;            ///< pixels used per look (every stride-th in u and v)
-  double obstacle_radius = 1.0;     ///< obstacle points farther than this from the object are
-                                    ///< ignored by grasp selection [m]
-  double own_body_radius = 0.5;     ///< obstacle points this close to the capturing base centre
-                                    ///< are the robot itself [m]
-  bool align_rho4 = true;           ///< ρ4 aligned with the grasp and the place (seed 3.15); false
-                                    ///< keeps the base's heading (seed 7.3's baseline)
-  double place_band = 0.12;         ///< placing uses the surface points within this (or the
-                                    ///< object's diagonal + 4 cm when longer) of the
-                                    ///< nearest one (what the arm reaches from the near side) [m]
-  double chassis_clearance = 0.025; ///< place base pose: chassis this far off the support [m]
-  double merge_search = 0.05;       ///< step 3: odometry drift searched for between views [m]
-                                    ///< (1 % scale errors: up to 5 cm over the circle)
+  engine::AnswerConfig answers;     ///< tuning of the perception and planning answers
+  /// The grasp algorithm of step 3 (null: the seed's, engine::SeedGraspSynthesiser).
+  std::shared_ptr<const engine::GraspSynthesiser> grasp_synthesiser;
   hw::CameraMount camera_mount;     ///< X_BC: frames are re-expressed through odometry
   double publish_period = 0.25;     ///< wall time between two updates of a running task [s]
-  int grasp_candidates = 12;        ///< best-ranked feasible grasps listed in the result
   int plan_max_points = 1500;       ///< obstacle points per plan message (thinned beyond)
   /// Faithful time: robot seconds that must pass for each second of CPU time the worker spends
   /// thinking (perception and planning) before its answer reaches the machine. CPU time, not
@@ -151,10 +141,6 @@ class TaskRunner {
   std::function<void(const nlohmann::json&)> event_observer_;
   std::function<void(const nlohmann::json&)> plan_observer_;
   void Apply(Active& active, engine::TaskTransition transition, hw::RobotBackend& backend);
-  /// Answers one perception request (worker thread): reads and writes only `workspace`.
-  std::optional<engine::TaskEvent> Perceive(Workspace& workspace, const engine::TaskState& state,
-                                            engine::PerceptionRequest request,
-                                            hw::RobotBackend& backend) const;
   /// Hands `request` to the worker (the base held still unless it is a look while moving).
   void Launch(Active& active, engine::PerceptionRequest request, hw::RobotBackend& backend);
 

@@ -1,0 +1,173 @@
+#pragma once
+// The answers to the task machine's perception and planning requests (PerceptionRequest): one
+// camera frame → a sighting; the views merged, grasps synthesised and selected (seed ch. 5); the
+// model tracked by ICP (seed 6.3); the placing pose (seed 6.4) and the whole-body place motion;
+// the placement seen. Pure: the caller supplies the camera frames and decides where and when an
+// answer is computed (the server: on a worker thread, delivered on a later cycle).
+#include <functional>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "youbot/core/error.hpp"
+#include "youbot/core/types.hpp"
+#include "youbot/engine/task/task_machine.hpp"
+#include "youbot/perception/cloud/colour_filter.hpp"
+#include "youbot/perception/cloud/point_cloud.hpp"
+#include "youbot/perception/grasp/grasp_generation.hpp"
+#include "youbot/perception/grasp/grasp_selection.hpp"
+#include "youbot/perception/place/place_planner.hpp"
+
+namespace youbot::engine {
+
+/// Tuning of the answers (the machine's own constants are TaskConfig).
+struct AnswerConfig {
+  int camera_stride = 1;            ///< pixels used per look (every stride-th in u and v)
+  double obstacle_radius = 1.0;     ///< obstacle points farther than this from the object are
+                                    ///< ignored by grasp selection [m]
+  double own_body_radius = 0.5;     ///< obstacle points this close to the capturing base centre
+                                    ///< are the robot itself [m]
+  bool align_rho4 = true;           ///< ρ4 aligned with the grasp and the place (seed 3.15); false
+                                    ///< keeps the base's heading (seed 7.3's baseline)
+  double place_band = 0.12;         ///< placing uses the surface points within this (or the
+                                    ///< object's diagonal + 4 cm when longer) of the nearest one
+                                    ///< (what the arm reaches from the near side) [m]
+  double chassis_clearance = 0.025; ///< place base pose: chassis this far off the support [m]
+  double merge_search = 0.05;       ///< step 3: odometry drift searched for between views [m]
+  int grasp_candidates = 12;        ///< best-ranked grasps listed in the findings
+};
+
+/// What grasp synthesis gives: the admissible candidates and the feasible ones, best first (or
+/// why none is).
+struct GraspSynthesis {
+  std::vector<perception::GraspCandidate> admissible;
+  core::Expected<std::vector<perception::ScoredGrasp>> ranked =
+      core::MakeError(core::ErrorCode::kNoGraspFound, "not synthesised");
+};
+
+/// A grasp synthesis algorithm: the object's oriented model and the obstacles around it → grasps.
+/// The default is the seed's (SeedGraspSynthesiser); another algorithm is one class.
+class GraspSynthesiser {
+ public:
+  virtual ~GraspSynthesiser() = default;
+  /// @param model     the merged, pre-processed object model (W)
+  /// @param obstacles obstacle points around the object (W)
+  /// @param state     the robot when asked (its base pose and arm joints)
+  virtual GraspSynthesis Synthesise(const perception::OrientedCloud& model,
+                                    const Eigen::Matrix3Xd& obstacles,
+                                    const TaskState& state) const = 0;
+};
+
+/// Seed ch. 5: both generation algorithms (5.2, 5.3), then selection by reachability and score
+/// (5.4), for the task's gripper (TaskConfig: its range; the empty margin is what step 6 calls held).
+class SeedGraspSynthesiser : public GraspSynthesiser {
+ public:
+  SeedGraspSynthesiser(const TaskConfig& task, bool align_rho4);
+  GraspSynthesis Synthesise(const perception::OrientedCloud& model, const Eigen::Matrix3Xd& obstacles,
+                            const TaskState& state) const override;
+
+ private:
+  ArmModel arm_;
+  perception::GenerationParams generation_;
+  bool align_rho4_;
+};
+
+/// One camera frame with its pose X_WC (as the robot knows it: through odometry).
+using FrameSource = std::function<core::Expected<core::RgbdFrame>()>;
+
+/// A grasp listed in the findings; `score` only for a feasible one.
+struct ListedGrasp {
+  perception::GraspCandidate grasp;
+  std::optional<double> score;
+};
+
+/// The grasp chosen in step 3.
+struct ChosenGrasp {
+  perception::GraspCandidate grasp;
+  double score = 0;
+  core::Pose2d base;  ///< the base pose it is executed from
+  double rho2 = 0;
+};
+
+/// The placing pose of step 10 (seed 6.4).
+struct PlacingFound {
+  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();  ///< the object at release
+  Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();  ///< the TCP at release
+  double surface_height = 0, clearance = 0;
+  bool concave = false;
+};
+
+/// What the look after the release saw of the object.
+struct PlacementSeen {
+  int points = 0;
+  double highest = 0;  ///< its highest point [m]
+  double offset = 0;   ///< its centroid's distance (x, y) from the placing pose [m]
+  bool on_surface = false;
+};
+
+enum class PlaceApproach { kVertical, kHorizontal, kTilted };
+std::string_view to_string(PlaceApproach approach);
+
+/// What the answers found over a task (the task object's result fields); each set once its
+/// request was answered.
+struct TaskFindings {
+  std::optional<int> admissible_grasps, feasible_grasps;
+  std::optional<std::vector<ListedGrasp>> grasp_candidates;  ///< best feasible, else admissible
+  std::optional<ChosenGrasp> chosen_grasp;
+  std::optional<PlacingFound> placing_pose;
+  bool placement_looked = false;               ///< the placement check ran
+  std::optional<PlacementSeen> placement_seen;  ///< what it saw (none: too few points)
+  std::optional<PlaceApproach> place_approach;
+  std::optional<double> place_tilt;       ///< [rad]
+  std::optional<core::Pose2d> place_base;
+};
+
+/// The answers over one task: keeps the views, the merged model, the obstacles and the placing
+/// between requests. Not thread-safe: one request at a time.
+class TaskAnswers {
+ public:
+  /// @param synthesiser the grasp algorithm (null: SeedGraspSynthesiser)
+  TaskAnswers(const TaskConfig& task, AnswerConfig config, perception::ColourFilter object_filter,
+              perception::ColourFilter release_filter,
+              std::shared_ptr<const GraspSynthesiser> synthesiser = nullptr);
+
+  /// Answers `request` for the robot in `state` (the machine's state when it asked), reading
+  /// frames from `camera`: the event to hand to Transition, nullopt for kNone.
+  std::optional<TaskEvent> Answer(const TaskState& state, PerceptionRequest request,
+                                  const FrameSource& camera);
+
+  const TaskFindings& findings() const { return findings_; }
+  /// The obstacle cloud of grasp selection (W).
+  const Eigen::Matrix3Xd& obstacles() const { return obstacles_; }
+  /// The merged object model (W), as tracked.
+  const perception::PointCloud& object_model() const { return object_model_; }
+
+ private:
+  struct Look;
+  Look LookAt(const TaskState& s, const perception::ColourFilter& filter, const FrameSource& camera) const;
+  TargetSighted Sighting(const TaskState& s, const Look& look) const;
+  Eigen::Matrix3Xd Around(const TaskState& s, const perception::PointCloud& cloud,
+                          const Eigen::Vector3d& p_WO, double radius, double z_min) const;
+  TaskEvent AddObjectView(const TaskState& s, const FrameSource& camera);
+  TaskEvent SynthesiseGrasps(const TaskState& s);
+  TaskEvent TrackObject(const TaskState& s, const FrameSource& camera);
+  TaskEvent SolvePlacing(const TaskState& s);
+  TaskEvent PlanPlace(const TaskState& s);
+  TaskEvent VerifyPlacement(const TaskState& s, const FrameSource& camera);
+
+  TaskConfig task_;
+  AnswerConfig config_;
+  perception::ColourFilter object_filter_, release_filter_;
+  std::shared_ptr<const GraspSynthesiser> synthesiser_;
+  std::vector<perception::PointCloud> object_views_, surface_views_;
+  perception::PointCloud object_model_;
+  Eigen::Matrix3Xd obstacles_ = Eigen::Matrix3Xd(3, 0);
+  Eigen::Matrix3Xd support_ = Eigen::Matrix3Xd(3, 0);
+  std::optional<perception::PlacingPose> placing_;  // step 10's, with the object it placed
+  Eigen::Matrix3Xd placed_object_ = Eigen::Matrix3Xd(3, 0);
+  TaskFindings findings_;
+};
+
+}  // namespace youbot::engine

@@ -1,0 +1,503 @@
+#include "youbot/engine/task/task_answers.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+
+#include "youbot/engine/task/motion_planner.hpp"
+#include "youbot/perception/cloud/acquisition.hpp"
+#include "youbot/perception/cloud/preprocessing.hpp"
+#include "youbot/perception/cloud/registration.hpp"
+#include "youbot/perception/place/place_planner.hpp"
+
+namespace youbot::engine {
+
+namespace {
+
+// Every stride-th point's (x, y).
+Eigen::Matrix2Xd ThinXy(const Eigen::Matrix3Xd& p, Eigen::Index stride) {
+  Eigen::Matrix2Xd out(2, (p.cols() + stride - 1) / stride);
+  for (Eigen::Index i = 0, k = 0; i < p.cols(); i += stride, ++k) out.col(k) = p.col(i).head<2>();
+  return out;
+}
+
+double PlanarDistance(const Eigen::Vector3d& p, const core::Pose2d& X) {
+  return std::hypot(p.x() - X.x, p.y() - X.y);
+}
+
+}  // namespace
+
+std::string_view to_string(PlaceApproach approach) {
+  switch (approach) {
+    case PlaceApproach::kVertical: return "vertical";
+    case PlaceApproach::kHorizontal: return "horizontal";
+    case PlaceApproach::kTilted: return "tilted";
+  }
+  return "vertical";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Grasp synthesis (seed ch. 5).
+
+SeedGraspSynthesiser::SeedGraspSynthesiser(const TaskConfig& task, bool align_rho4)
+    : arm_(task.arm), align_rho4_(align_rho4) {
+  generation_.gripper.finger_offset = task.gripper_min;
+  generation_.gripper.stroke = task.gripper_max - task.gripper_min;
+  generation_.min_squeeze = task.empty_margin;  // what the grasp check in step 6 calls held
+}
+
+GraspSynthesis SeedGraspSynthesiser::Synthesise(const perception::OrientedCloud& model,
+                                                const Eigen::Matrix3Xd& obstacles,
+                                                const TaskState& state) const {
+  GraspSynthesis out;
+  out.admissible = perception::GenerateGrasps(model, generation_);
+  perception::SelectionParams sel;
+  sel.gripper = generation_.gripper;
+  sel.X_WB_now = state.pose;
+  sel.q_now = state.q;
+  sel.align_rho4 = align_rho4_;
+  out.ranked = perception::SelectGrasps(arm_, out.admissible, model, obstacles, sel);
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Looks.
+
+struct TaskAnswers::Look {
+  bool ok = false;
+  perception::SegmentedClouds clouds;
+};
+
+TaskAnswers::TaskAnswers(const TaskConfig& task, AnswerConfig config,
+                         perception::ColourFilter object_filter,
+                         perception::ColourFilter release_filter,
+                         std::shared_ptr<const GraspSynthesiser> synthesiser)
+    : task_(task), config_(config), object_filter_(std::move(object_filter)),
+      release_filter_(std::move(release_filter)), synthesiser_(std::move(synthesiser)) {
+  if (!synthesiser_) synthesiser_ = std::make_shared<SeedGraspSynthesiser>(task_, config_.align_rho4);
+}
+
+TaskAnswers::Look TaskAnswers::LookAt(const TaskState&, const perception::ColourFilter& filter,
+                                      const FrameSource& camera) const {
+  Look out;
+  if (!camera) return out;
+  auto frame = camera();
+  if (!frame) return out;
+  perception::AcquisitionParams params;
+  params.stride = config_.camera_stride;
+  auto clouds = perception::AcquireClouds(*frame, filter, params);
+  if (!clouds) return out;
+  out.ok = true;
+  out.clouds = std::move(*clouds);
+  return out;
+}
+
+TargetSighted TaskAnswers::Sighting(const TaskState& s, const Look& l) const {
+  TargetSighted e;
+  if (!l.ok || l.clouds.target.empty()) return e;
+  const Eigen::Matrix3Xd& p = l.clouds.target.points;
+  e.found = true;
+  e.points = static_cast<int>(p.cols());
+  e.p_WCentroid = perception::CalcCentroid(p);
+  double best = std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < p.cols(); ++i) {
+    const double d = PlanarDistance(p.col(i), s.pose);
+    if (d < best) {
+      best = d;
+      e.p_WNearest = p.col(i);
+    }
+  }
+  return e;
+}
+
+// Obstacle points within `radius` (x, y) of p_WO and at least z_min high, without the robot
+// itself (points near the capturing base centre).
+Eigen::Matrix3Xd TaskAnswers::Around(const TaskState& s, const perception::PointCloud& cloud,
+                                     const Eigen::Vector3d& p_WO, double radius, double z_min) const {
+  std::vector<Eigen::Index> keep;
+  for (Eigen::Index i = 0; i < cloud.points.cols(); ++i) {
+    const Eigen::Vector3d p = cloud.points.col(i);
+    if (p.z() < z_min || (p - p_WO).head<2>().norm() > radius) continue;
+    if (PlanarDistance(p, s.pose) < config_.own_body_radius) continue;
+    keep.push_back(i);
+  }
+  return Eigen::Matrix3Xd(cloud.points(Eigen::all, keep));
+}
+
+std::optional<TaskEvent> TaskAnswers::Answer(const TaskState& s, PerceptionRequest request,
+                                             const FrameSource& camera) {
+  switch (request) {
+    case PerceptionRequest::kNone:
+      return std::nullopt;
+    case PerceptionRequest::kLookForObject:
+      return Sighting(s, LookAt(s, object_filter_, camera));
+    case PerceptionRequest::kLookForSurface:
+      return Sighting(s, LookAt(s, release_filter_, camera));
+    case PerceptionRequest::kAddObjectView:
+      return AddObjectView(s, camera);
+    case PerceptionRequest::kAddSurfaceView: {
+      if (s.view == 0) surface_views_.clear();  // a new round of views
+      const Look l = LookAt(s, release_filter_, camera);
+      const TargetSighted e = Sighting(s, l);
+      if (e.found) surface_views_.push_back(l.clouds.target);
+      return e;
+    }
+    case PerceptionRequest::kSynthesiseGrasps:
+      return SynthesiseGrasps(s);
+    case PerceptionRequest::kTrackObject:
+      return TrackObject(s, camera);
+    case PerceptionRequest::kSolvePlacing:
+      return SolvePlacing(s);
+    case PerceptionRequest::kPlanPlace:
+      return PlanPlace(s);
+    case PerceptionRequest::kVerifyPlacement:
+      return VerifyPlacement(s, camera);
+  }
+  return std::nullopt;
+}
+
+TaskEvent TaskAnswers::AddObjectView(const TaskState& s, const FrameSource& camera) {
+  if (s.view == 0) {  // a new round of views (a retry starts over)
+    object_views_.clear();
+    obstacles_.resize(3, 0);
+  }
+  const Look l = LookAt(s, object_filter_, camera);
+  TargetSighted e = Sighting(s, l);
+  if (!e.found) return e;
+  object_views_.push_back(l.clouds.target);
+  const Eigen::Matrix3Xd kept = Around(s, l.clouds.obstacles, e.p_WCentroid, config_.obstacle_radius, -1e9);
+  obstacles_.conservativeResize(3, obstacles_.cols() + kept.cols());
+  obstacles_.rightCols(kept.cols()) = kept;
+  // What stands around it (not the robot, not floor noise), for choosing view poses.
+  const Eigen::Matrix3Xd near = Around(s, l.clouds.obstacles, e.p_WCentroid, 1.5, 0.03);
+  e.obstacles = ThinXy(near, near.cols() / 3000 + 1);
+  return e;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Step 3: the views merged, grasps synthesised.
+
+TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
+  GraspsSynthesised e;
+  if (object_views_.empty()) {
+    e.reason = FailureReason::kObjectNotFound;
+    e.message = "no view of the object was acquired";
+    return e;
+  }
+  // Views differ by the odometry's drift while circling (planar: x, y, yaw); a small symmetric
+  // object defeats plain ICP, hence the normal-aware consensus search (registration.hpp).
+  perception::RegistrationParams merge;
+  merge.planar = true;
+  merge.normal_weight = 0.05;
+  merge.search_translation = config_.merge_search;
+  merge.max_correction_translation = config_.merge_search + 0.02;
+  // Views a quarter circle apart share little of a thin can's side (15–18 % of a view's points
+  // at 2 mm RMS on a 2.6 cm can): that is still a registration.
+  merge.min_overlap = 0.1;
+  merge.fine_correspondence = 0.004;
+  // The latest view is the reference: odometry drifts while circling (a few cm over the
+  // circle), and the grasp is executed from where the robot believes it is now, so the model
+  // belongs where the last view saw the object.
+  const std::vector<perception::PointCloud> newest_first(object_views_.rbegin(), object_views_.rend());
+  auto merged = perception::MergeViews(newest_first, merge);
+  if (merged) {
+    object_model_ = merged->cloud;
+  } else {
+    object_model_ = object_views_.front();
+    for (std::size_t i = 1; i < object_views_.size(); ++i) {
+      perception::AppendCloud(object_views_[i], &object_model_);
+    }
+  }
+  auto oriented = perception::PreprocessCloud(object_model_);
+  if (!oriented) {
+    e.reason = FailureReason::kNoGrasp;
+    e.message = "pre-processing: " + oriented.error().message;
+    return e;
+  }
+  const GraspSynthesis synthesis = synthesiser_->Synthesise(*oriented, obstacles_, s);
+  const std::vector<perception::GraspCandidate>& candidates = synthesis.admissible;
+  findings_.admissible_grasps = static_cast<int>(candidates.size());
+  std::vector<ListedGrasp> listed;  // what the dashboard draws: the best feasible, else admissible
+  const auto cap = static_cast<std::size_t>(std::max(0, config_.grasp_candidates));
+  if (synthesis.ranked) {
+    for (const perception::ScoredGrasp& g : *synthesis.ranked) {
+      if (listed.size() >= cap) break;
+      listed.push_back({g.grasp, g.score});
+    }
+  } else {
+    for (const perception::GraspCandidate& g : candidates) {
+      if (listed.size() >= cap) break;
+      listed.push_back({g, std::nullopt});
+    }
+  }
+  findings_.grasp_candidates = std::move(listed);
+  if (!synthesis.ranked || synthesis.ranked->empty()) {
+    e.reason = candidates.empty() ? FailureReason::kNoGrasp : FailureReason::kUnreachable;
+    e.message = std::to_string(candidates.size()) + " admissible grasps, none feasible" +
+                (synthesis.ranked ? std::string() : ": " + synthesis.ranked.error().message);
+    findings_.feasible_grasps = 0;
+    return e;
+  }
+  const perception::ScoredGrasp& best = synthesis.ranked->front();
+  e.ok = true;
+  e.plan.X_WE = best.X_WE;
+  e.plan.X_WE_pregrasp = best.X_WE_pregrasp;
+  e.plan.base = best.configuration.base;
+  e.plan.redundancy = best.redundancy;
+  e.plan.opening = best.grasp.opening;
+  e.plan.admissible = static_cast<int>(candidates.size());
+  e.plan.feasible = static_cast<int>(synthesis.ranked->size());
+  e.plan.score = best.score;
+  // What the chassis keeps off when lifting moves the base (whole-robot segment).
+  e.plan.keepout = ThinXy(obstacles_, std::max<Eigen::Index>(1, obstacles_.cols() / 3000));
+  findings_.feasible_grasps = static_cast<int>(synthesis.ranked->size());
+  findings_.chosen_grasp = ChosenGrasp{best.grasp, best.score, best.configuration.base,
+                                       best.redundancy.rho2};
+  return e;
+}
+
+// Step 5: one frame registered onto the model (seed 6.3); the model follows the object.
+TaskEvent TaskAnswers::TrackObject(const TaskState& s, const FrameSource& camera) {
+  ObjectTracked e;
+  const Look l = LookAt(s, object_filter_, camera);
+  if (!l.ok || l.clouds.target.size() < 30 || object_model_.size() < 10) return e;
+  perception::RegistrationParams params;
+  params.planar = true;
+  auto reg = perception::RegisterClouds(object_model_.points, l.clouds.target.points,
+                                        Eigen::Isometry3d::Identity(), params);
+  if (!reg) return e;
+  const Eigen::Isometry3d motion = reg->T.inverse();
+  if (motion.translation().norm() >= 0.1) return e;
+  e.ok = true;
+  e.X_motion = motion;
+  object_model_.points = motion * object_model_.points;
+  return e;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Step 10: the placing pose (seed 6.4) on the band of the surface the arm reaches.
+
+TaskEvent TaskAnswers::SolvePlacing(const TaskState& s) {
+  PlacingSolved e;
+  int n = 0;
+  for (const auto& v : surface_views_) n += v.size();
+  support_.resize(3, n);
+  int k = 0;
+  for (const auto& v : surface_views_) {
+    support_.middleCols(k, v.size()) = v.points;
+    k += v.size();
+  }
+  if (n == 0 || object_model_.empty()) {
+    e.message = "no view of the release surface";
+    return e;
+  }
+  // Without the flying pixels at the object's edges (density filter, seed 5.4): one stray point
+  // below or beside it would set the release height or veto a fit.
+  const Eigen::Matrix3Xd object =
+      object_model_.points(Eigen::all, perception::CalcDensityFilter(object_model_.points, 10, 3.0));
+  // Only the band of the surface the arm reaches from its near side (a vertical tool reaches
+  // about 0.15 m past the chassis front): points within place_band of the nearest, widened for
+  // an object longer than that (a 15 cm bar fits no 12 cm strip).
+  const double extent = object.cols() ? (object.topRows<2>().rowwise().maxCoeff() -
+                                         object.topRows<2>().rowwise().minCoeff()).norm()
+                                      : 0.0;
+  const double place_band = std::max(config_.place_band, extent + 0.04);
+  double nearest = std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < support_.cols(); ++i) {
+    nearest = std::min(nearest, PlanarDistance(support_.col(i), s.pose));
+  }
+  std::vector<Eigen::Index> band;
+  for (Eigen::Index i = 0; i < support_.cols(); ++i) {
+    if (PlanarDistance(support_.col(i), s.pose) <= nearest + place_band) band.push_back(i);
+  }
+  const Eigen::Matrix3Xd reachable = support_(Eigen::all, band);
+  auto placing = perception::SolvePlacingPose(perception::PlaceParams{}, object, s.grasp.X_WE, reachable);
+  if (!placing) {
+    e.reason = placing.error().condition == "object_larger_than_surface"
+                   ? FailureReason::kUnreachable
+                   : FailureReason::kReleaseSurfaceNotFound;
+    e.message = placing.error().message;
+    return e;
+  }
+  e.ok = true;
+  e.X_WE = placing->X_WE;
+  e.X_WO = placing->X_WO;
+  placing_ = *placing;
+  placed_object_ = object;
+  findings_.placing_pose = PlacingFound{placing->X_WO, placing->X_WE, placing->surface_height,
+                                        placing->clearance, placing->concave};
+  return e;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Step 11: the whole-body configuration for the release, over the ways of placing.
+
+namespace {
+
+// One way in and out of a release pose.
+struct PlaceAttempt {
+  double margin;  // joint margin asked of the arm [rad]
+  Eigen::Isometry3d X, pre, retreat;
+  bool sideways;  // in and out horizontally from the robot's side
+  double tilt;    // the tool tilted about its closing axis [rad]
+  Eigen::Isometry3d X_WO;  // the object at release
+  bool along_approach;     // the retreat goes back along the approach, not up
+};
+
+// The way in and out of a release pose X: from above, or horizontally from the robot's side
+// (`back`: the unit (x, y) direction from X towards the robot).
+PlaceAttempt MakeAttempt(const TaskConfig& tc, const Eigen::Vector2d& back, double margin,
+                         const Eigen::Isometry3d& X, bool sideways, double tilt,
+                         const Eigen::Isometry3d& X_WO) {
+  PlaceAttempt t{margin, X, X, X, sideways, tilt, X_WO, false};
+  if (sideways) {
+    t.pre.translation() += Eigen::Vector3d(0.05 * back.x(), 0.05 * back.y(), 0.01);
+    t.retreat.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
+  } else {
+    t.pre.translation().z() += tc.preplace_height;
+    // After the release the fingers of a side or inclined grasp withdraw along its approach
+    // (rising, the lower finger drags the object off); else straight up.
+    const Eigen::Vector3d approach = X.linear().col(2);
+    t.along_approach = tilt == 0 && approach.head<2>().norm() > 0.1;
+    t.retreat.translation() += t.along_approach ? Eigen::Vector3d(-tc.retreat_height * approach)
+                                                : Eigen::Vector3d(0, 0, tc.retreat_height);
+  }
+  return t;
+}
+
+// In order of preference: from above with the full joint margin, then with less; in from the
+// side (a pose too high for the vertical tool to come down to: joint 4 bounds a vertical tool's
+// TCP at about 0.23 m); the object turned so that a side grasp's approach comes from the robot;
+// the tool tilted; each also with the gripper turned by a half turn about its approach.
+std::vector<PlaceAttempt> ListPlaceAttempts(const TaskConfig& tc, const TaskState& s,
+                                            const std::optional<perception::PlacingPose>& placing,
+                                            const Eigen::Matrix3Xd& placed_object) {
+  const Eigen::Isometry3d X_WE = s.place.X_WE;
+  Eigen::Vector2d back(s.pose.x - X_WE.translation().x(), s.pose.y - X_WE.translation().y());
+  back = back.norm() > 1e-6 ? back.normalized() : Eigen::Vector2d::UnitX();
+  auto attempt = [&](double margin, const Eigen::Isometry3d& X, bool sideways, double tilt,
+                     const Eigen::Isometry3d& X_WO) {
+    return MakeAttempt(tc, back, margin, X, sideways, tilt, X_WO);
+  };
+  std::vector<PlaceAttempt> attempts = {attempt(0.05, X_WE, false, 0, s.place.X_WO),
+                                        attempt(0.02, X_WE, false, 0, s.place.X_WO),
+                                        attempt(0.02, X_WE, true, 0, s.place.X_WO)};
+  if (placing) {
+    // A grasp from the side or inclined: the stand must be on the side its approach comes
+    // from; the object turned so that it comes from the robot's (±0.4, ±0.8 rad off that).
+    for (const double turn : {0.0, 0.4, -0.4, 0.8, -0.8}) {
+      const auto turned = perception::CalcTurnedPlacing(perception::PlaceParams{}, *placing,
+                                                        placed_object, Eigen::Rotation2Dd(turn) * -back);
+      if (turned) attempts.push_back(attempt(0.02, turned->X_WE, false, 0, turned->X_WO));
+    }
+    // The tool tilted about its closing axis (a higher TCP for the arm's pitch joints): the
+    // object turned so that the tilt points away from the robot, in the arm's plane; tilts from
+    // which it falls back flat when let go (CalcTiltedPlacing). π/2 lays a box on a side (it
+    // refuses a can): a horizontal tool reaches far higher.
+    for (const double tilt : {0.2, 0.28, 0.35, 0.5, M_PI / 2}) {
+      for (const double turn : {0.0, 0.4, -0.4}) {
+        const Eigen::Vector2d toward = Eigen::Rotation2Dd(turn) * -back;
+        const auto tilted = perception::CalcTiltedPlacing(perception::PlaceParams{}, *placing,
+                                                          placed_object, toward, tilt);
+        if (!tilted) continue;
+        for (const bool sideways : {false, true}) {
+          attempts.push_back(attempt(0.02, tilted->X_WE, sideways, tilt, tilted->X_WO));
+        }
+      }
+    }
+  }
+  // With the arm plane fixed by a tilt, joint 5 alone sets the roll, and its range leaves a
+  // 0.8 rad gap: the same grasp with the fingers swapped.
+  const Eigen::Isometry3d half_turn(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()));
+  std::vector<PlaceAttempt> both;
+  for (const PlaceAttempt& t : attempts) {
+    both.push_back(t);
+    both.push_back({t.margin, t.X * half_turn, t.pre * half_turn, t.retreat * half_turn, t.sideways,
+                    t.tilt, t.X_WO, t.along_approach});
+  }
+  return both;
+}
+
+}  // namespace
+
+TaskEvent TaskAnswers::PlanPlace(const TaskState& s) {
+  PlaceMotionPlanned e;
+  const Eigen::Matrix2Xd keepout = ThinXy(support_, std::max<Eigen::Index>(1, support_.cols() / 3000));
+  const std::vector<PlaceAttempt> attempts = ListPlaceAttempts(task_, s, placing_, placed_object_);
+  core::Expected<WholeBodyConfiguration> config =
+      core::MakeError(core::ErrorCode::kUnreachable, "not planned");
+  const PlaceAttempt* chosen = nullptr;
+  for (const PlaceAttempt& t : attempts) {
+    auto c = SolveSupportConfiguration(task_.arm, t.X, s.pose, keepout, config_.chassis_clearance,
+                                       t.margin, {t.pre, t.retreat}, config_.align_rho4);
+    if (c) {
+      config = c;
+      chosen = &t;
+      break;
+    }
+    if (&t == &attempts.front()) config = c;  // the first error is the one reported
+  }
+  const Eigen::Isometry3d& X_WE = s.place.X_WE;
+  if (chosen == nullptr) {
+    // Where it was asked to reach, and how near the support's points come to the robot, for
+    // whoever reads the task's events.
+    double near_robot = std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i < keepout.cols(); ++i) {
+      near_robot = std::min(near_robot, std::hypot(keepout(0, i) - s.pose.x, keepout(1, i) - s.pose.y));
+    }
+    const Eigen::Vector3d approach = X_WE.linear().col(2);
+    char where[240];
+    std::snprintf(where, sizeof where,
+                  " (%zu attempts; TCP at (%.3f, %.3f, %.3f) m, approach %.2f rad off vertical; "
+                  "%ld support points, the nearest %.3f m from the base)",
+                  attempts.size(), X_WE.translation().x(), X_WE.translation().y(),
+                  X_WE.translation().z(), std::acos(std::clamp(-approach.z(), -1.0, 1.0)),
+                  static_cast<long>(keepout.cols()), near_robot);
+    e.message = config.error().message + where;
+    return e;
+  }
+  e.ok = true;
+  e.plan.X_WE = chosen->X;
+  e.plan.X_WE_preplace = chosen->pre;
+  // Straight up is the machine's own (Rise: less when the whole robot reaches no higher).
+  if (chosen->sideways || chosen->along_approach) e.plan.X_WE_retreat = chosen->retreat;
+  e.plan.base = config->base;
+  e.plan.q = config->q;
+  e.plan.keepout = keepout;
+  findings_.place_approach = chosen->sideways      ? PlaceApproach::kHorizontal
+                             : chosen->tilt != 0 ? PlaceApproach::kTilted
+                                                 : PlaceApproach::kVertical;
+  findings_.place_tilt = chosen->tilt;
+  if (findings_.placing_pose && !chosen->X.isApprox(X_WE)) {
+    findings_.placing_pose->X_WE = chosen->X;
+    findings_.placing_pose->X_WO = chosen->X_WO;
+  }
+  findings_.place_base = config->base;
+  return e;
+}
+
+// Step 12: the object seen on the surface after the release.
+TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& camera) {
+  PlacementVerified e;
+  const Look l = LookAt(s, object_filter_, camera);
+  const Eigen::Matrix3Xd& p = l.clouds.target.points;
+  findings_.placement_looked = true;
+  findings_.placement_seen.reset();
+  if (!l.ok || p.cols() < 20) return e;
+  const double top = findings_.placing_pose ? findings_.placing_pose->surface_height
+                                            : s.place.X_WO.translation().z();
+  const Eigen::Vector3d c = perception::CalcCentroid(p);
+  const double highest = p.row(2).maxCoeff();
+  const double off = (c - s.place.X_WO.translation()).head<2>().norm();
+  e.seen = true;
+  e.on_surface = highest > top + 0.005 && off < 0.12;
+  e.message = std::to_string(p.cols()) + " points, highest " + std::to_string(highest) +
+              " m (surface " + std::to_string(top) + " m), " + std::to_string(off) +
+              " m from the placing pose";
+  findings_.placement_seen = PlacementSeen{static_cast<int>(p.cols()), highest, off, e.on_surface};
+  return e;
+}
+
+}  // namespace youbot::engine

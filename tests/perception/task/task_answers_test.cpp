@@ -1,0 +1,139 @@
+// The task's perception and planning answers without a server: camera frames rendered by the
+// ray-cast camera, requests asked as the machine asks them, answers checked against the scene.
+#include "youbot/engine/task/task_answers.hpp"
+
+#include <algorithm>
+#include <variant>
+
+#include <gtest/gtest.h>
+
+#include "support/perception_scenes.hpp"
+
+namespace youbot::engine {
+namespace {
+
+struct Views {
+  core::Scene scene = test::LoadTestScene("grasp_small_cube");
+  Eigen::Vector3d p_WO = test::FindObject(scene, "target").X_WO.translation();
+  std::vector<core::Pose2d> poses = TaskViewPoses();
+  hw::RaycastCamera camera{scene, hw::RaycastCameraConfig{}};
+
+  // Where step 3 takes its views: at the object standoff, starting from the robot's side and
+  // going round counter-clockwise over the view arc, facing the object.
+  std::vector<core::Pose2d> TaskViewPoses() const {
+    const TaskConfig c;
+    const double start = std::atan2(scene.robot.y - p_WO.y(), scene.robot.x - p_WO.x());
+    std::vector<core::Pose2d> out;
+    for (int k = 0; k < c.object_views; ++k) {
+      const double bearing = start + c.object_view_arc * k / (c.object_views - 1);
+      out.push_back({p_WO.x() + c.object_standoff * std::cos(bearing),
+                     p_WO.y() + c.object_standoff * std::sin(bearing), bearing + M_PI});
+    }
+    return out;
+  }
+  TaskConfig Config() const {
+    TaskConfig c;
+    c.gripper_min = scene.gripper_offset;
+    c.gripper_max = scene.gripper_offset + 0.023;
+    return c;
+  }
+  // Asks for the four views of step 3, as the machine does (view = views taken so far).
+  void Take(TaskAnswers& answers, TaskState& s) {
+    for (std::size_t k = 0; k < poses.size(); ++k) {
+      s.view = static_cast<int>(k);
+      s.pose = poses[k];
+      const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
+        return camera.Render(hw::CalcCameraPose(s.pose));
+      };
+      const auto e = answers.Answer(s, PerceptionRequest::kAddObjectView, frame);
+      ASSERT_TRUE(e && std::holds_alternative<TargetSighted>(*e));
+      EXPECT_TRUE(std::get<TargetSighted>(*e).found) << "view " << k;
+    }
+    s.pose = poses.front();  // back where the first view was taken, facing the object
+  }
+};
+
+const perception::ColourFilter& Filter(const std::string& colour) {
+  static const auto filters = perception::MakeDefaultColourFilters();
+  return filters.at(colour);
+}
+
+TEST(TaskAnswers, FourViewsOfACubeOnTheFloorGiveAFeasibleGraspOnTheCube) {
+  Views v;
+  TaskAnswers answers(v.Config(), AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  v.Take(answers, s);
+  const auto e = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+  ASSERT_TRUE(e && std::holds_alternative<GraspsSynthesised>(*e));
+  const auto& g = std::get<GraspsSynthesised>(*e);
+  ASSERT_TRUE(g.ok) << g.message;
+  EXPECT_GT(g.plan.feasible, 0);
+  EXPECT_GE(g.plan.admissible, g.plan.feasible);
+  // The TCP within the cube (4 cm) and the findings the task object reports.
+  EXPECT_LT((g.plan.X_WE.translation() - v.p_WO).head<2>().norm(), 0.02);
+  const TaskFindings& f = answers.findings();
+  ASSERT_TRUE(f.chosen_grasp && f.admissible_grasps && f.feasible_grasps && f.grasp_candidates);
+  EXPECT_EQ(*f.feasible_grasps, g.plan.feasible);
+  EXPECT_FALSE(f.grasp_candidates->empty());
+  EXPECT_TRUE(f.grasp_candidates->front().score.has_value());
+  EXPECT_GT(answers.object_model().size(), 100);
+}
+
+TEST(TaskAnswers, NoViewOfTheObjectIsObjectNotFoundNotACrash) {
+  TaskAnswers answers(TaskConfig{}, AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  const FrameSource broken = []() -> core::Expected<core::RgbdFrame> {
+    return core::MakeError(core::ErrorCode::kHardwareFault, "camera unplugged");
+  };
+  const auto look = answers.Answer(s, PerceptionRequest::kAddObjectView, broken);
+  ASSERT_TRUE(look && std::holds_alternative<TargetSighted>(*look));
+  EXPECT_FALSE(std::get<TargetSighted>(*look).found);
+  const auto e = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, broken);
+  ASSERT_TRUE(e && std::holds_alternative<GraspsSynthesised>(*e));
+  EXPECT_FALSE(std::get<GraspsSynthesised>(*e).ok);
+  EXPECT_EQ(std::get<GraspsSynthesised>(*e).reason, FailureReason::kObjectNotFound);
+  EXPECT_FALSE(answers.Answer(s, PerceptionRequest::kNone, broken));
+}
+
+// Another grasp algorithm is one class: here one that keeps the seed's grasps but only those
+// from the side (none on a cube on the floor, for this arm), and one that sees none at all.
+class SideOnly : public GraspSynthesiser {
+ public:
+  explicit SideOnly(const TaskConfig& c) : seed_(c, true) {}
+  GraspSynthesis Synthesise(const perception::OrientedCloud& model, const Eigen::Matrix3Xd& obstacles,
+                            const TaskState& state) const override {
+    ++calls;
+    points = model.size();
+    GraspSynthesis out = seed_.Synthesise(model, obstacles, state);
+    auto& a = out.admissible;
+    a.erase(std::remove_if(a.begin(), a.end(), [](const auto& g) { return g.vertical; }), a.end());
+    out.ranked = core::MakeError(core::ErrorCode::kUnreachable, "no side grasp reachable");
+    return out;
+  }
+  mutable int calls = 0;
+  mutable int points = 0;
+
+ private:
+  SeedGraspSynthesiser seed_;
+};
+
+TEST(TaskAnswers, APluggedGraspAlgorithmDecidesTheGraspAndItsFailureIsReported) {
+  Views v;
+  auto side = std::make_shared<SideOnly>(v.Config());
+  TaskAnswers answers(v.Config(), AnswerConfig{}, Filter("green"), Filter("blue"), side);
+  TaskState s;
+  v.Take(answers, s);
+  const auto e = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+  ASSERT_TRUE(e && std::holds_alternative<GraspsSynthesised>(*e));
+  const auto& g = std::get<GraspsSynthesised>(*e);
+  EXPECT_EQ(side->calls, 1);
+  EXPECT_GT(side->points, 100);  // it was given the merged model
+  EXPECT_FALSE(g.ok);
+  EXPECT_NE(g.message.find("no side grasp reachable"), std::string::npos) << g.message;
+  ASSERT_TRUE(answers.findings().feasible_grasps);
+  EXPECT_EQ(*answers.findings().feasible_grasps, 0);
+  EXPECT_FALSE(answers.findings().chosen_grasp);
+}
+
+}  // namespace
+}  // namespace youbot::engine
