@@ -999,7 +999,7 @@ components:
         release_colour: {type: string}
         status: {enum: [queued, running, succeeded, failed, cancelled]}
         step: {type: integer, minimum: 0, maximum: 12, description: 'Seed section 6.2: 0 start, 1–6 pick, 7–12 place.'}
-        step_name: {type: string}
+        step_name: {enum: [start, find_object, approach_object, circle_object, grasp_synthesis, plan_grasp, grasp, find_release_surface, approach_release_surface, circle_release_surface, placing, plan_place, place], description: 'The name of `step` (TaskList.steps: the engine''s table).'}
         created_at: {type: [number, string]}
         started_at: {type: [number, string, 'null']}
         finished_at: {type: [number, string, 'null']}
@@ -1020,11 +1020,26 @@ components:
         result: {type: [object, 'null'], description: 'Duration (simulated s; with faithful time it includes the thinking: think_seconds of robot time waited for perception and planning answers, perception_wall_seconds of wall time they took), base travel [m], admissible grasps, chosen grasp, grasp_candidates (the 12 best-ranked feasible grasps, or the admissible ones when none is feasible: position, approach, closing, opening, vertical, feasible, score), placing pose.'}
     TaskList:
       type: object
-      required: [tasks, next_before, queue]
+      required: [tasks, next_before, queue, steps]
       properties:
         tasks: {type: array, items: {$ref: '#/components/schemas/Task'}}
         next_before: {type: [integer, 'null'], description: 'Pass as `before` for the next older page; null when this page reaches the oldest task.'}
         queue: {enum: [running, paused], description: 'paused: after an e-stop, until POST /api/v1/tasks/resume.'}
+        steps:
+          type: array
+          description: 'The task chart as the engine declares it (engine TaskSteps()): one row per step, in order; the dashboard draws its step list from it.'
+          minItems: 13
+          maxItems: 13
+          items:
+            type: object
+            additionalProperties: false
+            required: [step, name, navigates, carrying, summary]
+            properties:
+              step: {type: integer, minimum: 0, maximum: 12}
+              name: {enum: [start, find_object, approach_object, circle_object, grasp_synthesis, plan_grasp, grasp, find_release_surface, approach_release_surface, circle_release_surface, placing, plan_place, place]}
+              navigates: {type: boolean, description: 'Drives the base to find or reach a target (the navigation timeout; looks beside the motion).'}
+              carrying: {type: boolean, description: 'The object is in the gripper (the place half).'}
+              summary: {type: string}
     Scene:
       type: object
       description: 'The contracts'' scene JSON (robot, objects with shapes box/sphere/cylinder/prism/compound, lighting, floor); no objects = an empty floor. Bounds: at most 200 objects and 16 parts per compound; sizes, radii and lengths 0.001-20 m; positions |x|, |y| <= 50 m, z <= 10 m, nothing below the floor; masses 0.0001-1000 kg (a free object''s default mass, 500 kg/m³, too); friction 0-10.'

@@ -46,7 +46,7 @@ if(TARGET engine_tests AND orocos_kdl_FOUND)
 endif()
 youbot_test_suite(perception_tests perception unit youbot::task youbot::hw)
 youbot_test_suite(hw_tests hw integration youbot::hw_sim youbot::hw)
-youbot_test_suite(server_tests server integration youbot::server_lib)
+youbot_test_suite(server_tests server integration youbot::server_lib youbot::hw_sim)
 
 # The layer rule: engine/ never includes I/O, JSON, Simbody, threads or clocks.
 add_test(NAME engine_has_no_io_includes COMMAND sh -c

@@ -68,51 +68,32 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  // The hardware layer.
-  std::unique_ptr<hw::RobotBackend> backend;
-  hw::SimBackend* sim = nullptr;
-  double gripper_offset = 0.02;
-  hw::CameraMount camera_mount;  // X_BC: the task re-expresses frames through odometry with it
-  if (options->backend == "sim") {
-    hw::SimConfig config;
-    if (!options->scene.empty()) {
-      auto scene = hw::LoadSceneFile(options->scene);
-      if (!scene) {
-        std::cerr << "youbot-server: --scene " << options->scene << ": " << scene.error().message << "\n";
-        return 2;
-      }
-      config.scene = *scene;
-    }
-    config.speed = options->speed;
-    config.seed = options->seed;
-    auto owned = std::make_unique<hw::SimBackend>(config);
-    sim = owned.get();
-    gripper_offset = sim->CurrentScene().gripper_offset;
-    backend = std::move(owned);
-  } else {  // the real youBot through its ROS driver (docs/ros.md)
-    hw::RosConfig config;
-    config.ros_args = options->ros_args;
-    config.gripper_offset = options->gripper_offset;
-    if (options->camera_mount.size() == 5) {
-      const std::vector<double>& m = options->camera_mount;
-      config.camera_mount = hw::CameraMount{m[0], m[1], m[2], m[3], m[4]};
-    }
-    try {
-      backend = std::make_unique<hw::RosBackend>(config);
-    } catch (const std::exception& e) {
-      std::cerr << "youbot-server: --backend ros: " << e.what() << "\n";
-      return 2;
-    }
-    gripper_offset = config.gripper_offset;
-    camera_mount = config.camera_mount;
+  // The hardware layer: the backend named by --backend, from the registry.
+  hw::BackendRegistry registry;
+  hw::RegisterSimBackend(registry);
+  hw::RegisterRosBackend(registry);
+  hw::BackendOptions backend_options;
+  backend_options.scene = options->scene;
+  backend_options.speed = options->speed;
+  backend_options.seed = options->seed;
+  backend_options.ros_args = options->ros_args;
+  backend_options.gripper_offset = options->gripper_offset;
+  backend_options.camera_mount = options->camera_mount;
+  auto made = registry.Make(options->backend, backend_options);
+  if (!made) {
+    std::cerr << "youbot-server: " << made.error().message << "\n";
+    return 2;
   }
+  std::unique_ptr<hw::RobotBackend> backend = std::move(made->backend);
+  const double gripper_offset = made->gripper_offset;
+  const hw::CameraMount camera_mount = made->camera_mount;
 
   ControlLoopConfig loop_config;
   // A paced loop (the real robot, or a simulation at a speed) runs at real-time priority where
   // the system allows it; a free-running simulation (--speed 0) would hold a core with it.
-  if (options->backend != "sim" || options->speed > 0) loop_config.realtime_priority = 20;
+  if (made->paced) loop_config.realtime_priority = 20;
   ControlLoop loop(*backend, arm, gripper_offset, gripper_offset + 0.023, loop_config);
-  Services services{arm, loop, colours, sim, backend->name(), nullptr};
+  Services services{arm, loop, colours, backend->scene_control(), backend->name(), nullptr};
   TaskRunnerConfig task_config;  // pick-and-place tasks (docs/autonomy.md)
   task_config.task.arm = arm;
   task_config.task.gripper_min = gripper_offset;
@@ -121,8 +102,8 @@ int main(int argc, char** argv) {
   // Faithful time: the simulated world lives through the robot's thinking (--speed 0: at least
   // its wall time; else speed × it), a real robot's world needs no help.
   task_config.think_factor =
-      options->backend == "sim" ? options->think_scale * (options->speed > 0 ? options->speed : 1.0) : 0.0;
-  task_config.hold_world = options->backend == "sim" && options->speed == 0;  // free-running only
+      made->simulated ? options->think_scale * (options->speed > 0 ? options->speed : 1.0) : 0.0;
+  task_config.hold_world = made->simulated && !made->paced;  // free-running only
   auto hub = std::make_shared<StreamHub>();
   Metrics metrics;
   TaskRunner tasks(loop, **store, colours, task_config);

@@ -93,7 +93,14 @@ test('task responses match the spec', async () => {
   const created = await checked('POST', '/api/v1/tasks', { body: { object_colour: 'green', release_colour: 'blue' } });
   assert.equal(created.status, 202);
   assert.ok(['queued', 'running'].includes(created.json.status));
-  await checked('GET', '/api/v1/tasks');
+  const list = await checked('GET', '/api/v1/tasks');
+  // The chart comes from the engine's table, and the spec names the same steps in order.
+  const named = spec.components.schemas.TaskList.properties.steps.items.properties.name.enum;
+  assert.deepEqual(list.json.steps.map((s) => s.name), named);
+  assert.deepEqual(list.json.steps.map((s) => s.step), named.map((_, i) => i));
+  assert.deepEqual(spec.components.schemas.Task.properties.step_name.enum, named);
+  assert.deepEqual(list.json.steps.filter((s) => s.navigates).map((s) => s.step), [1, 2, 7, 8]);
+  for (const t of list.json.tasks) assert.equal(t.step_name, named[t.step], JSON.stringify(t));
   await checked('GET', '/api/v1/tasks?limit=1');
   await checked('GET', '/api/v1/tasks?limit=0');
   await checked('GET', `/api/v1/tasks/${created.json.id}`);

@@ -3,10 +3,6 @@
 // reason, cancel; history (persisted by the server). Also the text command box.
 import { parseCommand } from '../command_parser.js';
 
-export const STEP_NAMES = ['start', 'find_object', 'approach_object', 'circle_object', 'grasp_synthesis',
-  'plan_grasp', 'grasp', 'find_release_surface', 'approach_release_surface', 'circle_release_surface',
-  'placing', 'plan_place', 'place'];
-
 const label = (name) => name.replace(/_/g, ' ');
 const ended = (t) => ['succeeded', 'failed', 'cancelled'].includes(t.status);
 
@@ -25,12 +21,23 @@ export function setupTasks({ api, notify, store, onTask }) {
   let pinned = false;  // the user clicked a history entry
 
   status.hidden = true;
-  steps.replaceChildren(...STEP_NAMES.map((n, i) => {
-    const li = document.createElement('li');
-    li.dataset.step = i;
-    li.innerHTML = `<span>${i}. ${label(n)}</span><span class="dur"></span>`;
-    return li;
-  }));
+  // The chart's steps as the server declares them (GET /api/v1/tasks: steps).
+  let stepNames = [];
+  function setSteps(list) {
+    if (!Array.isArray(list) || list.map((s) => s.name).join() === stepNames.join()) return;
+    stepNames = list.map((s) => s.name);
+    steps.replaceChildren(...list.map((s) => {
+      const li = document.createElement('li');
+      li.dataset.step = s.step;
+      li.title = s.summary || '';
+      const name = document.createElement('span');
+      name.textContent = `${s.step}. ${label(s.name)}`;
+      const dur = document.createElement('span');
+      dur.className = 'dur';
+      li.append(name, dur);
+      return li;
+    }));
+  }
 
   store.onColours = () => {
     const names = Object.keys(store.colours).sort();
@@ -75,7 +82,7 @@ export function setupTasks({ api, notify, store, onTask }) {
       if (i === t.step && (t.status === 'running' || t.status === 'queued')) li.classList.add('current');
       if (i === t.step && (t.status === 'failed' || t.status === 'cancelled')) li.classList.add('failed');
       if (i === t.step) li.setAttribute('aria-current', 'step'); else li.removeAttribute('aria-current');
-      const d = durations[STEP_NAMES[i]];
+      const d = durations[stepNames[i]];
       li.querySelector('.dur').textContent = d ? d.toFixed(1) + ' s' : '';
     }
     outcome.className = 'outcome ' + t.status;
@@ -111,6 +118,7 @@ export function setupTasks({ api, notify, store, onTask }) {
   async function reload() {
     try {
       const list = await api.tasks();
+      setSteps(list.steps);
       const known = new Map(tasks);
       tasks.clear();
       for (const t of list.tasks) {

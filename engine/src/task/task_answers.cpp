@@ -182,7 +182,7 @@ TaskEvent TaskAnswers::AddObjectView(const TaskState& s, const FrameSource& came
 TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
   GraspsSynthesised e;
   if (object_views_.empty()) {
-    e.reason = FailureReason::kObjectNotFound;
+    e.reason = ErrorCode::kObjectNotFound;
     e.message = "no view of the object was acquired";
     return e;
   }
@@ -212,7 +212,7 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
   }
   auto oriented = perception::PreprocessCloud(object_model_);
   if (!oriented) {
-    e.reason = FailureReason::kNoGrasp;
+    e.reason = ErrorCode::kNoGraspFound;
     e.message = "pre-processing: " + oriented.error().message;
     return e;
   }
@@ -234,7 +234,7 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
   }
   findings_.grasp_candidates = std::move(listed);
   if (!synthesis.ranked || synthesis.ranked->empty()) {
-    e.reason = candidates.empty() ? FailureReason::kNoGrasp : FailureReason::kUnreachable;
+    e.reason = candidates.empty() ? ErrorCode::kNoGraspFound : ErrorCode::kUnreachable;
     e.message = std::to_string(candidates.size()) + " admissible grasps, none feasible" +
                 (synthesis.ranked ? std::string() : ": " + synthesis.ranked.error().message);
     findings_.feasible_grasps = 0;
@@ -316,8 +316,8 @@ TaskEvent TaskAnswers::SolvePlacing(const TaskState& s) {
   auto placing = perception::SolvePlacingPose(perception::PlaceParams{}, object, s.grasp.X_WE, reachable);
   if (!placing) {
     e.reason = placing.error().condition == "object_larger_than_surface"
-                   ? FailureReason::kUnreachable
-                   : FailureReason::kReleaseSurfaceNotFound;
+                   ? ErrorCode::kUnreachable
+                   : ErrorCode::kReleaseSurfaceNotFound;
     e.message = placing.error().message;
     return e;
   }

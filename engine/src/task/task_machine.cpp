@@ -9,39 +9,39 @@
 
 namespace youbot::engine {
 
-std::string_view TaskStepName(int step) {
-  switch (step) {
-    case 0: return "start";
-    case 1: return "find_object";
-    case 2: return "approach_object";
-    case 3: return "circle_object";
-    case 4: return "grasp_synthesis";
-    case 5: return "plan_grasp";
-    case 6: return "grasp";
-    case 7: return "find_release_surface";
-    case 8: return "approach_release_surface";
-    case 9: return "circle_release_surface";
-    case 10: return "placing";
-    case 11: return "plan_place";
-    case 12: return "place";
-    default: return "unknown";
-  }
+const std::array<TaskStepInfo, kNumTaskSteps>& TaskSteps() {
+  using S = TaskStep;
+  static const std::array<TaskStepInfo, kNumTaskSteps> steps = {{
+      {S::kStart, "start", false, false, "arm out of the camera's view, gripper open"},
+      {S::kFindObject, "find_object", true, false, "turn on the spot until the object's colour is seen"},
+      {S::kApproachObject, "approach_object", true, false, "drive to the object (potential fields)"},
+      {S::kCircleObject, "circle_object", false, false, "views of the object from around it"},
+      {S::kGraspSynthesis, "grasp_synthesis", false, false, "merge the views, generate and select grasps"},
+      {S::kPlanGrasp, "plan_grasp", false, false, "track the object (ICP) before grasping"},
+      {S::kGrasp, "grasp", false, false, "reach, close, check, lift, carry pose"},
+      {S::kFindReleaseSurface, "find_release_surface", true, true, "turn until the release colour is seen"},
+      {S::kApproachReleaseSurface, "approach_release_surface", true, true, "drive to the surface"},
+      {S::kCircleReleaseSurface, "circle_release_surface", false, true, "views of the surface"},
+      {S::kPlacing, "placing", false, true, "the placing pose on the surface (seed 6.4)"},
+      {S::kPlanPlace, "plan_place", false, true, "base and arm configuration for the release"},
+      {S::kPlace, "place", false, true, "lower, release, retreat, check the placement"},
+  }};
+  return steps;
 }
 
-std::string_view to_string(FailureReason reason) {
-  switch (reason) {
-    case FailureReason::kNone: return "none";
-    case FailureReason::kObjectNotFound: return "object_not_found";
-    case FailureReason::kReleaseSurfaceNotFound: return "release_surface_not_found";
-    case FailureReason::kNoGrasp: return "no_grasp";
-    case FailureReason::kUnreachable: return "unreachable";
-    case FailureReason::kGraspFailed: return "grasp_failed";
-    case FailureReason::kNoPath: return "no_path";
-    case FailureReason::kCancelled: return "cancelled";
-    case FailureReason::kEStop: return "estop";
-  }
-  return "none";
+const TaskStepInfo& StepInfo(TaskStep step) { return TaskSteps()[static_cast<std::size_t>(step)]; }
+
+TaskStep NextStep(TaskStep step) {
+  return step == TaskStep::kPlace ? step : static_cast<TaskStep>(StepNumber(step) + 1);
 }
+
+std::string_view TaskStepName(TaskStep step) { return StepInfo(step).name; }
+
+std::string_view TaskStepName(int step) {
+  return step >= 0 && step < kNumTaskSteps ? TaskSteps()[static_cast<std::size_t>(step)].name
+                                           : std::string_view("unknown");
+}
+
 
 namespace {
 
@@ -79,9 +79,8 @@ RobotCommand GripperCommand(double opening) {
 }
 
 double Distance(const Pose2d& a, const Pose2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
-// Steps that drive the base to find or reach a target (search 1, 7; approach 2, 8): no motion
-// timeout, and their camera looks run beside the motion.
-bool Navigates(int step) { return step == 1 || step == 2 || step == 7 || step == 8; }
+bool Navigates(TaskStep step) { return StepInfo(step).navigates; }
+std::string Num(TaskStep step) { return std::to_string(StepNumber(step)); }
 bool Arrived(const Pose2d& a, const Pose2d& goal, double tol, double yaw_tol) {
   return Distance(a, goal) < tol && std::abs(core::WrapAngle(a.yaw - goal.yaw)) < yaw_tol;
 }
@@ -113,7 +112,7 @@ class Machine {
     s().pose = e.state.odometry;
     s().q = e.state.q;
     s().last_yaw = e.state.odometry.yaw;
-    s().step = 0;
+    s().step = TaskStep::kStart;
     s().q_target = config_.camera_clear_q;
     Emit(StopBase());
     Emit(ArmCommand(config_.camera_clear_q));
@@ -135,59 +134,45 @@ class Machine {
     if (s().awaiting || (s().look_pending && !navigation)) return Done();
     const double in_phase = e.time - s().phase_start;
     if (!navigation && in_phase > config_.motion_timeout) {
-      return Fail(FailureReason::kUnreachable, "motion of step " + std::to_string(s().step) +
+      return Fail(ErrorCode::kUnreachable, "motion of step " + Num(s().step) +
                                                    " phase " + std::to_string(s().phase) +
                                                    " did not complete in time (base at (" +
                                                    Fmt(pose.x) + ", " + Fmt(pose.y) + ", " +
                                                    Fmt(pose.yaw) + "))");
     }
-    switch (s().step) {
-      case 0: return Start(e);
-      case 1: return Search(e, PerceptionRequest::kLookForObject, FailureReason::kObjectNotFound);
-      case 2: return Approach(e, false);
-      case 3: return Circle(e, PerceptionRequest::kAddObjectView);
-      case 4: return Ask(PerceptionRequest::kSynthesiseGrasps);
-      case 5: return Ask(PerceptionRequest::kTrackObject);
-      case 6: return Grasp(e);
-      case 7:
-        return Search(e, PerceptionRequest::kLookForSurface, FailureReason::kReleaseSurfaceNotFound);
-      case 8: return Approach(e, true);
-      case 9: return Circle(e, PerceptionRequest::kAddSurfaceView);
-      case 10: return Ask(PerceptionRequest::kSolvePlacing);
-      case 11: return Ask(PerceptionRequest::kPlanPlace);
-      case 12: return Place(e);
-      default: return Busy("invalid step");
-    }
+    return (this->*kHandlers[static_cast<std::size_t>(s().step)])(e);
   }
 
   core::Expected<TaskTransition> operator()(const TargetSighted& e) {
     if (!s().awaiting && !s().look_pending) return Busy("no camera look was requested");
     const bool look = s().look_pending;
     s().awaiting = s().look_pending = false;
-    const int step = s().step;
+    const TaskStep step = s().step;
     if (look && !Navigates(step)) return Done();  // answered after the step had moved on
     if (e.found) {
       s().target_known = true;
       s().p_WTarget = e.p_WCentroid;
       s().p_WNearest = e.p_WNearest;
     }
-    if ((step == 1 || step == 7) && e.found) {
+    const bool search = step == TaskStep::kFindObject || step == TaskStep::kFindReleaseSurface;
+    const bool circle = step == TaskStep::kCircleObject || step == TaskStep::kCircleReleaseSurface;
+    if (search && e.found) {
       Emit(StopBase());
-      Say(std::string(step == 1 ? "object" : "release surface") + " found at (" +
+      Say(std::string(step == TaskStep::kFindObject ? "object" : "release surface") + " found at (" +
           Fmt(e.p_WCentroid.x()) + ", " + Fmt(e.p_WCentroid.y()) + ", " + Fmt(e.p_WCentroid.z()) +
           ") m, " + std::to_string(e.points) + " points");
-      EnterStep(step + 1);
-    } else if (step == 3 || step == 9) {
-      if (step == 3 && e.obstacles.cols() > 0) {  // remembered for choosing the next view poses
+      EnterStep(NextStep(step));
+    } else if (circle) {
+      if (step == TaskStep::kCircleObject && e.obstacles.cols() > 0) {  // remembered for choosing the next view poses
         NavigationGoal keep;
         keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.2};
         UpdatePerceptions(config_.navigator, keep, s().time, e.obstacles, &s().navigation);
       }
       ++s().view;
       Say("view " + std::to_string(s().view) + ": " + std::to_string(e.points) + " points");
-      const int views = step == 3 ? config_.object_views : config_.surface_views;
+      const int views = step == TaskStep::kCircleObject ? config_.object_views : config_.surface_views;
       if (s().view >= views) {
-        EnterStep(step + 1);
+        EnterStep(NextStep(step));
       } else {
         EnterPhase(0);
       }
@@ -196,17 +181,17 @@ class Machine {
   }
 
   core::Expected<TaskTransition> operator()(const GraspsSynthesised& e) {
-    if (!s().awaiting || s().step != 4) return Busy("no grasp synthesis was requested");
+    if (!s().awaiting || s().step != TaskStep::kGraspSynthesis) return Busy("no grasp synthesis was requested");
     s().awaiting = false;
     if (!e.ok) {
       // Noise decides a marginal synthesis: view the object again from where the robot is now
       // (other viewpoints), counted against the grasp attempts.
-      if (e.reason != FailureReason::kObjectNotFound &&
+      if (e.reason != ErrorCode::kObjectNotFound &&
           s().attempt + 1 < config_.max_grasp_attempts) {
         ++s().attempt;
         Say(std::string(to_string(e.reason)) + ": " + e.message + "; viewing again (attempt " +
             std::to_string(s().attempt + 1) + ")");
-        EnterStep(2);
+        EnterStep(TaskStep::kApproachObject);
         return Done();
       }
       return Fail(e.reason, e.message);
@@ -215,12 +200,12 @@ class Machine {
     Say(std::to_string(e.plan.admissible) + " admissible grasps, " +
         std::to_string(e.plan.feasible) + " feasible; chosen score " + Fmt(e.plan.score) +
         ", opening " + Fmt(e.plan.opening) + " m");
-    EnterStep(5);
+    EnterStep(TaskStep::kPlanGrasp);
     return Done();
   }
 
   core::Expected<TaskTransition> operator()(const ObjectTracked& e) {
-    if (!s().awaiting || s().step != 5) return Busy("no tracking was requested");
+    if (!s().awaiting || s().step != TaskStep::kPlanGrasp) return Busy("no tracking was requested");
     s().awaiting = false;
     if (e.ok) {
       GraspPlan& g = s().grasp;
@@ -244,27 +229,27 @@ class Machine {
         Say("grasp base pose moved so that the arm reaches the pre-grasp");
       }
     }
-    EnterStep(6);
+    EnterStep(TaskStep::kGrasp);
     return Done();
   }
 
   core::Expected<TaskTransition> operator()(const PlacingSolved& e) {
-    if (!s().awaiting || s().step != 10) return Busy("no placing was requested");
+    if (!s().awaiting || s().step != TaskStep::kPlacing) return Busy("no placing was requested");
     s().awaiting = false;
     if (!e.ok) return Fail(e.reason, e.message);
     s().place.X_WE = e.X_WE;
     s().place.X_WO = e.X_WO;
     Say("placing pose at (" + Fmt(e.X_WO.translation().x()) + ", " +
         Fmt(e.X_WO.translation().y()) + ", " + Fmt(e.X_WO.translation().z()) + ") m");
-    EnterStep(11);
+    EnterStep(TaskStep::kPlanPlace);
     return Done();
   }
 
   core::Expected<TaskTransition> operator()(const PlacementVerified& e) {
-    if (!s().awaiting || s().step != 12) return Busy("no placement check was requested");
+    if (!s().awaiting || s().step != TaskStep::kPlace) return Busy("no placement check was requested");
     s().awaiting = false;
     if (e.seen && !e.on_surface) {
-      return Fail(FailureReason::kGraspFailed, "released, but the object is not on the release "
+      return Fail(ErrorCode::kGraspFailed, "released, but the object is not on the release "
                                                "surface: " + e.message);
     }
     Close();
@@ -277,7 +262,7 @@ class Machine {
   }
 
   core::Expected<TaskTransition> operator()(const PlaceMotionPlanned& e) {
-    if (!s().awaiting || s().step != 11) return Busy("no place planning was requested");
+    if (!s().awaiting || s().step != TaskStep::kPlanPlace) return Busy("no place planning was requested");
     s().awaiting = false;
     if (!e.ok) return RetryPlace(e.message, false);
     const Eigen::Isometry3d X_WO = s().place.X_WO;
@@ -285,14 +270,14 @@ class Machine {
     s().place.X_WO = X_WO;
     Say("place base pose (" + Fmt(e.plan.base.x) + ", " + Fmt(e.plan.base.y) + ", " +
         Fmt(e.plan.base.yaw) + ")");
-    EnterStep(12);
+    EnterStep(TaskStep::kPlace);
     return Done();
   }
 
   core::Expected<TaskTransition> operator()(const CancelRequested&) {
     s().outcome = TaskOutcome::kCancelled;
-    s().failure = FailureReason::kCancelled;
-    s().message = "cancelled in step " + std::to_string(s().step);
+    s().failure = ErrorCode::kCancelled;
+    s().message = "cancelled in step " + Num(s().step);
     Close();
     Emit(StopBase());
     Emit(ArmCommand(s().q));  // hold where it is
@@ -302,14 +287,44 @@ class Machine {
 
   core::Expected<TaskTransition> operator()(const EStopLatched&) {
     s().outcome = TaskOutcome::kFailed;
-    s().failure = FailureReason::kEStop;
-    s().message = "emergency stop in step " + std::to_string(s().step);
+    s().failure = ErrorCode::kEStop;
+    s().message = "emergency stop in step " + Num(s().step);
     Close();
     Say(s().message);
     return Done();  // no commands: the e-stop holds the robot
   }
 
  private:
+  // What each step does on a cycle, in the chart's order (TaskSteps(); row i is step i).
+  using Handler = core::Expected<TaskTransition> (Machine::*)(const CycleMeasured&);
+  static const std::array<Handler, kNumTaskSteps> kHandlers;
+  core::Expected<TaskTransition> FindObject(const CycleMeasured& e) {
+    return Search(e, PerceptionRequest::kLookForObject, ErrorCode::kObjectNotFound);
+  }
+  core::Expected<TaskTransition> FindSurface(const CycleMeasured& e) {
+    return Search(e, PerceptionRequest::kLookForSurface, ErrorCode::kReleaseSurfaceNotFound);
+  }
+  core::Expected<TaskTransition> ApproachObject(const CycleMeasured& e) { return Approach(e, false); }
+  core::Expected<TaskTransition> ApproachSurface(const CycleMeasured& e) { return Approach(e, true); }
+  core::Expected<TaskTransition> CircleObject(const CycleMeasured& e) {
+    return Circle(e, PerceptionRequest::kAddObjectView);
+  }
+  core::Expected<TaskTransition> CircleSurface(const CycleMeasured& e) {
+    return Circle(e, PerceptionRequest::kAddSurfaceView);
+  }
+  core::Expected<TaskTransition> SynthesiseGrasps(const CycleMeasured&) {
+    return Ask(PerceptionRequest::kSynthesiseGrasps);
+  }
+  core::Expected<TaskTransition> TrackObject(const CycleMeasured&) {
+    return Ask(PerceptionRequest::kTrackObject);
+  }
+  core::Expected<TaskTransition> SolvePlacing(const CycleMeasured&) {
+    return Ask(PerceptionRequest::kSolvePlacing);
+  }
+  core::Expected<TaskTransition> PlanPlace(const CycleMeasured&) {
+    return Ask(PerceptionRequest::kPlanPlace);
+  }
+
   TaskState& s() { return out_.next; }
   core::Expected<TaskTransition> Done() { return std::move(out_); }
   core::Expected<TaskTransition> Busy(const std::string& why) {
@@ -318,9 +333,9 @@ class Machine {
   void Emit(const RobotCommand& c) { out_.commands.push_back(c); }
   void Say(const std::string& m) { out_.messages.push_back(m); }
 
-  void Close() { s().step_seconds[s().step] += s().time - s().step_start; }
+  void Close() { s().step_seconds[static_cast<std::size_t>(s().step)] += s().time - s().step_start; }
 
-  core::Expected<TaskTransition> Fail(FailureReason reason, const std::string& message) {
+  core::Expected<TaskTransition> Fail(ErrorCode reason, const std::string& message) {
     s().outcome = TaskOutcome::kFailed;
     s().failure = reason;
     s().message = message;
@@ -331,7 +346,7 @@ class Machine {
     return Done();
   }
 
-  void EnterStep(int step) {
+  void EnterStep(TaskStep step) {
     Close();
     s().step = step;
     s().step_start = s().time;
@@ -343,12 +358,12 @@ class Machine {
     s().view = 0;
     s().view_direction = 1;
     s().approach_turns = 0;
-    if (step == 3 || step == 9) {
+    if (step == TaskStep::kCircleObject || step == TaskStep::kCircleReleaseSurface) {
       const Eigen::Vector2d d(s().pose.x - s().p_WTarget.x(), s().pose.y - s().p_WTarget.y());
       s().view_radius = d.norm();
       s().view_heading = std::atan2(d.y(), d.x());
     }
-    Say(std::string("step ") + std::to_string(step) + " " + std::string(TaskStepName(step)));
+    Say("step " + Num(step) + " " + std::string(TaskStepName(step)));
     EnterPhase(0);
   }
   void EnterPhase(int phase) {
@@ -444,7 +459,7 @@ class Machine {
     s().line_base_to = s().pose;
     s().line_paused = 0;
     s().line_last = s().time;
-    const Eigen::Matrix2Xd& keepout = s().step <= 6 ? s().grasp.keepout : s().place.keepout;
+    const Eigen::Matrix2Xd& keepout = StepInfo(s().step).carrying ? s().place.keepout : s().grasp.keepout;
     auto base = SolveRobustSegmentBase(s().pose, from, to, keepout);
     if (!base) return false;
     s().line_base_to = *base;
@@ -462,12 +477,12 @@ class Machine {
 
   core::Expected<TaskTransition> Start(const CycleMeasured& e) {
     Emit(StopBase());
-    if (ArmAt(config_.camera_clear_q) && e.time - s().phase_start > 0.3) EnterStep(1);
+    if (ArmAt(config_.camera_clear_q) && e.time - s().phase_start > 0.3) EnterStep(TaskStep::kFindObject);
     return Done();
   }
 
   core::Expected<TaskTransition> Search(const CycleMeasured& e, PerceptionRequest look,
-                                        FailureReason reason) {
+                                        ErrorCode reason) {
     s().searched += std::abs(core::WrapAngle(e.state.odometry.yaw - s().last_yaw));
     s().last_yaw = e.state.odometry.yaw;
     if (s().searched > config_.search_angle) {
@@ -487,7 +502,7 @@ class Machine {
 
   core::Expected<TaskTransition> Approach(const CycleMeasured& e, bool surface) {
     if (e.time - s().step_start > config_.navigation_timeout) {
-      return Fail(FailureReason::kNoPath, "approach did not arrive within " +
+      return Fail(ErrorCode::kNoPathFound, "approach did not arrive within " +
                                               Fmt(config_.navigation_timeout) + " s");
     }
     const Pose2d& pose = e.state.odometry;
@@ -526,14 +541,14 @@ class Machine {
         return Done();
       }
       if (step.error().code == core::ErrorCode::kNoPathFound) {
-        return Fail(FailureReason::kNoPath, step.error().message);
+        return Fail(ErrorCode::kNoPathFound, step.error().message);
       }
-      return Fail(FailureReason::kNoPath, "navigation: " + step.error().message);
+      return Fail(ErrorCode::kNoPathFound, "navigation: " + step.error().message);
     }
     if (step->mode == NavigationMode::kArrived || Arrived(pose, goal.X_WGoal, 0.05, 0.05)) {
       Emit(StopBase());
       Say("arrived " + Fmt(d.norm()) + " m from the " + (surface ? "surface" : "object"));
-      EnterStep(s().step + 1);
+      EnterStep(NextStep(s().step));
       return Done();
     }
     Emit(BaseCommand(step->twist));
@@ -612,7 +627,7 @@ class Machine {
       }
       if (s().view >= views) {
         Emit(StopBase());
-        EnterStep(s().step + 1);
+        EnterStep(NextStep(s().step));
         return Done();
       }
     }
@@ -626,7 +641,7 @@ class Machine {
         ++s().view;
         Say("view pose " + std::to_string(s().view) + " not reached in " +
             Fmt(config_.view_timeout) + " s: skipped");
-        if (s().view >= views) EnterStep(s().step + 1);
+        if (s().view >= views) EnterStep(NextStep(s().step));
         else EnterPhase(0);
         return Done();
       }
@@ -648,7 +663,7 @@ class Machine {
         Emit(StopBase());
         Say("no way round to view pose " + std::to_string(s().view + 1) +
             " clear of the obstacles seen: circling ends");
-        EnterStep(s().step + 1);
+        EnterStep(NextStep(s().step));
         return Done();
       }
       DriveBase(pose, *carrot);
@@ -759,7 +774,7 @@ class Machine {
   core::Expected<TaskTransition> RetryPlace(const std::string& why, bool arm_down) {
     ++s().place_attempt;
     if (s().place_attempt >= config_.max_place_attempts) {
-      return Fail(FailureReason::kUnreachable,
+      return Fail(ErrorCode::kUnreachable,
                   why + " (" + std::to_string(s().place_attempt) + " place attempts)");
     }
     Say(why + ": approaching the surface from another side (place attempt " +
@@ -770,7 +785,7 @@ class Machine {
       EnterPhase(kWithdraw);
       return Done();
     }
-    if (s().step == 12 && s().q_target != CarryPose(config_)) {
+    if (s().step == TaskStep::kPlace && s().q_target != CarryPose(config_)) {
       MoveArm(CarryPose(config_));
       EnterPhase(kWithdraw);
       return Done();
@@ -783,7 +798,7 @@ class Machine {
       const Eigen::Vector2d d(s().pose.x - s().p_WNearest.x(), s().pose.y - s().p_WNearest.y());
       s().place_side = std::atan2(d.y(), d.x());
     }
-    EnterStep(8);
+    EnterStep(TaskStep::kApproachReleaseSurface);
     s().approach_side = s().place_side;
     s().approach_turns = s().place_attempt % 2 ? 3 : 4;  // +0.8 rad, −0.8 rad (Approach)
   }
@@ -792,7 +807,7 @@ class Machine {
     ++s().attempt;
     Emit(GripperCommand(config_.gripper_max));
     if (s().attempt >= config_.max_grasp_attempts) {
-      return Fail(FailureReason::kGraspFailed,
+      return Fail(ErrorCode::kGraspFailed,
                   why + " (" + std::to_string(s().attempt) + " attempts)");
     }
     Say(why + ": retrying (attempt " + std::to_string(s().attempt + 1) + ")");
@@ -822,7 +837,7 @@ class Machine {
           const std::string off = Fmt(Distance(pose, g.base)) + " m, " +
                                   Fmt(std::abs(core::WrapAngle(pose.yaw - g.base.yaw))) + " rad";
           if (!SolveArmSetpoint(config_.arm, pose, g.X_WE, config_.segment_limit_margin)) {
-            return Fail(FailureReason::kUnreachable,
+            return Fail(ErrorCode::kUnreachable,
                         "the base is blocked " + off + " off the grasp stand, out of the arm's reach");
           }
           Say("the base is blocked " + off + " off the grasp stand: grasping from there");
@@ -830,7 +845,7 @@ class Machine {
         // The pre-grasp of synthesis was checked with the whole robot; with the base standing
         // at the grasp it may be out of the arm's reach: come in along a shorter segment then.
         auto q = SolveApproachSetpoint(pose, g.X_WE, &s().grasp.X_WE_pregrasp);
-        if (!q) return Fail(FailureReason::kUnreachable, "pre-grasp: " + q.error().message);
+        if (!q) return Fail(ErrorCode::kUnreachable, "pre-grasp: " + q.error().message);
         MoveArm(*q);
         Emit(GripperCommand(std::clamp(g.opening + 0.012, config_.gripper_min, config_.gripper_max)));
         EnterPhase(kToPregrasp);
@@ -842,7 +857,7 @@ class Machine {
         return Done();
       case kCloseIn: {
         auto r = Line(e, kClosing, &done);
-        if (!r) return Fail(FailureReason::kUnreachable, r.error().message);
+        if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
         if (!done) return r;
         out_ = std::move(*r);
         Emit(GripperCommand(config_.gripper_min));
@@ -864,7 +879,7 @@ class Machine {
       }
       case kLift: {
         auto r = Line(e, kToCarry, &done);
-        if (!r) return Fail(FailureReason::kUnreachable, r.error().message);
+        if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
         if (!done) return r;
         out_ = std::move(*r);
         if (!e.state.gripper_holding) return Retry("the object slipped out while lifting");
@@ -876,7 +891,7 @@ class Machine {
         Emit(StopBase());
         if (ArmAt(s().q_target) && in_phase > 0.3) {
           if (!e.state.gripper_holding) return Retry("the object was lost on the way to carrying");
-          EnterStep(7);
+          EnterStep(TaskStep::kFindReleaseSurface);
         }
         return Done();
       case kBackOff:
@@ -885,7 +900,7 @@ class Machine {
         return LineThenFold(e, "back-off", kRefold);
       case kRefold:
         Emit(StopBase());
-        if (ArmAt(s().q_target)) EnterStep(2);  // re-approach, re-view, re-synthesise
+        if (ArmAt(s().q_target)) EnterStep(TaskStep::kApproachObject);  // re-approach, re-view, re-synthesise
         return Done();
       default:
         return Busy("invalid grasp phase");
@@ -1004,7 +1019,7 @@ class Machine {
         Emit(StopBase());
         if (!ArmAt(s().q_target)) return Done();
         if (e.state.gripper_holding) {
-          return Fail(FailureReason::kGraspFailed, "the object is still in the gripper after release");
+          return Fail(ErrorCode::kGraspFailed, "the object is still in the gripper after release");
         }
         // Back away until the placed object is beyond the depth camera's near limit, then look.
         s().line_base_to = {pose.x - config_.verify_backoff * std::cos(pose.yaw),
@@ -1035,6 +1050,14 @@ class Machine {
 
   const TaskConfig& config_;
   TaskTransition out_;
+};
+
+const std::array<Machine::Handler, kNumTaskSteps> Machine::kHandlers = {
+    &Machine::Start,          &Machine::FindObject,       &Machine::ApproachObject,
+    &Machine::CircleObject,   &Machine::SynthesiseGrasps, &Machine::TrackObject,
+    &Machine::Grasp,          &Machine::FindSurface,      &Machine::ApproachSurface,
+    &Machine::CircleSurface,  &Machine::SolvePlacing,     &Machine::PlanPlace,
+    &Machine::Place,
 };
 
 }  // namespace

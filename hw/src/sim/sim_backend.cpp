@@ -1055,12 +1055,49 @@ struct SimBackend::Impl {
 
 // ---------------------------------------------------------------- SimBackend
 
+namespace {
+
+// SimBackend's scene calls as the optional SceneControl interface.
+class SimSceneControl final : public SceneControl {
+ public:
+  explicit SimSceneControl(SimBackend& sim) : sim_(sim) {}
+  struct Held final : Prepared {
+    PreparedScene scene;
+  };
+  core::Scene CurrentScene() const override { return sim_.CurrentScene(); }
+  core::Expected<std::unique_ptr<Prepared>> Prepare(const core::Scene& scene) const override {
+    auto prepared = sim_.PrepareScene(scene);
+    if (!prepared) return tl::unexpected(prepared.error());
+    auto held = std::make_unique<Held>();
+    held->scene = std::move(*prepared);
+    return std::unique_ptr<Prepared>(std::move(held));
+  }
+  core::Expected<void> Install(std::unique_ptr<Prepared> prepared) override {
+    auto* held = dynamic_cast<Held*>(prepared.get());
+    if (held == nullptr) {
+      return core::MakeError(core::ErrorCode::kInvalidArgument, "a scene prepared by another backend");
+    }
+    sim_.InstallScene(std::move(held->scene));
+    return {};
+  }
+  void Reset() override { sim_.Reset(); }
+  core::Expected<void> SetObjectPose(const std::string& id, const Eigen::Isometry3d& X_WO) override {
+    return sim_.SetObjectPose(id, X_WO);
+  }
+
+ private:
+  SimBackend& sim_;
+};
+
+}  // namespace
+
 SimBackend::SimBackend(const SimConfig& config) : impl_(std::make_unique<Impl>(config)) {
   core::Scene scene = config.scene ? *config.scene : MakeDemoScene();
   const core::Expected<core::Scene> valid = ParseScene(SceneToJson(scene));
   YOUBOT_THROW_UNLESS(valid.has_value());
   impl_->scene = std::move(scene);
   impl_->Build();
+  scene_control_ = std::make_unique<SimSceneControl>(*this);
 }
 
 SimBackend::~SimBackend() = default;

@@ -14,6 +14,12 @@ http::status ToHttpStatus(core::ErrorCode code) {
     case ErrorCode::kNoPathFound:     return http::status::unprocessable_entity;   // 422
     case ErrorCode::kHardwareFault:   return http::status::service_unavailable;    // 503
     case ErrorCode::kInternal:        return http::status::internal_server_error;  // 500
+    // A task's failures reach a client in the task object, not as a response; as one:
+    case ErrorCode::kObjectNotFound:
+    case ErrorCode::kReleaseSurfaceNotFound:
+    case ErrorCode::kGraspFailed:     return http::status::unprocessable_entity;   // 422
+    case ErrorCode::kCancelled:
+    case ErrorCode::kEStop:           return http::status::conflict;               // 409
   }
   return http::status::internal_server_error;
 }

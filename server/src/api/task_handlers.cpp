@@ -4,6 +4,7 @@
 
 #include "youbot/server/api/codec.hpp"
 #include "youbot/server/api/error_response.hpp"
+#include "youbot/engine/task/task_machine.hpp"
 
 namespace youbot::server {
 
@@ -76,9 +77,16 @@ void RegisterTaskRoutes(Router& router, TaskRunner& runner) {
     TaskRunner::Page page = runner.List(limit, before);
     json list = json::array();
     for (json& t : page.tasks) list.push_back(std::move(t));
+    json steps = json::array();  // the chart, as the engine declares it
+    for (const engine::TaskStepInfo& s : engine::TaskSteps()) {
+      steps.push_back({{"step", engine::StepNumber(s.step)}, {"name", std::string(s.name)},
+                       {"navigates", s.navigates}, {"carrying", s.carrying},
+                       {"summary", std::string(s.summary)}});
+    }
     return codec::Ok({{"tasks", list},
                       {"next_before", page.next_before > 0 ? json(page.next_before) : json(nullptr)},
-                      {"queue", page.paused ? "paused" : "running"}});
+                      {"queue", page.paused ? "paused" : "running"},
+                      {"steps", std::move(steps)}});
   });
 
   // After an e-stop the queue holds until an operator says so (a release never starts motion).

@@ -14,6 +14,7 @@
 #include "youbot/core/frames.hpp"
 #include "youbot/hw/raycast_camera.hpp"
 #include "youbot/server/api/codec.hpp"
+#include "youbot/server/api/task_codec.hpp"
 
 namespace youbot::server {
 
@@ -399,14 +400,15 @@ void TaskRunner::Publish(const json& object, bool persist) {
 
 json TaskRunner::PlanJson(const Active& a) const {
   const engine::TaskState& s = a.state;
-  json plan = {{"task_id", a.id}, {"active", true}, {"step", s.step}, {"time", s.time - a.start_time}};
+  json plan = {{"task_id", a.id}, {"active", true}, {"step", engine::StepNumber(s.step)}, {"time", s.time - a.start_time}};
   std::optional<core::Pose2d> goal;
-  const bool navigating = s.step == 2 || s.step == 8;
+  using engine::TaskStep;
+  const bool navigating = s.step == TaskStep::kApproachObject || s.step == TaskStep::kApproachReleaseSurface;
   if (s.base_goal_set) {
     goal = s.base_goal;
-  } else if ((s.step == 5 || s.step == 6) && a.findings.chosen_grasp) {
+  } else if ((s.step == TaskStep::kPlanGrasp || s.step == TaskStep::kGrasp) && a.findings.chosen_grasp) {
     goal = s.grasp.base;
-  } else if (s.step >= 11 && a.findings.place_base) {
+  } else if ((s.step == TaskStep::kPlanPlace || s.step == TaskStep::kPlace) && a.findings.place_base) {
     goal = s.place.base;
   }
   json path = json::array({json::array({Mm(s.pose.x), Mm(s.pose.y)})});
@@ -494,12 +496,12 @@ void TaskRunner::Launch(Active& a, engine::PerceptionRequest request, hw::RobotB
 
 void TaskRunner::Apply(Active& a, engine::TaskTransition t, hw::RobotBackend& backend) {
   a.state = std::move(t.next);
-  const bool estop = a.state.failure == engine::FailureReason::kEStop;
+  const bool estop = a.state.failure == core::ErrorCode::kEStop;
   if (!estop) {
     for (const core::RobotCommand& c : t.commands) backend.Send(c);
   }
   for (const std::string& m : t.messages) {
-    a.events.push_back({{"time", a.state.time - a.start_time}, {"step", a.state.step}, {"message", m}});
+    a.events.push_back({{"time", a.state.time - a.start_time}, {"step", engine::StepNumber(a.state.step)}, {"message", m}});
   }
 }
 
@@ -572,7 +574,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   // A rejected event is a bug in the runner: end the task rather than loop on it.
   auto internal = [&](const std::string& what) {
     a.state.outcome = engine::TaskOutcome::kFailed;
-    a.state.failure = engine::FailureReason::kUnreachable;
+    a.state.failure = core::ErrorCode::kInternal;
     a.state.message = "internal: " + what;
   };
   auto step = [&](core::Expected<engine::TaskTransition> t) {
@@ -631,8 +633,8 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   // Publish: step changes and the end are persisted.
   const engine::TaskState& s = a.state;
   const bool ended = s.outcome != engine::TaskOutcome::kRunning;
-  const bool step_changed = s.step != a.last_step;
-  a.last_step = s.step;
+  const bool step_changed = engine::StepNumber(s.step) != a.last_step;
+  a.last_step = engine::StepNumber(s.step);
   json result = codec::ToJson(a.findings);
   result["duration"] = s.time - a.start_time;
   result["wall_seconds"] = std::chrono::duration<double>(Clock::now() - a.wall_start).count();
@@ -649,7 +651,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
 
   std::unique_lock<std::mutex> lock(mutex_);
   Record& r = *records_.at(a.id);
-  r.object["step"] = s.step;
+  r.object["step"] = engine::StepNumber(s.step);
   r.object["step_name"] = std::string(engine::TaskStepName(s.step));
   r.object["events"] = a.events;
   r.object["result"] = result;
@@ -661,9 +663,9 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     }
     r.object["finished_at"] = NowIso();
     if (s.outcome != engine::TaskOutcome::kSucceeded) {
-      r.object["error"] = {{"code", std::string(engine::to_string(s.failure))},
+      r.object["error"] = {{"code", std::string(core::to_string(s.failure.value_or(core::ErrorCode::kInternal)))},
                            {"message", s.message},
-                           {"step", s.step}};
+                           {"step", engine::StepNumber(s.step)}};
     }
     cancel_requested_.erase(a.id);
     running_id_ = 0;
@@ -684,9 +686,9 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
       (goal && (std::hypot(goal->x - a.plan_goal->x, goal->y - a.plan_goal->y) > 0.05 ||
                 std::abs(core::WrapAngle(goal->yaw - a.plan_goal->yaw)) > 0.1));
   if (plan_observer_ &&
-      (ended || s.step != a.plan_step || new_goal || now - a.last_plan >= period)) {
+      (ended || engine::StepNumber(s.step) != a.plan_step || new_goal || now - a.last_plan >= period)) {
     a.last_plan = now;
-    a.plan_step = s.step;
+    a.plan_step = engine::StepNumber(s.step);
     a.plan_goal = goal;
     plan_observer_(ended ? json{{"task_id", a.id}, {"active", false}} : PlanJson(a));
   }

@@ -69,7 +69,7 @@ struct Harness {
   void RunUntil(int step, double seconds) {
     if (!state.started) Feed(TaskStarted{0.0, robot.state()});
     const double end = robot.state().time + seconds;
-    while (robot.state().time < end && state.outcome == TaskOutcome::kRunning && state.step < step) {
+    while (robot.state().time < end && state.outcome == TaskOutcome::kRunning && StepNumber(state.step) < step) {
       robot.Step(0.02);
       CycleMeasured c;
       c.time = robot.state().time;
@@ -137,7 +137,7 @@ TEST(TaskMachine, StartsWithTheArmOutOfViewAndTheGripperOpen) {
   core::RobotState s;
   auto t = Transition(TaskState{}, TaskStarted{0.0, s}, config);
   ASSERT_TRUE(t);
-  EXPECT_EQ(t->next.step, 0);
+  EXPECT_EQ(t->next.step, TaskStep::kStart);
   bool arm = false, gripper = false;
   for (const auto& c : t->commands) {
     if (c.arm_mode == core::ArmMode::kPosition) arm = c.arm.isApprox(config.camera_clear_q);
@@ -170,8 +170,8 @@ TEST(TaskMachine, FailsWithObjectNotFoundAfterAFullTurnOfLooking) {
   h.answer = [](PerceptionRequest, const TaskState&) { return TaskEvent{TargetSighted{}}; };
   h.RunUntil(2, 30.0);
   EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
-  EXPECT_EQ(h.state.failure, FailureReason::kObjectNotFound);
-  EXPECT_EQ(h.state.step, 1);
+  EXPECT_EQ(h.state.failure, ErrorCode::kObjectNotFound);
+  EXPECT_EQ(h.state.step, TaskStep::kFindObject);
   EXPECT_GT(h.state.searched, 2 * M_PI);
 }
 
@@ -188,7 +188,7 @@ TEST(TaskMachine, TurnsUntilTheObjectIsSeenThenApproachesToTheStandoff) {
   };
   h.RunUntil(3, 60.0);
   ASSERT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
-  EXPECT_EQ(h.state.step, 3);
+  EXPECT_EQ(h.state.step, TaskStep::kCircleObject);
   const core::Pose2d& p = h.robot.state().odometry;
   EXPECT_NEAR(std::hypot(p.x - p_WO.x(), p.y - p_WO.y()), h.config.object_standoff, 0.06);
   EXPECT_GT(h.state.step_seconds[1], 0.5);  // it turned
@@ -200,7 +200,7 @@ TEST(TaskMachine, ViewsAgainThenFailsWithNoGraspWhenSynthesisFindsNone) {
   h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
     if (r == PerceptionRequest::kSynthesiseGrasps) {
       GraspsSynthesised g;
-      g.reason = FailureReason::kNoGrasp;
+      g.reason = ErrorCode::kNoGraspFound;
       g.message = "no candidates";
       return g;
     }
@@ -208,9 +208,9 @@ TEST(TaskMachine, ViewsAgainThenFailsWithNoGraspWhenSynthesisFindsNone) {
   };
   h.RunUntil(5, 300.0);
   EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
-  EXPECT_EQ(h.state.failure, FailureReason::kNoGrasp);
+  EXPECT_EQ(h.state.failure, ErrorCode::kNoGraspFound);
   EXPECT_EQ(h.state.attempt, h.config.max_grasp_attempts - 1);  // viewed again, then gave up
-  EXPECT_EQ(h.state.step, 4);
+  EXPECT_EQ(h.state.step, TaskStep::kGraspSynthesis);
 }
 
 // Step 3 with the circle blocked after two views (the base cannot reach the third view pose):
@@ -222,14 +222,14 @@ TEST(TaskMachine, SkipsAnUnreachableViewPoseWhenTwoViewsAreInHand) {
   h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
     if (r == PerceptionRequest::kSynthesiseGrasps) {
       GraspsSynthesised g;
-      g.reason = FailureReason::kNoGrasp;
+      g.reason = ErrorCode::kNoGraspFound;
       return g;
     }
     if (r == PerceptionRequest::kAddObjectView && s.view == 1) h.robot.stuck_ = true;
     return Seen(p_WO);
   };
   h.RunUntil(4, 200.0);
-  ASSERT_EQ(h.state.step, 4) << (h.log.empty() ? "" : h.log.back());
+  ASSERT_EQ(h.state.step, TaskStep::kGraspSynthesis) << (h.log.empty() ? "" : h.log.back());
   EXPECT_EQ(h.state.outcome, TaskOutcome::kRunning);
   EXPECT_NE(std::find_if(h.log.begin(), h.log.end(),
                          [](const std::string& m) { return m.find("view pose 3 not reached") != std::string::npos; }),
@@ -262,7 +262,7 @@ TEST(TaskMachine, CirclesTheOtherWayWhenAViewPoseIsBlocked) {
     return seen;
   };
   h.RunUntil(4, 300.0);
-  ASSERT_EQ(h.state.step, 4) << (h.log.empty() ? "" : h.log.back());
+  ASSERT_EQ(h.state.step, TaskStep::kGraspSynthesis) << (h.log.empty() ? "" : h.log.back());
   EXPECT_NE(std::find_if(h.log.begin(), h.log.end(),
                          [](const std::string& m) { return m.find("circling the other way") != std::string::npos; }),
             h.log.end());
@@ -289,9 +289,9 @@ TEST(TaskMachine, NeverDrivesAcrossTheCircleOfViewPoses) {
     return seen;
   };
   h.RunUntil(3, 60.0);
-  ASSERT_EQ(h.state.step, 3);
+  ASSERT_EQ(h.state.step, TaskStep::kCircleObject);
   double closest = 1e9;
-  while (h.state.step == 3 && h.robot.state().time < 200 && h.state.outcome == TaskOutcome::kRunning) {
+  while (h.state.step == TaskStep::kCircleObject && h.robot.state().time < 200 && h.state.outcome == TaskOutcome::kRunning) {
     h.RunUntil(4, 0.02);
     const core::Pose2d& p = h.robot.state().odometry;
     closest = std::min(closest, std::hypot(p.x - p_WO.x(), p.y - p_WO.y()));
@@ -318,7 +318,7 @@ TEST(TaskMachine, RetriesAnEmptyGraspAndGivesUpWithGraspFailed) {
   };
   h.RunUntil(7, 400.0);
   EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed) << h.state.message;
-  EXPECT_EQ(h.state.failure, FailureReason::kGraspFailed);
+  EXPECT_EQ(h.state.failure, ErrorCode::kGraspFailed);
   EXPECT_EQ(h.state.attempt, h.config.max_grasp_attempts);
   EXPECT_EQ(syntheses, h.config.max_grasp_attempts);  // re-synthesised before every retry
 }
@@ -334,7 +334,7 @@ TEST(TaskMachine, FoldsFromWhereABackOffStopsAndRetriesTheGrasp) {
   h.answer = PickAnswers(h.config, p_WO);
   h.RunUntil(7, 400.0);
   EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed) << h.state.message;
-  EXPECT_EQ(h.state.failure, FailureReason::kGraspFailed) << h.state.message;
+  EXPECT_EQ(h.state.failure, ErrorCode::kGraspFailed) << h.state.message;
   EXPECT_EQ(h.state.attempt, h.config.max_grasp_attempts);
   EXPECT_EQ(std::count_if(h.log.begin(), h.log.end(),
                           [](const std::string& m) {
@@ -358,7 +358,7 @@ TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   };
   h.RunUntil(7, 200.0);
   ASSERT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
-  EXPECT_EQ(h.state.step, 7);
+  EXPECT_EQ(h.state.step, TaskStep::kFindReleaseSurface);
   EXPECT_EQ(h.state.attempt, 0);
   EXPECT_NEAR(h.state.grasp.X_WE.translation().x(), 1.01, 1e-9);  // tracked
   EXPECT_TRUE(h.robot.state().gripper_holding);
@@ -372,14 +372,14 @@ TEST(TaskMachine, GoesRoundTheObjectToAGraspStandOnTheFarSide) {
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
   h.answer = PickAnswers(h.config, p_WO);
   h.RunUntil(6, 200.0);
-  ASSERT_EQ(h.state.step, 6);
+  ASSERT_EQ(h.state.step, TaskStep::kGrasp);
   const core::Pose2d stand = h.state.grasp.base;
   // Opposite the stand, 0.7 m from the object, facing it.
   const Eigen::Vector2d away = (p_WO.head<2>() - Eigen::Vector2d(stand.x, stand.y)).normalized();
   const Eigen::Vector2d start = p_WO.head<2>() + 0.7 * away + 0.03 * Eigen::Vector2d(-away.y(), away.x());
   h.robot.state().odometry = {start.x(), start.y(), std::atan2(-away.y(), -away.x())};
   double nearest = 1e9;
-  while (h.state.outcome == TaskOutcome::kRunning && h.state.step == 6 && h.state.phase == 0 &&
+  while (h.state.outcome == TaskOutcome::kRunning && h.state.step == TaskStep::kGrasp && h.state.phase == 0 &&
          h.robot.state().time < 300) {
     h.RunUntil(7, 0.02);
     const core::Pose2d& p = h.robot.state().odometry;
@@ -401,7 +401,7 @@ TEST(TaskMachine, GraspsFromWhereTheBaseIsBlockedWhenTheArmReaches) {
     const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
     h.answer = PickAnswers(h.config, p_WO);
     h.RunUntil(6, 200.0);
-    ASSERT_EQ(h.state.step, 6);
+    ASSERT_EQ(h.state.step, TaskStep::kGrasp);
     if (near) {  // 1.5 cm and 0.3 rad short of the stand: it could not turn beside something
       core::Pose2d stand = h.state.grasp.base;
       stand.x -= 0.015;
@@ -416,7 +416,7 @@ TEST(TaskMachine, GraspsFromWhereTheBaseIsBlockedWhenTheArmReaches) {
     });
     if (near) {
       EXPECT_TRUE(said);
-      EXPECT_EQ(h.state.step, 7) << h.state.message;
+      EXPECT_EQ(h.state.step, TaskStep::kFindReleaseSurface) << h.state.message;
       EXPECT_TRUE(h.robot.state().gripper_holding);
     } else {
       EXPECT_FALSE(said);
@@ -458,7 +458,7 @@ TEST(TaskMachine, ApproachesTheSurfaceFromAnotherSideWhenThePlaceIsUnreachable) 
   };
   h.RunUntil(13, 600.0);
   EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
-  EXPECT_EQ(h.state.failure, FailureReason::kUnreachable);
+  EXPECT_EQ(h.state.failure, ErrorCode::kUnreachable);
   EXPECT_NE(h.state.message.find("(3 place attempts)"), std::string::npos) << h.state.message;
   ASSERT_EQ(planned_from.size(), 3u);
   const int again = static_cast<int>(std::count_if(h.log.begin(), h.log.end(), [](const std::string& m) {
@@ -483,7 +483,7 @@ TEST(TaskMachine, CancelStopsTheBaseAndHoldsTheArm) {
   auto t = Transition(h.state, CancelRequested{}, h.config);
   ASSERT_TRUE(t);
   EXPECT_EQ(t->next.outcome, TaskOutcome::kCancelled);
-  EXPECT_EQ(t->next.failure, FailureReason::kCancelled);
+  EXPECT_EQ(t->next.failure, ErrorCode::kCancelled);
   bool stopped = false, held = false;
   for (const auto& c : t->commands) {
     if (c.has_base) stopped = c.base.vx == 0 && c.base.vy == 0 && c.base.wz == 0;
@@ -500,14 +500,14 @@ TEST(TaskMachine, EStopEndsTheTaskWithoutSendingAnything) {
   auto t = Transition(h.state, EStopLatched{}, h.config);
   ASSERT_TRUE(t);
   EXPECT_EQ(t->next.outcome, TaskOutcome::kFailed);
-  EXPECT_EQ(t->next.failure, FailureReason::kEStop);
+  EXPECT_EQ(t->next.failure, ErrorCode::kEStop);
   EXPECT_TRUE(t->commands.empty());
 }
 
 TEST(TaskMachine, NamesEveryStepAndReason) {
   for (int i = 0; i < kNumTaskSteps; ++i) EXPECT_NE(TaskStepName(i), "unknown");
-  EXPECT_EQ(to_string(FailureReason::kReleaseSurfaceNotFound), "release_surface_not_found");
-  EXPECT_EQ(to_string(FailureReason::kNoPath), "no_path");
+  EXPECT_EQ(to_string(ErrorCode::kReleaseSurfaceNotFound), "release_surface_not_found");
+  EXPECT_EQ(to_string(ErrorCode::kNoPathFound), "no_path");
 }
 
 TEST(MotionPlanner, LinePoseInterpolatesAndClamps) {

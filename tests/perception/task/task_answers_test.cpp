@@ -91,7 +91,7 @@ TEST(TaskAnswers, NoViewOfTheObjectIsObjectNotFoundNotACrash) {
   const auto e = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, broken);
   ASSERT_TRUE(e && std::holds_alternative<GraspsSynthesised>(*e));
   EXPECT_FALSE(std::get<GraspsSynthesised>(*e).ok);
-  EXPECT_EQ(std::get<GraspsSynthesised>(*e).reason, FailureReason::kObjectNotFound);
+  EXPECT_EQ(std::get<GraspsSynthesised>(*e).reason, ErrorCode::kObjectNotFound);
   EXPECT_FALSE(answers.Answer(s, PerceptionRequest::kNone, broken));
 }
 

@@ -20,6 +20,12 @@ enum class ErrorCode {
   kNoPathFound,      ///< Navigation trapped, or no placing pose on the surface.
   kHardwareFault,    ///< Backend fault, stale state, or watchdog stop.
   kInternal,         ///< An invariant failed: a bug. Always logged.
+  // Why a task ended without success (the task object's error.code), beside the above:
+  kObjectNotFound,          ///< the object's colour was not seen in a full turn
+  kReleaseSurfaceNotFound,  ///< the release colour was not seen, or it has no horizontal top
+  kGraspFailed,             ///< the gripper closed on nothing (or lost the object), retries spent
+  kCancelled,               ///< cancelled by an operator or a scene reset
+  kEStop,                   ///< the emergency stop was latched
 };
 
 /// snake_case wire name of a code, e.g. "unreachable", "no_grasp".
@@ -52,6 +58,11 @@ inline std::string_view to_string(ErrorCode code) {
     case ErrorCode::kNoPathFound: return "no_path";
     case ErrorCode::kHardwareFault: return "hardware_fault";
     case ErrorCode::kInternal: return "internal";
+    case ErrorCode::kObjectNotFound: return "object_not_found";
+    case ErrorCode::kReleaseSurfaceNotFound: return "release_surface_not_found";
+    case ErrorCode::kGraspFailed: return "grasp_failed";
+    case ErrorCode::kCancelled: return "cancelled";
+    case ErrorCode::kEStop: return "estop";
   }
   return "internal";
 }

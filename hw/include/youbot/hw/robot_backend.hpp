@@ -4,6 +4,7 @@
 
 #include "youbot/core/error.hpp"
 #include "youbot/core/types.hpp"
+#include "youbot/hw/scene_control.hpp"
 
 namespace youbot::hw {
 
@@ -41,6 +42,9 @@ class RobotBackend {
 
   /// [s] after which an unrenewed base velocity set-point is replaced by zero.
   virtual double base_command_timeout() const { return 0.5; }
+
+  /// The world's scene, for a backend that has one to change (a simulation); null otherwise.
+  virtual SceneControl* scene_control() { return nullptr; }
 };
 
 }  // namespace youbot::hw

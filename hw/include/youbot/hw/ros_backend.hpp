@@ -5,6 +5,7 @@
 
 #include "youbot/core/error.hpp"
 #include "youbot/core/types.hpp"
+#include "youbot/hw/backend_registry.hpp"
 #include "youbot/hw/raycast_camera.hpp"
 #include "youbot/hw/robot_backend.hpp"
 
@@ -118,5 +119,8 @@ struct RosMessageInfo {
 
 /// Poison, JointValue, JointPositions, JointVelocities.
 std::vector<RosMessageInfo> BricsActuatorMessages();
+
+/// Registers the real robot through ROS as backend "ros" (hw/src/ros/ros_registration.cpp).
+void RegisterRosBackend(BackendRegistry& registry);
 
 }  // namespace youbot::hw

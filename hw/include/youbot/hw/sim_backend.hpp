@@ -9,6 +9,7 @@
 #include "youbot/core/error.hpp"
 #include "youbot/core/scene.hpp"
 #include "youbot/core/types.hpp"
+#include "youbot/hw/backend_registry.hpp"
 #include "youbot/hw/raycast_camera.hpp"
 #include "youbot/hw/robot_backend.hpp"
 
@@ -107,6 +108,10 @@ class SimBackend final : public RobotBackend {
 
   void EmergencyStop() noexcept override;
 
+  /// CurrentScene, PrepareScene + InstallScene, Reset and SetObjectPose below, as the optional
+  /// interface the server's /api/v1/sim routes use.
+  SceneControl* scene_control() override { return scene_control_.get(); }
+
   // ---- simulation-only calls (GET/PUT /api/v1/sim/scene, POST /api/v1/sim/reset, tests) ----
 
   /// The loaded scene with every object at its ground-truth pose now.
@@ -141,6 +146,7 @@ class SimBackend final : public RobotBackend {
   SimStats stats() const;
 
  private:
+  std::unique_ptr<SceneControl> scene_control_;
   struct Impl;  // SimTK::MultibodySystem, State, integrator: only in src/sim/sim_backend.cpp
   std::unique_ptr<Impl> impl_;
 };
@@ -149,5 +155,8 @@ class SimBackend final : public RobotBackend {
 /// gripper closed, nothing held), from the Simbody model of SimBackend (seed table D.1 masses,
 /// inertias and centres of mass on the URDF geometry). For testing gravity compensation.
 core::ArmVector CalcSimGravityTorques(const core::ArmVector& q);
+
+/// Registers the simulation as backend "sim" (hw/src/sim/sim_registration.cpp).
+void RegisterSimBackend(BackendRegistry& registry);
 
 }  // namespace youbot::hw

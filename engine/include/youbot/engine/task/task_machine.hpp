@@ -15,28 +15,54 @@
 
 namespace youbot::engine {
 
-/// Steps of the seed's sequential function chart (section 6.2): 0 = start, 1–6 pick, 7–12 place.
+/// Steps of the seed's sequential function chart (section 6.2): start, 1–6 pick, 7–12 place.
+/// The wire (task object `step`, events) carries the number, `step_name` the name (TaskSteps()).
+enum class TaskStep : int {
+  kStart = 0,
+  kFindObject,
+  kApproachObject,
+  kCircleObject,
+  kGraspSynthesis,
+  kPlanGrasp,
+  kGrasp,
+  kFindReleaseSurface,
+  kApproachReleaseSurface,
+  kCircleReleaseSurface,
+  kPlacing,
+  kPlanPlace,
+  kPlace,
+};
 inline constexpr int kNumTaskSteps = 13;
-/// "start", "find_object", "approach_object", "circle_object", "grasp_synthesis", "plan_grasp",
-/// "grasp", "find_release_surface", "approach_release_surface", "circle_release_surface",
-/// "placing", "plan_place", "place" (step outside 0..12: "unknown").
+
+/// One row of the chart: what the rest of the product (the machine's timeouts, the server's
+/// task object and stream, the API's step list, the dashboard) knows of a step.
+struct TaskStepInfo {
+  TaskStep step;
+  std::string_view name;     ///< wire name: step_name, the keys of step_durations
+  bool navigates;            ///< drives the base to find or reach a target: bounded by the
+                             ///< navigation timeout, not the motion one; its camera looks run
+                             ///< beside the motion
+  bool carrying;             ///< the object is in the gripper (the place half)
+  std::string_view summary;  ///< one line for people (API docs, dashboard)
+};
+
+/// The chart, one row per step, in order (row i is step i).
+const std::array<TaskStepInfo, kNumTaskSteps>& TaskSteps();
+const TaskStepInfo& StepInfo(TaskStep step);
+inline int StepNumber(TaskStep step) { return static_cast<int>(step); }
+/// The step after `step` in the chart (kPlace: itself).
+TaskStep NextStep(TaskStep step);
+/// The step's wire name, e.g. "circle_object".
+std::string_view TaskStepName(TaskStep step);
+/// The same by number; "unknown" outside 0..12.
 std::string_view TaskStepName(int step);
 
 enum class TaskOutcome { kRunning, kSucceeded, kFailed, kCancelled };
 
-/// Why a task ended without success (the task object's error.code).
-enum class FailureReason {
-  kNone,
-  kObjectNotFound,          ///< the object's colour was not seen in a full turn
-  kReleaseSurfaceNotFound,  ///< the release colour was not seen, or it has no horizontal top
-  kNoGrasp,                 ///< grasp synthesis left no admissible, feasible grasp
-  kUnreachable,             ///< the arm cannot reach the grasp / the placing pose
-  kGraspFailed,             ///< the gripper closed on nothing (or lost the object), retries spent
-  kNoPath,                  ///< navigation trapped or timed out
-  kCancelled,               ///< cancelled by an operator or a scene reset
-  kEStop,                   ///< the emergency stop was latched
-};
-std::string_view to_string(FailureReason reason);
+/// Why a task ended without success (the task object's error.code): one of core::ErrorCode,
+/// the vocabulary of every other error too (kObjectNotFound, kReleaseSurfaceNotFound,
+/// kNoGraspFound, kUnreachable, kGraspFailed, kNoPathFound, kCancelled, kEStop, kInternal).
+using core::ErrorCode;
 
 /// What the machine asks the perception side (server/runtime/task_runner) to compute. The
 /// answer comes back as one of the events below, in a later call.
@@ -150,10 +176,10 @@ struct PlacePlan {
 
 /// Data half: everything the machine carries from one call to the next.
 struct TaskState {
-  int step = 0;
+  TaskStep step = TaskStep::kStart;
   int phase = 0;
   TaskOutcome outcome = TaskOutcome::kRunning;
-  FailureReason failure = FailureReason::kNone;
+  std::optional<ErrorCode> failure;  ///< set when the task ended without success
   std::string message;
   bool started = false;
   double time = 0;                  ///< time of the last cycle [s]
@@ -225,7 +251,7 @@ struct TargetSighted {
 struct GraspsSynthesised {
   bool ok = false;
   GraspPlan plan;
-  FailureReason reason = FailureReason::kNoGrasp;
+  ErrorCode reason = ErrorCode::kNoGraspFound;
   std::string message;
 };
 struct ObjectTracked {
@@ -236,7 +262,7 @@ struct PlacingSolved {
   bool ok = false;
   Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
-  FailureReason reason = FailureReason::kReleaseSurfaceNotFound;
+  ErrorCode reason = ErrorCode::kReleaseSurfaceNotFound;
   std::string message;
 };
 struct PlaceMotionPlanned {

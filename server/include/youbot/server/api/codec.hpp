@@ -8,7 +8,6 @@
 #include <tl/expected.hpp>
 
 #include "youbot/core/types.hpp"
-#include "youbot/engine/task/task_answers.hpp"
 #include "youbot/server/api/router.hpp"
 
 namespace youbot::server::codec {
@@ -55,8 +54,6 @@ Read<core::Pose2d> ReadPose2d(const nlohmann::json& object, const std::string& k
 nlohmann::json ToJson(const Eigen::Isometry3d& X);
 nlohmann::json ToJson(const core::Pose2d& X);
 nlohmann::json ToJson(const Eigen::VectorXd& v);
-/// The task object's result fields that perception and planning found (contracts: task result).
-nlohmann::json ToJson(const engine::TaskFindings& findings);
 
 /// The response for a JSON body.
 ApiResponse Ok(nlohmann::json body, http::status status = http::status::ok);

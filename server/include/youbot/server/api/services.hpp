@@ -4,6 +4,7 @@
 #include <string>
 
 #include "youbot/engine/kinematics/youbot_kinematics.hpp"
+#include "youbot/hw/scene_control.hpp"
 #include "youbot/server/api/colour_registry.hpp"
 #include "youbot/server/api/router.hpp"
 #include "youbot/server/runtime/control_loop.hpp"
@@ -19,7 +20,8 @@ struct Services {
   const engine::ArmModel& arm;
   ControlLoop& loop;
   ColourRegistry& colours;
-  hw::SimBackend* sim = nullptr;  ///< null on the real robot: /sim endpoints answer 404
+  hw::SceneControl* scene = nullptr;  ///< the backend's world, if it has one to change (the
+                                      ///< simulation); null on the real robot: /sim answers 404
   std::string backend_name;
   /// Called before a scene load / reset: cancel tasks and wait until none runs.
   std::function<void(const std::string& reason)> cancel_tasks;
