@@ -136,6 +136,13 @@ class TaskRunner::Worker {
     }
     cv_.notify_one();
   }
+  /// Returns once every job posted before has run (not from the worker's own thread).
+  void Drain() {
+    auto done = std::make_shared<std::promise<void>>();
+    auto drained = done->get_future();
+    Post([done] { done->set_value(); });
+    drained.wait();
+  }
 
  private:
   void Run() {
@@ -162,12 +169,13 @@ class TaskRunner::Worker {
 TaskRunner::TaskRunner(ControlLoop& loop, Store& store, ColourRegistry& colours,
                        TaskRunnerConfig config)
     : loop_(loop), store_(store), colours_(colours), config_(std::move(config)),
-      worker_(std::make_unique<Worker>()) {}
+      publisher_(std::make_unique<Worker>()), worker_(std::make_unique<Worker>()) {}
 
 TaskRunner::~TaskRunner() {
   loop_.set_cycle_hook(nullptr);
   loop_.set_hold_world(false);
   worker_.reset();  // finishes the job it runs (it may read the camera through the loop)
+  publisher_->Drain();  // every task object written
 }
 
 core::Expected<void> TaskRunner::Load() {
@@ -265,8 +273,16 @@ core::Expected<json> TaskRunner::Submit(const std::string& object_colour,
   records_[id] = std::move(record);
   queue_.push_back(id);
   lock.unlock();
-  if (auto ok = store_.PutTask(id, object.dump()); !ok) return tl::unexpected(ok.error());
-  if (event_observer_) event_observer_(object);
+  // Stored before the answer (202 means it survives a crash), by the one thread that writes
+  // tasks, so its writes keep their order.
+  auto done = std::make_shared<std::promise<core::Expected<void>>>();
+  auto stored = done->get_future();
+  publisher_->Post([this, id, object, done] {
+    auto ok = store_.PutTask(id, object.dump());
+    if (ok && event_observer_) event_observer_(object);
+    done->set_value(ok);
+  });
+  if (auto ok = stored.get(); !ok) return tl::unexpected(ok.error());
   changed_.notify_all();
   return object;
 }
@@ -299,7 +315,7 @@ void TaskRunner::RequestCancelAll(const std::string& reason) {
     queue_.clear();
     if (running_id_ != 0) cancel_requested_[running_id_] = true;  // the loop ends it within a cycle
   }
-  for (const json& o : cancelled) Publish(o, true);
+  for (json& o : cancelled) Publish(std::move(o), true);  // the e-stop's path: no waiting
   changed_.notify_all();
 }
 
@@ -332,7 +348,7 @@ core::Expected<json> TaskRunner::Cancel(long long id) {
     o["error"] = {{"code", "cancelled"}, {"message", "cancelled before it started"}};
     const json copy = o;
     lock.unlock();
-    Publish(copy, true);
+    PublishAndWait(copy);
     changed_.notify_all();
     return copy;
   }
@@ -381,11 +397,12 @@ void TaskRunner::Shutdown() {
     queue_.clear();
     running_id_ = 0;
   }
-  for (const auto& [id, object] : writes) Publish(object, true);
+  for (auto& [id, object] : writes) Publish(std::move(object), true);
+  publisher_->Drain();
   changed_.notify_all();
 }
 
-void TaskRunner::Publish(const json& object, bool persist) {
+void TaskRunner::Write(const json& object, bool persist) {
   if (persist) {
     if (auto ok = store_.PutTask(object.at("id").get<long long>(), object.dump()); !ok) {
       std::cerr << "{\"level\":\"error\",\"msg\":\"task not persisted: " << ok.error().message
@@ -393,6 +410,20 @@ void TaskRunner::Publish(const json& object, bool persist) {
     }
   }
   if (event_observer_) event_observer_(object);
+}
+
+void TaskRunner::Publish(json object, bool persist) {
+  publisher_->Post([this, object = std::move(object), persist] { Write(object, persist); });
+}
+
+void TaskRunner::PublishAndWait(json object) {
+  auto done = std::make_shared<std::promise<void>>();
+  auto written = done->get_future();
+  publisher_->Post([this, object = std::move(object), done] {
+    Write(object, true);
+    done->set_value();
+  });
+  written.wait();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -635,48 +666,50 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   const bool ended = s.outcome != engine::TaskOutcome::kRunning;
   const bool step_changed = engine::StepNumber(s.step) != a.last_step;
   a.last_step = engine::StepNumber(s.step);
-  json result = codec::ToJson(a.findings);
-  result["duration"] = s.time - a.start_time;
-  result["wall_seconds"] = std::chrono::duration<double>(Clock::now() - a.wall_start).count();
-  result["perception_wall_seconds"] = a.perception_wall;
-  result["think_seconds"] = a.think_seconds;
-  result["base_travel"] = s.base_travel;
-  result["retries"] = s.attempt;
-  result["grasp_tracking_correction"] = s.tracking_correction;
-  json durations = json::object();
-  for (int i = 0; i < engine::kNumTaskSteps; ++i) {
-    durations[std::string(engine::TaskStepName(i))] = s.step_seconds[static_cast<std::size_t>(i)];
-  }
-  result["step_durations"] = durations;
-
-  std::unique_lock<std::mutex> lock(mutex_);
-  Record& r = *records_.at(a.id);
-  r.object["step"] = engine::StepNumber(s.step);
-  r.object["step_name"] = std::string(engine::TaskStepName(s.step));
-  r.object["events"] = a.events;
-  r.object["result"] = result;
-  if (ended) {
-    switch (s.outcome) {
-      case engine::TaskOutcome::kSucceeded: r.object["status"] = "succeeded"; break;
-      case engine::TaskOutcome::kCancelled: r.object["status"] = "cancelled"; break;
-      default: r.object["status"] = "failed"; break;
-    }
-    r.object["finished_at"] = NowIso();
-    if (s.outcome != engine::TaskOutcome::kSucceeded) {
-      r.object["error"] = {{"code", std::string(core::to_string(s.failure.value_or(core::ErrorCode::kInternal)))},
-                           {"message", s.message},
-                           {"step", engine::StepNumber(s.step)}};
-    }
-    cancel_requested_.erase(a.id);
-    running_id_ = 0;
-  }
-  const json copy = r.object;
-  lock.unlock();
   const auto now = Clock::now();
   const auto period = std::chrono::duration<double>(config_.publish_period);
+  // The task object is rebuilt only when it is published (a step change, the end, else every
+  // publish_period): a cycle that publishes nothing copies no JSON.
   if (step_changed || ended || now - a.last_publish >= period) {
     a.last_publish = now;
-    Publish(copy, step_changed || ended);
+    json result = codec::ToJson(a.findings);
+    result["duration"] = s.time - a.start_time;
+    result["wall_seconds"] = std::chrono::duration<double>(now - a.wall_start).count();
+    result["perception_wall_seconds"] = a.perception_wall;
+    result["think_seconds"] = a.think_seconds;
+    result["base_travel"] = s.base_travel;
+    result["retries"] = s.attempt;
+    result["grasp_tracking_correction"] = s.tracking_correction;
+    json durations = json::object();
+    for (const engine::TaskStepInfo& info : engine::TaskSteps()) {
+      durations[std::string(info.name)] = s.step_seconds[static_cast<std::size_t>(info.step)];
+    }
+    result["step_durations"] = std::move(durations);
+
+    std::unique_lock<std::mutex> lock(mutex_);
+    Record& r = *records_.at(a.id);
+    r.object["step"] = engine::StepNumber(s.step);
+    r.object["step_name"] = std::string(engine::TaskStepName(s.step));
+    r.object["events"] = a.events;
+    r.object["result"] = std::move(result);
+    if (ended) {
+      switch (s.outcome) {
+        case engine::TaskOutcome::kSucceeded: r.object["status"] = "succeeded"; break;
+        case engine::TaskOutcome::kCancelled: r.object["status"] = "cancelled"; break;
+        default: r.object["status"] = "failed"; break;
+      }
+      r.object["finished_at"] = NowIso();
+      if (s.outcome != engine::TaskOutcome::kSucceeded) {
+        r.object["error"] = {{"code", std::string(core::to_string(s.failure.value_or(core::ErrorCode::kInternal)))},
+                             {"message", s.message},
+                             {"step", engine::StepNumber(s.step)}};
+      }
+      cancel_requested_.erase(a.id);
+      running_id_ = 0;
+    }
+    json copy = r.object;
+    lock.unlock();
+    Publish(std::move(copy), step_changed || ended);  // written and announced off the loop
   }
   // A plan message on every step change and new base goal, else every publish_period.
   std::optional<core::Pose2d> goal;

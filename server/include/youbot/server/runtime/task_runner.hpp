@@ -113,8 +113,9 @@ class TaskRunner {
   void Shutdown();
 
   /// Called with the task object after every change of status or step, and at most
-  /// publish_period apart while a task runs (its events and step durations), from the thread
-  /// that changed it: the stream's `tasks` topic and the metrics.
+  /// publish_period apart while a task runs (its events and step durations), from the runner's
+  /// publisher thread, in order, after the object is stored: the stream's `tasks` topic and the
+  /// metrics.
   void set_event_observer(std::function<void(const nlohmann::json& task)> observer) {
     event_observer_ = std::move(observer);
   }
@@ -135,8 +136,12 @@ class TaskRunner {
   struct Active;
   struct Workspace;
   class Worker;
-  /// Stores (when `persist`) and announces a task object; call without mutex_ held.
-  void Publish(const nlohmann::json& object, bool persist);
+  /// Stores (when `persist`) and announces a task object on the publisher thread (one writer:
+  /// the order is kept; the loop never waits on the disk); call without mutex_ held.
+  void Publish(nlohmann::json object, bool persist);
+  /// The same, returning once it is stored.
+  void PublishAndWait(nlohmann::json object);
+  void Write(const nlohmann::json& object, bool persist);  // publisher thread
   nlohmann::json PlanJson(const Active& active) const;
   std::function<void(const nlohmann::json&)> event_observer_;
   std::function<void(const nlohmann::json&)> plan_observer_;
@@ -159,6 +164,7 @@ class TaskRunner {
   std::map<long long, bool> cancel_requested_;
 
   std::unique_ptr<Active> active_;  // loop thread only
+  std::unique_ptr<Worker> publisher_;  // writes and announces task objects, in order
   std::unique_ptr<Worker> worker_;  // last: joined first on destruction
 };
 
