@@ -587,13 +587,15 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     const auto ready = [&] {
       return job.got || job.answer.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
     };
-    if (!ready() && factor > 0) {
+    if (!ready() && factor > 0 && config_.hold_world) {
       // The world ahead of the thinking: a free-running simulation (--speed 0) is held (the
       // next cycles let no robot time pass) until the worker's CPU time has caught up, however
-      // little of the machine it gets; this cycle waits for the answer up to a period meanwhile.
+      // little of the machine it gets; this cycle waits for the answer up to a period meanwhile
+      // (a held cycle has no clock to keep). A paced loop (a speed, a real robot) never waits
+      // here: the answer is looked for again next cycle.
       const double ahead = waited / factor - (worker_->CpuSeconds() - job.cpu_launch);
       if (ahead > 0) {
-        hold = config_.hold_world;
+        hold = true;
         job.answer.wait_for(std::chrono::duration<double>(std::min(ahead, loop_.config().period)));
       }
     }
