@@ -1,5 +1,8 @@
 #include "youbot/server/api/task_codec.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <optional>
 #include <string>
 
 #include "youbot/server/api/codec.hpp"
@@ -9,6 +12,17 @@ namespace youbot::server::codec {
 namespace {
 
 nlohmann::json Vec(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+double Mm(double v) { return std::round(v * 1000) / 1000; }  // wire size of plan points
+
+const char* NavigationModeName(engine::NavigationMode m) {
+  switch (m) {
+    case engine::NavigationMode::kReactive: return "reactive";
+    case engine::NavigationMode::kGlobalPath: return "global_path";
+    case engine::NavigationMode::kArrived: return "arrived";
+  }
+  return "reactive";
+}
 
 nlohmann::json GraspJson(const perception::GraspCandidate& g) {
   return {{"position", Vec(g.position)}, {"approach", Vec(g.approach)}, {"closing", Vec(g.closing)},
@@ -60,5 +74,56 @@ nlohmann::json ToJson(const engine::TaskFindings& f) {
   }
   return j;
 }
+
+nlohmann::json PlanToJson(long long task_id, const engine::TaskState& s, double start_time,
+                          const engine::TaskFindings& findings,
+                          const Eigen::Matrix3Xd& grasp_obstacles, int max_points) {
+  using nlohmann::json;
+  json plan = {{"task_id", task_id}, {"active", true}, {"step", engine::StepNumber(s.step)}, {"time", s.time - start_time}};
+  std::optional<core::Pose2d> goal;
+  using engine::TaskStep;
+  const bool navigating = s.step == TaskStep::kApproachObject || s.step == TaskStep::kApproachReleaseSurface;
+  if (s.base_goal_set) {
+    goal = s.base_goal;
+  } else if ((s.step == TaskStep::kPlanGrasp || s.step == TaskStep::kGrasp) && findings.chosen_grasp) {
+    goal = s.grasp.base;
+  } else if ((s.step == TaskStep::kPlanPlace || s.step == TaskStep::kPlace) && findings.place_base) {
+    goal = s.place.base;
+  }
+  json path = json::array({json::array({Mm(s.pose.x), Mm(s.pose.y)})});
+  if (goal) {
+    if (navigating && s.navigation.mode == engine::NavigationMode::kGlobalPath) {
+      for (std::size_t k = static_cast<std::size_t>(std::max(0, s.navigation.path_segment + 1));
+           k < s.navigation.path.size(); ++k) {
+        path.push_back({Mm(s.navigation.path[k].x()), Mm(s.navigation.path[k].y())});
+      }
+    }
+    path.push_back({Mm(goal->x), Mm(goal->y)});
+    plan["base_goal"] = codec::ToJson(*goal);
+  } else {
+    plan["base_goal"] = nullptr;
+  }
+  plan["base_path"] = std::move(path);
+  plan["navigation_mode"] = navigating ? NavigationModeName(s.navigation.mode) : (goal ? "direct" : "none");
+  if (s.target_known) plan["target"] = Vec(s.p_WTarget);
+  // The navigator's perceptions S_o (x, y, age) and the obstacle cloud of grasp selection,
+  // thinned by a stride to plan_max_points each.
+  const auto& memory = s.navigation.memory.points;
+  const std::size_t cap = static_cast<std::size_t>(std::max(1, max_points));
+  json nav = json::array();
+  for (std::size_t i = 0, stride = memory.size() / cap + 1; i < memory.size(); i += stride) {
+    nav.push_back({Mm(memory[i].p_W.x()), Mm(memory[i].p_W.y()), Mm(s.time - memory[i].time)});
+  }
+  plan["obstacles"] = std::move(nav);
+  json cloud = json::array();
+  const auto n = static_cast<std::size_t>(grasp_obstacles.cols());
+  for (std::size_t i = 0, stride = n / cap + 1; i < n; i += stride) {
+    const auto c = grasp_obstacles.col(static_cast<Eigen::Index>(i));
+    cloud.push_back({Mm(c.x()), Mm(c.y()), Mm(c.z())});
+  }
+  plan["grasp_obstacles"] = std::move(cloud);
+  return plan;
+}
+
 
 }  // namespace youbot::server::codec

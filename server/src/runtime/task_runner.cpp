@@ -1,14 +1,13 @@
 #include "youbot/server/runtime/task_runner.hpp"
 
+#include "youbot/server/runtime/job_thread.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <iostream>
 #include <future>
 
-#include <pthread.h>
-#include <time.h>
-#include <thread>
 #include <limits>
 
 #include "youbot/core/frames.hpp"
@@ -40,18 +39,6 @@ bool Ended(const std::string& status) {
   return status == "succeeded" || status == "failed" || status == "cancelled";
 }
 
-json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
-
-double Mm(double v) { return std::round(v * 1000) / 1000; }  // wire size of plan points
-
-const char* NavigationModeName(engine::NavigationMode m) {
-  switch (m) {
-    case engine::NavigationMode::kReactive: return "reactive";
-    case engine::NavigationMode::kGlobalPath: return "global_path";
-    case engine::NavigationMode::kArrived: return "arrived";
-  }
-  return "reactive";
-}
 
 }  // namespace
 
@@ -107,69 +94,10 @@ struct TaskRunner::Active {
   json events = json::array();
 };
 
-// One thread answering perception requests in order (std::async would start a thread each).
-class TaskRunner::Worker {
- public:
-  Worker() : thread_([this] { Run(); }) {
-    if (pthread_getcpuclockid(thread_.native_handle(), &clock_) != 0) clock_ = CLOCK_MONOTONIC;
-  }
-  /// CPU time the worker thread has used [s] (the wall clock if the system has no such clock):
-  /// what its answers cost on a computer of its own, whatever else a shared machine runs.
-  double CpuSeconds() const {
-    timespec t{};
-    clock_gettime(clock_, &t);
-    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-  }
-  ~Worker() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-      jobs_.clear();  // their futures report broken promises; nobody waits on them any more
-    }
-    cv_.notify_all();
-    thread_.join();
-  }
-  void Post(std::function<void()> job) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      jobs_.push_back(std::move(job));
-    }
-    cv_.notify_one();
-  }
-  /// Returns once every job posted before has run (not from the worker's own thread).
-  void Drain() {
-    auto done = std::make_shared<std::promise<void>>();
-    auto drained = done->get_future();
-    Post([done] { done->set_value(); });
-    drained.wait();
-  }
-
- private:
-  void Run() {
-    for (;;) {
-      std::function<void()> job;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        cv_.wait(lock, [this] { return stop_ || !jobs_.empty(); });
-        if (stop_) return;
-        job = std::move(jobs_.front());
-        jobs_.pop_front();
-      }
-      job();
-    }
-  }
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  std::deque<std::function<void()>> jobs_;
-  bool stop_ = false;
-  std::thread thread_;
-  clockid_t clock_ = CLOCK_MONOTONIC;
-};
-
 TaskRunner::TaskRunner(ControlLoop& loop, Store& store, ColourRegistry& colours,
                        TaskRunnerConfig config)
     : loop_(loop), store_(store), colours_(colours), config_(std::move(config)),
-      publisher_(std::make_unique<Worker>()), worker_(std::make_unique<Worker>()) {}
+      publisher_(std::make_unique<JobThread>()), worker_(std::make_unique<JobThread>()) {}
 
 TaskRunner::~TaskRunner() {
   loop_.set_cycle_hook(nullptr);
@@ -427,57 +355,6 @@ void TaskRunner::PublishAndWait(json object) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// What the robot plans and perceives, for the dashboard (stream message `plan`).
-
-json TaskRunner::PlanJson(const Active& a) const {
-  const engine::TaskState& s = a.state;
-  json plan = {{"task_id", a.id}, {"active", true}, {"step", engine::StepNumber(s.step)}, {"time", s.time - a.start_time}};
-  std::optional<core::Pose2d> goal;
-  using engine::TaskStep;
-  const bool navigating = s.step == TaskStep::kApproachObject || s.step == TaskStep::kApproachReleaseSurface;
-  if (s.base_goal_set) {
-    goal = s.base_goal;
-  } else if ((s.step == TaskStep::kPlanGrasp || s.step == TaskStep::kGrasp) && a.findings.chosen_grasp) {
-    goal = s.grasp.base;
-  } else if ((s.step == TaskStep::kPlanPlace || s.step == TaskStep::kPlace) && a.findings.place_base) {
-    goal = s.place.base;
-  }
-  json path = json::array({json::array({Mm(s.pose.x), Mm(s.pose.y)})});
-  if (goal) {
-    if (navigating && s.navigation.mode == engine::NavigationMode::kGlobalPath) {
-      for (std::size_t k = static_cast<std::size_t>(std::max(0, s.navigation.path_segment + 1));
-           k < s.navigation.path.size(); ++k) {
-        path.push_back({Mm(s.navigation.path[k].x()), Mm(s.navigation.path[k].y())});
-      }
-    }
-    path.push_back({Mm(goal->x), Mm(goal->y)});
-    plan["base_goal"] = codec::ToJson(*goal);
-  } else {
-    plan["base_goal"] = nullptr;
-  }
-  plan["base_path"] = std::move(path);
-  plan["navigation_mode"] = navigating ? NavigationModeName(s.navigation.mode) : (goal ? "direct" : "none");
-  if (s.target_known) plan["target"] = Vec(s.p_WTarget);
-  // The navigator's perceptions S_o (x, y, age) and the obstacle cloud of grasp selection,
-  // thinned by a stride to plan_max_points each.
-  const auto& memory = s.navigation.memory.points;
-  const std::size_t cap = static_cast<std::size_t>(std::max(1, config_.plan_max_points));
-  json nav = json::array();
-  for (std::size_t i = 0, stride = memory.size() / cap + 1; i < memory.size(); i += stride) {
-    nav.push_back({Mm(memory[i].p_W.x()), Mm(memory[i].p_W.y()), Mm(s.time - memory[i].time)});
-  }
-  plan["obstacles"] = std::move(nav);
-  json cloud = json::array();
-  const auto n = static_cast<std::size_t>(a.plan_obstacles.cols());
-  for (std::size_t i = 0, stride = n / cap + 1; i < n; i += stride) {
-    const auto c = a.plan_obstacles.col(static_cast<Eigen::Index>(i));
-    cloud.push_back({Mm(c.x()), Mm(c.y()), Mm(c.z())});
-  }
-  plan["grasp_obstacles"] = std::move(cloud);
-  return plan;
-}
-
-// ---------------------------------------------------------------------------------------------
 // The cycle hook.
 
 void TaskRunner::Launch(Active& a, engine::PerceptionRequest request, hw::RobotBackend& backend) {
@@ -725,7 +602,9 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     a.last_plan = now;
     a.plan_step = engine::StepNumber(s.step);
     a.plan_goal = goal;
-    plan_observer_(ended ? json{{"task_id", a.id}, {"active", false}} : PlanJson(a));
+    plan_observer_(ended ? json{{"task_id", a.id}, {"active", false}}
+                         : codec::PlanToJson(a.id, s, a.start_time, a.findings, a.plan_obstacles,
+                                             config_.plan_max_points));
   }
   if (ended) {
     hold = false;  // the world goes on without the task

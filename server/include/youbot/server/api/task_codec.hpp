@@ -10,4 +10,12 @@ namespace youbot::server::codec {
 /// place_approach, place_tilt, place_base, placement_seen (null: looked, too few points).
 nlohmann::json ToJson(const engine::TaskFindings& findings);
 
+/// The stream message `plan` (api/openapi.yaml): what the robot plans and perceives while task
+/// `task_id` (started at robot time `start_time`) runs: base goal and path, navigation mode,
+/// target, the navigator's remembered obstacles and the obstacle cloud of grasp selection, each
+/// thinned by a stride to `max_points`.
+nlohmann::json PlanToJson(long long task_id, const engine::TaskState& state, double start_time,
+                          const engine::TaskFindings& findings,
+                          const Eigen::Matrix3Xd& grasp_obstacles, int max_points);
+
 }  // namespace youbot::server::codec

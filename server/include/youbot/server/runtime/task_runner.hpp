@@ -25,6 +25,8 @@
 
 namespace youbot::server {
 
+class JobThread;
+
 /// Tuning of the runner (the machine's own constants are engine::TaskConfig).
 struct TaskRunnerConfig {
   engine::TaskConfig task;          ///< arm, gripper range and motion constants
@@ -135,14 +137,12 @@ class TaskRunner {
   struct Record;
   struct Active;
   struct Workspace;
-  class Worker;
   /// Stores (when `persist`) and announces a task object on the publisher thread (one writer:
   /// the order is kept; the loop never waits on the disk); call without mutex_ held.
   void Publish(nlohmann::json object, bool persist);
   /// The same, returning once it is stored.
   void PublishAndWait(nlohmann::json object);
   void Write(const nlohmann::json& object, bool persist);  // publisher thread
-  nlohmann::json PlanJson(const Active& active) const;
   std::function<void(const nlohmann::json&)> event_observer_;
   std::function<void(const nlohmann::json&)> plan_observer_;
   void Apply(Active& active, engine::TaskTransition transition, hw::RobotBackend& backend);
@@ -164,8 +164,8 @@ class TaskRunner {
   std::map<long long, bool> cancel_requested_;
 
   std::unique_ptr<Active> active_;  // loop thread only
-  std::unique_ptr<Worker> publisher_;  // writes and announces task objects, in order
-  std::unique_ptr<Worker> worker_;  // last: joined first on destruction
+  std::unique_ptr<JobThread> publisher_;  // writes and announces task objects, in order
+  std::unique_ptr<JobThread> worker_;  // last: joined first on destruction
 };
 
 }  // namespace youbot::server
