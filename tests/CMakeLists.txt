@@ -46,7 +46,14 @@ if(TARGET engine_tests AND orocos_kdl_FOUND)
 endif()
 youbot_test_suite(perception_tests perception unit youbot::task youbot::hw)
 youbot_test_suite(hw_tests hw integration youbot::hw_sim youbot::hw)
+# The server without a backend (HTTP, router, options, persistence: the server process is the
+# program): server_lib alone, so neither Simbody nor ROS (checked below). The suites that drive
+# a simulation in-process link it.
+youbot_test_suite(http_tests http integration youbot::server_lib)
 youbot_test_suite(server_tests server integration youbot::server_lib youbot::hw_sim)
+add_test(NAME http_tests_link_neither_simbody_nor_ros COMMAND sh -c
+  "ldd $<TARGET_FILE:http_tests> | grep -Ei 'simtk|roscpp|rosconsole' && exit 1 || exit 0")
+set_tests_properties(http_tests_link_neither_simbody_nor_ros PROPERTIES LABELS unit)
 
 # The layer rule: engine/ never includes I/O, JSON, Simbody, threads or clocks.
 add_test(NAME engine_has_no_io_includes COMMAND sh -c
