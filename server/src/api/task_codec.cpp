@@ -126,4 +126,101 @@ nlohmann::json PlanToJson(long long task_id, const engine::TaskState& s, double 
 }
 
 
+std::optional<core::ErrorCode> ParseErrorCode(std::string_view name) {
+  for (int c = 0; c <= static_cast<int>(core::ErrorCode::kEStop); ++c) {
+    const auto code = static_cast<core::ErrorCode>(c);
+    if (core::to_string(code) == name) return code;
+  }
+  return std::nullopt;
+}
+
+nlohmann::json ToJson(const TaskRecord& t) {
+  using nlohmann::json;
+  json events = json::array();
+  for (const TaskEventRecord& e : t.events) {
+    events.push_back({{"time", e.time}, {"step", e.step}, {"message", e.message}});
+  }
+  json result = json::object();
+  if (t.result) {
+    const TaskResult& r = *t.result;
+    result = ToJson(r.findings);
+    result["duration"] = r.duration;
+    result["wall_seconds"] = r.wall_seconds;
+    result["perception_wall_seconds"] = r.perception_wall_seconds;
+    result["think_seconds"] = r.think_seconds;
+    result["base_travel"] = r.base_travel;
+    result["retries"] = r.retries;
+    result["grasp_tracking_correction"] = r.grasp_tracking_correction;
+    json durations = json::object();
+    for (const engine::TaskStepInfo& info : engine::TaskSteps()) {
+      durations[std::string(info.name)] = r.step_seconds[static_cast<std::size_t>(info.step)];
+    }
+    result["step_durations"] = std::move(durations);
+  } else if (!t.stored_result.empty()) {
+    result = json::parse(t.stored_result, nullptr, false);
+    if (result.is_discarded()) result = json::object();
+  }
+  json error = nullptr;
+  if (t.error) {
+    error = {{"code", std::string(core::to_string(t.error->code))}, {"message", t.error->message}};
+    if (t.error->step) error["step"] = *t.error->step;
+  }
+  json o = {{"id", t.id},
+            {"object_colour", t.object_colour},
+            {"release_colour", t.release_colour},
+            {"status", std::string(to_string(t.status))},
+            {"step", t.step},
+            {"step_name", std::string(engine::TaskStepName(t.step))},
+            {"created_at", t.created_at},
+            {"started_at", t.started_at ? json(*t.started_at) : json(nullptr)},
+            {"finished_at", t.finished_at ? json(*t.finished_at) : json(nullptr)},
+            {"error", std::move(error)},
+            {"events", std::move(events)},
+            {"result", std::move(result)}};
+  if (t.cancel_requested) o["cancel_requested"] = true;
+  return o;
+}
+
+core::Expected<TaskRecord> ParseTaskRecord(const std::string& text) {
+  using nlohmann::json;
+  const json j = json::parse(text, nullptr, false);
+  auto bad = [](const std::string& what) {
+    return core::MakeError(core::ErrorCode::kInvalidArgument, "stored task: " + what);
+  };
+  if (j.is_discarded() || !j.is_object()) return bad("not a JSON object");
+  try {
+    TaskRecord t;
+    t.id = j.at("id").get<long long>();
+    t.object_colour = j.value("object_colour", "");
+    t.release_colour = j.value("release_colour", "");
+    const auto status = ParseTaskStatus(j.value("status", ""));
+    if (!status) return bad("status \"" + j.value("status", "") + "\"");
+    t.status = *status;
+    t.step = std::clamp(j.value("step", 0), 0, engine::kNumTaskSteps - 1);
+    t.created_at = j.value("created_at", "");
+    if (j.contains("started_at") && j["started_at"].is_string()) t.started_at = j["started_at"].get<std::string>();
+    if (j.contains("finished_at") && j["finished_at"].is_string()) t.finished_at = j["finished_at"].get<std::string>();
+    if (j.contains("error") && j["error"].is_object()) {
+      const json& e = j["error"];
+      TaskFailure f;
+      f.code = ParseErrorCode(e.value("code", "")).value_or(core::ErrorCode::kInternal);
+      f.message = e.value("message", "");
+      if (e.contains("step") && e["step"].is_number_integer()) f.step = e["step"].get<int>();
+      t.error = std::move(f);
+    }
+    if (j.contains("events") && j["events"].is_array()) {
+      for (const json& e : j["events"]) {
+        t.events.push_back({e.value("time", 0.0), e.value("step", 0), e.value("message", "")});
+      }
+    }
+    if (j.contains("result") && j["result"].is_object() && !j["result"].empty()) {
+      t.stored_result = j["result"].dump();
+    }
+    t.cancel_requested = j.value("cancel_requested", false);
+    return t;
+  } catch (const json::exception& e) {
+    return bad(e.what());
+  }
+}
+
 }  // namespace youbot::server::codec

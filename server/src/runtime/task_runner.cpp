@@ -35,15 +35,11 @@ std::string NowIso() {
   return buf;
 }
 
-bool Ended(const std::string& status) {
-  return status == "succeeded" || status == "failed" || status == "cancelled";
-}
-
 
 }  // namespace
 
 struct TaskRunner::Record {
-  json object;  // the task object of the contracts
+  TaskRecord task;  // the task object of the contracts
   perception::ColourFilter object_filter, release_filter;
 };
 
@@ -91,7 +87,7 @@ struct TaskRunner::Active {
   int plan_step = -1;               // step and base goal of the last plan message
   std::optional<core::Pose2d> plan_goal;
   int last_step = -1;
-  json events = json::array();
+  std::vector<TaskEventRecord> events;
 };
 
 TaskRunner::TaskRunner(ControlLoop& loop, Store& store, ColourRegistry& colours,
@@ -111,16 +107,22 @@ core::Expected<void> TaskRunner::Load() {
   if (!tasks) return tl::unexpected(tasks.error());
   std::lock_guard<std::mutex> lock(mutex_);
   for (const auto& [id, text] : *tasks) {
-    json j = json::parse(text, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) continue;
+    auto task = codec::ParseTaskRecord(text);
+    if (!task) {
+      std::cerr << "{\"level\":\"warning\",\"msg\":\"task " << id << " skipped: "
+                << task.error().message << "\"}" << std::endl;
+      continue;
+    }
     auto record = std::make_unique<Record>();
-    record->object = j;
-    if (!Ended(j.value("status", ""))) {
-      record->object["status"] = "cancelled";
-      record->object["finished_at"] = NowIso();
-      record->object["error"] = {{"code", "cancelled"},
-                                 {"message", "interrupted: the server stopped while it ran"}};
-      store_.PutTask(id, record->object.dump());
+    record->task = std::move(*task);
+    record->task.id = id;
+    if (!Ended(record->task.status)) {
+      record->task.status = TaskStatus::kCancelled;
+      record->task.finished_at = NowIso();
+      record->task.error = TaskFailure{core::ErrorCode::kCancelled,
+                                       "interrupted: the server stopped while it ran", std::nullopt};
+      record->task.cancel_requested = false;
+      store_.PutTask(id, codec::ToJson(record->task).dump());
     }
     next_id_ = std::max(next_id_, id + 1);
     records_[id] = std::move(record);
@@ -185,19 +187,11 @@ core::Expected<json> TaskRunner::Submit(const std::string& object_colour,
   auto record = std::make_unique<Record>();
   record->object_filter = *object_filter;
   record->release_filter = *release_filter;
-  record->object = {{"id", id},
-                    {"object_colour", object_colour},
-                    {"release_colour", release_colour},
-                    {"status", "queued"},
-                    {"step", 0},
-                    {"step_name", std::string(engine::TaskStepName(0))},
-                    {"created_at", NowIso()},
-                    {"started_at", nullptr},
-                    {"finished_at", nullptr},
-                    {"error", nullptr},
-                    {"events", json::array()},
-                    {"result", json::object()}};
-  const json object = record->object;
+  record->task.id = id;
+  record->task.object_colour = object_colour;
+  record->task.release_colour = release_colour;
+  record->task.created_at = NowIso();
+  const json object = codec::ToJson(record->task);
   records_[id] = std::move(record);
   queue_.push_back(id);
   lock.unlock();
@@ -221,7 +215,7 @@ TaskRunner::Page TaskRunner::List(std::size_t limit, long long before) const {
   auto it = before > 0 ? records_.lower_bound(before) : records_.end();
   while (it != records_.begin() && page.tasks.size() < limit) {
     --it;
-    page.tasks.push_back(it->second->object);
+    page.tasks.push_back(codec::ToJson(it->second->task));
   }
   if (it != records_.begin() && !page.tasks.empty()) page.next_before = page.tasks.back().value("id", 0LL);
   std::reverse(page.tasks.begin(), page.tasks.end());  // oldest first
@@ -234,11 +228,11 @@ void TaskRunner::RequestCancelAll(const std::string& reason) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (long long id : queue_) {
-      json& o = records_.at(id)->object;
-      o["status"] = "cancelled";
-      o["finished_at"] = NowIso();
-      o["error"] = {{"code", "cancelled"}, {"message", "cancelled before it started (" + reason + ")"}};
-      cancelled.push_back(o);
+      TaskRecord& o = records_.at(id)->task;
+      o.status = TaskStatus::kCancelled;
+      o.finished_at = NowIso();
+      o.error = TaskFailure{core::ErrorCode::kCancelled, "cancelled before it started (" + reason + ")", std::nullopt};
+      cancelled.push_back(codec::ToJson(o));
     }
     queue_.clear();
     if (running_id_ != 0) cancel_requested_[running_id_] = true;  // the loop ends it within a cycle
@@ -253,7 +247,7 @@ core::Expected<json> TaskRunner::Get(long long id) const {
   if (it == records_.end()) {
     return core::MakeError(core::ErrorCode::kNotFound, "no task " + std::to_string(id), "task");
   }
-  return it->second->object;
+  return codec::ToJson(it->second->task);
 }
 
 core::Expected<json> TaskRunner::Cancel(long long id) {
@@ -262,19 +256,19 @@ core::Expected<json> TaskRunner::Cancel(long long id) {
   if (it == records_.end()) {
     return core::MakeError(core::ErrorCode::kNotFound, "no task " + std::to_string(id), "task");
   }
-  json& o = it->second->object;
-  if (Ended(o.value("status", ""))) {
+  TaskRecord& o = it->second->task;
+  if (Ended(o.status)) {
     return core::MakeError(core::ErrorCode::kBusy,
                            "task " + std::to_string(id) + " has already ended (" +
-                               o.value("status", "") + ")",
+                               std::string(to_string(o.status)) + ")",
                            "task_finished");
   }
-  if (o["status"] == "queued") {
+  if (o.status == TaskStatus::kQueued) {
     queue_.erase(std::remove(queue_.begin(), queue_.end(), id), queue_.end());
-    o["status"] = "cancelled";
-    o["finished_at"] = NowIso();
-    o["error"] = {{"code", "cancelled"}, {"message", "cancelled before it started"}};
-    const json copy = o;
+    o.status = TaskStatus::kCancelled;
+    o.finished_at = NowIso();
+    o.error = TaskFailure{core::ErrorCode::kCancelled, "cancelled before it started", std::nullopt};
+    const json copy = codec::ToJson(o);
     lock.unlock();
     PublishAndWait(copy);
     changed_.notify_all();
@@ -283,8 +277,8 @@ core::Expected<json> TaskRunner::Cancel(long long id) {
   // Running: the loop ends it at its next cycle (the robot brought to rest, a pending
   // perception answer discarded) and publishes the end on the stream; no HTTP thread waits.
   cancel_requested_[id] = true;
-  o["cancel_requested"] = true;
-  return o;
+  o.cancel_requested = true;
+  return codec::ToJson(o);
 }
 
 void TaskRunner::CancelAll(const std::string& reason) {
@@ -304,11 +298,11 @@ std::optional<json> TaskRunner::WaitFinished(long long id, std::chrono::millisec
   std::unique_lock<std::mutex> lock(mutex_);
   const bool ok = changed_.wait_for(lock, timeout, [&] {
     const auto it = records_.find(id);
-    return it == records_.end() || Ended(it->second->object.value("status", ""));
+    return it == records_.end() || Ended(it->second->task.status);
   });
   const auto it = records_.find(id);
   if (!ok || it == records_.end()) return std::nullopt;
-  return it->second->object;
+  return codec::ToJson(it->second->task);
 }
 
 void TaskRunner::Shutdown() {
@@ -316,11 +310,11 @@ void TaskRunner::Shutdown() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (auto& [id, r] : records_) {
-      if (Ended(r->object.value("status", ""))) continue;
-      r->object["status"] = "cancelled";
-      r->object["finished_at"] = NowIso();
-      r->object["error"] = {{"code", "cancelled"}, {"message", "the server shut down"}};
-      writes.emplace_back(id, r->object);
+      if (Ended(r->task.status)) continue;
+      r->task.status = TaskStatus::kCancelled;
+      r->task.finished_at = NowIso();
+      r->task.error = TaskFailure{core::ErrorCode::kCancelled, "the server shut down", std::nullopt};
+      writes.emplace_back(id, codec::ToJson(r->task));
     }
     queue_.clear();
     running_id_ = 0;
@@ -409,7 +403,7 @@ void TaskRunner::Apply(Active& a, engine::TaskTransition t, hw::RobotBackend& ba
     for (const core::RobotCommand& c : t.commands) backend.Send(c);
   }
   for (const std::string& m : t.messages) {
-    a.events.push_back({{"time", a.state.time - a.start_time}, {"step", engine::StepNumber(a.state.step)}, {"message", m}});
+    a.events.push_back({a.state.time - a.start_time, engine::StepNumber(a.state.step), m});
   }
 }
 
@@ -428,9 +422,9 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
         config_.task, config_.answers, r.object_filter, r.release_filter, config_.grasp_synthesiser));
     active_->start_time = snap.state.time;
     running_id_ = id;
-    r.object["status"] = "running";
-    r.object["started_at"] = NowIso();
-    const json copy = r.object;
+    r.task.status = TaskStatus::kRunning;
+    r.task.started_at = NowIso();
+    const json copy = codec::ToJson(r.task);
     lock.unlock();
     loop_.set_task_active(true);
     Publish(copy, true);
@@ -551,42 +545,35 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   // publish_period): a cycle that publishes nothing copies no JSON.
   if (step_changed || ended || now - a.last_publish >= period) {
     a.last_publish = now;
-    json result = codec::ToJson(a.findings);
-    result["duration"] = s.time - a.start_time;
-    result["wall_seconds"] = std::chrono::duration<double>(now - a.wall_start).count();
-    result["perception_wall_seconds"] = a.perception_wall;
-    result["think_seconds"] = a.think_seconds;
-    result["base_travel"] = s.base_travel;
-    result["retries"] = s.attempt;
-    result["grasp_tracking_correction"] = s.tracking_correction;
-    json durations = json::object();
-    for (const engine::TaskStepInfo& info : engine::TaskSteps()) {
-      durations[std::string(info.name)] = s.step_seconds[static_cast<std::size_t>(info.step)];
-    }
-    result["step_durations"] = std::move(durations);
+    TaskResult result;
+    result.findings = a.findings;
+    result.duration = s.time - a.start_time;
+    result.wall_seconds = std::chrono::duration<double>(now - a.wall_start).count();
+    result.perception_wall_seconds = a.perception_wall;
+    result.think_seconds = a.think_seconds;
+    result.base_travel = s.base_travel;
+    result.retries = s.attempt;
+    result.grasp_tracking_correction = s.tracking_correction;
+    result.step_seconds = s.step_seconds;
 
     std::unique_lock<std::mutex> lock(mutex_);
-    Record& r = *records_.at(a.id);
-    r.object["step"] = engine::StepNumber(s.step);
-    r.object["step_name"] = std::string(engine::TaskStepName(s.step));
-    r.object["events"] = a.events;
-    r.object["result"] = std::move(result);
+    TaskRecord& r = records_.at(a.id)->task;
+    r.step = engine::StepNumber(s.step);
+    r.events = a.events;
+    r.result = std::move(result);
     if (ended) {
-      switch (s.outcome) {
-        case engine::TaskOutcome::kSucceeded: r.object["status"] = "succeeded"; break;
-        case engine::TaskOutcome::kCancelled: r.object["status"] = "cancelled"; break;
-        default: r.object["status"] = "failed"; break;
-      }
-      r.object["finished_at"] = NowIso();
+      r.status = s.outcome == engine::TaskOutcome::kSucceeded   ? TaskStatus::kSucceeded
+                 : s.outcome == engine::TaskOutcome::kCancelled ? TaskStatus::kCancelled
+                                                                : TaskStatus::kFailed;
+      r.finished_at = NowIso();
       if (s.outcome != engine::TaskOutcome::kSucceeded) {
-        r.object["error"] = {{"code", std::string(core::to_string(s.failure.value_or(core::ErrorCode::kInternal)))},
-                             {"message", s.message},
-                             {"step", engine::StepNumber(s.step)}};
+        r.error = TaskFailure{s.failure.value_or(core::ErrorCode::kInternal), s.message,
+                              engine::StepNumber(s.step)};
       }
       cancel_requested_.erase(a.id);
       running_id_ = 0;
     }
-    json copy = r.object;
+    json copy = codec::ToJson(r);
     lock.unlock();
     Publish(std::move(copy), step_changed || ended);  // written and announced off the loop
   }

@@ -1,7 +1,9 @@
 #pragma once
 #include <nlohmann/json.hpp>
 
+#include "youbot/core/error.hpp"
 #include "youbot/engine/task/task_answers.hpp"
+#include "youbot/server/runtime/task_record.hpp"
 
 namespace youbot::server::codec {
 
@@ -14,6 +16,13 @@ nlohmann::json ToJson(const engine::TaskFindings& findings);
 /// `task_id` (started at robot time `start_time`) runs: base goal and path, navigation mode,
 /// target, the navigator's remembered obstacles and the obstacle cloud of grasp selection, each
 /// thinned by a stride to `max_points`.
+/// The task object (api/openapi.yaml: Task).
+nlohmann::json ToJson(const TaskRecord& task);
+/// A task object as the store keeps it; kInvalidArgument for one that is not.
+core::Expected<TaskRecord> ParseTaskRecord(const std::string& text);
+/// The code of a wire name (core::to_string's inverse).
+std::optional<core::ErrorCode> ParseErrorCode(std::string_view name);
+
 nlohmann::json PlanToJson(long long task_id, const engine::TaskState& state, double start_time,
                           const engine::TaskFindings& findings,
                           const Eigen::Matrix3Xd& grasp_obstacles, int max_points);
