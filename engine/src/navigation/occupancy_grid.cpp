@@ -84,7 +84,7 @@ core::Expected<std::vector<Eigen::Vector2d>> SolveGridPath(const OccupancyGrid& 
   if (grid.at(g.x(), g.y()) == OccupancyGrid::kBlocked) {
     return core::MakeError(core::ErrorCode::kNoPathFound,
                            "the goal is closer to a perceived obstacle than the robot radius",
-                           "goal_blocked");
+                           core::Condition::kGoalBlocked);
   }
   const int n = grid.nx * grid.ny;
   const int start = s.x() + grid.nx * s.y();

@@ -283,7 +283,7 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
                            "object footprint " + std::to_string(object_area) +
                                " m² is larger than the surface " + std::to_string(surface_area) +
                                " m²",
-                           "object_larger_than_surface");
+                           core::Condition::kObjectLargerThanSurface);
   }
 
   // Centroids: p̂_G of the object's points, p̂_T of the top surface's points (6.5).
@@ -346,7 +346,7 @@ core::Expected<PlacingPose> SolvePlacingPose(const PlaceParams& params,
                                std::to_string(best.score.inside) + " of " + std::to_string(n) +
                                " points lie " + std::to_string(params.edge_margin) +
                                " m inside its edge",
-                           "object_larger_than_surface");
+                           core::Condition::kObjectLargerThanSurface);
   }
   // The rigid motion of the object: rotation θ about z through (c_G, bottom), then onto
   // (c_T + t, surface + release height) (line 24, with the height made explicit).

@@ -315,7 +315,7 @@ TaskEvent TaskAnswers::SolvePlacing(const TaskState& s) {
   const Eigen::Matrix3Xd reachable = support_(Eigen::all, band);
   auto placing = perception::SolvePlacingPose(perception::PlaceParams{}, object, s.grasp.X_WE, reachable);
   if (!placing) {
-    e.reason = placing.error().condition == "object_larger_than_surface"
+    e.reason = placing.error().Is(core::Condition::kObjectLargerThanSurface)
                    ? ErrorCode::kUnreachable
                    : ErrorCode::kReleaseSurfaceNotFound;
     e.message = placing.error().message;

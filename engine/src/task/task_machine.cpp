@@ -530,7 +530,7 @@ class Machine {
     if (!step) {
       // A goal on (or too near) a perceived obstacle moves round the target, ±0.4 rad at a
       // time from the robot's side, up to the far side.
-      if (step.error().condition == "goal_blocked" &&
+      if (step.error().Is(core::Condition::kGoalBlocked) &&
           s().approach_turns < config_.approach_turns) {
         if (s().approach_turns == 0) s().approach_side = std::atan2(-d.y(), -d.x());
         ++s().approach_turns;

@@ -19,7 +19,7 @@ using Frame = std::shared_ptr<const core::RgbdFrame>;
 namespace {
 
 ApiResponse ColourPutError(const core::Error& e) {
-  if (e.condition == "limit_reached") {
+  if (e.Is(core::Condition::kLimitReached)) {
     return ErrorResponse(http::status::conflict, "limit_reached", e.message, {{"limit", ColourRegistry::kMaxColours}});
   }
   return ErrorResponse(e);

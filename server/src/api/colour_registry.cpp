@@ -91,7 +91,7 @@ core::Expected<void> ColourRegistry::Put(const std::string& name, const percepti
       return core::MakeError(core::ErrorCode::kBusy,
                              std::to_string(filters_.size()) + " colours are stored (at most " +
                                  std::to_string(kMaxColours) + "); delete one first",
-                             "limit_reached");
+                             core::Condition::kLimitReached);
     }
   }
   if (auto ok = store_.PutColour(name, ToJson(filter).dump()); !ok) return ok;

@@ -46,10 +46,10 @@ void RegisterTaskRoutes(Router& router, TaskRunner& runner) {
       if (task.error().code == core::ErrorCode::kNotFound) {
         return codec::InvalidField(task.error().condition, task.error().message);
       }
-      if (task.error().condition == "estop") {
+      if (task.error().Is(core::Condition::kEStop)) {
         return ErrorResponse(http::status::conflict, "estop", task.error().message);
       }
-      if (task.error().condition == "queue_full") {
+      if (task.error().Is(core::Condition::kQueueFull)) {
         return ErrorResponse(http::status::conflict, "queue_full", task.error().message,
                              {{"limit", TaskRunner::kMaxQueued}});
       }
@@ -92,7 +92,7 @@ void RegisterTaskRoutes(Router& router, TaskRunner& runner) {
   // After an e-stop the queue holds until an operator says so (a release never starts motion).
   router.Add(http::verb::post, "/api/v1/tasks/resume", Access::kOperator, [&runner](const ApiRequest&) {
     if (auto ok = runner.Resume(); !ok) {
-      if (ok.error().condition == "estop") return ErrorResponse(http::status::conflict, "estop", ok.error().message);
+      if (ok.error().Is(core::Condition::kEStop)) return ErrorResponse(http::status::conflict, "estop", ok.error().message);
       return ErrorResponse(ok.error());
     }
     return codec::Ok({{"queue", "running"}});

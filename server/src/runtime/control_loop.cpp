@@ -80,7 +80,7 @@ bool ControlLoop::Post(std::function<void(hw::RobotBackend&)> job) {
 }
 
 core::Expected<void> ControlLoop::TakeLease(const std::string& client) {  // mutex_ held
-  if (estop_) return MakeError(ErrorCode::kBusy, "the emergency stop is engaged; release it first", "estop");
+  if (estop_) return MakeError(ErrorCode::kBusy, "the emergency stop is engaged; release it first", core::Condition::kEStop);
   if (task_active_) {
     return MakeError(ErrorCode::kBusy, "a task is running; cancel it to take direct control", "task_running");
   }
@@ -148,7 +148,7 @@ core::Expected<void> ControlLoop::SetGripper(double opening, const std::string& 
 
 core::Expected<void> ControlLoop::GuardedBackend::Send(const core::RobotCommand& command) {
   std::lock_guard<std::mutex> lock(loop_.send_mutex_);
-  if (loop_.estop_) return MakeError(ErrorCode::kBusy, "the emergency stop is engaged", "estop");
+  if (loop_.estop_) return MakeError(ErrorCode::kBusy, "the emergency stop is engaged", core::Condition::kEStop);
   return loop_.backend_.Send(command);
 }
 
@@ -339,7 +339,7 @@ void ControlLoop::Cycle() {
       }
     }
     if (cmd.has_base || cmd.has_gripper || cmd.arm_mode != core::ArmMode::kNone) {
-      if (auto ok = guarded_.Send(cmd); !ok && ok.error().condition != "estop") {
+      if (auto ok = guarded_.Send(cmd); !ok && !ok.error().Is(core::Condition::kEStop)) {
         std::lock_guard<std::mutex> lock(mutex_);
         snapshot_.fault = ok.error().message;
       }

@@ -141,7 +141,7 @@ core::Expected<void> TaskRunner::Pause() {
 
 core::Expected<void> TaskRunner::Resume() {
   if (loop_.estop()) {
-    return core::MakeError(core::ErrorCode::kBusy, "the emergency stop is engaged; release it first", "estop");
+    return core::MakeError(core::ErrorCode::kBusy, "the emergency stop is engaged; release it first", core::Condition::kEStop);
   }
   std::lock_guard<std::mutex> lock(mutex_);
   if (auto ok = store_.SetFlag("queue_paused", false); !ok) return ok;
@@ -174,14 +174,14 @@ core::Expected<json> TaskRunner::Submit(const std::string& object_colour,
   }
   if (loop_.estop()) {
     return core::MakeError(core::ErrorCode::kBusy, "the emergency stop is engaged: release it, then resume the queue",
-                           "estop");
+                           core::Condition::kEStop);
   }
   std::unique_lock<std::mutex> lock(mutex_);
   if (queue_.size() >= kMaxQueued) {
     return core::MakeError(core::ErrorCode::kBusy,
                            std::to_string(queue_.size()) + " tasks are queued already (at most " +
                                std::to_string(kMaxQueued) + "); wait or cancel some",
-                           "queue_full");
+                           core::Condition::kQueueFull);
   }
   const long long id = next_id_++;
   auto record = std::make_unique<Record>();

@@ -31,11 +31,34 @@ enum class ErrorCode {
 /// snake_case wire name of a code, e.g. "unreachable", "no_grasp".
 std::string_view to_string(ErrorCode code);
 
+/// Conditions a caller branches on (the rest of Error::condition names a field or a rule for
+/// people and clients). Sent as error.details.condition under their wire names.
+enum class Condition {
+  kEStop,                    ///< "estop": the emergency stop is latched
+  kQueueFull,                ///< "queue_full": the task queue holds its maximum
+  kLimitReached,             ///< "limit_reached": a stored-item limit
+  kGoalBlocked,              ///< "goal_blocked": a navigation goal inside an obstacle
+  kObjectLargerThanSurface,  ///< "object_larger_than_surface": no placing fits the object
+};
+
+inline std::string_view to_string(Condition condition) {
+  switch (condition) {  // no default: -Werror=switch rejects an unnamed new condition
+    case Condition::kEStop: return "estop";
+    case Condition::kQueueFull: return "queue_full";
+    case Condition::kLimitReached: return "limit_reached";
+    case Condition::kGoalBlocked: return "goal_blocked";
+    case Condition::kObjectLargerThanSurface: return "object_larger_than_surface";
+  }
+  return "";
+}
+
 struct Error {
   ErrorCode code = ErrorCode::kInternal;
   std::string message;    ///< Names the offending value, e.g. "q[3] = 2.9 rad > 2.7 rad".
   std::string condition;  ///< Machine-readable violated condition, e.g. "dexterous_workspace";
                           ///< empty when the code says it all. Sent as error.details.condition.
+  /// Whether this is the typed condition `c` (branch on this, not on the string).
+  bool Is(Condition c) const { return condition == to_string(c); }
 };
 
 template <typename T>
@@ -45,6 +68,10 @@ using Expected = tl::expected<T, Error>;
 inline tl::unexpected<Error> MakeError(ErrorCode code, std::string message,
                                        std::string condition = {}) {
   return tl::unexpected<Error>(Error{code, std::move(message), std::move(condition)});
+}
+/// The same with a typed condition.
+inline tl::unexpected<Error> MakeError(ErrorCode code, std::string message, Condition condition) {
+  return tl::unexpected<Error>(Error{code, std::move(message), std::string(to_string(condition))});
 }
 
 inline std::string_view to_string(ErrorCode code) {
