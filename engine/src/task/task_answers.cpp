@@ -79,7 +79,7 @@ TaskAnswers::TaskAnswers(const TaskConfig& task, AnswerConfig config,
   if (!synthesiser_) synthesiser_ = std::make_shared<SeedGraspSynthesiser>(task_, config_.align_rho4);
 }
 
-TaskAnswers::Look TaskAnswers::LookAt(const TaskState&, const perception::ColourFilter& filter,
+TaskAnswers::Look TaskAnswers::LookAt(const perception::ColourFilter& filter,
                                       const FrameSource& camera) const {
   Look out;
   if (!camera) return out;
@@ -126,20 +126,28 @@ Eigen::Matrix3Xd TaskAnswers::Around(const TaskState& s, const perception::Point
   return Eigen::Matrix3Xd(cloud.points(Eigen::all, keep));
 }
 
+namespace {
+// Views of steps 3 / 9 taken so far (0: a new round).
+int ViewsTaken(const TaskState& s) {
+  const auto* circle = std::get_if<CircleState>(&s.in_step);
+  return circle ? circle->view : 0;
+}
+}  // namespace
+
 std::optional<TaskEvent> TaskAnswers::Answer(const TaskState& s, PerceptionRequest request,
                                              const FrameSource& camera) {
   switch (request) {
     case PerceptionRequest::kNone:
       return std::nullopt;
     case PerceptionRequest::kLookForObject:
-      return Sighting(s, LookAt(s, object_filter_, camera));
+      return Sighting(s, LookAt(object_filter_, camera));
     case PerceptionRequest::kLookForSurface:
-      return Sighting(s, LookAt(s, release_filter_, camera));
+      return Sighting(s, LookAt(release_filter_, camera));
     case PerceptionRequest::kAddObjectView:
       return AddObjectView(s, camera);
     case PerceptionRequest::kAddSurfaceView: {
-      if (s.view == 0) surface_views_.clear();  // a new round of views
-      const Look l = LookAt(s, release_filter_, camera);
+      if (ViewsTaken(s) == 0) surface_views_.clear();  // a new round of views
+      const Look l = LookAt(release_filter_, camera);
       const TargetSighted e = Sighting(s, l);
       if (e.found) surface_views_.push_back(l.clouds.target);
       return e;
@@ -147,7 +155,7 @@ std::optional<TaskEvent> TaskAnswers::Answer(const TaskState& s, PerceptionReque
     case PerceptionRequest::kSynthesiseGrasps:
       return SynthesiseGrasps(s);
     case PerceptionRequest::kTrackObject:
-      return TrackObject(s, camera);
+      return TrackObject(camera);
     case PerceptionRequest::kSolvePlacing:
       return SolvePlacing(s);
     case PerceptionRequest::kPlanPlace:
@@ -159,11 +167,11 @@ std::optional<TaskEvent> TaskAnswers::Answer(const TaskState& s, PerceptionReque
 }
 
 TaskEvent TaskAnswers::AddObjectView(const TaskState& s, const FrameSource& camera) {
-  if (s.view == 0) {  // a new round of views (a retry starts over)
+  if (ViewsTaken(s) == 0) {  // a new round of views (a retry starts over)
     object_views_.clear();
     obstacles_.resize(3, 0);
   }
-  const Look l = LookAt(s, object_filter_, camera);
+  const Look l = LookAt(object_filter_, camera);
   TargetSighted e = Sighting(s, l);
   if (!e.found) return e;
   object_views_.push_back(l.clouds.target);
@@ -259,9 +267,9 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
 }
 
 // Step 5: one frame registered onto the model (seed 6.3); the model follows the object.
-TaskEvent TaskAnswers::TrackObject(const TaskState& s, const FrameSource& camera) {
+TaskEvent TaskAnswers::TrackObject(const FrameSource& camera) {
   ObjectTracked e;
-  const Look l = LookAt(s, object_filter_, camera);
+  const Look l = LookAt(object_filter_, camera);
   if (!l.ok || l.clouds.target.size() < 30 || object_model_.size() < 10) return e;
   perception::RegistrationParams params;
   params.planar = true;
@@ -481,7 +489,7 @@ TaskEvent TaskAnswers::PlanPlace(const TaskState& s) {
 // Step 12: the object seen on the surface after the release.
 TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& camera) {
   PlacementVerified e;
-  const Look l = LookAt(s, object_filter_, camera);
+  const Look l = LookAt(object_filter_, camera);
   const Eigen::Matrix3Xd& p = l.clouds.target.points;
   findings_.placement_looked = true;
   findings_.placement_seen.reset();

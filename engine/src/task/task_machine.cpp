@@ -42,6 +42,62 @@ std::string_view TaskStepName(int step) {
                                            : std::string_view("unknown");
 }
 
+std::string_view PhaseName(CirclePhase phase) {
+  switch (phase) {
+    case CirclePhase::kDrive: return "drive";
+    case CirclePhase::kLook: return "look";
+  }
+  return "unknown";
+}
+
+std::string_view PhaseName(GraspPhase phase) {
+  switch (phase) {
+    case GraspPhase::kToStand: return "to_stand";
+    case GraspPhase::kToPregrasp: return "to_pregrasp";
+    case GraspPhase::kCloseIn: return "close_in";
+    case GraspPhase::kClosing: return "closing";
+    case GraspPhase::kLift: return "lift";
+    case GraspPhase::kToCarry: return "to_carry";
+    case GraspPhase::kBackOff: return "back_off";
+    case GraspPhase::kRefold: return "refold";
+  }
+  return "unknown";
+}
+
+std::string_view PhaseName(PlacePhase phase) {
+  switch (phase) {
+    case PlacePhase::kToStand: return "to_stand";
+    case PlacePhase::kToPreplaceStand: return "to_preplace_stand";
+    case PlacePhase::kToPreplace: return "to_preplace";
+    case PlacePhase::kLower: return "lower";
+    case PlacePhase::kOpening: return "opening";
+    case PlacePhase::kRetreat: return "retreat";
+    case PlacePhase::kFold: return "fold";
+    case PlacePhase::kBackAway: return "back_away";
+    case PlacePhase::kWithdraw: return "withdraw";
+  }
+  return "unknown";
+}
+
+std::string_view PhaseName(const TaskState& state) {
+  if (const auto* c = std::get_if<CircleState>(&state.in_step)) return PhaseName(c->phase);
+  if (const auto* g = std::get_if<GraspState>(&state.in_step)) return PhaseName(g->phase);
+  if (const auto* p = std::get_if<PlaceState>(&state.in_step)) return PhaseName(p->phase);
+  return "";
+}
+
+std::optional<core::Pose2d> BaseGoal(const TaskState& state) {
+  if (const auto* a = std::get_if<ApproachState>(&state.in_step)) return a->goal;
+  if (const auto* c = std::get_if<CircleState>(&state.in_step)) return c->goal;
+  return std::nullopt;
+}
+
+const NavigationState* StepNavigation(const TaskState& state) {
+  if (const auto* a = std::get_if<ApproachState>(&state.in_step)) return &a->navigation;
+  if (const auto* c = std::get_if<CircleState>(&state.in_step)) return &c->navigation;
+  return nullptr;
+}
+
 
 namespace {
 
@@ -49,14 +105,6 @@ using core::ArmVector;
 using core::Pose2d;
 using core::RobotCommand;
 
-// Phases of step 6 (grasp) and step 12 (place).
-enum GraspPhase {
-  kToGraspBase = 0, kToPregrasp, kCloseIn, kClosing, kVerify, kLift, kToCarry, kBackOff, kRefold
-};
-enum PlacePhase {
-  kToPlaceBase = 0, kToPreplace, kLower, kOpening, kRetreat, kFold, kToPreplaceStand, kBackAway,
-  kWithdraw
-};
 
 RobotCommand BaseCommand(const core::BaseTwist& twist) {
   RobotCommand c;
@@ -111,8 +159,8 @@ class Machine {
     s().step_start = s().phase_start = e.time;
     s().pose = e.state.odometry;
     s().q = e.state.q;
-    s().last_yaw = e.state.odometry.yaw;
     s().step = TaskStep::kStart;
+    s().in_step = StartState{};
     s().q_target = config_.camera_clear_q;
     Emit(StopBase());
     Emit(ArmCommand(config_.camera_clear_q));
@@ -134,13 +182,14 @@ class Machine {
     if (s().awaiting || (s().look_pending && !navigation)) return Done();
     const double in_phase = e.time - s().phase_start;
     if (!navigation && in_phase > config_.motion_timeout) {
-      return Fail(ErrorCode::kUnreachable, "motion of step " + Num(s().step) +
-                                                   " phase " + std::to_string(s().phase) +
-                                                   " did not complete in time (base at (" +
-                                                   Fmt(pose.x) + ", " + Fmt(pose.y) + ", " +
-                                                   Fmt(pose.yaw) + "))");
+      const std::string_view phase = PhaseName(s());
+      return Fail(ErrorCode::kUnreachable,
+                  "the " + std::string(TaskStepName(s().step)) +
+                      (phase.empty() ? "" : " (" + std::string(phase) + ")") + " motion did not complete in " +
+                      Fmt(config_.motion_timeout) + " s (base at (" + Fmt(pose.x) + ", " +
+                      Fmt(pose.y) + ", " + Fmt(pose.yaw) + "))");
     }
-    return (this->*kHandlers[static_cast<std::size_t>(s().step)])(e);
+    return (this->*kSteps[static_cast<std::size_t>(s().step)].cycle)(e);
   }
 
   core::Expected<TaskTransition> operator()(const TargetSighted& e) {
@@ -163,18 +212,19 @@ class Machine {
           ") m, " + std::to_string(e.points) + " points");
       EnterStep(NextStep(step));
     } else if (circle) {
+      CircleState& c = std::get<CircleState>(s().in_step);
       if (step == TaskStep::kCircleObject && e.obstacles.cols() > 0) {  // remembered for choosing the next view poses
         NavigationGoal keep;
         keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.2};
-        UpdatePerceptions(config_.navigator, keep, s().time, e.obstacles, &s().navigation);
+        UpdatePerceptions(config_.navigator, keep, s().time, e.obstacles, &c.navigation);
       }
-      ++s().view;
-      Say("view " + std::to_string(s().view) + ": " + std::to_string(e.points) + " points");
+      ++c.view;
+      Say("view " + std::to_string(c.view) + ": " + std::to_string(e.points) + " points");
       const int views = step == TaskStep::kCircleObject ? config_.object_views : config_.surface_views;
-      if (s().view >= views) {
+      if (c.view >= views) {
         EnterStep(NextStep(step));
       } else {
-        EnterPhase(0);
+        EnterPhase(CirclePhase::kDrive);
       }
     }
     return Done();
@@ -295,9 +345,16 @@ class Machine {
   }
 
  private:
-  // What each step does on a cycle, in the chart's order (TaskSteps(); row i is step i).
+  // What each step does on a cycle and the state it starts with, in the chart's order
+  // (TaskSteps(); row i is step i).
   using Handler = core::Expected<TaskTransition> (Machine::*)(const CycleMeasured&);
-  static const std::array<Handler, kNumTaskSteps> kHandlers;
+  struct StepRow {
+    Handler cycle;
+    StepState initial;
+  };
+  static const std::array<StepRow, kNumTaskSteps> kSteps;
+  template <class T>
+  T& In() { return std::get<T>(s().in_step); }
   core::Expected<TaskTransition> FindObject(const CycleMeasured& e) {
     return Search(e, PerceptionRequest::kLookForObject, ErrorCode::kObjectNotFound);
   }
@@ -349,26 +406,32 @@ class Machine {
   void EnterStep(TaskStep step) {
     Close();
     s().step = step;
-    s().step_start = s().time;
+    s().step_start = s().phase_start = s().time;
     s().awaiting = false;
-    s().searched = 0;
-    s().last_yaw = s().pose.yaw;
-    s().navigation = NavigationState{};
-    s().base_goal_set = false;
-    s().view = 0;
-    s().view_direction = 1;
-    s().approach_turns = 0;
-    if (step == TaskStep::kCircleObject || step == TaskStep::kCircleReleaseSurface) {
+    s().in_step = kSteps[static_cast<std::size_t>(step)].initial;
+    if (auto* search = std::get_if<SearchState>(&s().in_step)) search->last_yaw = s().pose.yaw;
+    if (auto* c = std::get_if<CircleState>(&s().in_step)) {
       const Eigen::Vector2d d(s().pose.x - s().p_WTarget.x(), s().pose.y - s().p_WTarget.y());
-      s().view_radius = d.norm();
-      s().view_heading = std::atan2(d.y(), d.x());
+      c->radius = d.norm();
+      c->heading = std::atan2(d.y(), d.x());
     }
     Say("step " + Num(step) + " " + std::string(TaskStepName(step)));
-    EnterPhase(0);
   }
-  void EnterPhase(int phase) {
-    s().phase = phase;
-    s().phase_start = s().time;
+  void EnterPhase(CirclePhase phase) { In<CircleState>().phase = phase; s().phase_start = s().time; }
+  void EnterPhase(GraspPhase phase) { In<GraspState>().phase = phase; s().phase_start = s().time; }
+  void EnterPhase(PlacePhase phase) { In<PlaceState>().phase = phase; s().phase_start = s().time; }
+  // The segment and the stand progress of step 6 or 12.
+  Segment& Seg() {
+    if (auto* g = std::get_if<GraspState>(&s().in_step)) return g->segment;
+    return In<PlaceState>().segment;
+  }
+  const Segment& Seg() const {
+    if (const auto* g = std::get_if<GraspState>(&out_.next.in_step)) return g->segment;
+    return std::get<PlaceState>(out_.next.in_step).segment;
+  }
+  StandProgress& Progress() {
+    if (auto* g = std::get_if<GraspState>(&s().in_step)) return g->progress;
+    return In<PlaceState>().progress;
   }
   bool ArmAt(const ArmVector& q) const {
     return (out_.next.q - q).cwiseAbs().maxCoeff() < config_.arm_tolerance;
@@ -385,13 +448,14 @@ class Machine {
   // Is the base, driven to a stand, stuck (against something the plan did not see, or unable
   // to turn beside it)? It has not moved (5 mm, 0.02 rad) for base_stuck_time.
   bool BaseStuck(const Pose2d& pose) {
-    if (s().phase_start > s().base_progress_time || Distance(pose, s().base_progress_pose) > 0.005 ||
-        std::abs(core::WrapAngle(pose.yaw - s().base_progress_pose.yaw)) > 0.02) {
-      s().base_progress_pose = pose;
-      s().base_progress_time = s().time;
+    StandProgress& p = Progress();
+    if (s().phase_start > p.time || Distance(pose, p.pose) > 0.005 ||
+        std::abs(core::WrapAngle(pose.yaw - p.pose.yaw)) > 0.02) {
+      p.pose = pose;
+      p.time = s().time;
       return false;
     }
-    return s().time - s().base_progress_time > config_.base_stuck_time;
+    return s().time - p.time > config_.base_stuck_time;
   }
   // Where to drive on the way to the grasp stand: straight there when that way passes the
   // object at stand_pass_clearance or more (90 % of the stand's own distance, if less); else
@@ -412,13 +476,14 @@ class Machine {
   }
   // Seconds a straight segment takes at cartesian_speed.
   double LineDuration() const {
-    const double d = (out_.next.line_to.translation() - out_.next.line_from.translation()).norm();
+    const double d = (Seg().to.translation() - Seg().from.translation()).norm();
     return std::max(0.5, d / config_.cartesian_speed);
   }
   // A straight TCP segment; when the arm alone cannot follow it from where the base stands,
   // the base shifts along with it (SolveSegmentBase), clear of the plan's keepout points.
-  void StartLine(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to, int phase) {
-    s().line_replans = 0;
+  template <class Phase>
+  void StartLine(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to, Phase phase) {
+    Seg().replans = 0;
     PlanLine(from, to);
     EnterPhase(phase);
   }
@@ -453,16 +518,17 @@ class Machine {
   // Plans with segment_plan_margin (the base stops a few mm off and odometry moves on while
   // the segment runs), falling back to the execution margin.
   bool PlanLine(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to) {
-    s().line_from = from;
-    s().line_to = to;
-    s().line_base_from = s().pose;
-    s().line_base_to = s().pose;
-    s().line_paused = 0;
-    s().line_last = s().time;
+    Segment& seg = Seg();
+    seg.from = from;
+    seg.to = to;
+    seg.base_from = s().pose;
+    seg.base_to = s().pose;
+    seg.paused = 0;
+    seg.last = s().time;
     const Eigen::Matrix2Xd& keepout = StepInfo(s().step).carrying ? s().place.keepout : s().grasp.keepout;
     auto base = SolveRobustSegmentBase(s().pose, from, to, keepout);
     if (!base) return false;
-    s().line_base_to = *base;
+    seg.base_to = *base;
     const double shift = Distance(s().pose, *base);
     if (shift > 1e-9) Say("whole-robot segment: the base moves " + Fmt(shift) + " m along");
     return true;
@@ -483,10 +549,11 @@ class Machine {
 
   core::Expected<TaskTransition> Search(const CycleMeasured& e, PerceptionRequest look,
                                         ErrorCode reason) {
-    s().searched += std::abs(core::WrapAngle(e.state.odometry.yaw - s().last_yaw));
-    s().last_yaw = e.state.odometry.yaw;
-    if (s().searched > config_.search_angle) {
-      return Fail(reason, "not seen in a full turn (" + Fmt(s().searched) + " rad)");
+    SearchState& search = In<SearchState>();
+    search.searched += std::abs(core::WrapAngle(e.state.odometry.yaw - search.last_yaw));
+    search.last_yaw = e.state.odometry.yaw;
+    if (search.searched > config_.search_angle) {
+      return Fail(reason, "not seen in a full turn (" + Fmt(search.searched) + " rad)");
     }
     core::BaseTwist turn;
     turn.wz = config_.search_yaw_rate;
@@ -506,15 +573,16 @@ class Machine {
                                               Fmt(config_.navigation_timeout) + " s");
     }
     const Pose2d& pose = e.state.odometry;
+    ApproachState& a = In<ApproachState>();
     const Eigen::Vector2d p_target = surface ? s().p_WNearest.head<2>() : s().p_WTarget.head<2>();
     Eigen::Vector2d d = p_target - Eigen::Vector2d(pose.x, pose.y);
     if (d.norm() < 1e-6) d = Eigen::Vector2d(std::cos(pose.yaw), std::sin(pose.yaw));
     Eigen::Vector2d dir = d.normalized();
-    if (s().approach_turns > 0) {
+    if (a.turns > 0) {
       // The goal on the robot's side was blocked: the bearing (target → goal) moves round the
       // target from there, +0.4, −0.4, +0.8, −0.8 rad, …
-      const int k = (s().approach_turns + 1) / 2;
-      const double bearing = s().approach_side + (s().approach_turns % 2 ? 1.0 : -1.0) * 0.4 * k;
+      const int k = (a.turns + 1) / 2;
+      const double bearing = a.side + (a.turns % 2 ? 1.0 : -1.0) * 0.4 * k;
       dir = -Eigen::Vector2d(std::cos(bearing), std::sin(bearing));
     }
     const double standoff = surface ? config_.surface_standoff : config_.object_standoff;
@@ -523,18 +591,16 @@ class Machine {
     NavigationGoal goal;
     goal.X_WGoal = {p_goal.x(), p_goal.y(), std::atan2(look.y(), look.x())};
     if (!surface) goal.target = ExclusionDisc{p_target, 0.15};
-    s().base_goal = goal.X_WGoal;
-    s().base_goal_set = true;
-    UpdatePerceptions(config_.navigator, goal, e.time, e.rays, &s().navigation);
-    auto step = SolveNavigationStep(config_.navigator, goal, pose, e.time, &s().navigation);
+    a.goal = goal.X_WGoal;
+    UpdatePerceptions(config_.navigator, goal, e.time, e.rays, &a.navigation);
+    auto step = SolveNavigationStep(config_.navigator, goal, pose, e.time, &a.navigation);
     if (!step) {
       // A goal on (or too near) a perceived obstacle moves round the target, ±0.4 rad at a
       // time from the robot's side, up to the far side.
-      if (step.error().Is(core::Condition::kGoalBlocked) &&
-          s().approach_turns < config_.approach_turns) {
-        if (s().approach_turns == 0) s().approach_side = std::atan2(-d.y(), -d.x());
-        ++s().approach_turns;
-        const int k = (s().approach_turns + 1) / 2;
+      if (step.error().Is(core::Condition::kGoalBlocked) && a.turns < config_.approach_turns) {
+        if (a.turns == 0) a.side = std::atan2(-d.y(), -d.x());
+        ++a.turns;
+        const int k = (a.turns + 1) / 2;
         Emit(StopBase());
         Say("approach goal blocked by an obstacle: trying " + Fmt(0.4 * k) + " rad round the " +
             (surface ? "surface" : "object"));
@@ -591,77 +657,76 @@ class Machine {
     return std::nullopt;
   }
 
-  Pose2d ViewPose(int k, int views, double arc) const {
-    const double offset = views <= 1 ? 0.0 : out_.next.view_direction * arc * k / (views - 1);
-    const double angle = out_.next.view_heading + offset;
+  Pose2d ViewPose(const CircleState& circle, int k, int views, double arc) const {
+    const double offset = views <= 1 ? 0.0 : circle.direction * arc * k / (views - 1);
+    const double angle = circle.heading + offset;
     const Eigen::Vector3d& c = out_.next.p_WTarget;
-    return {c.x() + out_.next.view_radius * std::cos(angle),
-            c.y() + out_.next.view_radius * std::sin(angle), core::WrapAngle(angle + core::kPi)};
+    return {c.x() + circle.radius * std::cos(angle), c.y() + circle.radius * std::sin(angle),
+            core::WrapAngle(angle + core::kPi)};
   }
 
   core::Expected<TaskTransition> Circle(const CycleMeasured& e, PerceptionRequest add) {
     const bool object = add == PerceptionRequest::kAddObjectView;
     const int views = object ? config_.object_views : config_.surface_views;
     const double arc = object ? config_.object_view_arc : config_.surface_view_arc;
+    CircleState& c = In<CircleState>();
     if (object) {
       NavigationGoal keep;
       keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.2};
-      UpdatePerceptions(config_.navigator, keep, e.time, e.rays, &s().navigation);
+      UpdatePerceptions(config_.navigator, keep, e.time, e.rays, &c.navigation);
     }
+    const bool driving = c.phase == CirclePhase::kDrive;
     // Obstacles seen so far (camera views, proximity rays on the way), for the object's circle.
     const Eigen::Matrix2Xd seen =
-        object && s().phase == 0
-            ? CalcRecentPoints(s().navigation.memory, e.time, config_.navigator.memory.map_ttl)
-            : Eigen::Matrix2Xd(2, 0);
-    if (object && s().phase == 0) {
+        object && driving ? CalcRecentPoints(c.navigation.memory, e.time, config_.navigator.memory.map_ttl)
+                          : Eigen::Matrix2Xd(2, 0);
+    if (object && driving) {
       // A view pose where the chassis would meet them is not driven to: the views go the other
       // way round, or it is skipped.
-      while (s().view > 0 && s().view < views && Blocked(ViewPose(s().view, views, arc), seen)) {
-        if (s().view == 1 && s().view_direction > 0) {
-          s().view_direction = -1;
+      while (c.view > 0 && c.view < views && Blocked(ViewPose(c, c.view, views, arc), seen)) {
+        if (c.view == 1 && c.direction > 0) {
+          c.direction = -1;
           Say("view pose 2 is blocked by an obstacle: circling the other way");
           continue;
         }
-        Say("view pose " + std::to_string(s().view + 1) + " is blocked by an obstacle: skipped");
-        ++s().view;
+        Say("view pose " + std::to_string(c.view + 1) + " is blocked by an obstacle: skipped");
+        ++c.view;
       }
-      if (s().view >= views) {
+      if (c.view >= views) {
         Emit(StopBase());
         EnterStep(NextStep(s().step));
         return Done();
       }
     }
-    const Pose2d goal = ViewPose(s().view, views, arc);
+    const Pose2d goal = ViewPose(c, c.view, views, arc);
     const Pose2d& pose = e.state.odometry;
-    s().base_goal = goal;
-    s().base_goal_set = true;
-    if (s().phase == 0) {
-      if (object && s().view >= 1 && e.time - s().phase_start > config_.view_timeout) {
+    c.goal = goal;
+    if (driving) {
+      if (object && c.view >= 1 && e.time - s().phase_start > config_.view_timeout) {
         Emit(StopBase());
-        ++s().view;
-        Say("view pose " + std::to_string(s().view) + " not reached in " +
+        ++c.view;
+        Say("view pose " + std::to_string(c.view) + " not reached in " +
             Fmt(config_.view_timeout) + " s: skipped");
-        if (s().view >= views) EnterStep(NextStep(s().step));
-        else EnterPhase(0);
+        if (c.view >= views) EnterStep(NextStep(s().step));
+        else EnterPhase(CirclePhase::kDrive);
         return Done();
       }
       if (Arrived(pose, goal, 0.02, 0.03)) {
         Emit(StopBase());
-        EnterPhase(1);
+        EnterPhase(CirclePhase::kLook);
         return Done();
       }
       // Round the circle, not across it: a skipped view pose puts the next one opposite, and
       // the straight way there runs over the object.
-      const std::optional<Pose2d> carrot =
-          ArcCarrot(pose, goal, seen, s().view_radius, s().view_direction);
-      if (!carrot && object && s().view == 1 && s().view_direction > 0) {
-        s().view_direction = -1;  // from the first view pose: the other way round is open
+      const std::optional<Pose2d> carrot = ArcCarrot(pose, goal, seen, c.radius, c.direction);
+      if (!carrot && object && c.view == 1 && c.direction > 0) {
+        c.direction = -1;  // from the first view pose: the other way round is open
         Say("no way round to view pose 2 clear of the obstacles seen: circling the other way");
         return Done();
       }
       if (!carrot) {
         Emit(StopBase());
-        Say("no way round to view pose " + std::to_string(s().view + 1) +
+        Say("no way round to view pose " + std::to_string(c.view + 1) +
             " clear of the obstacles seen: circling ends");
         EnterStep(NextStep(s().step));
         return Done();
@@ -698,15 +763,16 @@ class Machine {
 
   // Drives along the current Cartesian segment with the base at `pose`. An error: the arm
   // cannot follow it from where the base is (the caller decides what that fails).
-  core::Expected<TaskTransition> Line(const CycleMeasured& e, int next_phase, bool* done) {
+  core::Expected<TaskTransition> Line(const CycleMeasured& e, bool* done) {
     *done = false;
-    const double dt = std::max(0.0, e.time - s().line_last);
-    s().line_last = e.time;
-    const double sline = (e.time - s().phase_start - s().line_paused) / LineDuration();
-    const Eigen::Isometry3d X_WE = CalcLinePose(s().line_from, s().line_to, sline);
+    Segment& seg = Seg();
+    const double dt = std::max(0.0, e.time - seg.last);
+    seg.last = e.time;
+    const double sline = (e.time - s().phase_start - seg.paused) / LineDuration();
+    const Eigen::Isometry3d X_WE = CalcLinePose(seg.from, seg.to, sline);
     const Pose2d& pose = e.state.odometry;
-    const Pose2d& b0 = s().line_base_from;
-    const Pose2d& b1 = s().line_base_to;
+    const Pose2d b0 = seg.base_from;
+    const Pose2d b1 = seg.base_to;
     const bool whole = Distance(b0, b1) > 1e-9;
     if (whole) {
       const double f = std::clamp(sline, 0.0, 1.0);
@@ -719,15 +785,15 @@ class Machine {
     // The arm is solved from where the base is, so the TCP stays on the segment.
     auto q = SolveArmSetpoint(config_.arm, pose, X_WE, config_.segment_limit_margin);
     if (!q) {
-      if (whole && s().line_paused + dt <= config_.line_hold_timeout) {
-        s().line_paused += dt;  // the base lags its share of the segment: wait for it
+      if (whole && seg.paused + dt <= config_.line_hold_timeout) {
+        seg.paused += dt;  // the base lags its share of the segment: wait for it
         return Done();
       }
       // Stuck where the plan said the arm would reach: re-plan the rest from here, once.
-      const Eigen::Isometry3d X_here = CalcLinePose(s().line_from, s().line_to, sline - dt / LineDuration());
-      if (s().line_replans < 1 && sline < 1.0) {
-        ++s().line_replans;
-        const Eigen::Isometry3d to = s().line_to;
+      const Eigen::Isometry3d X_here = CalcLinePose(seg.from, seg.to, sline - dt / LineDuration());
+      if (seg.replans < 1 && sline < 1.0) {
+        ++seg.replans;
+        const Eigen::Isometry3d to = seg.to;
         if (PlanLine(X_here, to)) {
           s().phase_start = e.time;  // the new segment starts now
           Say("segment re-planned from where the arm stopped");
@@ -742,7 +808,6 @@ class Machine {
       return Done();
     }
     *done = true;
-    (void)next_phase;
     return Done();
   }
 
@@ -750,10 +815,11 @@ class Machine {
   // then folds the arm out of the camera's view and enters `fold_phase`. A segment the arm
   // cannot finish is said ("<what> stopped (…): folding from here") and folds from where it
   // stopped.
+  template <class Phase>
   core::Expected<TaskTransition> LineThenFold(const CycleMeasured& e, const std::string& what,
-                                              int fold_phase) {
+                                              Phase fold_phase) {
     bool done = false;
-    auto r = Line(e, fold_phase, &done);
+    auto r = Line(e, &done);
     if (!r) {
       Say(what + " stopped (" + r.error().message + "): folding from here");
     } else if (!done) {
@@ -781,13 +847,13 @@ class Machine {
         std::to_string(s().place_attempt + 1) + ")");
     Emit(StopBase());
     if (arm_down) {
-      MoveArm(s().place_q_preplace);
-      EnterPhase(kWithdraw);
+      MoveArm(In<PlaceState>().q_preplace);
+      EnterPhase(PlacePhase::kWithdraw);
       return Done();
     }
     if (s().step == TaskStep::kPlace && s().q_target != CarryPose(config_)) {
       MoveArm(CarryPose(config_));
-      EnterPhase(kWithdraw);
+      EnterPhase(PlacePhase::kWithdraw);
       return Done();
     }
     ApproachAgain();
@@ -799,8 +865,9 @@ class Machine {
       s().place_side = std::atan2(d.y(), d.x());
     }
     EnterStep(TaskStep::kApproachReleaseSurface);
-    s().approach_side = s().place_side;
-    s().approach_turns = s().place_attempt % 2 ? 3 : 4;  // +0.8 rad, −0.8 rad (Approach)
+    ApproachState& a = In<ApproachState>();
+    a.side = s().place_side;
+    a.turns = s().place_attempt % 2 ? 3 : 4;  // +0.8 rad, −0.8 rad (Approach)
   }
 
   core::Expected<TaskTransition> Retry(const std::string& why) {
@@ -814,7 +881,7 @@ class Machine {
     Eigen::Isometry3d X_WE = CalcTcpPose(config_.arm, s().pose, s().q);
     Eigen::Isometry3d up = X_WE;
     up.translation().z() += config_.lift_height;
-    StartLine(X_WE, up, kBackOff);
+    StartLine(X_WE, up, GraspPhase::kBackOff);
     return Done();
   }
 
@@ -823,8 +890,9 @@ class Machine {
     const GraspPlan& g = s().grasp;
     const double in_phase = e.time - s().phase_start;
     bool done = false;
-    switch (s().phase) {
-      case kToGraspBase: {
+    using P = GraspPhase;
+    switch (In<GraspState>().phase) {
+      case P::kToStand: {
         const bool arrived = Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance);
         const bool stuck = !arrived && BaseStuck(pose);
         if (!arrived && !stuck) {
@@ -848,23 +916,23 @@ class Machine {
         if (!q) return Fail(ErrorCode::kUnreachable, "pre-grasp: " + q.error().message);
         MoveArm(*q);
         Emit(GripperCommand(std::clamp(g.opening + 0.012, config_.gripper_min, config_.gripper_max)));
-        EnterPhase(kToPregrasp);
+        EnterPhase(P::kToPregrasp);
         return Done();
       }
-      case kToPregrasp:
+      case P::kToPregrasp:
         Emit(StopBase());
-        if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(g.X_WE_pregrasp, g.X_WE, kCloseIn);
+        if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(g.X_WE_pregrasp, g.X_WE, P::kCloseIn);
         return Done();
-      case kCloseIn: {
-        auto r = Line(e, kClosing, &done);
+      case P::kCloseIn: {
+        auto r = Line(e, &done);
         if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
         if (!done) return r;
         out_ = std::move(*r);
         Emit(GripperCommand(config_.gripper_min));
-        EnterPhase(kClosing);
+        EnterPhase(P::kClosing);
         return Done();
       }
-      case kClosing: {
+      case P::kClosing: {
         Emit(StopBase());
         if (in_phase < config_.gripper_settle) return Done();
         const bool held = e.state.gripper_holding &&
@@ -874,37 +942,36 @@ class Machine {
                        " m)");
         }
         Say("grasp verified: holding at opening " + Fmt(e.state.gripper_opening) + " m");
-        StartLine(g.X_WE, Rise(g.X_WE, config_.lift_height, s().grasp.keepout), kLift);
+        StartLine(g.X_WE, Rise(g.X_WE, config_.lift_height, s().grasp.keepout), P::kLift);
         return Done();
       }
-      case kLift: {
-        auto r = Line(e, kToCarry, &done);
+      case P::kLift: {
+        auto r = Line(e, &done);
         if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
         if (!done) return r;
         out_ = std::move(*r);
         if (!e.state.gripper_holding) return Retry("the object slipped out while lifting");
         MoveArm(CarryPose(config_));
-        EnterPhase(kToCarry);
+        EnterPhase(P::kToCarry);
         return Done();
       }
-      case kToCarry:
+      case P::kToCarry:
         Emit(StopBase());
         if (ArmAt(s().q_target) && in_phase > 0.3) {
           if (!e.state.gripper_holding) return Retry("the object was lost on the way to carrying");
           EnterStep(TaskStep::kFindReleaseSurface);
         }
         return Done();
-      case kBackOff:
+      case P::kBackOff:
         // Nothing is held: a back-off the arm cannot finish (a joint limit a few mrad off) does
         // not end the retries; the open gripper folds from here, as after a release.
-        return LineThenFold(e, "back-off", kRefold);
-      case kRefold:
+        return LineThenFold(e, "back-off", P::kRefold);
+      case P::kRefold:
         Emit(StopBase());
         if (ArmAt(s().q_target)) EnterStep(TaskStep::kApproachObject);  // re-approach, re-view, re-synthesise
         return Done();
-      default:
-        return Busy("invalid grasp phase");
     }
+    return Busy("invalid grasp phase");
   }
 
   core::Expected<TaskTransition> Place(const CycleMeasured& e) {
@@ -912,8 +979,10 @@ class Machine {
     const PlacePlan& p = s().place;
     const double in_phase = e.time - s().phase_start;
     bool done = false;
-    switch (s().phase) {
-      case kToPlaceBase: {
+    using P = PlacePhase;
+    PlaceState& ps = In<PlaceState>();
+    switch (ps.phase) {
+      case P::kToStand: {
         // Blocked short of the stand (BaseStuck): the pre-place is solved from there, as when
         // the base stops a little off.
         if (!Arrived(pose, p.base, config_.base_tolerance, config_.base_yaw_tolerance) &&
@@ -949,17 +1018,17 @@ class Machine {
           s().place.preplace_base = *stand;
           Say("pre-place from a stand " + Fmt(Distance(pose, *stand)) +
               " m off: the whole robot comes down");
-          s().line_replans = 0;
-          EnterPhase(kToPreplaceStand);
+          ps.stand_replans = 0;
+          EnterPhase(P::kToPreplaceStand);
           return Done();
         }
         s().place.X_WE_preplace = X_pre;
         MoveArm(*q);
-        s().place_q_preplace = *q;
-        EnterPhase(kToPreplace);
+        ps.q_preplace = *q;
+        EnterPhase(P::kToPreplace);
         return Done();
       }
-      case kToPreplaceStand: {
+      case P::kToPreplaceStand: {
         if (!Arrived(pose, p.preplace_base, config_.base_tolerance, config_.base_yaw_tolerance)) {
           DriveBase(pose, p.preplace_base);
           return Done();
@@ -971,11 +1040,11 @@ class Machine {
         auto q = SolveApproachSetpoint(pose, p.X_WE, &X_pre);
         if (q) {
           s().place.X_WE_preplace = X_pre;
-          s().place_q_preplace = *q;
+          ps.q_preplace = *q;
         }
-        if (!q && s().line_replans < 2) {
+        if (!q && ps.stand_replans < 2) {
           // Stopped a little off, where the arm just misses: the nearest stand that reaches it.
-          ++s().line_replans;
+          ++ps.stand_replans;
           if (auto b = SolveRobustSegmentBase(pose, p.X_WE_preplace, p.X_WE_preplace, p.keepout)) {
             s().place.preplace_base = *b;
             return Done();
@@ -983,23 +1052,23 @@ class Machine {
         }
         if (!q) return RetryPlace("pre-place stand: " + q.error().message, false);
         MoveArm(*q);
-        EnterPhase(kToPreplace);
+        EnterPhase(P::kToPreplace);
         return Done();
       }
-      case kToPreplace:
+      case P::kToPreplace:
         Emit(StopBase());
-        if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(p.X_WE_preplace, p.X_WE, kLower);
+        if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(p.X_WE_preplace, p.X_WE, P::kLower);
         return Done();
-      case kLower: {
-        auto r = Line(e, kOpening, &done);
+      case P::kLower: {
+        auto r = Line(e, &done);
         if (!r) return RetryPlace(r.error().message, true);
         if (!done) return r;
         out_ = std::move(*r);
         Emit(GripperCommand(config_.gripper_max));
-        EnterPhase(kOpening);
+        EnterPhase(P::kOpening);
         return Done();
       }
-      case kOpening: {
+      case P::kOpening: {
         Emit(StopBase());
         if (in_phase < config_.gripper_settle) return Done();
         // Straight up (the plan checked the full height or 60 % / 35 % of it), or back out
@@ -1007,26 +1076,26 @@ class Machine {
         StartLine(p.X_WE,
                   p.X_WE_retreat ? *p.X_WE_retreat
                                  : Rise(p.X_WE, config_.retreat_height, s().place.keepout),
-                  kRetreat);
+                  P::kRetreat);
         return Done();
       }
-      case kRetreat:
+      case P::kRetreat:
         // The object is let go: a retreat the arm cannot finish (a joint limit a few mrad off)
         // does not fail the task; the arm folds from here, and the camera check after backing
         // off tells whether it stayed put.
-        return LineThenFold(e, "retreat", kFold);
-      case kFold:
+        return LineThenFold(e, "retreat", P::kFold);
+      case P::kFold:
         Emit(StopBase());
         if (!ArmAt(s().q_target)) return Done();
         if (e.state.gripper_holding) {
           return Fail(ErrorCode::kGraspFailed, "the object is still in the gripper after release");
         }
         // Back away until the placed object is beyond the depth camera's near limit, then look.
-        s().line_base_to = {pose.x - config_.verify_backoff * std::cos(pose.yaw),
-                            pose.y - config_.verify_backoff * std::sin(pose.yaw), pose.yaw};
-        EnterPhase(kBackAway);
+        ps.backoff_goal = {pose.x - config_.verify_backoff * std::cos(pose.yaw),
+                           pose.y - config_.verify_backoff * std::sin(pose.yaw), pose.yaw};
+        EnterPhase(P::kBackAway);
         return Done();
-      case kWithdraw:  // a place attempt given up with the object held low: back up to the
+      case P::kWithdraw:  // a place attempt given up with the object held low: back up to the
                        // pre-place set-point, fold to carrying, approach again
         Emit(StopBase());
         if (!ArmAt(s().q_target)) return Done();
@@ -1036,29 +1105,36 @@ class Machine {
         }
         ApproachAgain();
         return Done();
-      case kBackAway:
+      case P::kBackAway:
         if (in_phase < config_.verify_backoff_timeout &&
-            !Arrived(pose, s().line_base_to, 0.03, 0.05)) {
-          DriveBase(pose, s().line_base_to);
+            !Arrived(pose, ps.backoff_goal, 0.03, 0.05)) {
+          DriveBase(pose, ps.backoff_goal);
           return Done();
         }
         return Ask(PerceptionRequest::kVerifyPlacement);  // is it where it was put?
-      default:
-        return Busy("invalid place phase");
     }
+    return Busy("invalid place phase");
   }
 
   const TaskConfig& config_;
   TaskTransition out_;
 };
 
-const std::array<Machine::Handler, kNumTaskSteps> Machine::kHandlers = {
-    &Machine::Start,          &Machine::FindObject,       &Machine::ApproachObject,
-    &Machine::CircleObject,   &Machine::SynthesiseGrasps, &Machine::TrackObject,
-    &Machine::Grasp,          &Machine::FindSurface,      &Machine::ApproachSurface,
-    &Machine::CircleSurface,  &Machine::SolvePlacing,     &Machine::PlanPlace,
-    &Machine::Place,
-};
+const std::array<Machine::StepRow, kNumTaskSteps> Machine::kSteps = {{
+    {&Machine::Start, StartState{}},
+    {&Machine::FindObject, SearchState{}},
+    {&Machine::ApproachObject, ApproachState{}},
+    {&Machine::CircleObject, CircleState{}},
+    {&Machine::SynthesiseGrasps, ThinkState{}},
+    {&Machine::TrackObject, ThinkState{}},
+    {&Machine::Grasp, GraspState{}},
+    {&Machine::FindSurface, SearchState{}},
+    {&Machine::ApproachSurface, ApproachState{}},
+    {&Machine::CircleSurface, CircleState{}},
+    {&Machine::SolvePlacing, ThinkState{}},
+    {&Machine::PlanPlace, ThinkState{}},
+    {&Machine::Place, PlaceState{}},
+}};
 
 }  // namespace
 

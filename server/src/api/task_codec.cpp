@@ -83,8 +83,10 @@ nlohmann::json PlanToJson(long long task_id, const engine::TaskState& s, double 
   std::optional<core::Pose2d> goal;
   using engine::TaskStep;
   const bool navigating = s.step == TaskStep::kApproachObject || s.step == TaskStep::kApproachReleaseSurface;
-  if (s.base_goal_set) {
-    goal = s.base_goal;
+  const engine::NavigationState none;
+  const engine::NavigationState& navigation = engine::StepNavigation(s) ? *engine::StepNavigation(s) : none;
+  if (auto step_goal = engine::BaseGoal(s)) {
+    goal = step_goal;
   } else if ((s.step == TaskStep::kPlanGrasp || s.step == TaskStep::kGrasp) && findings.chosen_grasp) {
     goal = s.grasp.base;
   } else if ((s.step == TaskStep::kPlanPlace || s.step == TaskStep::kPlace) && findings.place_base) {
@@ -92,10 +94,10 @@ nlohmann::json PlanToJson(long long task_id, const engine::TaskState& s, double 
   }
   json path = json::array({json::array({Mm(s.pose.x), Mm(s.pose.y)})});
   if (goal) {
-    if (navigating && s.navigation.mode == engine::NavigationMode::kGlobalPath) {
-      for (std::size_t k = static_cast<std::size_t>(std::max(0, s.navigation.path_segment + 1));
-           k < s.navigation.path.size(); ++k) {
-        path.push_back({Mm(s.navigation.path[k].x()), Mm(s.navigation.path[k].y())});
+    if (navigating && navigation.mode == engine::NavigationMode::kGlobalPath) {
+      for (std::size_t k = static_cast<std::size_t>(std::max(0, navigation.path_segment + 1));
+           k < navigation.path.size(); ++k) {
+        path.push_back({Mm(navigation.path[k].x()), Mm(navigation.path[k].y())});
       }
     }
     path.push_back({Mm(goal->x), Mm(goal->y)});
@@ -104,11 +106,11 @@ nlohmann::json PlanToJson(long long task_id, const engine::TaskState& s, double 
     plan["base_goal"] = nullptr;
   }
   plan["base_path"] = std::move(path);
-  plan["navigation_mode"] = navigating ? NavigationModeName(s.navigation.mode) : (goal ? "direct" : "none");
+  plan["navigation_mode"] = navigating ? NavigationModeName(navigation.mode) : (goal ? "direct" : "none");
   if (s.target_known) plan["target"] = Vec(s.p_WTarget);
   // The navigator's perceptions S_o (x, y, age) and the obstacle cloud of grasp selection,
   // thinned by a stride to plan_max_points each.
-  const auto& memory = s.navigation.memory.points;
+  const auto& memory = navigation.memory.points;
   const std::size_t cap = static_cast<std::size_t>(std::max(1, max_points));
   json nav = json::array();
   for (std::size_t i = 0, stride = memory.size() / cap + 1; i < memory.size(); i += stride) {

@@ -578,8 +578,7 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     Publish(std::move(copy), step_changed || ended);  // written and announced off the loop
   }
   // A plan message on every step change and new base goal, else every publish_period.
-  std::optional<core::Pose2d> goal;
-  if (s.base_goal_set) goal = s.base_goal;
+  const std::optional<core::Pose2d> goal = engine::BaseGoal(s);
   const bool new_goal =
       goal.has_value() != a.plan_goal.has_value() ||
       (goal && (std::hypot(goal->x - a.plan_goal->x, goal->y - a.plan_goal->y) > 0.05 ||

@@ -172,7 +172,7 @@ TEST(TaskMachine, FailsWithObjectNotFoundAfterAFullTurnOfLooking) {
   EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
   EXPECT_EQ(h.state.failure, ErrorCode::kObjectNotFound);
   EXPECT_EQ(h.state.step, TaskStep::kFindObject);
-  EXPECT_GT(h.state.searched, 2 * M_PI);
+  EXPECT_GT(std::get<SearchState>(h.state.in_step).searched, 2 * M_PI);
 }
 
 TEST(TaskMachine, TurnsUntilTheObjectIsSeenThenApproachesToTheStandoff) {
@@ -225,7 +225,9 @@ TEST(TaskMachine, SkipsAnUnreachableViewPoseWhenTwoViewsAreInHand) {
       g.reason = ErrorCode::kNoGraspFound;
       return g;
     }
-    if (r == PerceptionRequest::kAddObjectView && s.view == 1) h.robot.stuck_ = true;
+    if (r == PerceptionRequest::kAddObjectView && std::get<CircleState>(s.in_step).view == 1) {
+      h.robot.stuck_ = true;
+    }
     return Seen(p_WO);
   };
   h.RunUntil(4, 200.0);
@@ -379,14 +381,19 @@ TEST(TaskMachine, GoesRoundTheObjectToAGraspStandOnTheFarSide) {
   const Eigen::Vector2d start = p_WO.head<2>() + 0.7 * away + 0.03 * Eigen::Vector2d(-away.y(), away.x());
   h.robot.state().odometry = {start.x(), start.y(), std::atan2(-away.y(), -away.x())};
   double nearest = 1e9;
-  while (h.state.outcome == TaskOutcome::kRunning && h.state.step == TaskStep::kGrasp && h.state.phase == 0 &&
+  const auto grasp_phase = [&h] {
+    const auto* g = std::get_if<GraspState>(&h.state.in_step);
+    return g ? g->phase : GraspPhase::kToStand;
+  };
+  while (h.state.outcome == TaskOutcome::kRunning && h.state.step == TaskStep::kGrasp &&
+         grasp_phase() == GraspPhase::kToStand &&
          h.robot.state().time < 300) {
     h.RunUntil(7, 0.02);
     const core::Pose2d& p = h.robot.state().odometry;
     nearest = std::min(nearest, std::hypot(p.x - p_WO.x(), p.y - p_WO.y()));
   }
   EXPECT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
-  EXPECT_GT(h.state.phase, 0);  // arrived at the stand
+  EXPECT_NE(grasp_phase(), GraspPhase::kToStand);  // arrived at the stand
   EXPECT_GE(nearest, std::min(h.config.stand_pass_clearance,
                               0.9 * std::hypot(stand.x - p_WO.x(), stand.y - p_WO.y())) - 0.02);
 }

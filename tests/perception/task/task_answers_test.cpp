@@ -40,7 +40,9 @@ struct Views {
   // Asks for the four views of step 3, as the machine does (view = views taken so far).
   void Take(TaskAnswers& answers, TaskState& s) {
     for (std::size_t k = 0; k < poses.size(); ++k) {
-      s.view = static_cast<int>(k);
+      CircleState circle;
+      circle.view = static_cast<int>(k);
+      s.in_step = circle;
       s.pose = poses[k];
       const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
         return camera.Render(hw::CalcCameraPose(s.pose));

@@ -146,13 +146,13 @@ class TaskAnswers {
 
  private:
   struct Look;
-  Look LookAt(const TaskState& s, const perception::ColourFilter& filter, const FrameSource& camera) const;
+  Look LookAt(const perception::ColourFilter& filter, const FrameSource& camera) const;
   TargetSighted Sighting(const TaskState& s, const Look& look) const;
   Eigen::Matrix3Xd Around(const TaskState& s, const perception::PointCloud& cloud,
                           const Eigen::Vector3d& p_WO, double radius, double z_min) const;
   TaskEvent AddObjectView(const TaskState& s, const FrameSource& camera);
   TaskEvent SynthesiseGrasps(const TaskState& s);
-  TaskEvent TrackObject(const TaskState& s, const FrameSource& camera);
+  TaskEvent TrackObject(const FrameSource& camera);
   TaskEvent SolvePlacing(const TaskState& s);
   TaskEvent PlanPlace(const TaskState& s);
   TaskEvent VerifyPlacement(const TaskState& s, const FrameSource& camera);

@@ -174,10 +174,89 @@ struct PlacePlan {
                                     ///< it from `base` (whole-robot lowering)
 };
 
-/// Data half: everything the machine carries from one call to the next.
+// ---- per-step state ----
+// What a step carries only while it runs (its own small chart and bookkeeping), one type per
+// kind of step, held in TaskState::in_step; entering a step starts it afresh.
+
+/// Steps 3, 9: drive to the next view pose, then stand still and take the view.
+enum class CirclePhase { kDrive, kLook };
+/// Step 6: to the grasp stand, the pre-grasp, in along the approach, close, (check), lift, to
+/// the carry pose; after an empty grasp: back off upwards, fold, approach again.
+enum class GraspPhase { kToStand, kToPregrasp, kCloseIn, kClosing, kLift, kToCarry, kBackOff, kRefold };
+/// Step 12: to the place stand (or, when the arm alone misses the pre-place, a stand from which
+/// the whole robot comes down), the pre-place, lower, open, retreat, fold, back away and check;
+/// a place given up with the object held low withdraws to the carry pose.
+enum class PlacePhase {
+  kToStand, kToPreplaceStand, kToPreplace, kLower, kOpening, kRetreat, kFold, kBackAway, kWithdraw
+};
+std::string_view PhaseName(CirclePhase phase);
+std::string_view PhaseName(GraspPhase phase);
+std::string_view PhaseName(PlacePhase phase);
+
+/// A straight TCP segment being driven (steps 6, 12); a whole-robot one moves the base too.
+struct Segment {
+  Eigen::Isometry3d from = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d to = Eigen::Isometry3d::Identity();
+  core::Pose2d base_from, base_to;
+  double paused = 0;  ///< time the segment waited for the base [s]
+  int replans = 0;    ///< re-plans from where it got stuck
+  double last = 0;    ///< time of the segment's previous cycle [s]
+};
+/// Where the base last moved on its way to a stand, and when (steps 6, 12: BaseStuck).
+struct StandProgress {
+  core::Pose2d pose;
+  double time = -1;  ///< [s]
+};
+
+/// Step 0.
+struct StartState {};
+/// Steps 1, 7: turning on the spot.
+struct SearchState {
+  double searched = 0;  ///< yaw turned [rad]
+  double last_yaw = 0;  ///< at the previous cycle [rad]
+};
+/// Steps 2, 8: potential-field navigation to a goal beside the target.
+struct ApproachState {
+  NavigationState navigation;
+  std::optional<core::Pose2d> goal;  ///< the approach goal (W) [m, rad]
+  int turns = 0;      ///< approach goals found blocked so far, and …
+  double side = 0;    ///< … the bearing target → robot when the first was [rad]
+};
+/// Steps 3, 9: views of the target from a circle round it.
+struct CircleState {
+  CirclePhase phase = CirclePhase::kDrive;
+  NavigationState navigation;        ///< step 3: obstacles remembered for choosing view poses
+  std::optional<core::Pose2d> goal;  ///< the view pose being driven to (W)
+  int view = 0;          ///< view poses done (taken or skipped)
+  double direction = 1;  ///< +1 / −1: which way round the views go
+  double radius = 0;     ///< of the circle, where the robot arrived [m]
+  double heading = 0;    ///< bearing target → robot there [rad]
+};
+/// Steps 4, 5, 10, 11: the robot stands while an answer is computed.
+struct ThinkState {};
+/// Step 6.
+struct GraspState {
+  GraspPhase phase = GraspPhase::kToStand;
+  Segment segment;
+  StandProgress progress;
+};
+/// Step 12.
+struct PlaceState {
+  PlacePhase phase = PlacePhase::kToStand;
+  Segment segment;
+  StandProgress progress;
+  core::ArmVector q_preplace = core::ArmVector::Zero();  ///< the pre-place's arm set-point
+  core::Pose2d backoff_goal;  ///< kBackAway: where the base backs off to before the check
+  int stand_replans = 0;      ///< kToPreplaceStand: stands re-solved from where it stopped
+};
+using StepState = std::variant<StartState, SearchState, ApproachState, CircleState, ThinkState,
+                               GraspState, PlaceState>;
+
+/// Data half: everything the machine carries from one call to the next. What stays across
+/// steps is here; what one step carries is in `in_step`.
 struct TaskState {
   TaskStep step = TaskStep::kStart;
-  int phase = 0;
+  StepState in_step;
   TaskOutcome outcome = TaskOutcome::kRunning;
   std::optional<ErrorCode> failure;  ///< set when the task ended without success
   std::string message;
@@ -188,44 +267,28 @@ struct TaskState {
   bool look_pending = false;        ///< a look of steps 1, 2, 7, 8 is outstanding; the robot keeps
                                     ///< searching or driving (other steps wait for it)
   double last_look = -1e9;
-  double searched = 0;              ///< yaw turned in this search [rad]
-  double last_yaw = 0;
   bool target_known = false;
   Eigen::Vector3d p_WTarget = Eigen::Vector3d::Zero();   ///< centroid of what is sought [m]
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< its point nearest the robot [m]
-  NavigationState navigation;
-  bool base_goal_set = false;       ///< steps 2, 3, 8, 9: the base is being driven to base_goal
-  core::Pose2d base_goal;           ///< approach goal or view pose (W) [m, rad]
-  int view = 0;                     ///< view poses done (taken or skipped) in steps 3 / 9
-  double view_direction = 1;        ///< +1 / −1: which way round the object the views go
-  int approach_turns = 0;           ///< steps 2, 8: approach goals found blocked so far, and
-  double approach_side = 0;         ///< the bearing target → robot when the first was [rad]
-  core::Pose2d view_pose;           ///< where the current view is taken
-  double view_radius = 0;
-  double view_heading = 0;
   GraspPlan grasp;
   PlacePlan place;
   int attempt = 0;                  ///< grasp attempts made
   int place_attempt = 0;            ///< place attempts given up (steps 11, 12)
   double place_side = 0;            ///< bearing surface → robot at the first one [rad]
-  core::ArmVector place_q_preplace = core::ArmVector::Zero();  ///< step 12: the pre-place's
-                                                               ///< arm set-point
   core::Pose2d pose;                ///< last measured base pose (odometry)
   core::ArmVector q = core::ArmVector::Zero();  ///< last measured arm joints
-  core::ArmVector q_target = core::ArmVector::Zero();
-  Eigen::Isometry3d line_from = Eigen::Isometry3d::Identity();
-  Eigen::Isometry3d line_to = Eigen::Isometry3d::Identity();
-  core::Pose2d line_base_from, line_base_to;  ///< a whole-robot segment moves the base too
-                                              ///< (line_base_to: also step 12's back-off goal)
-  double line_paused = 0;           ///< time the segment waited for the base [s]
-  int line_replans = 0;             ///< re-plans of the segment from where it got stuck
-  double line_last = 0;             ///< time of the segment's previous cycle [s]
+  core::ArmVector q_target = core::ArmVector::Zero();  ///< the arm's set-point
   double base_travel = 0;           ///< path length of the base [m]
-  core::Pose2d base_progress_pose;  ///< steps 6, 12: where the base last moved on its way to
-  double base_progress_time = -1;   ///< the stand, and when [s]
   std::array<double, kNumTaskSteps> step_seconds{};  ///< time spent per step [s]
   double tracking_correction = 0;   ///< |translation| of the ICP correction of step 5 [m]
 };
+
+/// The base goal the current step drives to (approach goal, view pose), if any.
+std::optional<core::Pose2d> BaseGoal(const TaskState& state);
+/// The navigator's state of the current step (steps 2, 3, 8, 9), else null.
+const NavigationState* StepNavigation(const TaskState& state);
+/// The current step's phase name ("close_in"), "" for a step without phases.
+std::string_view PhaseName(const TaskState& state);
 
 // ---- events ----
 /// Started once, with the first measurement.
