@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
   // the system allows it; a free-running simulation (--speed 0) would hold a core with it.
   if (made->paced) loop_config.realtime_priority = 20;
   ControlLoop loop(*backend, arm, gripper_offset, gripper_offset + 0.023, loop_config);
-  Services services{arm, loop, colours, backend->scene_control(), backend->name(), nullptr};
+  Services services{arm, loop, colours, backend->scene_control(), backend->name(), {}, {}, {}, {}};
   TaskRunnerConfig task_config;  // pick-and-place tasks (docs/autonomy.md)
   task_config.task.arm = arm;
   task_config.task.gripper_min = gripper_offset;

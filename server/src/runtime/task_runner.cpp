@@ -1,19 +1,15 @@
 #include "youbot/server/runtime/task_runner.hpp"
 
-#include "youbot/server/runtime/job_thread.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <ctime>
-#include <iostream>
 #include <future>
-
-#include <limits>
+#include <iostream>
 
 #include "youbot/core/frames.hpp"
-#include "youbot/hw/raycast_camera.hpp"
 #include "youbot/server/api/codec.hpp"
 #include "youbot/server/api/task_codec.hpp"
+#include "youbot/server/runtime/job_thread.hpp"
 
 namespace youbot::server {
 
@@ -29,7 +25,7 @@ std::string NowIso() {
       std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
   std::tm tm{};
   gmtime_r(&t, &tm);
-  char buf[40];
+  char buf[64];
   std::snprintf(buf, sizeof(buf), "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
                 tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
   return buf;
@@ -43,51 +39,14 @@ struct TaskRunner::Record {
   perception::ColourFilter object_filter, release_filter;
 };
 
-// The answers over a task (the engine's TaskAnswers: views, model, obstacles, placing) and the
-// odometry frames are re-expressed through. Used by the worker while a job runs, by the loop
-// thread otherwise (a job holds it by shared_ptr, so a task may end while one runs).
-struct TaskRunner::Workspace {
-  explicit Workspace(engine::TaskAnswers a) : answers(std::move(a)) {}
-  engine::TaskAnswers answers;
-  double perception_wall = 0;  // wall time spent answering [s]
-  // The base's odometry over the last cycles (the loop appends, the worker reads): a frame is
-  // re-expressed through the pose measured nearest its time (a real robot knows X_WC only
-  // through it).
-  mutable std::mutex odometry_mutex;
-  std::deque<std::pair<double, core::Pose2d>> odometry;
-};
-
-// What the worker answers to one request.
-struct Answer {
-  std::optional<engine::TaskEvent> event;
-  std::string error;  // what the worker caught
-  double cpu_end = 0;  // the worker thread's CPU clock when it answered [s]
-};
-
+// The running task and what the runner last published of it.
 struct TaskRunner::Active {
   long long id = 0;
-  engine::TaskState state;
-  std::shared_ptr<Workspace> ws;
-  // The request the worker is answering, if any.
-  struct Job {
-    engine::PerceptionRequest request;
-    std::future<Answer> answer;
-    double robot_time = 0;  // when it was asked
-    double cpu_launch = 0;  // the worker's CPU clock then [s]
-    std::optional<Answer> got;  // taken from `answer`, not yet delivered
-  };
-  std::optional<Job> job;
-  engine::TaskFindings findings;  // ws's as of the last answer (what the loop publishes)
-  Eigen::Matrix3Xd plan_obstacles = Eigen::Matrix3Xd(3, 0);  // ws's obstacles, the same
-  double think_seconds = 0;       // robot time spent waiting for answers
-  double perception_wall = 0;     // ws->perception_wall as of the last answer
-  double start_time = 0;
-  Clock::time_point wall_start = Clock::now();
+  std::unique_ptr<TaskExecution> run;
   Clock::time_point last_publish = Clock::now(), last_plan{};
-  int plan_step = -1;               // step and base goal of the last plan message
+  int plan_step = -1;  // step and base goal of the last plan message
   std::optional<core::Pose2d> plan_goal;
   int last_step = -1;
-  std::vector<TaskEventRecord> events;
 };
 
 TaskRunner::TaskRunner(ControlLoop& loop, Store& store, ColourRegistry& colours,
@@ -349,63 +308,7 @@ void TaskRunner::PublishAndWait(json object) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The cycle hook.
-
-void TaskRunner::Launch(Active& a, engine::PerceptionRequest request, hw::RobotBackend& backend) {
-  using engine::PerceptionRequest;
-  // A look while searching or approaching is quick and the base keeps its set-point (which the
-  // backend lets expire after base_command_timeout); anything else is thought over standing.
-  if (request != PerceptionRequest::kLookForObject && request != PerceptionRequest::kLookForSurface) {
-    core::RobotCommand hold;
-    hold.has_base = true;
-    backend.Send(hold);
-  }
-  auto promise = std::make_shared<std::promise<Answer>>();
-  a.job = Active::Job{request, promise->get_future(), a.state.time, worker_->CpuSeconds(),
-                      std::nullopt};
-  worker_->Post([this, ws = a.ws, state = a.state, request, &backend, promise] {
-    Answer out;
-    const auto wall0 = Clock::now();
-    try {
-      const engine::FrameSource camera = [&]() -> core::Expected<core::RgbdFrame> {
-        auto frame = backend.ReadCamera();
-        if (!frame) return frame;
-        core::Pose2d pose = state.pose;
-        double best = std::numeric_limits<double>::infinity();
-        std::lock_guard<std::mutex> lock(ws->odometry_mutex);
-        for (const auto& [t, p] : ws->odometry) {
-          if (std::abs(t - frame->time) < best) {
-            best = std::abs(t - frame->time);
-            pose = p;
-          }
-        }
-        frame->X_WC = hw::CalcCameraPose(pose, config_.camera_mount);
-        return frame;
-      };
-      out.event = ws->answers.Answer(state, request, camera);
-    } catch (const std::exception& e) {
-      out.error = std::string("perception: ") + e.what();
-    } catch (...) {
-      out.error = "perception: unknown exception";
-    }
-    ws->perception_wall += std::chrono::duration<double>(Clock::now() - wall0).count();
-    // The cost counts from the request, not from the start of the work: a job queued behind
-    // another kept the robot's computer busy too.
-    out.cpu_end = worker_->CpuSeconds();
-    promise->set_value(std::move(out));
-  });
-}
-
-void TaskRunner::Apply(Active& a, engine::TaskTransition t, hw::RobotBackend& backend) {
-  a.state = std::move(t.next);
-  const bool estop = a.state.failure == core::ErrorCode::kEStop;
-  if (!estop) {
-    for (const core::RobotCommand& c : t.commands) backend.Send(c);
-  }
-  for (const std::string& m : t.messages) {
-    a.events.push_back({a.state.time - a.start_time, engine::StepNumber(a.state.step), m});
-  }
-}
+// The cycle hook: starts the next queued task, runs the active one's cycle, publishes it.
 
 void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   if (!active_) {
@@ -418,9 +321,8 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     Record& r = *records_.at(id);
     active_ = std::make_unique<Active>();
     active_->id = id;
-    active_->ws = std::make_shared<Workspace>(engine::TaskAnswers(
-        config_.task, config_.answers, r.object_filter, r.release_filter, config_.grasp_synthesiser));
-    active_->start_time = snap.state.time;
+    active_->run = std::make_unique<TaskExecution>(config_, *worker_, r.object_filter,
+                                                   r.release_filter, snap.state.time);
     running_id_ = id;
     r.task.status = TaskStatus::kRunning;
     r.task.started_at = NowIso();
@@ -431,112 +333,16 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     changed_.notify_all();
   }
   Active& a = *active_;
-  {
-    std::lock_guard<std::mutex> lock(a.ws->odometry_mutex);
-    a.ws->odometry.emplace_back(snap.state.time, snap.state.odometry);
-    while (a.ws->odometry.size() > 50) a.ws->odometry.pop_front();
-  }
-
   bool cancel = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     cancel = cancel_requested_.count(a.id) > 0;
   }
-  const engine::TaskConfig& tc = config_.task;
-  // The answer to the pending request, once it is ready and its robot time has passed.
-  std::optional<Answer> answer;
-  bool hold = false;  // hold the world during the next cycle
-  struct Release {    // whatever this cycle ends in
-    ControlLoop& loop;
-    const bool& hold;
-    ~Release() { loop.set_hold_world(hold); }
-  } release{loop_, hold};
-  if (a.job && !snap.estop && !cancel) {
-    Active::Job& job = *a.job;
-    const double factor = config_.think_factor;
-    const double waited = snap.state.time - job.robot_time;
-    const auto ready = [&] {
-      return job.got || job.answer.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
-    };
-    if (!ready() && factor > 0 && config_.hold_world) {
-      // The world ahead of the thinking: a free-running simulation (--speed 0) is held (the
-      // next cycles let no robot time pass) until the worker's CPU time has caught up, however
-      // little of the machine it gets; this cycle waits for the answer up to a period meanwhile
-      // (a held cycle has no clock to keep). A paced loop (a speed, a real robot) never waits
-      // here: the answer is looked for again next cycle.
-      const double ahead = waited / factor - (worker_->CpuSeconds() - job.cpu_launch);
-      if (ahead > 0) {
-        hold = true;
-        job.answer.wait_for(std::chrono::duration<double>(std::min(ahead, loop_.config().period)));
-      }
-    }
-    if (ready() && !job.got) job.got = job.answer.get();
-    // Delivered once the world has lived through what it cost: the worker's CPU time from the
-    // request to the answer (a job queued behind another waited for that one too).
-    if (job.got && waited >= (job.got->cpu_end - job.cpu_launch) * factor) answer = std::move(job.got);
-  }
-  // A rejected event is a bug in the runner: end the task rather than loop on it.
-  auto internal = [&](const std::string& what) {
-    a.state.outcome = engine::TaskOutcome::kFailed;
-    a.state.failure = core::ErrorCode::kInternal;
-    a.state.message = "internal: " + what;
-  };
-  auto step = [&](core::Expected<engine::TaskTransition> t) {
-    if (!t) return internal(t.error().message);
-    const engine::PerceptionRequest request = t->request;
-    Apply(a, std::move(*t), backend);
-    if (request == engine::PerceptionRequest::kNone ||
-        a.state.outcome != engine::TaskOutcome::kRunning) {
-      return;
-    }
-    // The machine asks for nothing while it awaits an answer.
-    if (a.job) return internal("a second perception request while one is pending");
-    Launch(a, request, backend);
-  };
-  if (snap.estop) {
-    step(engine::Transition(a.state, engine::EStopLatched{}, tc));
-  } else if (cancel) {
-    step(engine::Transition(a.state, engine::CancelRequested{}, tc));
-  } else if (!a.state.started) {
-    step(engine::Transition(a.state, engine::TaskStarted{snap.state.time, snap.state}, tc));
-  } else {
-    engine::CycleMeasured cycle;
-    cycle.time = snap.state.time;
-    cycle.state = snap.state;
-    if (auto rays = backend.ReadProximity()) {
-      const core::Pose2d& X = snap.state.odometry;
-      const Eigen::Isometry3d X_WB = core::ToIsometry(X);
-      for (const core::ProximityReading& p : *rays) {
-        engine::RayPerception r;
-        r.p_WS = (X_WB * p.p_BS).head<2>();
-        const Eigen::Vector3d u = X_WB.linear() * p.u_B;
-        r.u_W = u.head<2>().normalized();
-        r.range = p.range;
-        r.hit = p.hit;
-        cycle.rays.push_back(r);
-      }
-    }
-    // While a request is pending the machine only takes the time and the pose (and asks for
-    // nothing new).
-    step(engine::Transition(a.state, cycle, tc));
-    if (answer && a.state.outcome == engine::TaskOutcome::kRunning) {
-      a.think_seconds += snap.state.time - a.job->robot_time;
-      a.job.reset();
-      // The worker is done with the workspace: publish what it found.
-      a.findings = a.ws->answers.findings();
-      a.plan_obstacles = a.ws->answers.obstacles();
-      a.perception_wall = a.ws->perception_wall;
-      if (answer->event) {
-        step(engine::Transition(a.state, *answer->event, tc));
-      } else {
-        internal(answer->error.empty() ? "no answer to the request" : answer->error);
-      }
-    }
-  }
+  loop_.set_hold_world(a.run->Cycle(backend, snap, cancel, loop_.config().period));
 
   // Publish: step changes and the end are persisted.
-  const engine::TaskState& s = a.state;
-  const bool ended = s.outcome != engine::TaskOutcome::kRunning;
+  const engine::TaskState& s = a.run->state();
+  const bool ended = a.run->ended();
   const bool step_changed = engine::StepNumber(s.step) != a.last_step;
   a.last_step = engine::StepNumber(s.step);
   const auto now = Clock::now();
@@ -545,22 +351,11 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
   // publish_period): a cycle that publishes nothing copies no JSON.
   if (step_changed || ended || now - a.last_publish >= period) {
     a.last_publish = now;
-    TaskResult result;
-    result.findings = a.findings;
-    result.duration = s.time - a.start_time;
-    result.wall_seconds = std::chrono::duration<double>(now - a.wall_start).count();
-    result.perception_wall_seconds = a.perception_wall;
-    result.think_seconds = a.think_seconds;
-    result.base_travel = s.base_travel;
-    result.retries = s.attempt;
-    result.grasp_tracking_correction = s.tracking_correction;
-    result.step_seconds = s.step_seconds;
-
     std::unique_lock<std::mutex> lock(mutex_);
     TaskRecord& r = records_.at(a.id)->task;
     r.step = engine::StepNumber(s.step);
-    r.events = a.events;
-    r.result = std::move(result);
+    r.events = a.run->events();
+    r.result = a.run->Result();
     if (ended) {
       r.status = s.outcome == engine::TaskOutcome::kSucceeded   ? TaskStatus::kSucceeded
                  : s.outcome == engine::TaskOutcome::kCancelled ? TaskStatus::kCancelled
@@ -589,11 +384,10 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     a.plan_step = engine::StepNumber(s.step);
     a.plan_goal = goal;
     plan_observer_(ended ? json{{"task_id", a.id}, {"active", false}}
-                         : codec::PlanToJson(a.id, s, a.start_time, a.findings, a.plan_obstacles,
-                                             config_.plan_max_points));
+                         : codec::PlanToJson(a.id, s, a.run->start_time(), a.run->findings(),
+                                             a.run->grasp_obstacles(), config_.plan_max_points));
   }
   if (ended) {
-    hold = false;  // the world goes on without the task
     active_.reset();
     loop_.set_task_active(false);
     changed_.notify_all();

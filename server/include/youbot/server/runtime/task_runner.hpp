@@ -13,49 +13,23 @@
 #include <nlohmann/json.hpp>
 
 #include "youbot/core/error.hpp"
-#include "youbot/engine/kinematics/youbot_kinematics.hpp"
-#include "youbot/engine/task/task_answers.hpp"
 #include "youbot/engine/task/task_machine.hpp"
-#include "youbot/hw/raycast_camera.hpp"
 #include "youbot/hw/robot_backend.hpp"
 #include "youbot/perception/cloud/colour_filter.hpp"
 #include "youbot/server/api/colour_registry.hpp"
 #include "youbot/server/runtime/control_loop.hpp"
 #include "youbot/server/runtime/store.hpp"
+#include "youbot/server/runtime/task_execution.hpp"
 
 namespace youbot::server {
 
 class JobThread;
 
-/// Tuning of the runner (the machine's own constants are engine::TaskConfig).
-struct TaskRunnerConfig {
-  engine::TaskConfig task;          ///< arm, gripper range and motion constants
-  engine::AnswerConfig answers;     ///< tuning of the perception and planning answers
-  /// The grasp algorithm of step 3 (null: the seed's, engine::SeedGraspSynthesiser).
-  std::shared_ptr<const engine::GraspSynthesiser> grasp_synthesiser;
-  hw::CameraMount camera_mount;     ///< X_BC: frames are re-expressed through odometry
-  double publish_period = 0.25;     ///< wall time between two updates of a running task [s]
-  int plan_max_points = 1500;       ///< obstacle points per plan message (thinned beyond)
-  /// Faithful time: robot seconds that must pass for each second of CPU time the worker spends
-  /// thinking (perception and planning) before its answer reaches the machine. CPU time, not
-  /// wall time: what the answer costs on a computer of its own, whatever else a shared machine
-  /// runs beside it. The loop keeps cycling meanwhile; a simulation running ahead of the worker
-  /// (--speed 0) is held back to it. 1 = a world that does not wait for the computer; 3 = a
-  /// computer three times slower than this one; 0 = answers as soon as they are ready (a real
-  /// robot, whose world needs no help).
-  double think_factor = 1.0;
-  /// The world may be held (no robot time passes in a cycle) while it is ahead of the thinking:
-  /// a free-running simulation (--speed 0). Else the loop only waits up to a period per cycle.
-  bool hold_world = true;
-};
-
 /// The pick-and-place task queue and its driver (contracts: task object, /api/v1/tasks).
 /// Tasks run first in, first out, one at a time, driven by the control loop's cycle hook: each
-/// cycle it reads the proximity rays, runs engine::Transition and sends the set-points. The
-/// machine's perception requests (camera frames → perception / grasp / placing) run on a worker
-/// thread; the answer reaches the machine on a later cycle (after think_factor × its CPU time
-/// of robot time), and every cycle meanwhile still applies the e-stop and cancels, publishes and
-/// returns within its period. Every change of status or step is persisted through the Store.
+/// cycle runs the active task's TaskExecution (the machine, its answers on the worker thread
+/// with faithful time; every cycle still applies the e-stop and cancels and returns within its
+/// period) and publishes it. Every change of status or step is persisted through the Store.
 /// Thread-safe: HTTP handlers call Submit/List/Get/Cancel; OnCycle runs on the loop thread.
 class TaskRunner {
  public:
@@ -136,7 +110,6 @@ class TaskRunner {
  private:
   struct Record;
   struct Active;
-  struct Workspace;
   /// Stores (when `persist`) and announces a task object on the publisher thread (one writer:
   /// the order is kept; the loop never waits on the disk); call without mutex_ held.
   void Publish(nlohmann::json object, bool persist);
@@ -145,9 +118,6 @@ class TaskRunner {
   void Write(const nlohmann::json& object, bool persist);  // publisher thread
   std::function<void(const nlohmann::json&)> event_observer_;
   std::function<void(const nlohmann::json&)> plan_observer_;
-  void Apply(Active& active, engine::TaskTransition transition, hw::RobotBackend& backend);
-  /// Hands `request` to the worker (the base held still unless it is a look while moving).
-  void Launch(Active& active, engine::PerceptionRequest request, hw::RobotBackend& backend);
 
   ControlLoop& loop_;
   Store& store_;
