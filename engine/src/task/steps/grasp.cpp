@@ -1,0 +1,128 @@
+// Step 6: reach, close, check, lift, carry; retries after an empty grasp.
+#include "../machine.hpp"
+
+namespace youbot::engine::machine {
+
+// Where to drive on the way to the grasp stand: straight there when that way passes the
+// object at stand_pass_clearance or more (90 % of the stand's own distance, if less); else
+// round the object on a circle through where the base is (ArcCarrot, the shorter way, clear
+// of the grasp's obstacle points): a view pose on the far side would drive the chassis or the
+// folded arm through the object and push it away.
+Pose2d Machine::WayToGraspStand(const Pose2d& pose, const Pose2d& stand) {
+  const Eigen::Vector2d c = s().p_WTarget.head<2>();
+  const Eigen::Vector2d a(pose.x, pose.y), b(stand.x, stand.y);
+  if (PassDistance(pose, stand, c) >= std::min(config_.stand_pass_clearance, 0.9 * (b - c).norm())) {
+    return stand;
+  }
+  const double here = std::atan2(a.y() - c.y(), a.x() - c.x());
+  const double there = std::atan2(b.y() - c.y(), b.x() - c.x());
+  const double radius = std::max((a - c).norm(), config_.stand_pass_clearance + 0.1);
+  return ArcCarrot(pose, stand, s().grasp.keepout, radius, core::WrapAngle(there - here))
+      .value_or(stand);
+}
+
+core::Expected<TaskTransition> Machine::Retry(const std::string& why) {
+  ++s().attempt;
+  Emit(GripperCommand(config_.gripper_max));
+  if (s().attempt >= config_.max_grasp_attempts) {
+    return Fail(ErrorCode::kGraspFailed,
+                why + " (" + std::to_string(s().attempt) + " attempts)");
+  }
+  Say(why + ": retrying (attempt " + std::to_string(s().attempt + 1) + ")");
+  Eigen::Isometry3d X_WE = CalcTcpPose(config_.arm, s().pose, s().q);
+  Eigen::Isometry3d up = X_WE;
+  up.translation().z() += config_.lift_height;
+  StartLine(X_WE, up, GraspPhase::kBackOff);
+  return Done();
+}
+
+core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
+  const Pose2d& pose = e.state.odometry;
+  const GraspPlan& g = s().grasp;
+  const double in_phase = e.time - s().phase_start;
+  bool done = false;
+  using P = GraspPhase;
+  switch (In<GraspState>().phase) {
+    case P::kToStand: {
+      const bool arrived = Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance);
+      const bool stuck = !arrived && BaseStuck(pose);
+      if (!arrived && !stuck) {
+        DriveBase(pose, WayToGraspStand(pose, g.base));
+        return Done();
+      }
+      Emit(StopBase());
+      if (stuck) {
+        // Blocked short of the stand: grasp from here if the arm reaches the grasp.
+        const std::string off = Fmt(Distance(pose, g.base)) + " m, " +
+                                Fmt(std::abs(core::WrapAngle(pose.yaw - g.base.yaw))) + " rad";
+        if (!SolveArmSetpoint(config_.arm, pose, g.X_WE, config_.segment_limit_margin)) {
+          return Fail(ErrorCode::kUnreachable,
+                      "the base is blocked " + off + " off the grasp stand, out of the arm's reach");
+        }
+        Say("the base is blocked " + off + " off the grasp stand: grasping from there");
+      }
+      // The pre-grasp of synthesis was checked with the whole robot; with the base standing
+      // at the grasp it may be out of the arm's reach: come in along a shorter segment then.
+      auto q = SolveApproachSetpoint(pose, g.X_WE, &s().grasp.X_WE_pregrasp);
+      if (!q) return Fail(ErrorCode::kUnreachable, "pre-grasp: " + q.error().message);
+      MoveArm(*q);
+      Emit(GripperCommand(std::clamp(g.opening + 0.012, config_.gripper_min, config_.gripper_max)));
+      EnterPhase(P::kToPregrasp);
+      return Done();
+    }
+    case P::kToPregrasp:
+      Emit(StopBase());
+      if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(g.X_WE_pregrasp, g.X_WE, P::kCloseIn);
+      return Done();
+    case P::kCloseIn: {
+      auto r = Line(e, &done);
+      if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
+      if (!done) return r;
+      out_ = std::move(*r);
+      Emit(GripperCommand(config_.gripper_min));
+      EnterPhase(P::kClosing);
+      return Done();
+    }
+    case P::kClosing: {
+      Emit(StopBase());
+      if (in_phase < config_.gripper_settle) return Done();
+      const bool held = e.state.gripper_holding &&
+                        e.state.gripper_opening > config_.gripper_min + config_.empty_margin;
+      if (!held) {
+        return Retry("the gripper closed on nothing (opening " + Fmt(e.state.gripper_opening) +
+                     " m)");
+      }
+      Say("grasp verified: holding at opening " + Fmt(e.state.gripper_opening) + " m");
+      StartLine(g.X_WE, Rise(g.X_WE, config_.lift_height, s().grasp.keepout), P::kLift);
+      return Done();
+    }
+    case P::kLift: {
+      auto r = Line(e, &done);
+      if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
+      if (!done) return r;
+      out_ = std::move(*r);
+      if (!e.state.gripper_holding) return Retry("the object slipped out while lifting");
+      MoveArm(CarryPose(config_));
+      EnterPhase(P::kToCarry);
+      return Done();
+    }
+    case P::kToCarry:
+      Emit(StopBase());
+      if (ArmAt(s().q_target) && in_phase > 0.3) {
+        if (!e.state.gripper_holding) return Retry("the object was lost on the way to carrying");
+        EnterStep(TaskStep::kFindReleaseSurface);
+      }
+      return Done();
+    case P::kBackOff:
+      // Nothing is held: a back-off the arm cannot finish (a joint limit a few mrad off) does
+      // not end the retries; the open gripper folds from here, as after a release.
+      return LineThenFold(e, "back-off", P::kRefold);
+    case P::kRefold:
+      Emit(StopBase());
+      if (ArmAt(s().q_target)) EnterStep(TaskStep::kApproachObject);  // re-approach, re-view, re-synthesise
+      return Done();
+  }
+  return Busy("invalid grasp phase");
+}
+
+}  // namespace youbot::engine::machine

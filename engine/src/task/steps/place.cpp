@@ -1,0 +1,203 @@
+// Step 12: lower, release, retreat, back away and check; place attempts from another side.
+#include "../machine.hpp"
+
+namespace youbot::engine::machine {
+
+// A place the arm cannot make from this side of the surface (step 11's plan, or step 12 before
+// the release): with the object still held, approach the surface again, the approach goal
+// turned round it (+0.8 rad, then −0.8), and view, solve and plan from there — up to
+// max_place_attempts in all. `arm_down`: the arm is on its way down to the release; it backs
+// up to the pre-place set-point first.
+core::Expected<TaskTransition> Machine::RetryPlace(const std::string& why, bool arm_down) {
+  ++s().place_attempt;
+  if (s().place_attempt >= config_.max_place_attempts) {
+    return Fail(ErrorCode::kUnreachable,
+                why + " (" + std::to_string(s().place_attempt) + " place attempts)");
+  }
+  Say(why + ": approaching the surface from another side (place attempt " +
+      std::to_string(s().place_attempt + 1) + ")");
+  Emit(StopBase());
+  if (arm_down) {
+    MoveArm(In<PlaceState>().q_preplace);
+    EnterPhase(PlacePhase::kWithdraw);
+    return Done();
+  }
+  if (s().step == TaskStep::kPlace && s().q_target != CarryPose(config_)) {
+    MoveArm(CarryPose(config_));
+    EnterPhase(PlacePhase::kWithdraw);
+    return Done();
+  }
+  ApproachAgain();
+  return Done();
+}
+
+void Machine::ApproachAgain() {
+  if (s().place_attempt == 1) {  // the turns are counted from the first side
+    const Eigen::Vector2d d(s().pose.x - s().p_WNearest.x(), s().pose.y - s().p_WNearest.y());
+    s().place_side = std::atan2(d.y(), d.x());
+  }
+  EnterStep(TaskStep::kApproachReleaseSurface);
+  ApproachState& a = In<ApproachState>();
+  a.side = s().place_side;
+  a.turns = s().place_attempt % 2 ? 3 : 4;  // +0.8 rad, −0.8 rad (Approach)
+}
+
+core::Expected<TaskTransition> Machine::Place(const CycleMeasured& e) {
+  const Pose2d& pose = e.state.odometry;
+  const PlacePlan& p = s().place;
+  const double in_phase = e.time - s().phase_start;
+  bool done = false;
+  using P = PlacePhase;
+  PlaceState& ps = In<PlaceState>();
+  switch (ps.phase) {
+    case P::kToStand: {
+      // Blocked short of the stand (BaseStuck): the pre-place is solved from there, as when
+      // the base stops a little off.
+      if (!Arrived(pose, p.base, config_.base_tolerance, config_.base_yaw_tolerance) &&
+          !BaseStuck(pose)) {
+        DriveBase(pose, p.base);
+        return Done();
+      }
+      Emit(StopBase());
+      // As for the pre-grasp: from where the base stopped the pre-place may be just out of
+      // the arm's reach or limits; come down along a shorter segment then — or, when the arm
+      // alone misses even that, from a stand shifted so that the whole robot comes down.
+      Eigen::Isometry3d X_pre = s().place.X_WE_preplace;
+      auto q = SolveApproachSetpoint(pose, p.X_WE, &X_pre);
+      if (!q) {
+        // From the planned stand, as the plan checked it (X_WE may be just out of reach from
+        // where the base stopped, a few mm off), the full way up or 60 % / 35 % of it.
+        core::Expected<Pose2d> stand = core::MakeError(core::ErrorCode::kUnreachable, "none");
+        for (const double f : {1.0, 0.6, 0.35}) {
+          const Eigen::Isometry3d X_f = CalcLinePose(p.X_WE, p.X_WE_preplace, f);
+          stand = SolveRobustSegmentBase(p.base, p.X_WE, X_f, p.keepout);
+          if (stand) {
+            s().place.X_WE_preplace = X_f;
+            break;
+          }
+        }
+        if (!stand) {
+          return RetryPlace("pre-place: " + q.error().message + " (base " +
+                                Fmt(Distance(pose, p.base)) + " m, " +
+                                Fmt(std::abs(core::WrapAngle(pose.yaw - p.base.yaw))) +
+                                " rad off the planned stand)",
+                            false);
+        }
+        s().place.preplace_base = *stand;
+        Say("pre-place from a stand " + Fmt(Distance(pose, *stand)) +
+            " m off: the whole robot comes down");
+        ps.stand_replans = 0;
+        EnterPhase(P::kToPreplaceStand);
+        return Done();
+      }
+      s().place.X_WE_preplace = X_pre;
+      MoveArm(*q);
+      ps.q_preplace = *q;
+      EnterPhase(P::kToPreplace);
+      return Done();
+    }
+    case P::kToPreplaceStand: {
+      if (!Arrived(pose, p.preplace_base, config_.base_tolerance, config_.base_yaw_tolerance)) {
+        DriveBase(pose, p.preplace_base);
+        return Done();
+      }
+      Emit(StopBase());
+      // As at the place base: from where the base stopped (within its tolerance, 1 cm and
+      // 0.02 rad) the pre-place may be just out of the limits; a shorter way down then.
+      Eigen::Isometry3d X_pre = p.X_WE_preplace;
+      auto q = SolveApproachSetpoint(pose, p.X_WE, &X_pre);
+      if (q) {
+        s().place.X_WE_preplace = X_pre;
+        ps.q_preplace = *q;
+      }
+      if (!q && ps.stand_replans < 2) {
+        // Stopped a little off, where the arm just misses: the nearest stand that reaches it.
+        ++ps.stand_replans;
+        if (auto b = SolveRobustSegmentBase(pose, p.X_WE_preplace, p.X_WE_preplace, p.keepout)) {
+          s().place.preplace_base = *b;
+          return Done();
+        }
+      }
+      if (!q) return RetryPlace("pre-place stand: " + q.error().message, false);
+      MoveArm(*q);
+      EnterPhase(P::kToPreplace);
+      return Done();
+    }
+    case P::kToPreplace:
+      Emit(StopBase());
+      if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(p.X_WE_preplace, p.X_WE, P::kLower);
+      return Done();
+    case P::kLower: {
+      auto r = Line(e, &done);
+      if (!r) return RetryPlace(r.error().message, true);
+      if (!done) return r;
+      out_ = std::move(*r);
+      Emit(GripperCommand(config_.gripper_max));
+      EnterPhase(P::kOpening);
+      return Done();
+    }
+    case P::kOpening: {
+      Emit(StopBase());
+      if (in_phase < config_.gripper_settle) return Done();
+      // Straight up (the plan checked the full height or 60 % / 35 % of it), or back out
+      // horizontally when the plan came in so.
+      StartLine(p.X_WE,
+                p.X_WE_retreat ? *p.X_WE_retreat
+                               : Rise(p.X_WE, config_.retreat_height, s().place.keepout),
+                P::kRetreat);
+      return Done();
+    }
+    case P::kRetreat:
+      // The object is let go: a retreat the arm cannot finish (a joint limit a few mrad off)
+      // does not fail the task; the arm folds from here, and the camera check after backing
+      // off tells whether it stayed put.
+      return LineThenFold(e, "retreat", P::kFold);
+    case P::kFold:
+      Emit(StopBase());
+      if (!ArmAt(s().q_target)) return Done();
+      if (e.state.gripper_holding) {
+        return Fail(ErrorCode::kGraspFailed, "the object is still in the gripper after release");
+      }
+      // Back away until the placed object is beyond the depth camera's near limit, then look.
+      ps.backoff_goal = {pose.x - config_.verify_backoff * std::cos(pose.yaw),
+                         pose.y - config_.verify_backoff * std::sin(pose.yaw), pose.yaw};
+      EnterPhase(P::kBackAway);
+      return Done();
+    case P::kWithdraw:  // a place attempt given up with the object held low: back up to the
+                     // pre-place set-point, fold to carrying, approach again
+      Emit(StopBase());
+      if (!ArmAt(s().q_target)) return Done();
+      if (s().q_target != CarryPose(config_)) {
+        MoveArm(CarryPose(config_));
+        return Done();
+      }
+      ApproachAgain();
+      return Done();
+    case P::kBackAway:
+      if (in_phase < config_.verify_backoff_timeout &&
+          !Arrived(pose, ps.backoff_goal, 0.03, 0.05)) {
+        DriveBase(pose, ps.backoff_goal);
+        return Done();
+      }
+      return Ask(PerceptionRequest::kVerifyPlacement);  // is it where it was put?
+  }
+  return Busy("invalid place phase");
+}
+
+core::Expected<TaskTransition> Machine::operator()(const PlacementVerified& e) {
+  if (!s().awaiting || s().step != TaskStep::kPlace) return Busy("no placement check was requested");
+  s().awaiting = false;
+  if (e.seen && !e.on_surface) {
+    return Fail(ErrorCode::kGraspFailed, "released, but the object is not on the release "
+                                             "surface: " + e.message);
+  }
+  Close();
+  s().step_start = s().time;  // closed: no double counting
+  s().outcome = TaskOutcome::kSucceeded;
+  s().message = e.seen ? "object placed" : "object placed (not confirmed by the camera)";
+  Say(e.seen ? "object placed, seen on the surface (" + e.message + "); arm folded"
+             : "object placed; not in the camera's view to confirm; arm folded");
+  return Done();
+}
+
+}  // namespace youbot::engine::machine
