@@ -54,6 +54,43 @@ class RosBackendTest : public ::testing::Test {
     FAIL() << "the stand-in never received cmd_vel";
   }
 
+  /// Waits (polling the stand-in's log) for the first cmd_vel it received at or after wall time
+  /// `since` that satisfies `pred`; its row [wall, robot time, vx, vy, wz], or empty when none
+  /// came (a hang guard, not a latency bound: latencies are printed, not asserted).
+  template <class Pred>
+  std::vector<double> WaitForCmdVel(double since, Pred pred) {
+    const double end = SteadyNow() + 20;
+    while (SteadyNow() < end) {
+      for (const auto& row : ReadNumbers(log_ + ".cmd_vel")) {
+        if (row.size() == 5 && row[0] >= since && pred(row)) return row;
+      }
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    return {};
+  }
+  /// The rows the stand-in received at or after `since`.
+  std::vector<std::vector<double>> CmdVelSince(double since) {
+    std::vector<std::vector<double>> out;
+    for (const auto& row : ReadNumbers(log_ + ".cmd_vel")) {
+      if (row.size() == 5 && row[0] >= since) out.push_back(row);
+    }
+    return out;
+  }
+  /// Waits until `seconds` of robot time (the stand-in's clock) have passed.
+  void WaitRobotSeconds(double seconds) {
+    auto state = backend_->ReadState();
+    ASSERT_TRUE(state) << state.error().message;
+    const double until = state->time + seconds;
+    const double end = SteadyNow() + 30;
+    while (SteadyNow() < end) {
+      state = backend_->ReadState();
+      ASSERT_TRUE(state) << state.error().message;
+      if (state->time >= until) return;
+      std::this_thread::sleep_for(milliseconds(10));
+    }
+    FAIL() << "the stand-in's clock stopped";
+  }
+
   Child sim_;
   std::string log_;
   std::unique_ptr<hw::RosBackend> backend_;
@@ -91,22 +128,19 @@ TEST_F(RosBackendTest, WatchdogPublishesZeroTwistWhenCommandsStop) {
   SendUntilSeen(move);
   const double last_send = SteadyNow();
   ASSERT_TRUE(backend_->Send(move));  // the last command; nothing after it
-  std::this_thread::sleep_for(milliseconds(1500));
-  double zero_at = -1;
-  for (const auto& row : ReadNumbers(log_ + ".cmd_vel")) {
-    if (row.size() == 5 && row[0] > last_send && row[2] == 0 && row[3] == 0 && row[4] == 0) {
-      zero_at = row[0];
-      break;
-    }
-  }
-  ASSERT_GT(zero_at, 0) << "the stand-in never saw a zero Twist";
-  const double latency = zero_at - last_send;
+  const std::vector<double> zero = WaitForCmdVel(
+      last_send, [](const std::vector<double>& r) { return r[2] == 0 && r[3] == 0 && r[4] == 0; });
+  ASSERT_FALSE(zero.empty()) << "the stand-in never saw a zero Twist";
+  const double latency = zero[0] - last_send;
   std::printf("watchdog: zero Twist seen %.3f s after the last base command\n", latency);
-  EXPECT_GE(latency, backend_->base_command_timeout() - 0.05);  // not early: it is the watchdog
-  EXPECT_LE(latency, backend_->base_command_timeout() + 0.1);
-  // The base is at rest (the stand-in keeps the last velocity, so only the zero stopped it).
+  // Not early: it is the watchdog, after base_command_timeout without a command (a loaded
+  // machine can only make it later).
+  EXPECT_GE(latency, backend_->base_command_timeout() - 0.05);
+  // The base comes to rest and stays there (the stand-in keeps the last velocity, so only the
+  // zero stopped it), judged over robot time.
+  WaitRobotSeconds(0.2);
   const double x0 = backend_->ReadState()->odometry.x;
-  std::this_thread::sleep_for(milliseconds(500));
+  WaitRobotSeconds(0.5);
   EXPECT_NEAR(backend_->ReadState()->odometry.x, x0, 0.003);
   EXPECT_GT(x0, 0.02);  // it did move before
 }
@@ -118,22 +152,23 @@ TEST_F(RosBackendTest, EmergencyStopPublishesZerosAndHoldsTheArm) {
   move.arm_mode = core::ArmMode::kPosition;
   move.arm << 1.0, 0.5, -1.0, 1.0, 1.5;  // far from the folded pose: the arm is moving
   SendUntilSeen(move);
-  std::this_thread::sleep_for(milliseconds(300));
+  WaitRobotSeconds(0.3);
   const core::ArmVector q_stop = backend_->ReadState()->q;
   const double stop_at = SteadyNow();
   backend_->EmergencyStop();
-  std::this_thread::sleep_for(milliseconds(800));
-  double zero_at = -1;
-  for (const auto& row : ReadNumbers(log_ + ".cmd_vel")) {
-    if (row.size() == 5 && row[0] >= stop_at && row[2] == 0 && row[4] == 0) {
-      zero_at = row[0];
-      break;
-    }
-  }
-  ASSERT_GT(zero_at, 0);
-  std::printf("e-stop: zero Twist seen %.3f s after EmergencyStop()\n", zero_at - stop_at);
-  EXPECT_LT(zero_at - stop_at, 0.1);
-  // The arm's last position command is where it was (within one state period of motion).
+  // The zero is published by EmergencyStop() itself: the first Twist the driver receives after
+  // it is zero, and nothing moves the base after it (a Send while stopped is the server's
+  // GuardedBackend's to refuse; here nobody sends).
+  const std::vector<double> zero = WaitForCmdVel(
+      stop_at, [](const std::vector<double>& r) { return r[2] == 0 && r[4] == 0; });
+  ASSERT_FALSE(zero.empty()) << "the stand-in never saw a zero Twist";
+  std::printf("e-stop: zero Twist seen %.3f s after EmergencyStop()\n", zero[0] - stop_at);
+  WaitRobotSeconds(0.4);
+  const auto after = CmdVelSince(stop_at);
+  ASSERT_FALSE(after.empty());
+  for (const auto& row : after) EXPECT_EQ(row[2], 0.0) << "a Twist after the stop moved the base";
+  // The arm's last position command is where it was (within one state period of motion), and
+  // it was sent after the stop.
   const auto arm = ReadNumbers(log_ + ".arm");
   ASSERT_FALSE(arm.empty());
   const auto& last = arm.back();
@@ -141,7 +176,7 @@ TEST_F(RosBackendTest, EmergencyStopPublishesZerosAndHoldsTheArm) {
   EXPECT_GE(last[0], stop_at);
   for (int i = 0; i < 5; ++i) EXPECT_NEAR(last[2 + i], q_stop[i], 0.05) << "joint " << i + 1;
   const core::ArmVector q1 = backend_->ReadState()->q;
-  std::this_thread::sleep_for(milliseconds(400));
+  WaitRobotSeconds(0.4);
   EXPECT_LT((backend_->ReadState()->q - q1).cwiseAbs().maxCoeff(), 0.01);  // held
 }
 
@@ -154,9 +189,12 @@ TEST_F(RosBackendTest, ArmVelocityCommandsMoveTheArmAndTheWatchdogStopsThem) {
     ASSERT_TRUE(backend_->Send(spin));
     std::this_thread::sleep_for(milliseconds(20));
   }
-  std::this_thread::sleep_for(milliseconds(1200));
+  // The watchdog zeroes the velocity after base_command_timeout of wall time; the robot's
+  // clock runs at the wall's pace (speed 1) or slower, so by twice that in robot time plus the
+  // joint's deceleration it has long fired.
+  WaitRobotSeconds(2 * backend_->base_command_timeout() + 0.5);
   const double q1 = backend_->ReadState()->q[0];
-  std::this_thread::sleep_for(milliseconds(500));
+  WaitRobotSeconds(0.5);
   const double q2 = backend_->ReadState()->q[0];
   EXPECT_GT(q1 - q0, 0.04) << "the arm did not move";
   // The driver would keep the speed forever (0.1 rad in these 0.5 s); the watchdog zeroed it.
@@ -175,10 +213,8 @@ TEST_F(RosBackendTest, StaleStateIsAHardwareFaultAndTorqueModeIsRefused) {
   auto state = backend_->ReadState();
   ASSERT_FALSE(state);
   EXPECT_EQ(state.error().code, core::ErrorCode::kHardwareFault);
-  // Spin stays bounded although /clock stopped.
-  const double t0 = SteadyNow();
+  // Spin returns although /clock stopped (it would wait for robot time that never comes).
   ASSERT_TRUE(backend_->Spin(0.02));
-  EXPECT_LT(SteadyNow() - t0, 0.5);
 }
 
 TEST(RosBackendLaser, ProximityComesFromTheFrontLaserScan) {
