@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 
 #include "youbot/core/frames.hpp"
@@ -398,6 +399,30 @@ core::Expected<ArmIkSolution> SolveArmIk(const ArmModel& model, const Isometry3d
   out.q = solution->q;
   out.orientation_residual = residual;
   return out;
+}
+
+core::Expected<ArmIkSolution> SolveArmIkNearest(const ArmModel& model, const Isometry3d& X_BE,
+                                                const ArmVector& q_near, const IkOptions& options) {
+  std::optional<ArmIkSolution> best;
+  std::optional<core::Error> error;
+  for (const bool back : {false, true}) {
+    for (const int rho3 : {1, -1}) {
+      auto s = SolveArmIk(model, X_BE, rho3, back, options);
+      if (!s) {
+        // The most telling refusal: reachable but outside the limits beats out of reach.
+        if (!error || s.error().code == core::ErrorCode::kJointLimit) error = s.error();
+        continue;
+      }
+      const bool better_rotation = best && s->orientation_residual < best->orientation_residual - 1e-9;
+      const bool same_rotation = best && std::abs(s->orientation_residual - best->orientation_residual) <= 1e-9;
+      if (!best || better_rotation ||
+          (same_rotation && (s->q - q_near).norm() < (best->q - q_near).norm())) {
+        best = *s;
+      }
+    }
+  }
+  if (best) return *best;
+  return tl::unexpected(*error);
 }
 
 Redundancy CalcRedundancy(const ArmModel& model, const core::Pose2d& X_WB, const ArmVector& q,

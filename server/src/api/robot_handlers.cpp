@@ -116,19 +116,10 @@ void RegisterRobotRoutes(Router& router, Services& sv) {
     } else {
       const auto X_BE = codec::ReadPose(*body, "pose");
       if (!X_BE) return X_BE.error();
-      // Try every branch; keep the limit-respecting one nearest the current joints.
-      const core::ArmVector now = sv.loop.Snapshot().state.q;
-      std::optional<engine::ArmIkSolution> best;
-      core::Error last{core::ErrorCode::kUnreachable, "no branch reaches the pose", "rho2_range"};
-      for (int branch = 0; branch < 4; ++branch) {
-        const auto s = engine::SolveArmIk(sv.arm, *X_BE, branch & 1 ? -1 : 1, branch & 2);
-        if (!s) {
-          last = s.error();
-          continue;
-        }
-        if (!best || (s->q - now).norm() < (best->q - now).norm()) best = *s;
-      }
-      if (!best) return ErrorResponse(last);
+      // Every branch; of the limit-respecting solutions the best orientation, then the one
+      // nearest the current joints.
+      const auto best = engine::SolveArmIkNearest(sv.arm, *X_BE, sv.loop.Snapshot().state.q);
+      if (!best) return ErrorResponse(best.error());
       if (best->orientation_residual > 1e-3) {
         ApiResponse e = ErrorResponse(core::Error{core::ErrorCode::kUnreachable,
                                                   "the 5-DoF arm cannot realise this orientation from where the base "

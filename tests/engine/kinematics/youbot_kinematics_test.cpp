@@ -298,6 +298,30 @@ TEST(SolveArmIk, RecoversTheJointsOfEveryArmPoseWithTheBaseStill) {
   }
 }
 
+// Given only the pose, as a user of PUT /robot/arm gives it: every pose the arm can take
+// (FK of joints inside the limits) is reached, exactly, whatever branch it was made on.
+TEST(SolveArmIkNearest, RefusesNoReachablePoseOverEveryBranch) {
+  const ArmModel model = MakeYoubotArmModel();
+  std::mt19937 rng(20261218);
+  int refused = 0;
+  for (int trial = 0; trial < 10000; ++trial) {
+    const core::ArmVector q = test::RandomWithinLimits(model, rng, 0.0);
+    const Eigen::Isometry3d X_BE = CalcTcpPose(model, {}, q);
+    const core::ArmVector near = test::RandomWithinLimits(model, rng, 0.0);  // wherever the arm is
+    const auto solution = SolveArmIkNearest(model, X_BE, near);
+    if (!solution) {
+      if (++refused <= 5) ADD_FAILURE() << solution.error().message << " q = " << q.transpose();
+      continue;
+    }
+    EXPECT_LT(solution->orientation_residual, 1e-7);
+    EXPECT_TRUE(IsWithinLimits(model, solution->q));
+    const auto [dp, dr] = test::PoseError(CalcTcpPose(model, {}, solution->q), X_BE);
+    ASSERT_LT(dp, 1e-9) << "q = " << q.transpose();
+    ASSERT_LT(dr, 1e-7) << "q = " << q.transpose();
+  }
+  EXPECT_EQ(refused, 0) << "of 10000 reachable poses";
+}
+
 TEST(SolveArmIk, ReachesThePositionAndReportsTheRotationItCouldNotRealise) {
   const ArmModel model = MakeYoubotArmModel();
   Eigen::Isometry3d X_BE = Eigen::Isometry3d::Identity();

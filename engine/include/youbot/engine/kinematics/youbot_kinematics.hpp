@@ -147,6 +147,15 @@ core::Expected<ArmIkSolution> SolveArmIk(const ArmModel& model, const Eigen::Iso
                                          int rho3 = 1, bool reach_back = false,
                                          const IkOptions& options = {});
 
+/// Arm-only IK over every branch (elbow up or down, reaching forward or back over the
+/// shoulder): of the limit-respecting solutions, those with the smallest orientation residual,
+/// and of them the one nearest `q_near` (e.g. the current joints).
+/// @returns kJointLimit when some branch reaches the pose but only outside the limits, else the
+///          error of SolveArmIk.
+core::Expected<ArmIkSolution> SolveArmIkNearest(const ArmModel& model, const Eigen::Isometry3d& X_BE,
+                                                const core::ArmVector& q_near,
+                                                const IkOptions& options = {});
+
 /// True when every joint is within [q_min + margin, q_max − margin].
 bool IsWithinLimits(const ArmModel& model, const core::ArmVector& q, double margin = 0);
 
