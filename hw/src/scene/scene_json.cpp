@@ -499,6 +499,9 @@ core::Expected<core::Scene> ParseScene(const std::string& json_text) {
   }
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
     for (std::size_t k = i + 1; k < scene.objects.size(); ++k) {
+      // Fixed objects may touch or overlap (walls meet, a shelf's board rests in its sides):
+      // only a free body must not start inside another one.
+      if (scene.objects[i].fixed && scene.objects[k].fixed) continue;
       if (internal::ObjectsOverlap(scene.objects[i], scene.objects[k])) {
         return Invalid("objects[" + std::to_string(i) + "] (\"" + scene.objects[i].id +
                        "\") and objects[" + std::to_string(k) + "] (\"" + scene.objects[k].id +

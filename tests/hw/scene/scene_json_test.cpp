@@ -157,6 +157,20 @@ TEST(ParseScene, RefusesOverlappingStartPoses) {
                 "overlap");
 }
 
+// Walls that meet: a U of three fixed boxes whose ends overlap loads; a free box started inside
+// one of them does not.
+TEST(ParseScene, LetsFixedObjectsOverlapButNoFreeBodyStartInsideAnother) {
+  const std::string u = R"({"id": "back", "shape": "box", "size": [0.1, 0.8, 0.3], "position": [1.5, 0, 0.15], "fixed": true},
+      {"id": "left", "shape": "box", "size": [0.6, 0.1, 0.3], "position": [1.25, 0.4, 0.15], "fixed": true},
+      {"id": "right", "shape": "box", "size": [0.6, 0.1, 0.3], "position": [1.25, -0.4, 0.15], "fixed": true})";
+  const auto scene = ParseScene(R"({"objects": [)" + u + "]}");
+  ASSERT_TRUE(scene) << scene.error().message;
+  EXPECT_EQ(scene->objects.size(), 3u);
+  ExpectInvalid(R"({"objects": [)" + u + R"(,
+      {"id": "crate", "shape": "box", "size": [0.1, 0.1, 0.1], "position": [1.5, 0.3, 0.05]}]})",
+                "\"crate\"");
+}
+
 TEST(ParseScene, RefusesRobotInsideAnObject) {
   ExpectInvalid(
       WithObject(

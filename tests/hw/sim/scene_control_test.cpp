@@ -33,6 +33,24 @@ TEST(SimBackendScene, CurrentSceneReportsGroundTruthPosesNow) {
   EXPECT_TRUE(ParseScene(SceneToJson(now)).has_value());
 }
 
+// Fixed walls that meet (a U whose ends overlap) run in the simulation: a cube dropped inside
+// the U comes to rest on the floor between them, the walls where they were.
+TEST(SimBackendScene, OverlappingFixedWallsHoldAFreeCube) {
+  SimBackend sim(test::FastSimConfig(test::SceneFromJson(R"({"objects": [
+      {"id": "back", "shape": "box", "size": [0.1, 0.8, 0.3], "position": [1.5, 0, 0.15], "fixed": true},
+      {"id": "left", "shape": "box", "size": [0.6, 0.1, 0.3], "position": [1.25, 0.4, 0.15], "fixed": true},
+      {"id": "right", "shape": "box", "size": [0.6, 0.1, 0.3], "position": [1.25, -0.4, 0.15], "fixed": true},
+      {"id": "cube", "shape": "box", "size": [0.03, 0.03, 0.03], "position": [1.3, 0.0, 0.1]}]})")));
+  test::SpinFor(&sim, 1.5);
+  const auto cube = sim.ReadObjectPose("cube");
+  ASSERT_TRUE(cube) << cube.error().message;
+  EXPECT_NEAR(cube->translation().z(), 0.015, 2e-3) << "resting on the floor";
+  EXPECT_NEAR((cube->translation().head<2>() - Eigen::Vector2d(1.3, 0.0)).norm(), 0, 0.01);
+  const auto back = sim.ReadObjectPose("back");
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_NEAR((back->translation() - Eigen::Vector3d(1.5, 0, 0.15)).norm(), 0, 1e-9);
+}
+
 TEST(SimBackendScene, TeleportedObjectFallsAndRests) {
   SimBackend sim(test::FastSimConfig(MakeDemoScene()));
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
