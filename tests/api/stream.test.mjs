@@ -80,15 +80,16 @@ test('a running task is streamed: its object on every step and what it plans', a
     const withCloud = mine('plan').filter((m) => m.step >= 4 && m.grasp_obstacles.length > 0);
     assert.ok(withCloud.length >= 1, 'grasp obstacle cloud streamed');
 
-    // After step 4 the task object lists the grasp candidates with the chosen one among them.
+    // After step 4 the task object lists the grasp candidates with the chosen one among them
+    // (the demo reaches step 5; a task that ended before it fails this test, with its error).
     const t = mine('task').find((m) => m.task.step >= 5)?.task;
-    if (t) {
-      const c = t.result.grasp_candidates;
-      assert.ok(c.length >= 1 && c.length <= 12, `candidates: ${c.length}`);
-      assert.ok(c.every((g) => g.position.length === 3 && g.approach.length === 3 && typeof g.feasible === 'boolean'));
-      assert.ok(c.some((g) => g.feasible && g.position.every((v, i) => Math.abs(v - t.result.chosen_grasp.position[i]) < 1e-9)),
-                'the chosen grasp is a listed candidate');
-    }
+    const last = mine('task').at(-1)?.task;
+    assert.ok(t, `the task never reached step 5: ${last?.status} ${JSON.stringify(last?.error)}`);
+    const c = t.result.grasp_candidates;
+    assert.ok(c.length >= 1 && c.length <= 12, `candidates: ${c.length}`);
+    assert.ok(c.every((g) => g.position.length === 3 && g.approach.length === 3 && typeof g.feasible === 'boolean'));
+    assert.ok(c.some((g) => g.feasible && g.position.every((v, i) => Math.abs(v - t.result.chosen_grasp.position[i]) < 1e-9)),
+              'the chosen grasp is a listed candidate');
 
     // Cancel (if still running); the end is streamed, then the plan goes inactive.
     await call(server, 'POST', `/api/v1/tasks/${id}/cancel`);

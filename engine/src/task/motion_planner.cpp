@@ -83,15 +83,19 @@ core::Expected<core::Pose2d> SolveSegmentBase(const ArmModel& model, const core:
   auto shifted = [&](double dx, double dy, double f) {
     return core::Pose2d{X_WB.x + f * (c * dx - s * dy), X_WB.y + f * (s * dx + c * dy), X_WB.yaw};
   };
-  auto follows = [&](double dx, double dy) {
-    for (int k = 0; k <= samples; ++k) {
-      const double f = static_cast<double>(k) / samples;
+  auto follows_at = [&](double dx, double dy, int n) {
+    for (int k = 0; k <= n; ++k) {
+      const double f = static_cast<double>(k) / n;
       if (!SolveArmSetpoint(model, shifted(dx, dy, f), CalcLinePose(X_WFrom, X_WTo, f),
                             limit_margin)) {
         return false;
       }
     }
     return true;
+  };
+  // `samples` poses decide, five times as many confirm (a limit can be crossed between two).
+  auto follows = [&](double dx, double dy) {
+    return follows_at(dx, dy, samples) && follows_at(dx, dy, 5 * samples);
   };
   if (follows(0, 0)) return X_WB;
   std::vector<Eigen::Vector2d> shifts;

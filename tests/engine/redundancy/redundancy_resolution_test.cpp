@@ -107,9 +107,11 @@ TEST(SolveRho2ByAscent, ConvergesToTheMaximumOfADenseSweep) {
     Redundancy rho = CalcRedundancy(Model(), X_WB, q);
     cases.push_back({CalcTcpPose(Model(), X_WB, q), rho});
   }
+  int climbed = 0;
   for (const auto& [X_WE, rho0] : cases) {
     const Sweep sweep = DenseSweep(X_WE, rho0, params);
     if (!(sweep.best_u > 0)) continue;  // no limit-free ρ2 for this ρ1/ρ3: nothing to climb to
+    ++climbed;
     Redundancy start = rho0;
     start.rho2 = std::nan("");  // start from the middle of the admissible range
     const auto rho2 = SolveRho2ByAscent(Model(), X_WE, start, params, 2000, 1e-9);
@@ -121,6 +123,9 @@ TEST(SolveRho2ByAscent, ConvergesToTheMaximumOfADenseSweep) {
         << "rho2 = " << *rho2 << " vs sweep " << sweep.best_rho2 << "; pose\n" << X_WE.matrix();
     EXPECT_NEAR(*rho2, sweep.best_rho2, 2e-3);
   }
+  // The three named cases and most random ones have something to climb (the skip above must not
+  // empty the test).
+  EXPECT_GE(climbed, 30) << "of " << cases.size();
 }
 
 TEST(CalcRho2AscentStep, NeverLeavesTheAdmissibleRange) {

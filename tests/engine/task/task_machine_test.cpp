@@ -631,16 +631,27 @@ TEST(MotionPlanner, SegmentBaseShiftsTheBaseWhenTheArmAloneCannotFollow) {
   EXPECT_DOUBLE_EQ(end->yaw, X_WB.yaw);
   EXPECT_TRUE(arm_alone(from, to, X_WB, *end, 50));  // also between the planner's samples
 
-  // Points where that base would stand are kept off: another shift, clear of them.
+  // A point just inside the clearance of that base's footprint, on the side it shifted to, is
+  // kept off: another shift, clear of it (the footprint is 0.57 × 0.357 m, so a point at the
+  // base's own centre would rule out every shift within 0.15 m).
+  const Eigen::Vector2d shift = Eigen::Vector2d(end->x - X_WB.x, end->y - X_WB.y).normalized();
   Eigen::Matrix2Xd wall(2, 1);
-  wall.col(0) = Eigen::Vector2d(end->x, end->y);
+  wall.col(0) = Eigen::Vector2d(end->x, end->y) + 0.29 * shift;
+  ASSERT_FALSE(IsFootprintClear(*end, wall, 0.01));
   auto other = SolveSegmentBase(arm, X_WB, from, to, wall, 0.005);
-  if (other) {
-    EXPECT_TRUE(IsFootprintClear(*other, wall, 0.01));
-    EXPECT_TRUE(arm_alone(from, to, X_WB, *other, 50));
-  } else {
-    EXPECT_EQ(other.error().code, core::ErrorCode::kUnreachable);
+  ASSERT_TRUE(other) << other.error().message;
+  EXPECT_TRUE(IsFootprintClear(*other, wall, 0.01));
+  EXPECT_TRUE(arm_alone(from, to, X_WB, *other, 50));
+  EXPECT_GT(std::hypot(other->x - end->x, other->y - end->y), 0.01) << "not where the wall is";
+  // Walls all round every shift it could make: refused, not driven into.
+  Eigen::Matrix2Xd ring(2, 64);
+  for (int k = 0; k < 64; ++k) {
+    const double a = 2 * M_PI * k / 64;
+    ring.col(k) = Eigen::Vector2d(X_WB.x, X_WB.y) + 0.05 * Eigen::Vector2d(std::cos(a), std::sin(a));
   }
+  const auto boxed = SolveSegmentBase(arm, X_WB, from, to, ring, 0.005);
+  ASSERT_FALSE(boxed);
+  EXPECT_EQ(boxed.error().code, core::ErrorCode::kUnreachable);
 
   // A segment the arm follows alone keeps the base where it is.
   Eigen::Isometry3d low = vertical(0.4, 0.05), high = low;

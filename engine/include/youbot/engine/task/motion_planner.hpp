@@ -39,8 +39,8 @@ int CountFootprintPoints(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen:
 /// when the arm alone cannot (seed 3: the base takes over what the arm's limits refuse, e.g.
 /// joint 4 while lifting an object off a raised support): the base moves linearly from X_WB
 /// to the returned pose while the TCP runs the segment, and the arm reaches every one of
-/// `samples` + 1 poses along it from the base pose of the same fraction (limits shrunk by
-/// limit_margin [rad]). The shift is in the base's own x and y (yaw kept), on a 0.01 m grid up
+/// `samples` + 1 poses along it from the base pose of the same fraction, confirmed on
+/// 5 × `samples` + 1 (limits shrunk by limit_margin [rad]). The shift is in the base's own x and y (yaw kept), on a 0.01 m grid up
 /// to max_shift [m], the smallest that works and keeps the chassis footprint `clearance` [m]
 /// off `keepout` (2×N, W). @returns X_WB when the arm alone follows the segment;
 /// kUnreachable when no shift does.
