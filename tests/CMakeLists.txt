@@ -63,6 +63,13 @@ set_tests_properties(engine_has_no_io_includes PROPERTIES LABELS unit)
 # The headless API suite (tests/api, Node's test runner) against a live youbot-server built here;
 # the same suite runs in docker compose against the server container (YOUBOT_URL).
 find_program(NODE_EXECUTABLE node)
+if(NOT NODE_EXECUTABLE)
+  # The API, docker and browser suites need Node (scripts/deps.sh installs it): without it they
+  # would silently not exist, so a test stands in for them and fails, saying so.
+  add_test(NAME node_suites_need_node
+           COMMAND sh -c "echo 'node not found: api_suite, docker_files_in_sync and web_suite cannot run (scripts/deps.sh installs nodejs)' >&2; exit 1")
+  set_tests_properties(node_suites_need_node PROPERTIES LABELS integration)
+endif()
 if(NODE_EXECUTABLE)
   add_test(NAME api_suite COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/api/
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <thread>
@@ -64,7 +65,10 @@ TEST(Persistence, KillNineDuringWritesLosesNothingAcknowledged) {
         }
       }
     });
-    while (true) {
+    // Until 60 writes were acknowledged (a hang guard, not a bound: the assertion below says
+    // whether they were).
+    for (const auto end = std::chrono::steady_clock::now() + std::chrono::minutes(2);
+         std::chrono::steady_clock::now() < end;) {
       {
         std::lock_guard<std::mutex> lock(mutex);
         if (acknowledged.size() >= 60) break;

@@ -39,8 +39,22 @@ class ControlLoopTest : public ::testing::Test {
   void TearDown() override { loop_->Stop(); }
 
   double Now() const { return loop_->Snapshot().state.time; }
+  // Until `done` holds (a minute of wall time is a hang guard, not a bound).
+  template <class Pred>
+  void WaitFor(Pred done, const char* what) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::minutes(1);
+    while (!done()) {
+      ASSERT_LT(std::chrono::steady_clock::now(), end) << "never: " << what;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+  // Until robot time t (a minute of wall time is a hang guard: the loop stopped).
   void WaitUntil(double t) {
-    while (Now() < t) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    const auto end = std::chrono::steady_clock::now() + std::chrono::minutes(1);
+    while (Now() < t) {
+      ASSERT_LT(std::chrono::steady_clock::now(), end) << "robot time stopped at " << Now() << " s";
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
   }
   std::vector<Sample> SamplesAfter(double t) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -186,14 +200,14 @@ TEST_F(ControlLoopTest, TheWatchdogReportsAStalledCycle) {
       return true;
     }, std::chrono::minutes(5));
   });
-  while (loop_->Snapshot().stall.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  WaitFor([&] { return !loop_->Snapshot().stall.empty(); }, "a stall reported");
   const RobotSnapshot during = loop_->Snapshot();
   EXPECT_EQ(during.mode, "fault");
   EXPECT_EQ(during.stall, "job");
   EXPECT_EQ(during.stalls, 1u);
   release.set_value();
   EXPECT_TRUE(stuck.get().has_value());
-  while (!loop_->Snapshot().stall.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  WaitFor([&] { return loop_->Snapshot().stall.empty(); }, "the stall over");
   EXPECT_GE(loop_->Snapshot().last_stall_seconds, loop_->config().watchdog_stall);
 }
 
