@@ -200,6 +200,13 @@ if (import.meta.url === `file://${process.argv[1]}`) {
   const mean = (xs) => xs.reduce((a, b) => a + b, 0) / Math.max(1, xs.length);
   console.log(`\nsucceeded on the ground truth: ${ok} / ${results.length} (${(100 * ok / results.length).toFixed(1)} %)`);
   console.log(`errors (no outcome): ${results.length - done.length}`);
+  // The task's own verdict against the ground truth: a false success (succeeded, not on the
+  // table) is the worst outcome a user can get; a false failure (failed, yet on the table) is
+  // an honest but wrong report.
+  const falseSuccess = done.filter((r) => r.task.status === 'succeeded' && !r.rest.ok).map((r) => r.seed);
+  const falseFailure = done.filter((r) => r.task.status !== 'succeeded' && r.rest.ok).map((r) => r.seed);
+  console.log(`status vs ground truth: ${falseSuccess.length} false successes ${JSON.stringify(falseSuccess)}, ` +
+              `${falseFailure.length} false failures ${JSON.stringify(falseFailure)}`);
   console.log(`failures: ${JSON.stringify(reasons)}`);
   console.log(`mean simulated time ${mean(done.map((r) => r.task.result?.duration ?? 0)).toFixed(1)} s, mean wall ${mean(done.map((r) => r.wall)).toFixed(1)} s per scene`);
   console.log(`scenes: ${dir}`);

@@ -483,6 +483,66 @@ TEST(TaskMachine, ApproachesTheSurfaceFromAnotherSideWhenThePlaceIsUnreachable) 
   EXPECT_TRUE(h.robot.state().gripper_holding);  // never let go off the surface
 }
 
+// After the release (step 12, backing away): the check must see the object on the surface.
+// Not seen is not success: it looks again from farther back and turned either way, facing the
+// placing pose, and fails when no look finds it.
+Harness AfterTheRelease(const Eigen::Vector3d& p_placed) {
+  Harness h;
+  h.state.started = true;
+  h.state.step = TaskStep::kPlace;
+  PlaceState place;
+  place.phase = PlacePhase::kBackAway;
+  h.robot.state().odometry = {p_placed.x() - 0.75, p_placed.y(), 0.0};
+  place.backoff_goal = h.robot.state().odometry;
+  h.state.in_step = place;
+  h.state.pose = h.robot.state().odometry;
+  h.state.place.X_WO.translation() = p_placed;
+  return h;
+}
+
+TEST(TaskMachine, APlacedObjectNobodySeesIsNotASuccess) {
+  const Eigen::Vector3d p_placed(1.0, 0.5, 0.13);
+  Harness h = AfterTheRelease(p_placed);
+  std::vector<core::Pose2d> looked_from;
+  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+    EXPECT_EQ(r, PerceptionRequest::kVerifyPlacement);
+    looked_from.push_back(s.pose);
+    return PlacementVerified{};  // nothing of the object's colour in view
+  };
+  h.RunUntil(13, 120.0);
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
+  EXPECT_EQ(h.state.failure, ErrorCode::kGraspFailed);
+  ASSERT_EQ(looked_from.size(), static_cast<std::size_t>(h.config.verify_looks));
+  // The second look from verify_backoff farther back, the next ones turned either way from
+  // facing the placing pose.
+  const auto distance = [&](const core::Pose2d& p) { return std::hypot(p.x - p_placed.x(), p.y - p_placed.y()); };
+  EXPECT_NEAR(distance(looked_from[1]) - distance(looked_from[0]), h.config.verify_backoff, 0.04);
+  const auto bearing = [&](const core::Pose2d& p) {
+    return core::WrapAngle(p.yaw - std::atan2(p_placed.y() - p.y, p_placed.x() - p.x));
+  };
+  EXPECT_NEAR(bearing(looked_from[1]), 0.0, 0.06);
+  EXPECT_NEAR(bearing(looked_from[2]), h.config.verify_turn, 0.06);
+  EXPECT_NEAR(bearing(looked_from[3]), -h.config.verify_turn, 0.06);
+}
+
+TEST(TaskMachine, APlacedObjectSeenOnALaterLookIsASuccessAndOneSeenOffTheSurfaceIsNot) {
+  const Eigen::Vector3d p_placed(1.0, 0.5, 0.13);
+  for (const bool on_surface : {true, false}) {
+    Harness h = AfterTheRelease(p_placed);
+    int looks = 0;
+    h.answer = [&](PerceptionRequest, const TaskState&) -> TaskEvent {
+      PlacementVerified v;
+      v.seen = ++looks == 3;
+      v.on_surface = v.seen && on_surface;
+      return v;
+    };
+    h.RunUntil(13, 120.0);
+    EXPECT_EQ(looks, 3);
+    EXPECT_EQ(h.state.outcome, on_surface ? TaskOutcome::kSucceeded : TaskOutcome::kFailed);
+    if (!on_surface) EXPECT_EQ(h.state.failure, ErrorCode::kGraspFailed);
+  }
+}
+
 TEST(TaskMachine, CancelStopsTheBaseAndHoldsTheArm) {
   Harness h;
   h.answer = [](PerceptionRequest, const TaskState&) { return TaskEvent{TargetSighted{}}; };

@@ -191,12 +191,36 @@ core::Expected<TaskTransition> Machine::operator()(const PlacementVerified& e) {
     return Fail(ErrorCode::kGraspFailed, "released, but the object is not on the release "
                                              "surface: " + e.message);
   }
+  PlaceState& ps = In<PlaceState>();
+  if (!e.seen) {
+    // Not seen is not success: look again from farther back, then turned either way (it may
+    // have rolled or fallen out of view), always facing the placing pose first.
+    ++ps.verify_look;
+    if (ps.verify_look >= config_.verify_looks) {
+      return Fail(ErrorCode::kGraspFailed,
+                  "released, but the camera saw the object neither on the release surface nor "
+                  "near it in " + std::to_string(ps.verify_look) + " looks (it may have rolled or "
+                  "fallen out of view)");
+    }
+    const Eigen::Vector2d placed = s().place.X_WO.translation().head<2>();
+    const Eigen::Vector2d here(s().pose.x, s().pose.y);
+    Eigen::Vector2d away = here - placed;
+    if (away.norm() < 1e-6) away = -Eigen::Vector2d(std::cos(s().pose.yaw), std::sin(s().pose.yaw));
+    const double distance = away.norm() + (ps.verify_look == 1 ? config_.verify_backoff : 0.0);
+    away.normalize();
+    const double turn = ps.verify_look == 2 ? config_.verify_turn : ps.verify_look == 3 ? -config_.verify_turn : 0.0;
+    const Eigen::Vector2d stand = placed + distance * away;
+    ps.backoff_goal = {stand.x(), stand.y(), core::WrapAngle(std::atan2(-away.y(), -away.x()) + turn)};
+    Say("the placed object is not in view: looking again (" + std::to_string(ps.verify_look + 1) +
+        " of " + std::to_string(config_.verify_looks) + ")");
+    EnterPhase(PlacePhase::kBackAway);
+    return Done();
+  }
   Close();
   s().step_start = s().time;  // closed: no double counting
   s().outcome = TaskOutcome::kSucceeded;
-  s().message = e.seen ? "object placed" : "object placed (not confirmed by the camera)";
-  Say(e.seen ? "object placed, seen on the surface (" + e.message + "); arm folded"
-             : "object placed; not in the camera's view to confirm; arm folded");
+  s().message = "object placed";
+  Say("object placed, seen on the surface (" + e.message + "); arm folded");
   return Done();
 }
 

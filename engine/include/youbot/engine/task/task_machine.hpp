@@ -130,6 +130,10 @@ struct TaskConfig {
   double verify_backoff = 0.3;      ///< step 12: the base backs off this far after placing,
                                     ///< so the object is beyond the camera's near limit [m] …
   double verify_backoff_timeout = 6;  ///< … for at most this long, then the camera checks [s]
+  int verify_looks = 4;             ///< step 12: looks for the placed object before giving up: from
+                                    ///< there, from verify_backoff farther back, then turned by
+  double verify_turn = 0.5;         ///< ± this each way (it rolled or fell out of view) [rad];
+                                    ///< not seen in any is grasp_failed, never a success
   double view_clearance = 0.05;     ///< step 3: a view pose whose chassis comes this close to
   int view_block_points = 4;        ///< this many remembered obstacle points (3 cm cells; fewer
                                     ///< are stray pixels) is blocked [m]
@@ -247,6 +251,7 @@ struct PlaceState {
   StandProgress progress;
   core::ArmVector q_preplace = core::ArmVector::Zero();  ///< the pre-place's arm set-point
   core::Pose2d backoff_goal;  ///< kBackAway: where the base backs off to before the check
+  int verify_look = 0;        ///< looks for the placed object taken that saw nothing
   int stand_replans = 0;      ///< kToPreplaceStand: stands re-solved from where it stopped
 };
 using StepState = std::variant<StartState, SearchState, ApproachState, CircleState, ThinkState,
