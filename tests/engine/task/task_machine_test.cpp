@@ -219,23 +219,27 @@ TEST(TaskMachine, ViewsAgainThenFailsWithNoGraspWhenSynthesisFindsNone) {
 TEST(TaskMachine, SkipsAnUnreachableViewPoseWhenTwoViewsAreInHand) {
   Harness h;
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.015);
+  int views = 0;
   h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
     if (r == PerceptionRequest::kSynthesiseGrasps) {
       GraspsSynthesised g;
       g.reason = ErrorCode::kNoGraspFound;
       return g;
     }
-    if (r == PerceptionRequest::kAddObjectView && std::get<CircleState>(s.in_step).view == 1) {
-      h.robot.stuck_ = true;
+    if (r == PerceptionRequest::kAddObjectView) {
+      ++views;
+      if (std::get<CircleState>(s.in_step).view == 1) h.robot.stuck_ = true;
     }
     return Seen(p_WO);
   };
   h.RunUntil(4, 200.0);
   ASSERT_EQ(h.state.step, TaskStep::kGraspSynthesis) << (h.log.empty() ? "" : h.log.back());
   EXPECT_EQ(h.state.outcome, TaskOutcome::kRunning);
-  EXPECT_NE(std::find_if(h.log.begin(), h.log.end(),
-                         [](const std::string& m) { return m.find("view pose 3 not reached") != std::string::npos; }),
-            h.log.end());
+  EXPECT_EQ(views, 2);  // views 3 and 4 skipped
+  // Each skipped after view_timeout, not at once and not after the motion timeout.
+  const double circling = h.state.step_seconds[StepNumber(TaskStep::kCircleObject)];
+  EXPECT_GT(circling, 2 * h.config.view_timeout);
+  EXPECT_LT(circling, 2 * h.config.view_timeout + 15.0);
 }
 
 // An obstacle seen in the first view stands where the second view pose would put the chassis:
@@ -265,10 +269,10 @@ TEST(TaskMachine, CirclesTheOtherWayWhenAViewPoseIsBlocked) {
   };
   h.RunUntil(4, 300.0);
   ASSERT_EQ(h.state.step, TaskStep::kGraspSynthesis) << (h.log.empty() ? "" : h.log.back());
-  EXPECT_NE(std::find_if(h.log.begin(), h.log.end(),
-                         [](const std::string& m) { return m.find("circling the other way") != std::string::npos; }),
-            h.log.end());
   ASSERT_GE(visited.size(), 3u);
+  // The views go clockwise round the object (the default is counter-clockwise).
+  const auto bearing = [&](const Eigen::Vector2d& p) { return std::atan2(p.y() - p_WO.y(), p.x() - p_WO.x()); };
+  EXPECT_LT(core::WrapAngle(bearing(visited[1]) - bearing(visited[0])), -0.5);
   for (const Eigen::Vector2d& p : visited) EXPECT_GT((p - blocked_at).norm(), 0.3) << p.transpose();
 }
 
@@ -299,9 +303,7 @@ TEST(TaskMachine, NeverDrivesAcrossTheCircleOfViewPoses) {
     closest = std::min(closest, std::hypot(p.x - p_WO.x(), p.y - p_WO.y()));
   }
   EXPECT_EQ(views, 2) << "view pose 3 skipped, view pose 4 not reached across";
-  EXPECT_NE(std::find_if(h.log.begin(), h.log.end(),
-                         [](const std::string& m) { return m.find("skipped") != std::string::npos; }),
-            h.log.end());
+  EXPECT_NE(h.state.step, TaskStep::kCircleObject) << "circling ended";
   EXPECT_GT(closest, 0.45) << "the base came close to the object";
 }
 
@@ -337,12 +339,7 @@ TEST(TaskMachine, FoldsFromWhereABackOffStopsAndRetriesTheGrasp) {
   h.RunUntil(7, 400.0);
   EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed) << h.state.message;
   EXPECT_EQ(h.state.failure, ErrorCode::kGraspFailed) << h.state.message;
-  EXPECT_EQ(h.state.attempt, h.config.max_grasp_attempts);
-  EXPECT_EQ(std::count_if(h.log.begin(), h.log.end(),
-                          [](const std::string& m) {
-                            return m.find("back-off stopped") != std::string::npos;
-                          }),
-            h.config.max_grasp_attempts - 1);
+  EXPECT_EQ(h.state.attempt, h.config.max_grasp_attempts);  // not unreachable at the first
 }
 
 TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
@@ -417,18 +414,16 @@ TEST(TaskMachine, GraspsFromWhereTheBaseIsBlockedWhenTheArmReaches) {
     }
     h.robot.stuck_ = true;
     const double t0 = h.robot.state().time;
+    const core::Pose2d blocked_at = h.robot.state().odometry;
     h.RunUntil(7, 20.0);
-    const bool said = std::any_of(h.log.begin(), h.log.end(), [](const std::string& m) {
-      return m.find("off the grasp stand: grasping from there") != std::string::npos;
-    });
-    if (near) {
-      EXPECT_TRUE(said);
+    if (near) {  // grasped and lifted from where the base stood
       EXPECT_EQ(h.state.step, TaskStep::kFindReleaseSurface) << h.state.message;
       EXPECT_TRUE(h.robot.state().gripper_holding);
+      EXPECT_NEAR(std::hypot(h.robot.state().odometry.x - blocked_at.x, h.robot.state().odometry.y - blocked_at.y), 0, 1e-9);
     } else {
-      EXPECT_FALSE(said);
       EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
-      EXPECT_NE(h.state.message.find("out of the arm's reach"), std::string::npos) << h.state.message;
+      EXPECT_EQ(h.state.failure, ErrorCode::kUnreachable) << h.state.message;
+      EXPECT_FALSE(h.robot.state().gripper_holding);
       EXPECT_LT(h.robot.state().time - t0, h.config.base_stuck_time + 1.0);
     }
   }
@@ -466,12 +461,8 @@ TEST(TaskMachine, ApproachesTheSurfaceFromAnotherSideWhenThePlaceIsUnreachable) 
   h.RunUntil(13, 600.0);
   EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
   EXPECT_EQ(h.state.failure, ErrorCode::kUnreachable);
-  EXPECT_NE(h.state.message.find("(3 place attempts)"), std::string::npos) << h.state.message;
-  ASSERT_EQ(planned_from.size(), 3u);
-  const int again = static_cast<int>(std::count_if(h.log.begin(), h.log.end(), [](const std::string& m) {
-    return m.find("approaching the surface from another side") != std::string::npos;
-  }));
-  EXPECT_EQ(again, 2);
+  EXPECT_EQ(h.state.place_attempt, h.config.max_place_attempts) << h.state.message;
+  ASSERT_EQ(planned_from.size(), 3u);  // the surface approached twice again, a plan from each
   // Each plan from another stand: bearings round the surface at least 0.5 rad apart.
   std::vector<double> bearing;
   for (const core::Pose2d& p : planned_from) bearing.push_back(std::atan2(p.y - p_WS.y(), p.x - p_WS.x()));
