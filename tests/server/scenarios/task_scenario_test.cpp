@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include "support/scenario_helpers.hpp"
+#include "youbot/core/frames.hpp"
 
 namespace youbot::test {
 namespace {
@@ -271,6 +272,52 @@ TEST(TaskScenario, CancelBringsTheRobotToRest) {
   const auto second_end = world.runner->WaitFinished(next, std::chrono::minutes(2));
   ASSERT_TRUE(second_end);
   EXPECT_EQ(second_end->value("status", ""), "cancelled");
+}
+
+// The e-stop while a task drives the base round the object (step 3): the task ends `estop`,
+// the base stops within a few centimetres of where it was when the stop was engaged (judged on
+// the simulation's own poses, so a loaded machine cannot blur it), and after the release
+// nothing moves: the queue is paused, the ended task does not start again.
+TEST(TaskScenario, EStopWhileATaskDrivesStopsTheBaseAndEndsTheTask) {
+  TaskWorld world(hw::MakeDemoScene(), 4);
+  const long long id = world.Submit("green", "blue");
+  ASSERT_TRUE(world.WaitForStep(id, 3, std::chrono::minutes(2)));
+  const auto speed = [](const core::RobotState& s) { return std::hypot(s.base_velocity.vx, s.base_velocity.vy); };
+  core::RobotState s = *world.sim->ReadState();
+  for (const auto end = std::chrono::steady_clock::now() + std::chrono::minutes(2);
+       speed(s) < 0.1 && std::chrono::steady_clock::now() < end;) {  // a hang guard
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    s = *world.sim->ReadState();
+  }
+  ASSERT_GE(speed(s), 0.1) << "the base never drove in step 3";
+  const core::RobotState engaged = *world.sim->ReadState();
+  world.loop->EngageEStop();
+  ASSERT_TRUE(world.runner->Pause());  // as POST /robot/estop does
+  const auto task = world.Wait(id, std::chrono::minutes(2));
+  EXPECT_EQ(task.value("status", ""), "failed");
+  EXPECT_EQ(task["error"].value("code", ""), "estop");
+  // Two seconds of robot time later: where it stopped.
+  const auto after = [&](double seconds) {
+    core::RobotState now = *world.sim->ReadState();
+    for (const double until = now.time + seconds; now.time < until;) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      now = *world.sim->ReadState();
+    }
+    return now;
+  };
+  const core::RobotState stopped = after(2.0);
+  const double coasted = std::hypot(stopped.ground_truth.x - engaged.ground_truth.x,
+                                    stopped.ground_truth.y - engaged.ground_truth.y);
+  std::printf("e-stop at %.2f m/s: stopped %.3f m on, %.3f rad turned\n", speed(engaged), coasted,
+              std::abs(core::WrapAngle(stopped.ground_truth.yaw - engaged.ground_truth.yaw)));
+  EXPECT_LT(coasted, 0.05);
+  EXPECT_LT(speed(stopped), 0.005);
+  // Released: the queue stays paused, nothing moves.
+  world.loop->ReleaseEStop();
+  const core::RobotState later = after(2.0);
+  EXPECT_LT(std::hypot(later.ground_truth.x - stopped.ground_truth.x, later.ground_truth.y - stopped.ground_truth.y), 0.002);
+  EXPECT_EQ(world.runner->Get(id)->value("status", ""), "failed");
+  EXPECT_TRUE(world.runner->paused());
 }
 
 // Faithful time: grasp synthesis runs on the worker while the loop keeps cycling and the world
