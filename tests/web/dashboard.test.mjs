@@ -10,6 +10,20 @@ let server, browser, page, errors;
 
 const robot = async () => (await server.api('GET', '/robot')).json;
 const connState = () => page.getAttribute('#conn', 'data-state');
+const distance = (a, b) => Math.hypot(a.x - b.x, a.y - b.y);
+/// Waits until the base is at rest (speed under 5 mm/s) and stays so for `hold` s of robot time;
+/// returns its pose then. Judged on robot time and state, not on wall-clock windows.
+async function baseAtRest(what, hold = 0.5) {
+  const still = await waitFor(async () => {
+    const r = await robot();
+    return Math.hypot(r.base.velocity.vx, r.base.velocity.vy) < 0.005 && r;
+  }, { what: `${what}: at rest` });
+  const later = await waitFor(async () => { const r = await robot(); return r.time >= still.time + hold && r; },
+                              { what: `${what}: ${hold} s of robot time` });
+  assert.ok(distance(later.base.pose, still.base.pose) < 0.005,
+            `${what}: moved ${distance(later.base.pose, still.base.pose)} m while at rest`);
+  return later.base.pose;
+}
 
 /// Pixels of the 3-D canvas that change when the point cloud is hidden.
 function cloudPixels() {
@@ -232,45 +246,45 @@ describe('dashboard', { timeout: 400000 }, () => {
     assert.ok(moving);
     const atClick = errors.length;
     await page.click('#estop');
-    await waitFor(async () => (await robot()).estop, { what: 'estop' });
+    const latched = await waitFor(async () => { const r = await robot(); return r.estop && r; }, { what: 'estop' });
     // A drive command already in flight when the stop lands is refused (409 estop): expected.
     for (let i = errors.length - 1; i >= atClick; i -= 1) {
       if (/409/.test(errors[i]) && (/base\/velocity/.test(errors[i]) || /^Failed to load resource/.test(errors[i]))) errors.splice(i, 1);
     }
-    await page.waitForTimeout(600);
-    const a = (await robot()).base.pose;
-    await page.waitForTimeout(1000);
-    const b = (await robot()).base.pose;
+    // Stopped with the key still held, within a short way of where the stop was clicked.
+    const stoppedAt = await baseAtRest('after the e-stop, key held');
     await page.keyboard.up('w');
-    assert.ok(Math.hypot(b.x - a.x, b.y - a.y) < 0.01, `base still moving after e-stop: ${JSON.stringify([a, b])}`);
+    assert.ok(distance(stoppedAt, latched.base.pose) < 0.15, `coasted ${distance(stoppedAt, latched.base.pose)} m after the e-stop`);
     await page.click('#estop-release');
     await waitFor(async () => !(await robot()).estop, { what: 'released' });
-    // Dead-man: after the key is released the base comes to rest by itself.
+    // Dead-man: held, the key drives the base (5 cm at least); released, it comes to rest by
+    // itself a short way on.
+    const held = (await robot()).base.pose;
     await page.keyboard.down('w');
-    await page.waitForTimeout(800);
+    await waitFor(async () => distance((await robot()).base.pose, held) > 0.05, { timeout: 15000, what: 'the held key drives' });
     await page.keyboard.up('w');
-    await page.waitForTimeout(1000);
-    const c = (await robot()).base.pose;
-    await page.waitForTimeout(1000);
-    const d = (await robot()).base.pose;
-    assert.ok(Math.hypot(d.x - c.x, d.y - c.y) < 0.01, 'base at rest after key release');
+    const releasedAt = (await robot()).base.pose;
+    const restedAt = await baseAtRest('after the key is released');
+    assert.ok(distance(restedAt, releasedAt) < 0.15, `coasted ${distance(restedAt, releasedAt)} m after the key was released`);
     // The on-screen joystick: hold and drag down = backwards (back along the way it came); letting go stops.
     const pad = page.locator('#joystick');
-    await pad.scrollIntoViewIfNeeded();
+    await pad.hover();  // scrolled into view and stable (a toast can still be moving the layout)
     const jb = await pad.boundingBox();
     const start = (await robot()).base.pose;
     await page.mouse.move(jb.x + jb.width / 2, jb.y + jb.height / 2);
     await page.mouse.down();
+    await waitFor(() => page.evaluate(() => document.getElementById('joystick').classList.contains('active')),
+                  { what: 'the joystick held' });
     await page.mouse.move(jb.x + jb.width / 2, jb.y + jb.height - 5, { steps: 4 });
     await waitFor(async () => { const p = (await robot()).base.pose; return Math.hypot(p.x - start.x, p.y - start.y) > 0.03; },
-                  { timeout: 15000, what: 'joystick drives' });
+                  { timeout: 15000, what: 'joystick drives' }).catch(async (e) => {
+      throw new Error(`${e.message}: ${JSON.stringify(await page.evaluate(() => ({ active: document.getElementById('joystick').className, estop: document.body.dataset.estop, toast: document.querySelector('.toast, #toasts')?.textContent })))} robot ${JSON.stringify((await robot()).base)}`);
+    });
     await shot(page, '06b-joystick');
     await page.mouse.up();
-    await page.waitForTimeout(1000);
-    const e1 = (await robot()).base.pose;
-    await page.waitForTimeout(1000);
-    const e2 = (await robot()).base.pose;
-    assert.ok(Math.hypot(e2.x - e1.x, e2.y - e1.y) < 0.01, 'base at rest after the joystick is let go');
+    const letGo = (await robot()).base.pose;
+    const restAfterPad = await baseAtRest('after the joystick is let go');
+    assert.ok(distance(restAfterPad, letGo) < 0.15, `coasted ${distance(restAfterPad, letGo)} m after the joystick was let go`);
   });
 
   it('reconnects by itself after a server restart (same port and data dir)', async () => {
