@@ -179,7 +179,12 @@ describe('dashboard', { timeout: 400000 }, () => {
     const last = tasks.length ? (await server.api('GET', `/tasks/${tasks[tasks.length - 1].id}`)).json : null;
     if (last) writeFileSync(join(artifacts, 'task-from-ui.json'), JSON.stringify(last, null, 1));
     const log = last?.events?.map((e) => `  t=${e.time.toFixed(1)} step ${e.step}: ${e.message}`).join('\n') ?? '';
-    taskEnd = { status, outcome: await page.textContent('#task-outcome'), candidates: drawn.candidates, log };
+    // The outcome line follows the status: waited for, not read once at the change.
+    const outcome = await waitFor(async () => {
+      const text = await page.textContent('#task-outcome');
+      return /Succeeded|Failed at step \d+|Cancelled/.test(text ?? '') && text;
+    }, { what: 'the outcome shown' });
+    taskEnd = { status, outcome, candidates: drawn.candidates, log };
     assert.ok(seen.size >= 3, `steps seen: ${[...seen]}`);
     assert.match(taskEnd.outcome, /Succeeded|Failed at step \d+|Cancelled/, 'outcome shown');
     const current = await page.locator('#task-steps li.current, #task-steps li.failed, #task-steps li.done').count();
