@@ -8,7 +8,12 @@
 // simulation's ground truth (GET /api/v1/sim/scene): the object's centre inside the table's
 // top outline and its lowest point on the top within 6 mm — not on what the robot believes.
 //
-//   node scripts/bench/task-batch.mjs [scenes=50] [first_seed=1] [--keep DIR]
+//   node scripts/bench/task-batch.mjs [scenes=50] [first_seed=1] [--keep DIR] [--wide] [--jobs N]
+//
+// --wide: the scenes of wide-scenes.mjs (any shape, shelves, benches, pedestals, U-traps, round
+// tables, random colours, light and start yaw; judged with its judge, upright kept where it
+// stood upright), with a table of outcomes by shape and by support. Its seeds 1000–1099 are the
+// held-out range. --jobs N runs N servers at a time (default 1).
 //
 // Prints one line per scene and a summary (success rate, failure reasons by step, simulated and
 // wall time); exit 0 always (a benchmark, not a test). YOUBOT_SERVER_BIN picks the binary.
@@ -16,10 +21,15 @@ import { mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { tmpdir } from 'node:os';
 import { startServer, call } from '../../tests/api/harness.mjs';
+import { makeWideScene, judge } from './wide-scenes.mjs';
 
 const args = process.argv.slice(2);
 const keepAt = args.indexOf('--keep');
 const keepDir = keepAt >= 0 ? args.splice(keepAt, 2)[1] : null;
+const wideAt = args.indexOf('--wide');
+const wide = wideAt >= 0 && args.splice(wideAt, 1).length > 0;
+const jobsAt = args.indexOf('--jobs');
+const jobs = jobsAt >= 0 ? Number(args.splice(jobsAt, 2)[1]) : 1;
 const [count = 50, firstSeed = 1] = args.map(Number);
 
 // mulberry32: a small seeded generator, so scene k is the same on every machine.
@@ -142,13 +152,14 @@ export function restsOn(scene, objectId, tableId) {
 }
 
 async function runScene(seed, dir) {
-  const scene = makeScene(seed);
+  const scene = wide ? makeWideScene(seed) : makeScene(seed);
+  const { task: colours = { object_colour: 'green', release_colour: 'blue' }, meta, ...sceneFile } = scene;
   const file = join(dir, `scene-${seed}.json`);
-  writeFileSync(file, JSON.stringify(scene, null, 1));
+  writeFileSync(file, JSON.stringify(sceneFile, null, 1));
   const t0 = Date.now();
   const server = await startServer(['--scene', file, '--seed', String(seed)]);
   try {
-    const post = await call(server, 'POST', '/api/v1/tasks', { body: { object_colour: 'green', release_colour: 'blue' } });
+    const post = await call(server, 'POST', '/api/v1/tasks', { body: colours });
     if (post.status !== 201 && post.status !== 202 && post.status !== 200) throw new Error(`POST /tasks: ${post.status} ${post.text}`);
     let task = post.json;
     const deadline = Date.now() + 10 * 60 * 1000;
@@ -158,7 +169,7 @@ async function runScene(seed, dir) {
       task = (await call(server, 'GET', `/api/v1/tasks/${task.id}`)).json;
     }
     const truth = (await call(server, 'GET', '/api/v1/sim/scene')).json;
-    const rest = restsOn(truth, 'object', 'table');
+    const rest = wide ? judge(scene, truth) : restsOn(truth, 'object', 'table');
     return { seed, scene, task, rest, wall: (Date.now() - t0) / 1000 };
   } finally {
     await server.stop();
@@ -169,16 +180,13 @@ if (import.meta.url === `file://${process.argv[1]}`) {
   const dir = keepDir ?? join(tmpdir(), `youbot-task-batch-${process.pid}`);
   mkdirSync(dir, { recursive: true });
   const results = [];
-  for (let seed = firstSeed; seed < firstSeed + count; seed++) {
-    let res;
-    try {
-      res = await runScene(seed, dir);
-    } catch (e) {
-      res = { seed, error: String(e.message ?? e) };
-    }
-    results.push(res);
-    const o = res.scene?.objects[0];
-    const what = o ? (o.shape === 'box' ? `box ${o.size.map((v) => (v * 100).toFixed(1)).join('×')} cm` : `can r ${(o.radius * 100).toFixed(1)} cm`) : '';
+  let next = firstSeed;
+  const report = (res) => {
+    const { seed } = res;
+    const o = res.scene?.objects.find((x) => x.id === 'object');
+    const what = !o ? '' : wide ? `${res.scene.meta.shape} on ${res.scene.meta.support} at ${res.scene.meta.object_distance} m`
+      : o.shape === 'box' ? `box ${o.size.map((v) => (v * 100).toFixed(1)).join('×')} cm` : `can r ${(o.radius * 100).toFixed(1)} cm`;
+    const tableH = res.scene ? (wide ? res.scene.meta.table : `${(res.scene.objects[1].size[2] * 100).toFixed(0)} cm`) : '';
     if (res.error) {
       console.log(`scene ${seed}: ERROR ${res.error}`);
     } else {
@@ -186,10 +194,25 @@ if (import.meta.url === `file://${process.argv[1]}`) {
       const ok = t.status === 'succeeded' && res.rest.ok;
       res.ok = ok;
       console.log(`scene ${seed}: ${ok ? 'ok  ' : 'FAIL'} ${t.status}${t.error ? ` ${t.error.code} (step ${t.error.step}: ${t.error.message})` : ''}` +
-                  ` | truth: ${res.rest.ok ? 'on the table' : `not on it (inside ${res.rest.inside}, gap ${res.rest.gap.toFixed(3)} m)`}` +
-                  ` | ${what}, table h ${(res.scene.objects[1].size[2] * 100).toFixed(0)} cm | sim ${(t.result?.duration ?? 0).toFixed(0)} s, wall ${res.wall.toFixed(0)} s`);
+                  ` | truth: ${res.rest.ok ? 'on the table' : `not on it (inside ${res.rest.inside}, gap ${res.rest.gap.toFixed(3)} m${res.rest.upright === false ? `, tilted ${res.rest.tilt.toFixed(2)} rad` : ''})`}` +
+                  ` | ${what}, table ${tableH} | sim ${(t.result?.duration ?? 0).toFixed(0)} s, wall ${res.wall.toFixed(0)} s`);
     }
-  }
+  };
+  const worker = async () => {
+    while (next < firstSeed + count) {
+      const seed = next++;
+      let res;
+      try {
+        res = await runScene(seed, dir);
+      } catch (e) {
+        res = { seed, error: String(e.message ?? e) };
+      }
+      results.push(res);
+      report(res);
+    }
+  };
+  await Promise.all([...Array(Math.max(1, jobs))].map(worker));
+  results.sort((a, b) => a.seed - b.seed);
   const done = results.filter((r) => !r.error);
   const ok = done.filter((r) => r.ok).length;
   const reasons = {};
@@ -208,6 +231,18 @@ if (import.meta.url === `file://${process.argv[1]}`) {
   console.log(`status vs ground truth: ${falseSuccess.length} false successes ${JSON.stringify(falseSuccess)}, ` +
               `${falseFailure.length} false failures ${JSON.stringify(falseFailure)}`);
   console.log(`failures: ${JSON.stringify(reasons)}`);
+  if (wide) {
+    for (const key of ['shape', 'support']) {
+      const by = {};
+      for (const r of done) {
+        const k = r.scene.meta[key];
+        by[k] ??= [0, 0];
+        by[k][0] += r.ok ? 1 : 0;
+        by[k][1] += 1;
+      }
+      console.log(`by ${key}: ` + Object.entries(by).map(([k, [a, b]]) => `${k} ${a}/${b}`).join(', '));
+    }
+  }
   console.log(`mean simulated time ${mean(done.map((r) => r.task.result?.duration ?? 0)).toFixed(1)} s, mean wall ${mean(done.map((r) => r.wall)).toFixed(1)} s per scene`);
   console.log(`scenes: ${dir}`);
 }

@@ -56,6 +56,12 @@ inline double PassDistance(const Pose2d& a, const Pose2d& b, const Eigen::Vector
 inline ArmVector CarryPose(const TaskConfig& config) {
   return config.carry_q.isZero() ? FromCandle(config.arm, ArmVector::Zero()) : config.carry_q;
 }
+// A navigation that starts afresh but keeps the obstacles it remembers.
+inline void ResetNavigation(NavigationState* n) {
+  PerceptionMemory keep = std::move(n->memory);
+  *n = {};
+  n->memory = std::move(keep);
+}
 inline std::string Fmt(double v) {
   std::ostringstream s;
   s.precision(3);
@@ -101,6 +107,13 @@ class Machine {
   }
   core::Expected<TaskTransition> Search(const CycleMeasured& e, PerceptionRequest look,
                                         ErrorCode reason);  // steps/search.cpp
+  // The memory of sightings and the search's phases (steps/search.cpp).
+  void Remember(bool surface, const Eigen::Vector3d& p_WCentroid, const Eigen::Vector3d& p_WNearest,
+                int points);
+  int Recall(bool surface) const;  ///< the most trusted remembered sighting, −1: none
+  void EnterSearchPhase(SearchPhase phase);
+  std::optional<Pose2d> NextVantage();
+  void LookNow(PerceptionRequest look);
   core::Expected<TaskTransition> ApproachObject(const CycleMeasured& e) { return Approach(e, false); }
   core::Expected<TaskTransition> ApproachSurface(const CycleMeasured& e) { return Approach(e, true); }
   core::Expected<TaskTransition> Approach(const CycleMeasured& e, bool surface);  // steps/approach.cpp

@@ -87,6 +87,7 @@ TaskAnswers::Look TaskAnswers::LookAt(const perception::ColourFilter& filter,
   if (!frame) return out;
   perception::AcquisitionParams params;
   params.stride = config_.camera_stride;
+  params.min_target_points = 0;  // the obstacles and the other colour count even then
   auto clouds = perception::AcquireClouds(*frame, filter, params);
   if (!clouds) return out;
   out.ok = true;
@@ -94,10 +95,49 @@ TaskAnswers::Look TaskAnswers::LookAt(const perception::ColourFilter& filter,
   return out;
 }
 
-TargetSighted TaskAnswers::Sighting(const TaskState& s, const Look& l) const {
+TargetSighted TaskAnswers::Sighting(const TaskState& s, const Look& l,
+                                    const perception::ColourFilter* other) const {
   TargetSighted e;
-  if (!l.ok || l.clouds.target.empty()) return e;
+  if (!l.ok) return e;
+  // What stands above the floor (not the robot itself), on the floor plane, for the navigator
+  // (thinned to at most ~1,500 points: 3 cm cells hold one each anyway).
+  {
+    std::vector<Eigen::Index> keep;
+    const Eigen::Matrix3Xd& q = l.clouds.obstacles.points;
+    for (Eigen::Index i = 0; i < q.cols(); ++i) {
+      if (q(2, i) < config_.obstacle_min_height || q(2, i) > config_.obstacle_max_height) continue;
+      if (PlanarDistance(q.col(i), s.pose) < config_.own_body_radius) continue;
+      keep.push_back(i);
+    }
+    const Eigen::Matrix3Xd kept = q(Eigen::all, keep);
+    e.obstacles = ThinXy(kept, kept.cols() / 1500 + 1);
+  }
+  if (other != nullptr && !l.clouds.obstacles.rgb.empty()) {
+    // The task's other colour in the same frame, for the memory.
+    const perception::PointCloud& o = l.clouds.obstacles;
+    TargetSighted::Other seen;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i < o.points.cols(); ++i) {
+      const std::uint32_t c = o.rgb[static_cast<std::size_t>(i)];
+      if (!perception::PassesColourFilter(c >> 16 & 0xff, c >> 8 & 0xff, c & 0xff, *other)) continue;
+      const Eigen::Vector3d p = o.points.col(i);
+      if (PlanarDistance(p, s.pose) < config_.own_body_radius) continue;  // held in the gripper
+      sum += p;
+      ++seen.points;
+      const double d = PlanarDistance(p, s.pose);
+      if (d < best) {
+        best = d;
+        seen.p_WNearest = p;
+      }
+    }
+    if (seen.points >= config_.other_min_points) {
+      seen.p_WCentroid = sum / seen.points;
+      e.other = seen;
+    }
+  }
   const Eigen::Matrix3Xd& p = l.clouds.target.points;
+  if (p.cols() < config_.min_target_points) return e;
   e.found = true;
   e.points = static_cast<int>(p.cols());
   e.p_WCentroid = perception::CalcCentroid(p);
@@ -140,15 +180,15 @@ std::optional<TaskEvent> TaskAnswers::Answer(const TaskState& s, PerceptionReque
     case PerceptionRequest::kNone:
       return std::nullopt;
     case PerceptionRequest::kLookForObject:
-      return Sighting(s, LookAt(object_filter_, camera));
+      return Sighting(s, LookAt(object_filter_, camera), &release_filter_);
     case PerceptionRequest::kLookForSurface:
-      return Sighting(s, LookAt(release_filter_, camera));
+      return Sighting(s, LookAt(release_filter_, camera), &object_filter_);
     case PerceptionRequest::kAddObjectView:
       return AddObjectView(s, camera);
     case PerceptionRequest::kAddSurfaceView: {
       if (ViewsTaken(s) == 0) surface_views_.clear();  // a new round of views
       const Look l = LookAt(release_filter_, camera);
-      const TargetSighted e = Sighting(s, l);
+      const TargetSighted e = Sighting(s, l, &object_filter_);
       if (e.found) surface_views_.push_back(l.clouds.target);
       return e;
     }
@@ -172,7 +212,7 @@ TaskEvent TaskAnswers::AddObjectView(const TaskState& s, const FrameSource& came
     obstacles_.resize(3, 0);
   }
   const Look l = LookAt(object_filter_, camera);
-  TargetSighted e = Sighting(s, l);
+  TargetSighted e = Sighting(s, l, &release_filter_);
   if (!e.found) return e;
   object_views_.push_back(l.clouds.target);
   const Eigen::Matrix3Xd kept = Around(s, l.clouds.obstacles, e.p_WCentroid, config_.obstacle_radius, -1e9);

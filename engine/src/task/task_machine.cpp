@@ -74,7 +74,17 @@ std::string_view PhaseName(PlacePhase phase) {
   return "unknown";
 }
 
+std::string_view PhaseName(SearchPhase phase) {
+  switch (phase) {
+    case SearchPhase::kRecall: return "recall";
+    case SearchPhase::kTurn: return "turn";
+    case SearchPhase::kExplore: return "explore";
+  }
+  return "unknown";
+}
+
 std::string_view PhaseName(const TaskState& state) {
+  if (const auto* f = std::get_if<SearchState>(&state.in_step)) return PhaseName(f->phase);
   if (const auto* c = std::get_if<CircleState>(&state.in_step)) return PhaseName(c->phase);
   if (const auto* g = std::get_if<GraspState>(&state.in_step)) return PhaseName(g->phase);
   if (const auto* p = std::get_if<PlaceState>(&state.in_step)) return PhaseName(p->phase);
@@ -82,12 +92,14 @@ std::string_view PhaseName(const TaskState& state) {
 }
 
 std::optional<core::Pose2d> BaseGoal(const TaskState& state) {
+  if (const auto* f = std::get_if<SearchState>(&state.in_step)) return f->goal;
   if (const auto* a = std::get_if<ApproachState>(&state.in_step)) return a->goal;
   if (const auto* c = std::get_if<CircleState>(&state.in_step)) return c->goal;
   return std::nullopt;
 }
 
 const NavigationState* StepNavigation(const TaskState& state) {
+  if (const auto* f = std::get_if<SearchState>(&state.in_step)) return &f->navigation;
   if (const auto* a = std::get_if<ApproachState>(&state.in_step)) return &a->navigation;
   if (const auto* c = std::get_if<CircleState>(&state.in_step)) return &c->navigation;
   return nullptr;
@@ -141,6 +153,10 @@ core::Expected<TaskTransition> Machine::operator()(const TargetSighted& e) {
   const bool look = s().look_pending;
   s().awaiting = s().look_pending = false;
   const TaskStep step = s().step;
+  // What was seen goes into the memory: the colour looked for and the task's other one.
+  const bool surface_look = StepInfo(step).carrying;  // steps 7–12 look for the surface
+  if (e.found) Remember(surface_look, e.p_WCentroid, e.p_WNearest, e.points);
+  if (e.other) Remember(!surface_look, e.other->p_WCentroid, e.other->p_WNearest, e.other->points);
   if (look && !Navigates(step)) return Done();  // answered after the step had moved on
   if (e.found) {
     s().target_known = true;
@@ -149,7 +165,34 @@ core::Expected<TaskTransition> Machine::operator()(const TargetSighted& e) {
   }
   const bool search = step == TaskStep::kFindObject || step == TaskStep::kFindReleaseSurface;
   const bool circle = step == TaskStep::kCircleObject || step == TaskStep::kCircleReleaseSurface;
+  // The camera's obstacle points feed the navigator of a driving step (with or without rays).
+  if (look && config_.camera_obstacles && e.obstacles.cols() > 0) {
+    if (auto* f = std::get_if<SearchState>(&s().in_step)) {
+      UpdatePerceptions(config_.navigator, NavigationGoal{}, s().time, e.obstacles, &f->navigation);
+    } else if (auto* a = std::get_if<ApproachState>(&s().in_step)) {
+      NavigationGoal keep;
+      if (!surface_look) keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.15};
+      UpdatePerceptions(config_.navigator, keep, s().time, e.obstacles, &a->navigation);
+    }
+  }
+  if (search && !e.found) {
+    SearchState& f = In<SearchState>();
+    if (f.phase == SearchPhase::kRecall && f.recalled >= 0 &&
+        static_cast<std::size_t>(f.recalled) < s().memory.size()) {
+      // A look from near, facing where it was remembered, that does not see it.
+      const Eigen::Vector2d d =
+          s().memory[static_cast<std::size_t>(f.recalled)].p_WCentroid.head<2>() -
+          Eigen::Vector2d(s().pose.x, s().pose.y);
+      if (d.norm() <= config_.recall_range + 0.05 &&
+          std::abs(core::WrapAngle(std::atan2(d.y(), d.x()) - s().pose.yaw)) <= 0.15) {
+        ++f.facing_looks;
+      }
+    }
+  }
   if (search && e.found) {
+    if (const auto* f = std::get_if<SearchState>(&s().in_step); f && f->phase == SearchPhase::kRecall) {
+      ++s().search.recalled_found;
+    }
     Emit(StopBase());
     Say(std::string(step == TaskStep::kFindObject ? "object" : "release surface") + " found at (" +
         Fmt(e.p_WCentroid.x()) + ", " + Fmt(e.p_WCentroid.y()) + ", " + Fmt(e.p_WCentroid.z()) +
@@ -212,13 +255,26 @@ void Machine::EnterStep(TaskStep step) {
   s().step_start = s().phase_start = s().time;
   s().awaiting = false;
   s().in_step = kSteps[static_cast<std::size_t>(step)].initial;
-  if (auto* search = std::get_if<SearchState>(&s().in_step)) search->last_yaw = s().pose.yaw;
+  Say("step " + Num(step) + " " + std::string(TaskStepName(step)));
+  if (auto* search = std::get_if<SearchState>(&s().in_step)) {
+    search->last_yaw = s().pose.yaw;
+    search->origin = {s().pose.x, s().pose.y};
+    search->origin_heading = s().pose.yaw;
+    // What the memory holds is looked at first (the surface seen while finding the object).
+    search->recalled = Recall(StepInfo(step).carrying);
+    if (search->recalled >= 0) {
+      search->phase = SearchPhase::kRecall;
+      ++s().search.recalls;
+      const Eigen::Vector3d& p = s().memory[static_cast<std::size_t>(search->recalled)].p_WCentroid;
+      Say(std::string("remembered ") + (StepInfo(step).carrying ? "surface" : "object") + " at (" +
+          Fmt(p.x()) + ", " + Fmt(p.y()) + ") m: looking there first");
+    }
+  }
   if (auto* c = std::get_if<CircleState>(&s().in_step)) {
     const Eigen::Vector2d d(s().pose.x - s().p_WTarget.x(), s().pose.y - s().p_WTarget.y());
     c->radius = d.norm();
     c->heading = std::atan2(d.y(), d.x());
   }
-  Say("step " + Num(step) + " " + std::string(TaskStepName(step)));
 }
 
 // Is the base, driven to a stand, stuck (against something the plan did not see, or unable

@@ -165,14 +165,95 @@ TEST(TaskMachine, RejectsEventsBeforeTheStartAndAfterTheEnd) {
   EXPECT_EQ(unasked.error().code, core::ErrorCode::kBusy);
 }
 
-TEST(TaskMachine, FailsWithObjectNotFoundAfterAFullTurnOfLooking) {
+TEST(TaskMachine, FailsWithObjectNotFoundAfterAFullTurnWhenNotExploring) {
   Harness h;
+  h.config.explore = false;
   h.answer = [](PerceptionRequest, const TaskState&) { return TaskEvent{TargetSighted{}}; };
   h.RunUntil(2, 30.0);
   EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
   EXPECT_EQ(h.state.failure, ErrorCode::kObjectNotFound);
   EXPECT_EQ(h.state.step, TaskStep::kFindObject);
   EXPECT_GT(std::get<SearchState>(h.state.in_step).searched, 2 * M_PI);
+  EXPECT_EQ(h.state.search.looked_from.size(), 1u);
+}
+
+// Nothing is ever seen: the robot turns, drives to vantage points on the spiral and turns
+// there, and gives up within its bounds, saying where it looked.
+TEST(TaskMachine, ExploresVantagePointsWithinItsBoundsBeforeObjectNotFound) {
+  Harness h;
+  h.answer = [](PerceptionRequest, const TaskState&) { return TaskEvent{TargetSighted{}}; };
+  h.RunUntil(2, 1200.0);
+  ASSERT_EQ(h.state.outcome, TaskOutcome::kFailed);
+  EXPECT_EQ(h.state.failure, ErrorCode::kObjectNotFound);
+  const SearchRecord& r = h.state.search;
+  EXPECT_GE(r.looked_from.size(), 3u);  // the start and at least two vantage points
+  EXPECT_LE(static_cast<int>(r.vantages.size()), h.config.explore_vantages);
+  EXPECT_LE(r.explore_distance, h.config.explore_distance + 0.5);
+  EXPECT_LE(r.explore_seconds, h.config.explore_seconds + 1.0);
+  for (const core::Pose2d& v : r.vantages) {
+    EXPECT_LE(std::hypot(v.x, v.y), h.config.explore_radius_max + 1e-9);
+  }
+  // It turned where it went: each later full turn was made at a vantage point it was sent to.
+  for (std::size_t i = 1; i < r.looked_from.size(); ++i) {
+    double nearest = 1e9;
+    for (const core::Pose2d& v : r.vantages) {
+      nearest = std::min(nearest, std::hypot(v.x - r.looked_from[i].x, v.y - r.looked_from[i].y));
+    }
+    EXPECT_LT(nearest, 0.1) << "turn " << i;
+  }
+  EXPECT_NE(h.state.message.find("vantage"), std::string::npos) << h.state.message;
+}
+
+// An object the camera sees only from within 1.5 m (far beyond where the floor leaves the
+// view): found from a vantage point, then approached.
+TEST(TaskMachine, FindsAnObjectSeenOnlyFromAVantagePoint) {
+  Harness h;
+  const Eigen::Vector3d p_WO(2.6, 1.2, 0.015);
+  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+    const double d = std::hypot(p_WO.x() - s.pose.x, p_WO.y() - s.pose.y);
+    const double bearing = std::atan2(p_WO.y() - s.pose.y, p_WO.x() - s.pose.x);
+    if (r == PerceptionRequest::kLookForObject &&
+        (d > 1.5 || std::abs(std::remainder(bearing - s.pose.yaw, 2 * M_PI)) > 0.4)) {
+      return TargetSighted{};
+    }
+    return Seen(p_WO);
+  };
+  h.RunUntil(3, 600.0);
+  ASSERT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
+  EXPECT_EQ(h.state.step, TaskStep::kCircleObject);
+  EXPECT_GE(h.state.search.vantages.size(), 1u);
+  EXPECT_GT(h.state.search.explore_distance, 0.5);
+}
+
+// The surface, seen while the robot looked for the object, is where step 7 looks first: it
+// turns to it and finds it without another full turn.
+TEST(TaskMachine, LooksFirstWhereTheSurfaceWasSeenWhileFindingTheObject) {
+  Harness h;
+  // The turn of step 1 (counter-clockwise from yaw 0) passes the surface before the object.
+  const Eigen::Vector3d p_WO(-0.5, 0.87, 0.033);
+  const Eigen::Vector3d p_WS(0.8, 1.4, 0.1);
+  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) return GraspFound(h.config, p_WO);
+    if (r == PerceptionRequest::kTrackObject) return ObjectTracked{};
+    const double bearing = std::atan2(p_WS.y() - s.pose.y, p_WS.x() - s.pose.x);
+    const bool facing_surface = std::abs(std::remainder(bearing - s.pose.yaw, 2 * M_PI)) < 0.3;
+    if (r == PerceptionRequest::kLookForSurface) return facing_surface ? Seen(p_WS) : TargetSighted{};
+    const double to_object = std::atan2(p_WO.y() - s.pose.y, p_WO.x() - s.pose.x);
+    TargetSighted t = Seen(p_WO);
+    if (r == PerceptionRequest::kLookForObject) {
+      t.found = std::abs(std::remainder(to_object - s.pose.yaw, 2 * M_PI)) < 0.3;
+      if (facing_surface) t.other = TargetSighted::Other{p_WS, p_WS, 500};
+    }
+    return t;
+  };
+  h.RunUntil(8, 400.0);
+  ASSERT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
+  EXPECT_EQ(h.state.step, TaskStep::kApproachReleaseSurface);
+  EXPECT_EQ(h.state.search.recalls, 1);
+  EXPECT_EQ(h.state.search.recalled_found, 1);
+  EXPECT_TRUE(h.state.search.looked_from.empty());  // no full turn in step 7 (nor in step 1)
+  EXPECT_LT(h.state.step_seconds[7], 6.0);
+  ASSERT_FALSE(h.state.memory.empty());
 }
 
 TEST(TaskMachine, TurnsUntilTheObjectIsSeenThenApproachesToTheStandoff) {

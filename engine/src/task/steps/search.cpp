@@ -1,7 +1,18 @@
-// Steps 0 (start), 1 and 7 (find the object, find the release surface: turn on the spot).
+// Steps 0 (start), 1 and 7 (find the object, find the release surface): first where the memory
+// says it was seen, then a turn on the spot, then vantage points on a bounded spiral.
+#include <limits>
+
 #include "../machine.hpp"
 
-namespace youbot::engine::machine {
+namespace youbot::engine {
+
+double Confidence(const RememberedSighting& m, double time, const TaskConfig& config) {
+  const double seen = 1.0 - std::pow(0.5, std::max(0, m.sightings));
+  return seen * std::exp(-std::max(0.0, time - m.last_seen) / config.memory_decay) *
+         std::pow(0.25, std::max(0, m.misses));
+}
+
+namespace machine {
 
 core::Expected<TaskTransition> Machine::Start(const CycleMeasured& e) {
   Emit(StopBase());
@@ -9,24 +20,226 @@ core::Expected<TaskTransition> Machine::Start(const CycleMeasured& e) {
   return Done();
 }
 
-core::Expected<TaskTransition> Machine::Search(const CycleMeasured& e, PerceptionRequest look,
-                                               ErrorCode reason) {
-  SearchState& search = In<SearchState>();
-  search.searched += std::abs(core::WrapAngle(e.state.odometry.yaw - search.last_yaw));
-  search.last_yaw = e.state.odometry.yaw;
-  if (search.searched > config_.search_angle) {
-    return Fail(reason, "not seen in a full turn (" + Fmt(search.searched) + " rad)");
+void Machine::Remember(bool surface, const Eigen::Vector3d& p_WCentroid,
+                       const Eigen::Vector3d& p_WNearest, int points) {
+  std::vector<RememberedSighting>& memory = s().memory;
+  // A surface is large: its centroid moves with what of it is in view.
+  const double match = config_.memory_match + (surface ? 0.3 : 0.0);
+  for (RememberedSighting& m : memory) {
+    if (m.surface != surface || (m.p_WCentroid - p_WCentroid).head<2>().norm() > match) continue;
+    // Seen again: the newest sighting counts most (the robot is usually nearer now).
+    m.p_WCentroid = 0.4 * m.p_WCentroid + 0.6 * p_WCentroid;
+    m.p_WNearest = p_WNearest;
+    m.points = std::max(m.points, points);
+    ++m.sightings;
+    m.misses = 0;
+    m.last_seen = s().time;
+    return;
   }
-  core::BaseTwist turn;
-  turn.wz = config_.search_yaw_rate;
-  // Look while standing first, then turn between looks.
-  Emit(BaseCommand(e.time - s().step_start < 0.2 ? core::BaseTwist{} : turn));
-  if (!s().look_pending && e.time - s().last_look >= config_.look_period) {
-    s().last_look = e.time;
+  RememberedSighting m;
+  m.surface = surface;
+  m.p_WCentroid = p_WCentroid;
+  m.p_WNearest = p_WNearest;
+  m.points = points;
+  m.sightings = 1;
+  m.first_seen = m.last_seen = s().time;
+  memory.push_back(m);
+  if (memory.size() > 16) {  // the least trusted goes
+    auto worst = std::min_element(memory.begin(), memory.end(), [&](const auto& a, const auto& b) {
+      return Confidence(a, s().time, config_) < Confidence(b, s().time, config_);
+    });
+    memory.erase(worst);
+  }
+}
+
+int Machine::Recall(bool surface) const {
+  int best = -1;
+  double best_c = config_.memory_min_confidence;
+  for (std::size_t i = 0; i < out_.next.memory.size(); ++i) {
+    const RememberedSighting& m = out_.next.memory[i];
+    const double c = Confidence(m, out_.next.time, config_);
+    if (m.surface == surface && c >= best_c) {
+      best = static_cast<int>(i);
+      best_c = c;
+    }
+  }
+  return best;
+}
+
+void Machine::EnterSearchPhase(SearchPhase phase) {
+  SearchState& st = In<SearchState>();
+  st.phase = phase;
+  st.searched = 0;
+  st.last_yaw = s().pose.yaw;
+  st.facing_looks = 0;
+  st.goal.reset();
+  ResetNavigation(&st.navigation);
+  s().phase_start = s().time;
+}
+
+void Machine::LookNow(PerceptionRequest look) {
+  if (!s().look_pending && s().time - s().last_look >= config_.look_period) {
+    s().last_look = s().time;
     s().look_pending = true;
     out_.request = look;
+  }
+}
+
+// The next point of the spiral round where the search began that is worth driving to: within
+// explore_radius_max, not where a turn was made already (0.7 m), its chassis clear of what the
+// navigator remembers. Empty when the spiral is used up.
+std::optional<Pose2d> Machine::NextVantage() {
+  SearchState& st = In<SearchState>();
+  const Eigen::Matrix2Xd seen =
+      CalcRecentPoints(st.navigation.memory, s().time, config_.navigator.memory.map_ttl);
+  for (; st.vantage < 4 * config_.explore_vantages; ) {
+    const int k = st.vantage++;
+    const double r = config_.explore_radius + config_.explore_radius_step * k;
+    if (r > config_.explore_radius_max) return std::nullopt;
+    const double a = st.origin_heading + config_.explore_angle_step * k;
+    const Eigen::Vector2d p = st.origin + r * Eigen::Vector2d(std::cos(a), std::sin(a));
+    const Pose2d goal{p.x(), p.y(), a};
+    bool visited = false;
+    for (const Pose2d& v : s().search.looked_from) visited = visited || Distance(v, goal) < 0.7;
+    if (visited || Blocked(goal, seen)) continue;
+    return goal;
+  }
+  return std::nullopt;
+}
+
+core::Expected<TaskTransition> Machine::Search(const CycleMeasured& e, PerceptionRequest look,
+                                               ErrorCode reason) {
+  SearchState& st = In<SearchState>();
+  const bool surface = look == PerceptionRequest::kLookForSurface;
+  const Pose2d& pose = e.state.odometry;
+  const char* what = surface ? "release surface" : "object";
+  if (st.explore_start >= 0) {
+    s().search.explore_seconds = e.time - st.explore_start;
+    s().search.explore_distance = s().base_travel - st.travel_start;
+  }
+  auto give_up = [&](const std::string& why) {
+    const SearchRecord& r = s().search;
+    return Fail(reason, "not seen: " + std::to_string(r.looked_from.size()) + " full turns, " +
+                            std::to_string(r.vantages.size()) + " vantage points, " +
+                            Fmt(r.explore_distance) + " m explored in " + Fmt(r.explore_seconds) +
+                            " s (" + why + ")");
+  };
+  // A navigation to `goal` (recall, explore) with what the proximity rays see; false when it
+  // cannot go on (the goal blocked, no path).
+  auto drive = [&](const Pose2d& goal, const std::optional<ExclusionDisc>& target, bool* arrived) {
+    NavigationGoal g;
+    g.X_WGoal = goal;
+    g.target = target;
+    st.goal = goal;
+    UpdatePerceptions(config_.navigator, g, e.time, e.rays, &st.navigation);
+    auto step = SolveNavigationStep(config_.navigator, g, pose, e.time, &st.navigation);
+    if (!step) {
+      Emit(StopBase());
+      Say("search: " + step.error().message);
+      return false;
+    }
+    *arrived = step->mode == NavigationMode::kArrived || Arrived(pose, goal, 0.08, 0.1);
+    Emit(BaseCommand(*arrived ? core::BaseTwist{} : step->twist));
+    return true;
+  };
+
+  switch (st.phase) {
+    case SearchPhase::kRecall: {
+      const auto i = static_cast<std::size_t>(st.recalled);
+      if (st.recalled < 0 || i >= s().memory.size() ||
+          Confidence(s().memory[i], e.time, config_) < config_.memory_min_confidence) {
+        EnterSearchPhase(SearchPhase::kTurn);
+        return Done();
+      }
+      RememberedSighting& m = s().memory[i];
+      const Eigen::Vector2d d = m.p_WCentroid.head<2>() - Eigen::Vector2d(pose.x, pose.y);
+      const double bearing = std::atan2(d.y(), d.x());
+      const double err = core::WrapAngle(bearing - pose.yaw);
+      if (e.time - s().phase_start > config_.recall_timeout) {
+        ++m.misses;
+        Say(std::string("the remembered ") + what + " was not seen again in " +
+            Fmt(config_.recall_timeout) + " s: turning to look");
+        EnterSearchPhase(SearchPhase::kTurn);
+        return Done();
+      }
+      if (st.facing_looks >= config_.recall_looks) {
+        ++m.misses;
+        Say(std::string("not seen where the ") + what + " was remembered: turning to look");
+        EnterSearchPhase(SearchPhase::kTurn);
+        return Done();
+      }
+      if (d.norm() > config_.recall_range) {
+        const Eigen::Vector2d p = m.p_WCentroid.head<2>() - (config_.recall_range - 0.3) * d.normalized();
+        bool arrived = false;
+        const std::optional<ExclusionDisc> keep =
+            ExclusionDisc{m.p_WCentroid.head<2>(), surface ? 0.0 : 0.2};
+        if (!drive({p.x(), p.y(), bearing}, keep, &arrived)) {
+          ++m.misses;
+          EnterSearchPhase(SearchPhase::kTurn);
+        }
+      } else if (std::abs(err) > 0.12) {
+        core::BaseTwist turn;
+        turn.wz = std::clamp(1.5 * err, -config_.search_yaw_rate, config_.search_yaw_rate);
+        Emit(BaseCommand(turn));
+      } else {
+        Emit(StopBase());
+      }
+      LookNow(look);
+      return Done();
+    }
+    case SearchPhase::kTurn: {
+      st.searched += std::abs(core::WrapAngle(pose.yaw - st.last_yaw));
+      st.last_yaw = pose.yaw;
+      if (st.searched > config_.search_angle) {
+        s().search.looked_from.push_back(pose);
+        if (!config_.explore) return Fail(reason, "not seen in a full turn (" + Fmt(st.searched) + " rad)");
+        if (st.explore_start < 0) {
+          st.explore_start = e.time;
+          st.travel_start = s().base_travel;
+        }
+        EnterSearchPhase(SearchPhase::kExplore);
+        return Done();
+      }
+      core::BaseTwist turn;
+      turn.wz = config_.search_yaw_rate;
+      // Look while standing first, then turn between looks.
+      Emit(BaseCommand(e.time - s().phase_start < 0.2 ? core::BaseTwist{} : turn));
+      LookNow(look);
+      return Done();
+    }
+    case SearchPhase::kExplore: {
+      const SearchRecord& r = s().search;
+      if (r.explore_distance > config_.explore_distance) return give_up("distance bound reached");
+      if (r.explore_seconds > config_.explore_seconds) return give_up("time bound reached");
+      if (!st.goal) {
+        if (static_cast<int>(r.vantages.size()) >= config_.explore_vantages) {
+          return give_up("every vantage point visited");
+        }
+        const std::optional<Pose2d> next = NextVantage();
+        if (!next) return give_up("no vantage point left within " + Fmt(config_.explore_radius_max) + " m");
+        st.goal = next;
+        s().phase_start = e.time;
+        ResetNavigation(&st.navigation);
+        s().search.vantages.push_back(*next);
+        Say(std::string("exploring for the ") + what + ": to (" + Fmt(next->x) + ", " + Fmt(next->y) + ")");
+      }
+      bool arrived = false;
+      if (e.time - s().phase_start > config_.vantage_timeout || !drive(*st.goal, std::nullopt, &arrived)) {
+        Say("vantage point not reached: the next one");
+        st.goal.reset();
+        Emit(StopBase());
+        return Done();
+      }
+      if (arrived) {
+        EnterSearchPhase(SearchPhase::kTurn);
+        return Done();
+      }
+      LookNow(look);
+      return Done();
+    }
   }
   return Done();
 }
 
-}  // namespace youbot::engine::machine
+}  // namespace machine
+}  // namespace youbot::engine

@@ -29,6 +29,10 @@ struct AnswerConfig {
                                     ///< ignored by grasp selection [m]
   double own_body_radius = 0.5;     ///< obstacle points this close to the capturing base centre
                                     ///< are the robot itself [m]
+  int min_target_points = 20;       ///< a look sees its colour with at least this many pixels
+  int other_min_points = 8;         ///< … the other colour (obstacle points, coarser) with this many
+  double obstacle_min_height = 0.03;  ///< a look's obstacle points for the navigator: above the
+  double obstacle_max_height = 0.6;   ///< floor's noise, below what the base passes under [m]
   bool align_rho4 = true;           ///< ρ4 aligned with the grasp and the place (seed 3.15); false
                                     ///< keeps the base's heading (seed 7.3's baseline)
   double place_band = 0.12;         ///< placing uses the surface points within this (or the
@@ -147,7 +151,8 @@ class TaskAnswers {
  private:
   struct Look;
   Look LookAt(const perception::ColourFilter& filter, const FrameSource& camera) const;
-  TargetSighted Sighting(const TaskState& s, const Look& look) const;
+  TargetSighted Sighting(const TaskState& s, const Look& look,
+                         const perception::ColourFilter* other = nullptr) const;
   Eigen::Matrix3Xd Around(const TaskState& s, const perception::PointCloud& cloud,
                           const Eigen::Vector3d& p_WO, double radius, double z_min) const;
   TaskEvent AddObjectView(const TaskState& s, const FrameSource& camera);

@@ -149,6 +149,52 @@ struct TaskConfig {
   double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
                                     ///< when two views are in hand already (an obstacle on
                                     ///< the circle) [s]
+  // Steps 1, 7: memory first, then a turn, then exploration (SearchPhase).
+  double memory_decay = 300;        ///< a remembered sighting's confidence decays with this time
+                                    ///< constant [s] …
+  double memory_min_confidence = 0.2;  ///< … and is not recalled below this
+  double memory_match = 0.35;       ///< a sighting this near (x, y) a remembered one of the same
+                                    ///< colour is the same thing seen again [m]
+  double recall_range = 1.6;        ///< kRecall: drive towards what is remembered until this near,
+  double recall_timeout = 40;       ///< for at most this long, then turn [s]
+  int recall_looks = 3;             ///< looks facing a remembered place that see nothing → forget it
+  bool explore = true;              ///< after a full turn without a sighting, drive to new
+                                    ///< vantage points (a bounded spiral round where the
+                                    ///< search began) and turn there
+  int explore_vantages = 6;         ///< at most this many vantage points …
+  double explore_distance = 18;     ///< … this much base travel while exploring [m] …
+  double explore_seconds = 240;     ///< … and this much time exploring [s]
+  double explore_radius = 1.1;      ///< the spiral's first vantage this far from the origin, …
+  double explore_radius_step = 0.45;  ///< … each next one this much farther [m] …
+  double explore_angle_step = 2.4;  ///< … and this much further round [rad]
+  double explore_radius_max = 3.6;  ///< no vantage farther than this from the origin [m]
+  double vantage_timeout = 35;      ///< a vantage not reached in this long is given up [s]
+  bool camera_obstacles = true;     ///< steps 1, 2, 7, 8: the camera's obstacle points feed the
+                                    ///< navigator (with or without proximity rays)
+};
+
+/// What the camera saw of one of the task's two colours, remembered in W across steps: the
+/// object seen while looking for the surface, the surface while looking for the object.
+struct RememberedSighting {
+  bool surface = false;              ///< release colour (else object colour)
+  Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();
+  Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();
+  int points = 0;                    ///< of the largest sighting
+  int sightings = 0;                 ///< frames that saw it
+  int misses = 0;                    ///< looks facing it from near that did not
+  double first_seen = 0, last_seen = 0;  ///< [s]
+};
+/// Confidence in [0, 1): more sightings raise it, time and misses lower it.
+double Confidence(const RememberedSighting& m, double time, const TaskConfig& config);
+
+/// Where the search looked (task object `result.search`).
+struct SearchRecord {
+  std::vector<core::Pose2d> looked_from;  ///< poses where a full turn was made (W)
+  std::vector<core::Pose2d> vantages;     ///< vantage points driven to while exploring (W)
+  int recalls = 0;                        ///< searches that went to a remembered sighting
+  int recalled_found = 0;                 ///< … and saw it there
+  double explore_distance = 0;            ///< base travel while exploring [m]
+  double explore_seconds = 0;             ///< time exploring [s]
 };
 
 /// The grasp chosen by synthesis (step 4), in W (odometry frame of the task).
@@ -214,10 +260,22 @@ struct StandProgress {
 
 /// Step 0.
 struct StartState {};
-/// Steps 1, 7: turning on the spot.
+/// Steps 1, 7: to what the memory holds, else turning on the spot, then exploring.
+enum class SearchPhase { kRecall, kTurn, kExplore };
+std::string_view PhaseName(SearchPhase phase);
 struct SearchState {
-  double searched = 0;  ///< yaw turned [rad]
+  SearchPhase phase = SearchPhase::kTurn;
+  double searched = 0;  ///< yaw turned in this turn [rad]
   double last_yaw = 0;  ///< at the previous cycle [rad]
+  int recalled = -1;    ///< kRecall: index into TaskState::memory
+  int facing_looks = 0; ///< kRecall: looks taken facing it from near
+  NavigationState navigation;        ///< kRecall, kExplore
+  std::optional<core::Pose2d> goal;  ///< kRecall, kExplore: where the base drives (W)
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();  ///< where the search began (W) [m]
+  double origin_heading = 0;         ///< [rad]
+  int vantage = 0;                   ///< spiral points tried
+  double explore_start = -1;         ///< time exploring began [s]; < 0: not yet
+  double travel_start = 0;           ///< TaskState::base_travel then [m]
 };
 /// Steps 2, 8: potential-field navigation to a goal beside the target.
 struct ApproachState {
@@ -286,11 +344,13 @@ struct TaskState {
   double base_travel = 0;           ///< path length of the base [m]
   std::array<double, kNumTaskSteps> step_seconds{};  ///< time spent per step [s]
   double tracking_correction = 0;   ///< |translation| of the ICP correction of step 5 [m]
+  std::vector<RememberedSighting> memory;  ///< every look's sightings of both colours (W)
+  SearchRecord search;              ///< where steps 1 and 7 looked
 };
 
 /// The base goal the current step drives to (approach goal, view pose), if any.
 std::optional<core::Pose2d> BaseGoal(const TaskState& state);
-/// The navigator's state of the current step (steps 2, 3, 8, 9), else null.
+/// The navigator's state of the current step (steps 1, 2, 3, 7, 8, 9), else null.
 const NavigationState* StepNavigation(const TaskState& state);
 /// The current step's phase name ("close_in"), "" for a step without phases.
 std::string_view PhaseName(const TaskState& state);
@@ -313,8 +373,16 @@ struct TargetSighted {
   Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< nearest to the base centre (x, y)
   int points = 0;
-  Eigen::Matrix2Xd obstacles = Eigen::Matrix2Xd(2, 0);  ///< step 3: other points of the view
-                                                         ///< (W, on the floor plane) [m]
+  Eigen::Matrix2Xd obstacles = Eigen::Matrix2Xd(2, 0);  ///< other points of the view above
+                                                         ///< the floor (W, on the floor plane) [m]
+  /// A look (kLookFor*) also segments the task's other colour in the same frame: the surface
+  /// while looking for the object and the reverse, for the memory.
+  struct Other {
+    Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();
+    Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();
+    int points = 0;
+  };
+  std::optional<Other> other;
 };
 struct GraspsSynthesised {
   bool ok = false;
