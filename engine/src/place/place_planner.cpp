@@ -228,7 +228,7 @@ core::Expected<TopSurface> SolveTopSurface(const PlaceParams& params,
   }
   if (!found) {
     return core::MakeError(core::ErrorCode::kNoPathFound,
-                           "the support has no horizontal top surface", "no_top_surface");
+                           "the support has no horizontal top surface", core::Condition::kNoTopSurface);
   }
   return best;
 }

@@ -356,12 +356,19 @@ TaskEvent TaskAnswers::SolvePlacing(const TaskState& s) {
   for (Eigen::Index i = 0; i < support_.cols(); ++i) {
     nearest = std::min(nearest, PlanarDistance(support_.col(i), s.pose));
   }
-  std::vector<Eigen::Index> band;
-  for (Eigen::Index i = 0; i < support_.cols(); ++i) {
-    if (PlanarDistance(support_.col(i), s.pose) <= nearest + place_band) band.push_back(i);
+  // A high top's near part is inside the depth camera's near limit (0.5 m) from the view pose:
+  // when the band holds no top, it widens (the place planner then reaches farther in).
+  core::Expected<perception::PlacingPose> placing =
+      core::MakeError(core::ErrorCode::kInternal, "no band tried");
+  for (const double widen : {0.0, 0.12, 0.3}) {
+    std::vector<Eigen::Index> band;
+    for (Eigen::Index i = 0; i < support_.cols(); ++i) {
+      if (PlanarDistance(support_.col(i), s.pose) <= nearest + place_band + widen) band.push_back(i);
+    }
+    const Eigen::Matrix3Xd reachable = support_(Eigen::all, band);
+    placing = perception::SolvePlacingPose(perception::PlaceParams{}, object, s.grasp.X_WE, reachable);
+    if (placing || !placing.error().Is(core::Condition::kNoTopSurface)) break;
   }
-  const Eigen::Matrix3Xd reachable = support_(Eigen::all, band);
-  auto placing = perception::SolvePlacingPose(perception::PlaceParams{}, object, s.grasp.X_WE, reachable);
   if (!placing) {
     e.reason = placing.error().Is(core::Condition::kObjectLargerThanSurface)
                    ? ErrorCode::kUnreachable
@@ -541,9 +548,19 @@ TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& ca
   const double off = (c - s.place.X_WO.translation()).head<2>().norm();
   e.seen = true;
   e.on_surface = highest > top + 0.005 && off < 0.12;
+  // How high it should stand: the model as the gripper carried it, moved from the grasp to the
+  // release. Seen much lower, an upright object toppled (a standing can now lies).
+  double expected = 0;
+  if (placed_object_.cols() > 0) {
+    const Eigen::Isometry3d motion = s.place.X_WE * s.grasp.X_WE.inverse();
+    const Eigen::Matrix3Xd at_release = motion * placed_object_;
+    expected = at_release.row(2).maxCoeff() - at_release.row(2).minCoeff();
+  }
+  e.fell_over = e.on_surface && expected > 0.035 &&
+                highest - top < expected - std::max(0.008, 0.15 * expected);
   e.message = std::to_string(p.cols()) + " points, highest " + std::to_string(highest) +
-              " m (surface " + std::to_string(top) + " m), " + std::to_string(off) +
-              " m from the placing pose";
+              " m (surface " + std::to_string(top) + " m, placed " + std::to_string(expected) +
+              " m high), " + std::to_string(off) + " m from the placing pose";
   findings_.placement_seen = PlacementSeen{static_cast<int>(p.cols()), highest, off, e.on_surface};
   return e;
 }

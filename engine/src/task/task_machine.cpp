@@ -260,6 +260,10 @@ void Machine::EnterStep(TaskStep step) {
     search->last_yaw = s().pose.yaw;
     search->origin = {s().pose.x, s().pose.y};
     search->origin_heading = s().pose.yaw;
+    s().search.max_vantages = config_.explore ? config_.explore_vantages : 0;
+    s().search.max_distance = config_.explore_distance;
+    s().search.max_seconds = config_.explore_seconds;
+    s().search.max_radius = config_.explore_radius_max;
     // What the memory holds is looked at first (the surface seen while finding the object).
     search->recalled = Recall(StepInfo(step).carrying);
     if (search->recalled >= 0) {

@@ -128,6 +128,40 @@ nlohmann::json PlanToJson(long long task_id, const engine::TaskState& s, double 
 }
 
 
+namespace {
+nlohmann::json PoseJson(const core::Pose2d& p) { return {p.x, p.y, p.yaw}; }
+}  // namespace
+
+nlohmann::json ToJson(const engine::SearchRecord& r,
+                      const std::vector<engine::RememberedSighting>& memory, double now) {
+  using nlohmann::json;
+  engine::TaskConfig decay;  // the confidence's time constant
+  json looked = json::array(), vantages = json::array(), seen = json::array();
+  for (const core::Pose2d& p : r.looked_from) looked.push_back(PoseJson(p));
+  for (const core::Pose2d& p : r.vantages) vantages.push_back(PoseJson(p));
+  for (const engine::RememberedSighting& m : memory) {
+    seen.push_back({{"what", m.surface ? "release_surface" : "object"},
+                    {"position", {m.p_WCentroid.x(), m.p_WCentroid.y(), m.p_WCentroid.z()}},
+                    {"points", m.points},
+                    {"confidence", engine::Confidence(m, now, decay)},
+                    {"sightings", m.sightings},
+                    {"misses", m.misses},
+                    {"first_seen", m.first_seen},
+                    {"last_seen", m.last_seen}});
+  }
+  return {{"looked_from", std::move(looked)},
+          {"vantages", std::move(vantages)},
+          {"recalls", r.recalls},
+          {"recalled_found", r.recalled_found},
+          {"explore_distance", r.explore_distance},
+          {"explore_seconds", r.explore_seconds},
+          {"bounds", {{"vantages", r.max_vantages},
+                      {"distance", r.max_distance},
+                      {"seconds", r.max_seconds},
+                      {"radius", r.max_radius}}},
+          {"memory", std::move(seen)}};
+}
+
 std::optional<core::ErrorCode> ParseErrorCode(std::string_view name) {
   for (int c = 0; c <= static_cast<int>(core::ErrorCode::kEStop); ++c) {
     const auto code = static_cast<core::ErrorCode>(c);
@@ -158,6 +192,7 @@ nlohmann::json ToJson(const TaskRecord& t) {
       durations[std::string(info.name)] = r.step_seconds[static_cast<std::size_t>(info.step)];
     }
     result["step_durations"] = std::move(durations);
+    result["search"] = ToJson(r.search, r.memory, r.end_time);
   } else if (!t.stored_result.empty()) {
     result = json::parse(t.stored_result, nullptr, false);
     if (result.is_discarded()) result = json::object();

@@ -62,6 +62,9 @@ TaskResult TaskExecution::Result() const {
   result.retries = state_.attempt;
   result.grasp_tracking_correction = state_.tracking_correction;
   result.step_seconds = state_.step_seconds;
+  result.search = state_.search;
+  result.end_time = state_.time;
+  result.memory = state_.memory;
   return result;
 }
 

@@ -227,17 +227,27 @@ TEST(TaskScenario, ObjectMovedDuringTheApproachIsFollowed) {
 }
 
 TEST(TaskScenario, InvisibleObjectColourFailsWithObjectNotFound) {
-  // The demo scene has no purple object: a full turn, then object_not_found in step 1.
+  // The demo scene has no purple object: a full turn, vantage points explored within the
+  // bounds (each with its turn), then object_not_found in step 1 saying where it looked.
   TaskWorld world(hw::MakeDemoScene(), 2);
   perception::ColourFilter purple;
   purple.hue = {270, 290};
   purple.saturation = {0.5, 1};
   purple.lightness = {0.2, 0.8};
   ASSERT_TRUE(world.colours->Put("purple", purple));
-  const auto task = world.Run("purple", "blue", std::chrono::minutes(2));
+  const auto task = world.Run("purple", "blue", std::chrono::minutes(6));
   EXPECT_EQ(task.value("status", ""), "failed");
   EXPECT_EQ(task["error"].value("code", ""), "object_not_found");
   EXPECT_EQ(task.value("step", -1), 1);
+  const auto& search = task["result"]["search"];
+  EXPECT_GE(search["looked_from"].size(), 2u) << search.dump();
+  EXPECT_GE(search["vantages"].size(), 1u);
+  EXPECT_LE(search["vantages"].size(), search["bounds"].value("vantages", 0));
+  EXPECT_LE(search.value("explore_distance", 1e9), search["bounds"].value("distance", 0.0) + 0.5);
+  // The blue table was seen while looking: it is in the memory.
+  bool table_seen = false;
+  for (const auto& m : search["memory"]) table_seen = table_seen || m.value("what", "") == "release_surface";
+  EXPECT_TRUE(table_seen) << search.dump();
 }
 
 TEST(TaskScenario, CancelBringsTheRobotToRest) {

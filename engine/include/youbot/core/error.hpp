@@ -39,6 +39,7 @@ enum class Condition {
   kLimitReached,             ///< "limit_reached": a stored-item limit
   kGoalBlocked,              ///< "goal_blocked": a navigation goal inside an obstacle
   kObjectLargerThanSurface,  ///< "object_larger_than_surface": no placing fits the object
+  kNoTopSurface,             ///< "no_top_surface": the support points hold no horizontal top
 };
 
 inline std::string_view to_string(Condition condition) {
@@ -48,6 +49,7 @@ inline std::string_view to_string(Condition condition) {
     case Condition::kLimitReached: return "limit_reached";
     case Condition::kGoalBlocked: return "goal_blocked";
     case Condition::kObjectLargerThanSurface: return "object_larger_than_surface";
+    case Condition::kNoTopSurface: return "no_top_surface";
   }
   return "";
 }

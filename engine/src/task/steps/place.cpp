@@ -191,6 +191,10 @@ core::Expected<TaskTransition> Machine::operator()(const PlacementVerified& e) {
     return Fail(ErrorCode::kGraspFailed, "released, but the object is not on the release "
                                              "surface: " + e.message);
   }
+  if (e.seen && e.fell_over) {
+    return Fail(ErrorCode::kGraspFailed, "released, but the object fell over on the release "
+                                             "surface: " + e.message);
+  }
   PlaceState& ps = In<PlaceState>();
   if (!e.seen) {
     // Not seen is not success: look again from farther back, then turned either way (it may

@@ -195,6 +195,9 @@ struct SearchRecord {
   int recalled_found = 0;                 ///< … and saw it there
   double explore_distance = 0;            ///< base travel while exploring [m]
   double explore_seconds = 0;             ///< time exploring [s]
+  // The bounds it explored within (TaskConfig).
+  int max_vantages = 0;
+  double max_distance = 0, max_seconds = 0, max_radius = 0;  ///< [m], [s], [m]
 };
 
 /// The grasp chosen by synthesis (step 4), in W (odometry frame of the task).
@@ -410,6 +413,7 @@ struct PlaceMotionPlanned {
 struct PlacementVerified {
   bool seen = false;        ///< object points in the frame
   bool on_surface = false;  ///< they stand on the release surface at the placing pose
+  bool fell_over = false;   ///< on it, but much lower than placed (an upright object lying)
   std::string message;      ///< what was seen (heights, distance)
 };
 struct CancelRequested {};

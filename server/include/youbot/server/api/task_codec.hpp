@@ -18,6 +18,10 @@ nlohmann::json ToJson(const engine::TaskFindings& findings);
 /// thinned by a stride to `max_points`.
 /// The task object (api/openapi.yaml: Task).
 nlohmann::json ToJson(const TaskRecord& task);
+/// `result.search`: where steps 1 and 7 looked, within which bounds, and the memory of
+/// sightings with each one's confidence at robot time `now` [s].
+nlohmann::json ToJson(const engine::SearchRecord& search,
+                      const std::vector<engine::RememberedSighting>& memory, double now);
 /// A task object as the store keeps it; kInvalidArgument for one that is not.
 core::Expected<TaskRecord> ParseTaskRecord(const std::string& text);
 /// The code of a wire name (core::to_string's inverse).
