@@ -6,6 +6,8 @@
 #include <limits>
 #include <string>
 
+#include <Eigen/Eigenvalues>
+
 #include "youbot/engine/task/motion_planner.hpp"
 #include "youbot/perception/cloud/acquisition.hpp"
 #include "youbot/perception/cloud/preprocessing.hpp"
@@ -258,6 +260,31 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
       perception::AppendCloud(object_views_[i], &object_model_);
     }
   }
+  {
+    // How it stands, for the check after the release: its height (2nd–98th percentile of z)
+    // and its width (the same spread along the principal axes of its x, y).
+    const Eigen::Matrix3Xd& q = object_model_.points;
+    if (q.cols() >= 10) {
+      auto spread = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        const std::size_t lo = v.size() / 50, hi = v.size() - 1 - v.size() / 50;
+        return v[hi] - v[lo];
+      };
+      std::vector<double> z;
+      for (Eigen::Index i = 0; i < q.cols(); ++i) z.push_back(q(2, i));
+      object_height_ = spread(z);
+      const Eigen::Vector2d mean = q.topRows<2>().rowwise().mean();
+      const Eigen::Matrix2Xd c = q.topRows<2>().colwise() - mean;
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> pca(c * c.transpose());
+      double width = 0;
+      for (int axis = 0; axis < 2; ++axis) {
+        std::vector<double> a;
+        for (Eigen::Index i = 0; i < c.cols(); ++i) a.push_back(pca.eigenvectors().col(axis).dot(c.col(i)));
+        width = std::max(width, spread(a));
+      }
+      object_upright_ = object_height_ > 1.15 * width;
+    }
+  }
   auto oriented = perception::PreprocessCloud(object_model_);
   if (!oriented) {
     e.reason = ErrorCode::kNoGraspFound;
@@ -428,7 +455,8 @@ PlaceAttempt MakeAttempt(const TaskConfig& tc, const Eigen::Vector2d& back, doub
 // the tool tilted; each also with the gripper turned by a half turn about its approach.
 std::vector<PlaceAttempt> ListPlaceAttempts(const TaskConfig& tc, const TaskState& s,
                                             const std::optional<perception::PlacingPose>& placing,
-                                            const Eigen::Matrix3Xd& placed_object) {
+                                            const Eigen::Matrix3Xd& placed_object,
+                                            bool keep_upright) {
   const Eigen::Isometry3d X_WE = s.place.X_WE;
   Eigen::Vector2d back(s.pose.x - X_WE.translation().x(), s.pose.y - X_WE.translation().y());
   back = back.norm() > 1e-6 ? back.normalized() : Eigen::Vector2d::UnitX();
@@ -450,8 +478,9 @@ std::vector<PlaceAttempt> ListPlaceAttempts(const TaskConfig& tc, const TaskStat
     // The tool tilted about its closing axis (a higher TCP for the arm's pitch joints): the
     // object turned so that the tilt points away from the robot, in the arm's plane; tilts from
     // which it falls back flat when let go (CalcTiltedPlacing). π/2 lays a box on a side (it
-    // refuses a can): a horizontal tool reaches far higher.
+    // refuses a can): a horizontal tool reaches far higher — not for what stood upright.
     for (const double tilt : {0.2, 0.28, 0.35, 0.5, M_PI / 2}) {
+      if (keep_upright && tilt > 1.0) continue;
       for (const double turn : {0.0, 0.4, -0.4}) {
         const Eigen::Vector2d toward = Eigen::Rotation2Dd(turn) * -back;
         const auto tilted = perception::CalcTiltedPlacing(perception::PlaceParams{}, *placing,
@@ -480,7 +509,7 @@ std::vector<PlaceAttempt> ListPlaceAttempts(const TaskConfig& tc, const TaskStat
 TaskEvent TaskAnswers::PlanPlace(const TaskState& s) {
   PlaceMotionPlanned e;
   const Eigen::Matrix2Xd keepout = ThinXy(support_, std::max<Eigen::Index>(1, support_.cols() / 3000));
-  const std::vector<PlaceAttempt> attempts = ListPlaceAttempts(task_, s, placing_, placed_object_);
+  const std::vector<PlaceAttempt> attempts = ListPlaceAttempts(task_, s, placing_, placed_object_, object_upright_);
   core::Expected<WholeBodyConfiguration> config =
       core::MakeError(core::ErrorCode::kUnreachable, "not planned");
   const PlaceAttempt* chosen = nullptr;
@@ -548,18 +577,15 @@ TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& ca
   const double off = (c - s.place.X_WO.translation()).head<2>().norm();
   e.seen = true;
   e.on_surface = highest > top + 0.005 && off < 0.12;
-  // How high it should stand: the model as the gripper carried it, moved from the grasp to the
-  // release. Seen much lower, an upright object toppled (a standing can now lies).
-  double expected = 0;
-  if (placed_object_.cols() > 0) {
-    const Eigen::Isometry3d motion = s.place.X_WE * s.grasp.X_WE.inverse();
-    const Eigen::Matrix3Xd at_release = motion * placed_object_;
-    expected = at_release.row(2).maxCoeff() - at_release.row(2).minCoeff();
-  }
-  e.fell_over = e.on_surface && expected > 0.035 &&
-                highest - top < expected - std::max(0.008, 0.15 * expected);
+  // An object that stood upright (taller than 1.15 × its width where it was seen first), not
+  // laid on a side by the plan, must stand as tall again: seen at under 3/4 of its height it fell
+  // over (a standing can now lies).
+  const bool kept_upright = findings_.place_tilt.value_or(0.0) < 1.0;  // not laid on a side
+  const double expected = object_height_;
+  e.fell_over = e.on_surface && kept_upright && object_upright_ &&
+                highest - top < 0.75 * expected;
   e.message = std::to_string(p.cols()) + " points, highest " + std::to_string(highest) +
-              " m (surface " + std::to_string(top) + " m, placed " + std::to_string(expected) +
+              " m (surface " + std::to_string(top) + " m; it stood " + std::to_string(expected) +
               " m high), " + std::to_string(off) + " m from the placing pose";
   findings_.placement_seen = PlacementSeen{static_cast<int>(p.cols()), highest, off, e.on_surface};
   return e;

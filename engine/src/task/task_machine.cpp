@@ -259,7 +259,6 @@ void Machine::EnterStep(TaskStep step) {
   if (auto* search = std::get_if<SearchState>(&s().in_step)) {
     search->last_yaw = s().pose.yaw;
     search->origin = {s().pose.x, s().pose.y};
-    search->origin_heading = s().pose.yaw;
     s().search.max_vantages = config_.explore ? config_.explore_vantages : 0;
     s().search.max_distance = config_.explore_distance;
     s().search.max_seconds = config_.explore_seconds;

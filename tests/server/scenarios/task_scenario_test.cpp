@@ -208,6 +208,37 @@ TEST(TaskScenario, NarrowPassageBetweenRobotAndObject) {
   RunScenario("scenario_narrow_passage", 1);
 }
 
+// Search and memory (issue 23). The cube is 3.1 m away behind a crate, beyond where the
+// camera's view meets the floor from the start (2.25 m): found from a vantage point, and the
+// table seen from the start is recalled after the grasp (4 m away by then).
+TEST(TaskScenario, AFarObjectIsFoundByExploringAndTheTableFromMemory) {
+  const std::uint64_t seed = ScenarioSeed(1);
+  TaskWorld world(LoadScenarioScene("scenario_search_far_object"), seed);
+  const auto task = world.Run("green", "blue", std::chrono::minutes(6));
+  const auto truth = world.PlacedOn("object", "surface");
+  Report("scenario_search_far_object", seed, task, truth, 0);
+  EXPECT_EQ(task.value("status", ""), "succeeded") << DescribeTask(task);
+  EXPECT_TRUE(truth) << DescribeTask(task);
+  const auto& search = task["result"]["search"];
+  EXPECT_GE(search["vantages"].size(), 1u) << search.dump();
+  EXPECT_GE(search.value("recalled_found", 0), 1) << search.dump();
+}
+
+// The table, seen while the robot turned for the object, is 3.3 m behind it after the grasp:
+// step 7 goes to it from memory, without a full turn.
+TEST(TaskScenario, TheReleaseSurfaceSeenAtTheStartIsRecalledAfterTheGrasp) {
+  const std::uint64_t seed = ScenarioSeed(1);
+  TaskWorld world(LoadScenarioScene("scenario_search_remembered_surface"), seed);
+  const auto task = world.Run("green", "blue", std::chrono::minutes(4));
+  const auto truth = world.PlacedOn("object", "surface");
+  Report("scenario_search_remembered_surface", seed, task, truth, 0);
+  EXPECT_EQ(task.value("status", ""), "succeeded") << DescribeTask(task);
+  EXPECT_TRUE(truth) << DescribeTask(task);
+  const auto& search = task["result"]["search"];
+  EXPECT_EQ(search.value("recalled_found", 0), 1) << search.dump();
+  EXPECT_TRUE(search["looked_from"].empty()) << search.dump();
+}
+
 TEST(TaskScenario, ObjectMovedDuringTheApproachIsFollowed) {
   const std::uint64_t seed = ScenarioSeed(5);
   const auto start = std::chrono::steady_clock::now();

@@ -85,26 +85,63 @@ void Machine::LookNow(PerceptionRequest look) {
   }
 }
 
-// The next point of the spiral round where the search began that is worth driving to: within
-// explore_radius_max, not where a turn was made already (0.7 m), its chassis clear of what the
-// navigator remembers. Empty when the spiral is used up.
+// The next vantage point (frontier-like, greedy): of the points on a 0.5 m grid within
+// explore_radius_max of where the search began, not within 0.7 m of a turn made already and
+// with the chassis clear of what the navigator remembers, the one whose full turn would look
+// over the most floor not looked over yet (cells of the area round the origin between the
+// camera's near and far reach on the floor from a turn, view_near–view_far) per metre of the way
+// there (+1 m). Empty when no point would add explore_min_gain of that area.
 std::optional<Pose2d> Machine::NextVantage() {
   SearchState& st = In<SearchState>();
   const Eigen::Matrix2Xd seen =
       CalcRecentPoints(st.navigation.memory, s().time, config_.navigator.memory.map_ttl);
-  for (; st.vantage < 4 * config_.explore_vantages; ) {
-    const int k = st.vantage++;
-    const double r = config_.explore_radius + config_.explore_radius_step * k;
-    if (r > config_.explore_radius_max) return std::nullopt;
-    const double a = st.origin_heading + config_.explore_angle_step * k;
-    const Eigen::Vector2d p = st.origin + r * Eigen::Vector2d(std::cos(a), std::sin(a));
-    const Pose2d goal{p.x(), p.y(), a};
-    bool visited = false;
-    for (const Pose2d& v : s().search.looked_from) visited = visited || Distance(v, goal) < 0.7;
-    if (visited || Blocked(goal, seen)) continue;
-    return goal;
+  const double R = config_.explore_radius_max, reach = config_.view_far;
+  const double cell = 0.3;
+  const int n = static_cast<int>(std::ceil((R + reach) / cell));
+  std::vector<Eigen::Vector2d> unseen;
+  int total = 0;
+  for (int i = -n; i <= n; ++i) {
+    for (int j = -n; j <= n; ++j) {
+      const Eigen::Vector2d c = st.origin + cell * Eigen::Vector2d(i, j);
+      if ((c - st.origin).norm() > R + 0.5) continue;  // where the sought thing may be
+      ++total;
+      bool covered = false;
+      for (const Pose2d& v : s().search.looked_from) {
+        const double d = (c - Eigen::Vector2d(v.x, v.y)).norm();
+        covered = covered || (d >= config_.view_near && d <= reach);
+      }
+      if (!covered) unseen.push_back(c);
+    }
   }
-  return std::nullopt;
+  const Eigen::Vector2d here(s().pose.x, s().pose.y);
+  std::optional<Pose2d> best;
+  double best_score = 0;
+  const double step = config_.explore_grid;
+  const int m = static_cast<int>(std::ceil(R / step));
+  for (int i = -m; i <= m; ++i) {
+    for (int j = -m; j <= m; ++j) {
+      const Eigen::Vector2d p = st.origin + step * Eigen::Vector2d(i, j);
+      if ((p - st.origin).norm() > R) continue;
+      bool visited = false;
+      for (const Pose2d& v : s().search.looked_from) visited = visited || (p - Eigen::Vector2d(v.x, v.y)).norm() < 0.7;
+      if (visited) continue;
+      int gain = 0;
+      for (const Eigen::Vector2d& c : unseen) {
+        const double d = (c - p).norm();
+        gain += d >= config_.view_near && d <= reach;
+      }
+      if (gain < config_.explore_min_gain * total) continue;
+      const double score = gain / ((p - here).norm() + 1.0);
+      if (score <= best_score) continue;
+      const Eigen::Vector2d out = p - here;
+      const Pose2d goal{p.x(), p.y(), std::atan2(out.y(), out.x())};
+      if (Blocked(goal, seen)) continue;
+      best_score = score;
+      best = goal;
+    }
+  }
+  ++st.vantage;
+  return best;
 }
 
 core::Expected<TaskTransition> Machine::Search(const CycleMeasured& e, PerceptionRequest look,
@@ -216,7 +253,9 @@ core::Expected<TaskTransition> Machine::Search(const CycleMeasured& e, Perceptio
           return give_up("every vantage point visited");
         }
         const std::optional<Pose2d> next = NextVantage();
-        if (!next) return give_up("no vantage point left within " + Fmt(config_.explore_radius_max) + " m");
+        if (!next) {
+          return give_up("the floor within " + Fmt(config_.explore_radius_max) + " m is looked over");
+        }
         st.goal = next;
         s().phase_start = e.time;
         ResetNavigation(&st.navigation);

@@ -172,6 +172,8 @@ class TaskAnswers {
   Eigen::Matrix3Xd support_ = Eigen::Matrix3Xd(3, 0);
   std::optional<perception::PlacingPose> placing_;  // step 10's, with the object it placed
   Eigen::Matrix3Xd placed_object_ = Eigen::Matrix3Xd(3, 0);
+  double object_height_ = 0;     ///< the merged model's height as it stood [m] …
+  bool object_upright_ = false;  ///< … taller than 1.15 × its width: kept upright
   TaskFindings findings_;
 };
 

@@ -159,15 +159,16 @@ struct TaskConfig {
   double recall_timeout = 40;       ///< for at most this long, then turn [s]
   int recall_looks = 3;             ///< looks facing a remembered place that see nothing → forget it
   bool explore = true;              ///< after a full turn without a sighting, drive to new
-                                    ///< vantage points (a bounded spiral round where the
-                                    ///< search began) and turn there
+                                    ///< vantage points and turn there (Machine::NextVantage:
+                                    ///< the most floor not looked over yet per metre driven)
   int explore_vantages = 6;         ///< at most this many vantage points …
   double explore_distance = 18;     ///< … this much base travel while exploring [m] …
   double explore_seconds = 240;     ///< … and this much time exploring [s]
-  double explore_radius = 1.1;      ///< the spiral's first vantage this far from the origin, …
-  double explore_radius_step = 0.45;  ///< … each next one this much farther [m] …
-  double explore_angle_step = 2.4;  ///< … and this much further round [rad]
-  double explore_radius_max = 3.6;  ///< no vantage farther than this from the origin [m]
+  double explore_radius_max = 3.6;  ///< vantage points within this of where the search began [m]
+  double explore_grid = 0.5;        ///< candidate vantage points on a grid of this [m]
+  double explore_min_gain = 0.03;   ///< a vantage must look over this share of the area anew
+  double view_near = 0.6;           ///< a full turn looks over the floor between these distances
+  double view_far = 2.2;            ///< (depth near limit; where the view's top meets the floor) [m]
   double vantage_timeout = 35;      ///< a vantage not reached in this long is given up [s]
   bool camera_obstacles = true;     ///< steps 1, 2, 7, 8: the camera's obstacle points feed the
                                     ///< navigator (with or without proximity rays)
@@ -275,8 +276,7 @@ struct SearchState {
   NavigationState navigation;        ///< kRecall, kExplore
   std::optional<core::Pose2d> goal;  ///< kRecall, kExplore: where the base drives (W)
   Eigen::Vector2d origin = Eigen::Vector2d::Zero();  ///< where the search began (W) [m]
-  double origin_heading = 0;         ///< [rad]
-  int vantage = 0;                   ///< spiral points tried
+  int vantage = 0;                   ///< vantage points chosen
   double explore_start = -1;         ///< time exploring began [s]; < 0: not yet
   double travel_start = 0;           ///< TaskState::base_travel then [m]
 };
