@@ -384,7 +384,8 @@ TaskEvent TaskAnswers::SolvePlacing(const TaskState& s) {
     nearest = std::min(nearest, PlanarDistance(support_.col(i), s.pose));
   }
   // A high top's near part is inside the depth camera's near limit (0.5 m) from the view pose:
-  // when the band holds no top, it widens (the place planner then reaches farther in).
+  // when the band holds no top, or too little of it for the object, it widens (the place
+  // planner then reaches farther in).
   core::Expected<perception::PlacingPose> placing =
       core::MakeError(core::ErrorCode::kInternal, "no band tried");
   for (const double widen : {0.0, 0.12, 0.3}) {
@@ -394,7 +395,11 @@ TaskEvent TaskAnswers::SolvePlacing(const TaskState& s) {
     }
     const Eigen::Matrix3Xd reachable = support_(Eigen::all, band);
     placing = perception::SolvePlacingPose(perception::PlaceParams{}, object, s.grasp.X_WE, reachable);
-    if (placing || !placing.error().Is(core::Condition::kNoTopSurface)) break;
+    // A band that holds only a sliver of the top is too narrow as well.
+    if (placing || !(placing.error().Is(core::Condition::kNoTopSurface) ||
+                     placing.error().Is(core::Condition::kObjectLargerThanSurface))) {
+      break;
+    }
   }
   if (!placing) {
     e.reason = placing.error().Is(core::Condition::kObjectLargerThanSurface)
