@@ -100,6 +100,17 @@ core::Expected<TaskTransition> Machine::Line(const CycleMeasured& e, bool* done)
   }
   // The arm is solved from where the base is, so the TCP stays on the segment.
   auto q = SolveArmSetpoint(config_.arm, pose, X_WE, config_.segment_limit_margin);
+  // At full stretch a base stopped a few mm short leaves the pose just out of reach (ρ2 a
+  // fraction of a mm outside its range): the TCP a few mm nearer the base is within the
+  // fingers' slack (the pads are 2 cm wide).
+  for (const double pull : {0.002, 0.004, 0.006}) {
+    if (q) break;
+    Eigen::Vector2d back(pose.x - X_WE.translation().x(), pose.y - X_WE.translation().y());
+    if (back.norm() < 1e-6) break;
+    Eigen::Isometry3d X_near = X_WE;
+    X_near.translation().head<2>() += pull * back.normalized();
+    q = SolveArmSetpoint(config_.arm, pose, X_near, config_.segment_limit_margin);
+  }
   if (!q) {
     if (whole && seg.paused + dt <= config_.line_hold_timeout) {
       seg.paused += dt;  // the base lags its share of the segment: wait for it

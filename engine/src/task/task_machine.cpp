@@ -53,6 +53,7 @@ std::string_view PhaseName(GraspPhase phase) {
     case GraspPhase::kClosing: return "closing";
     case GraspPhase::kLift: return "lift";
     case GraspPhase::kToCarry: return "to_carry";
+    case GraspPhase::kCarryWithdraw: return "carry_withdraw";
     case GraspPhase::kBackOff: return "back_off";
     case GraspPhase::kRefold: return "refold";
   }

@@ -42,7 +42,8 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
   const double in_phase = e.time - s().phase_start;
   bool done = false;
   using P = GraspPhase;
-  switch (In<GraspState>().phase) {
+  GraspState& gs = In<GraspState>();
+  switch (gs.phase) {
     case P::kToStand: {
       const bool arrived = Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance);
       const bool stuck = !arrived && BaseStuck(pose);
@@ -102,6 +103,7 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       if (!done) return r;
       out_ = std::move(*r);
       if (!e.state.gripper_holding) return Retry("the object slipped out while lifting");
+      gs.q_lifted = s().q_target;
       MoveArm(CarryPose(config_));
       EnterPhase(P::kToCarry);
       return Done();
@@ -111,6 +113,25 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       if (ArmAt(s().q_target) && in_phase > 0.3) {
         if (!e.state.gripper_holding) return Retry("the object was lost on the way to carrying");
         EnterStep(TaskStep::kFindReleaseSurface);
+      } else if (!gs.withdrew && in_phase > config_.carry_block_time) {
+        // Something above holds the arm down (a bench's board): back the base out with the
+        // arm where the lift left it, then raise it again.
+        gs.withdrew = true;
+        const Pose2d& p = e.state.odometry;
+        gs.withdraw_goal = {p.x - config_.carry_withdraw * std::cos(p.yaw),
+                           p.y - config_.carry_withdraw * std::sin(p.yaw), p.yaw};
+        MoveArm(gs.q_lifted);
+        Say("the arm is held on its way to carrying: backing out " + Fmt(config_.carry_withdraw) + " m first");
+        EnterPhase(P::kCarryWithdraw);
+      }
+      return Done();
+    case P::kCarryWithdraw:
+      if (Arrived(e.state.odometry, gs.withdraw_goal, 0.02, 0.05) || in_phase > 8.0) {
+        Emit(StopBase());
+        MoveArm(CarryPose(config_));
+        EnterPhase(P::kToCarry);
+      } else {
+        DriveBase(e.state.odometry, gs.withdraw_goal);
       }
       return Done();
     case P::kBackOff:

@@ -146,6 +146,8 @@ struct TaskConfig {
                                     ///< object when straight it would pass nearer than this [m]
   double circle_min_pass = 0.45;    ///< … or straight to the view pose when that way passes
                                     ///< the object this far off (chassis half-width + 0.27) [m]
+  double carry_block_time = 4;      ///< step 6: the arm not at the carry pose after this long is
+  double carry_withdraw = 0.35;     ///< blocked (a board above): the base backs out this far [m]
   double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
                                     ///< when two views are in hand already (an obstacle on
                                     ///< the circle) [s]
@@ -236,7 +238,11 @@ struct PlacePlan {
 enum class CirclePhase { kDrive, kLook };
 /// Step 6: to the grasp stand, the pre-grasp, in along the approach, close, (check), lift, to
 /// the carry pose; after an empty grasp: back off upwards, fold, approach again.
-enum class GraspPhase { kToStand, kToPregrasp, kCloseIn, kClosing, kLift, kToCarry, kBackOff, kRefold };
+/// A carry pose the arm does not reach (raised into a bench's board over the grasp) backs the
+/// base out first (kCarryWithdraw) and raises it again.
+enum class GraspPhase {
+  kToStand, kToPregrasp, kCloseIn, kClosing, kLift, kToCarry, kCarryWithdraw, kBackOff, kRefold
+};
 /// Step 12: to the place stand (or, when the arm alone misses the pre-place, a stand from which
 /// the whole robot comes down), the pre-place, lower, open, retreat, fold, back away and check;
 /// a place given up with the object held low withdraws to the carry pose.
@@ -304,6 +310,9 @@ struct GraspState {
   GraspPhase phase = GraspPhase::kToStand;
   Segment segment;
   StandProgress progress;
+  core::ArmVector q_lifted = core::ArmVector::Zero();  ///< the arm's set-point after the lift
+  core::Pose2d withdraw_goal;   ///< kCarryWithdraw: where the base backs out to
+  bool withdrew = false;        ///< … done once
 };
 /// Step 12.
 struct PlaceState {
