@@ -208,6 +208,26 @@ TEST(TaskScenario, NarrowPassageBetweenRobotAndObject) {
   RunScenario("scenario_narrow_passage", 1);
 }
 
+// The seed's own grasp test cases (thesis 7.5) as named scenes, judged on the ground truth:
+// 1 small cube, 2 bar, 3 concave object, 4 small sphere, 6 cube on cube and 7 cylinder on cube
+// are CubeOnTheFloor…, BarOnTheFloor…, ConcaveObjectOnTheFloor…, SphereOnTheFloor…,
+// CubeOnARaisedBox… and CanOnARaisedBox… above; 5, 8, 9, 10 and 11 are these.
+TEST(TaskScenario, SeedTestCase5ConcaveBigObjectOnAPedestal) {
+  RunScenario("seed_tc05_concave_big_object", 1);
+}
+TEST(TaskScenario, SeedTestCase8CubeBetweenObstacles) { RunScenario("seed_tc08_cube_between_obstacles", 1); }
+// Not yet: the cube under a 0.39 m bench fails on seed 1 (build of 1a6ac16; tc09 again on 3bc5ad2) either with no feasible
+// grasp (unreachable @ 4: the arm's links meet the board) or with the carry pose blocked by
+// the board before the back-out (unreachable @ 6). Lateral grasps under the board are the
+// missing piece (docs/autonomy.md).
+TEST(TaskScenario, DISABLED_SeedTestCase9CubeUnderABench) { RunScenario("seed_tc09_cube_under_a_bench", 1); }
+// Not yet: on a shelf (lower board 0.15 m, upper 0.43 m) 432 of 457 candidates meet the upper
+// board or the shelf (unreachable @ 4, seed 1, 1a6ac16).
+TEST(TaskScenario, DISABLED_SeedTestCase10CubeOnAShelf) { RunScenario("seed_tc10_cube_on_a_shelf", 1); }
+// Not yet: no admissible grasp of the prism on the shelf (no_grasp @ 4, seed 1, 1a6ac16): its
+// far end face is hidden from every view the shelf's panels allow.
+TEST(TaskScenario, DISABLED_SeedTestCase11PrismOnAShelf) { RunScenario("seed_tc11_prism_on_a_shelf", 1); }
+
 // Search and memory (issue 23). The cube is 3.1 m away behind a crate, beyond where the
 // camera's view meets the floor from the start (2.25 m): found from a vantage point, and the
 // table seen from the start is recalled after the grasp (4 m away by then).
