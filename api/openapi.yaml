@@ -64,12 +64,16 @@ info:
       step or ends, and every 0.25 s while it runs (its events and step durations): never dropped.
       While a task runs, also `{"type":"plan","task_id","active":true,"step","time","base_goal":
       {x,y,yaw}|null,"base_path":[[x,y]…],"navigation_mode":"reactive|global_path|arrived|direct|none",
-      "target":[x,y,z],"obstacles":[[x,y,age]…],"grasp_obstacles":[[x,y,z]…]}` at every step
+      "target":[x,y,z],"obstacles":[[x,y,age]…],"grasp_obstacles":[[x,y,z]…],"looked_from":[[x,y]…],
+      "vantages":[[x,y]…],"memory":[{"what":"object|release_surface","position":[x,y,z],"confidence"}…],
+      "search_phase":"recall|turn|explore" (steps 1 and 7 only)}` at every step
       change and new base goal (moved > 0.05 m or 0.1 rad), else every 0.25 s, latest-only: where the base is being driven (the approach goal, a view pose of the circling,
       the grasp or place stand), the planned base path from the current pose (the A* waypoints when
       the navigator fell back to its global path), the navigator's remembered obstacle points in
       `world` with their age [s] and the obstacle cloud that grasp selection checks against (at most
-      1500 points each, thinned evenly); `{"type":"plan","task_id","active":false}` once it ended.
+      1500 points each, thinned evenly), where the search made its full turns, the vantage points it
+      chose and what it remembers of the two colours with its confidence (0–1);
+      `{"type":"plan","task_id","active":false}` once it ended.
     - `cloud` (binary): the camera's point cloud in `world` at `cloud_hz` (0 < cloud_hz ≤ 15,
       default 5), every second pixel in u and v. Little-endian frame:
 

@@ -98,7 +98,12 @@ export function setupTasks({ api, notify, store, onTask }) {
       outcome.textContent = `Queued${ahead ? `, ${ahead} ahead` : ''}.`;
     } else {
       const last = t.events && t.events[t.events.length - 1];
-      outcome.textContent = t.cancel_requested ? 'Cancelling…' : last ? last.message : 'Running…';
+      // While searching: where it has looked so far, against the exploration's bounds.
+      const sr = r.search;
+      const looking = (t.step === 1 || t.step === 7) && sr && (sr.looked_from?.length || sr.vantages?.length);
+      const where = looking ? ` (looked from ${sr.looked_from.length} place${sr.looked_from.length === 1 ? '' : 's'}, ` +
+        `${sr.vantages.length} of at most ${sr.bounds.vantages} vantage points, ${sr.explore_distance.toFixed(1)} m explored)` : '';
+      outcome.textContent = t.cancel_requested ? 'Cancelling…' : last ? last.message + where : 'Running…';
     }
   }
 

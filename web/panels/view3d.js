@@ -111,6 +111,8 @@ export class View3d {
     this.plannedPath.name = 'planned-path';
     this.plannedPath.visible = false;
     this.baseGoal = new THREE.Group();
+    this.search = new THREE.Group();  // where the search turned, its vantage points, its memory
+    this.scene.add(this.search);
     this.obstacles = new THREE.Points(new THREE.BufferGeometry(),
                                       new THREE.PointsMaterial({ size: 6, sizeAttenuation: false, vertexColors: true }));
     this.obstacles.name = 'obstacles';
@@ -253,6 +255,7 @@ export class View3d {
   setPlan(p) {
     this.plan = p && p.active ? p : null;
     clearGroup(this.baseGoal);
+    clearGroup(this.search);
     if (!this.plan) {
       this.plannedPath.visible = this.obstacles.visible = this.graspObstacles.visible = false;
       return;
@@ -263,6 +266,26 @@ export class View3d {
     this.plannedPath.computeLineDistances();
     this.plannedPath.visible = path.length >= 2;
     if (p.base_goal) addStand(this.baseGoal, p.base_goal, 0x56d4dd);
+    // The search: a dashed ring of the floor each full turn looked over (0.6–2.2 m), a dot at
+    // each vantage point, and a marker per remembered sighting (its opacity the confidence).
+    for (const [x, y] of p.looked_from || []) {
+      const ring = new THREE.Mesh(new THREE.RingGeometry(2.18, 2.2, 64),
+                                  new THREE.MeshBasicMaterial({ color: 0x8b949e, side: THREE.DoubleSide, transparent: true, opacity: 0.5 }));
+      ring.position.set(x, y, 0.003);
+      this.search.add(ring);
+    }
+    for (const [x, y] of p.vantages || []) {
+      const dot = new THREE.Mesh(new THREE.CircleGeometry(0.05, 16), new THREE.MeshBasicMaterial({ color: 0xd29922 }));
+      dot.position.set(x, y, 0.005);
+      this.search.add(dot);
+    }
+    for (const m of p.memory || []) {
+      const marker = new THREE.Mesh(new THREE.OctahedronGeometry(m.what === 'object' ? 0.04 : 0.08),
+                                    new THREE.MeshBasicMaterial({ color: m.what === 'object' ? 0x39d353 : 0x58a6ff,
+                                                                  transparent: true, opacity: Math.max(0.15, m.confidence) }));
+      marker.position.set(m.position[0], m.position[1], m.position[2] + 0.1);
+      this.search.add(marker);
+    }
     const pos = [], col = [];
     for (const [x, y, age] of p.obstacles || []) {
       const f = Math.max(0.25, 1 - age / 30);  // remembered for 30 s (map_ttl)

@@ -108,6 +108,22 @@ nlohmann::json PlanToJson(long long task_id, const engine::TaskState& s, double 
   plan["base_path"] = std::move(path);
   plan["navigation_mode"] = navigating ? NavigationModeName(navigation.mode) : (goal ? "direct" : "none");
   if (s.target_known) plan["target"] = Vec(s.p_WTarget);
+  // Where the search looked and what it remembers (for the 3-D view).
+  json looked = json::array(), vantages = json::array(), seen = json::array();
+  for (const core::Pose2d& p : s.search.looked_from) looked.push_back({Mm(p.x), Mm(p.y)});
+  for (const core::Pose2d& p : s.search.vantages) vantages.push_back({Mm(p.x), Mm(p.y)});
+  const engine::TaskConfig decay;
+  for (const engine::RememberedSighting& m : s.memory) {
+    seen.push_back({{"what", m.surface ? "release_surface" : "object"},
+                    {"position", Vec(m.p_WCentroid)},
+                    {"confidence", Mm(engine::Confidence(m, s.time, decay))}});
+  }
+  plan["looked_from"] = std::move(looked);
+  plan["vantages"] = std::move(vantages);
+  plan["memory"] = std::move(seen);
+  if (const auto* f = std::get_if<engine::SearchState>(&s.in_step)) {
+    plan["search_phase"] = std::string(engine::PhaseName(f->phase));
+  }
   // The navigator's perceptions S_o (x, y, age) and the obstacle cloud of grasp selection,
   // thinned by a stride to plan_max_points each.
   const auto& memory = navigation.memory.points;
