@@ -137,5 +137,43 @@ TEST(TaskAnswers, APluggedGraspAlgorithmDecidesTheGraspAndItsFailureIsReported) 
   EXPECT_FALSE(answers.findings().chosen_grasp);
 }
 
+// A look for the object that does not see it still feeds the memory and the navigator: the
+// release colour in the same frame (the blue table, 1.4 m ahead) and the obstacle points of
+// what stands above the floor (the grey crate), both where the scene has them.
+TEST(TaskAnswers, ALookSeesTheOtherColourAndTheObstaclesInTheSameFrame) {
+  const core::Scene scene = test::LoadTestScene("scenario_search_far_object");
+  hw::RaycastCamera camera{scene, hw::RaycastCameraConfig{}};
+  TaskAnswers answers(TaskConfig{}, AnswerConfig{}, Filter("green"), Filter("blue"));
+  auto look_from = [&](const core::Pose2d& pose) {
+    TaskState s;
+    s.step = TaskStep::kFindObject;
+    s.in_step = SearchState{};
+    s.pose = pose;
+    const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
+      return camera.Render(hw::CalcCameraPose(pose));
+    };
+    const auto e = answers.Answer(s, PerceptionRequest::kLookForObject, frame);
+    EXPECT_TRUE(e && std::holds_alternative<TargetSighted>(*e));
+    return std::get<TargetSighted>(*e);
+  };
+  const Eigen::Vector3d p_table = test::FindObject(scene, "surface").X_WO.translation();
+  const Eigen::Vector3d p_crate = test::FindObject(scene, "crate").X_WO.translation();
+  const TargetSighted table = look_from({0, 0, std::atan2(p_table.y(), p_table.x())});
+  EXPECT_FALSE(table.found);  // the cube is 3.1 m away the other way
+  ASSERT_TRUE(table.other);
+  EXPECT_GT(table.other->points, 50);
+  EXPECT_LT((table.other->p_WCentroid - p_table).head<2>().norm(), 0.25);
+  const TargetSighted crate = look_from({0, 0, std::atan2(p_crate.y(), p_crate.x())});
+  EXPECT_FALSE(crate.found);
+  EXPECT_FALSE(crate.other);  // no blue that way
+  ASSERT_GT(crate.obstacles.cols(), 20);
+  int on_crate = 0;
+  for (Eigen::Index i = 0; i < crate.obstacles.cols(); ++i) {
+    const Eigen::Vector2d d = crate.obstacles.col(i) - p_crate.head<2>();
+    on_crate += d.cwiseAbs().maxCoeff() < 0.15 + 0.02;  // the crate is 0.3 m square
+  }
+  EXPECT_GT(on_crate, 0.9 * crate.obstacles.cols()) << on_crate << " of " << crate.obstacles.cols();
+}
+
 }  // namespace
 }  // namespace youbot::engine
