@@ -70,13 +70,23 @@ TEST(SolvePlacingPose, BoxOnALargerBoxLandsFullyInsideItsTop) {
 
 // The tilted placing pose: the approach leans the way asked, the object's lowest point is at the
 // release height, its centre stays over the same spot, and a tilt beyond what the object falls
-// back from (a 3 × 3 × 6 cm block standing: atan(1.5 / 3) = 0.46 rad across a face, 0.62 rad
-// over a corner) is refused.
+// back from (a 3 cm cube: atan(1.5 / 1.5) = 0.79 rad across a face, less the 4 mm margin) is
+// refused; so is a tilt a tall object would tip over the far edge from as it lands (a 3 × 3 × 6
+// cm block standing, at 0.25 rad: falling back gains 5.3 mm, tipping over takes 3.5 mm).
 TEST(CalcTiltedPlacing, LeansTheToolTheWayAskedWithTheObjectsBottomAtReleaseHeight) {
-  const Box block{{1.0, 0.0, 0.03}, {0.03, 0.03, 0.06}, 0.4};
+  const Box block{{1.0, 0.0, 0.015}, {0.03, 0.03, 0.03}, 0.4};
   const Box table{{2.0, 1.0, 0.09}, {0.40, 0.30, 0.18}, 0.3};
   const Matrix3Xd object = SampleBoxes({block}, 0.003);
-  const Isometry3d X_WE_grasp = TopDownGrasp({1.0, 0.0, 0.045});
+  const Isometry3d X_WE_grasp = TopDownGrasp({1.0, 0.0, 0.03});
+  {
+    const Box tall{{1.0, 0.0, 0.03}, {0.03, 0.03, 0.06}, 0.4};
+    const Matrix3Xd standing = SampleBoxes({tall}, 0.003);
+    const Isometry3d X_grasp = TopDownGrasp({1.0, 0.0, 0.045});
+    const auto pose = SolvePlacingPose({}, standing, X_grasp, SampleBoxes({table}, 0.01));
+    ASSERT_TRUE(pose.has_value()) << pose.error().message;
+    EXPECT_FALSE(CalcTiltedPlacing({}, *pose, standing, Vector2d(1, 1).normalized(), 0.25).has_value())
+        << "the standing block would tip over the far edge";
+  }
   const auto pose = SolvePlacingPose({}, object, X_WE_grasp, SampleBoxes({table}, 0.01));
   ASSERT_TRUE(pose.has_value()) << pose.error().message;
   const Vector2d toward = Vector2d(1, 1).normalized();
@@ -171,7 +181,8 @@ TEST(CalcTiltedPlacing, LaysABoxOnItsSideButNotACan) {
     const Isometry3d X_WE_grasp = TopDownGrasp({1.0, 0.0, 0.05});
     const auto pose = SolvePlacingPose({}, can, X_WE_grasp, support);
     ASSERT_TRUE(pose.has_value()) << pose.error().message;
-    EXPECT_TRUE(CalcTiltedPlacing({}, *pose, can, toward, 0.2).has_value()) << "a small tilt";
+    EXPECT_FALSE(CalcTiltedPlacing({}, *pose, can, toward, 0.2).has_value())
+        << "a 7 cm can let go at 0.2 rad tips over as it lands";
     EXPECT_FALSE(CalcTiltedPlacing({}, *pose, can, toward, M_PI / 2).has_value()) << "it would roll";
   }
 }
