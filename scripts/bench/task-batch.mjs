@@ -6,7 +6,8 @@
 // runs on the simulation at --speed 0 with that scene and seed, the task green → blue goes
 // through the public API (POST /api/v1/tasks, poll), and the outcome is judged on the
 // simulation's ground truth (GET /api/v1/sim/scene): the object's centre inside the table's
-// top outline and its lowest point on the top within 6 mm — not on what the robot believes.
+// top outline, its lowest point on the top within 6 mm, and what stood upright (a can, a
+// standing block) still upright within 0.2 rad — not on what the robot believes.
 //
 //   node scripts/bench/task-batch.mjs [scenes=50] [first_seed=1] [--keep DIR] [--wide] [--jobs N]
 //
@@ -139,7 +140,7 @@ function lowestZ(o) {
   }
   return Math.min(...pts.map((v) => apply(R, o.position, v)[2]));
 }
-export function restsOn(scene, objectId, tableId) {
+export function restsOn(scene, objectId, tableId, start = null) {
   const o = scene.objects.find((x) => x.id === objectId);
   const t = scene.objects.find((x) => x.id === tableId);
   const R = rot(t.rpy ?? [0, 0, 0]);
@@ -148,7 +149,17 @@ export function restsOn(scene, objectId, tableId) {
   const top = t.position[2] + t.size[2] / 2;
   const inside = Math.abs(local[0]) <= t.size[0] / 2 && Math.abs(local[1]) <= t.size[1] / 2;
   const bottom = lowestZ(o);
-  return { ok: inside && Math.abs(bottom - top) <= 0.006, inside, gap: bottom - top };
+  // What stood upright at the start (an upright can, a standing block) must stand so still:
+  // its start's up axis within 0.2 rad of up.
+  let tilt = 0, upright = true;
+  const o0 = start?.objects.find((x) => x.id === objectId);
+  if (o0 && (o0.shape === 'cylinder' || (o0.shape === 'box' && o0.size[2] > 1.15 * Math.max(o0.size[0], o0.size[1])))) {
+    const R0 = rot(o0.rpy ?? [0, 0, 0]), R1 = rot(o.rpy ?? [0, 0, 0]);
+    const z = R1[2][0] * R0[2][0] + R1[2][1] * R0[2][1] + R1[2][2] * R0[2][2];
+    tilt = Math.acos(Math.max(-1, Math.min(1, z)));
+    upright = tilt <= 0.2;
+  }
+  return { ok: inside && Math.abs(bottom - top) <= 0.006 && upright, inside, gap: bottom - top, tilt, upright };
 }
 
 async function runScene(seed, dir) {
@@ -169,7 +180,7 @@ async function runScene(seed, dir) {
       task = (await call(server, 'GET', `/api/v1/tasks/${task.id}`)).json;
     }
     const truth = (await call(server, 'GET', '/api/v1/sim/scene')).json;
-    const rest = wide ? judge(scene, truth) : restsOn(truth, 'object', 'table');
+    const rest = wide ? judge(scene, truth) : restsOn(truth, 'object', 'table', scene);
     return { seed, scene, task, rest, wall: (Date.now() - t0) / 1000 };
   } finally {
     await server.stop();
