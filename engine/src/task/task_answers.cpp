@@ -441,7 +441,12 @@ PlaceAttempt MakeAttempt(const TaskConfig& tc, const Eigen::Vector2d& back, doub
   PlaceAttempt t{margin, X, X, X, sideways, tilt, X_WO, false};
   if (sideways) {
     t.pre.translation() += Eigen::Vector3d(0.05 * back.x(), 0.05 * back.y(), 0.01);
-    t.retreat.translation() += Eigen::Vector3d(0.06 * back.x(), 0.06 * back.y(), 0.015);
+    // Out along the pads' plane (the gripper's x axis, the side towards the robot): backing out
+    // along the closing axis, the open finger on the far side knocked a released can over.
+    Eigen::Vector2d out = X.linear().col(0).head<2>();
+    out = out.norm() > 0.3 ? out.normalized() : back;
+    if (out.dot(back) < 0) out = -out;
+    t.retreat.translation() += Eigen::Vector3d(0.06 * out.x(), 0.06 * out.y(), 0.015);
   } else {
     t.pre.translation().z() += tc.preplace_height;
     // After the release the fingers of a side or inclined grasp withdraw along its approach

@@ -68,6 +68,7 @@ std::string_view PhaseName(PlacePhase phase) {
     case PlacePhase::kLower: return "lower";
     case PlacePhase::kOpening: return "opening";
     case PlacePhase::kRetreat: return "retreat";
+    case PlacePhase::kSlideOut: return "slide_out";
     case PlacePhase::kFold: return "fold";
     case PlacePhase::kBackAway: return "back_away";
     case PlacePhase::kWithdraw: return "withdraw";

@@ -21,7 +21,7 @@ enum class ErrorCode {
   kHardwareFault,    ///< Backend fault, stale state, or watchdog stop.
   kInternal,         ///< An invariant failed: a bug. Always logged.
   // Why a task ended without success (the task object's error.code), beside the above:
-  kObjectNotFound,          ///< the object's colour was not seen in a full turn
+  kObjectNotFound,          ///< the object's colour was not seen: memory, turns and exploration spent
   kReleaseSurfaceNotFound,  ///< the release colour was not seen, or it has no horizontal top
   kGraspFailed,             ///< the gripper closed on nothing (or lost the object), retries spent
   kCancelled,               ///< cancelled by an operator or a scene reset

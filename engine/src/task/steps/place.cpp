@@ -138,6 +138,10 @@ core::Expected<TaskTransition> Machine::Place(const CycleMeasured& e) {
     }
     case P::kOpening: {
       Emit(StopBase());
+      // The fingers hold still in the world while they open: a base still settling after a
+      // whole-robot lowering (the arm's joints held) carried them into the released can and
+      // knocked it over. The arm is solved from where the base is, as along a segment.
+      if (auto q = SolveArmSetpoint(config_.arm, pose, p.X_WE, config_.segment_limit_margin)) MoveArm(*q);
       if (in_phase < config_.gripper_settle) return Done();
       // Straight up (the plan checked the full height or 60 % / 35 % of it), or back out
       // horizontally when the plan came in so.
@@ -147,11 +151,43 @@ core::Expected<TaskTransition> Machine::Place(const CycleMeasured& e) {
                 P::kRetreat);
       return Done();
     }
-    case P::kRetreat:
+    case P::kRetreat: {
       // The object is let go: a retreat the arm cannot finish (a joint limit a few mrad off)
-      // does not fail the task; the arm folds from here, and the camera check after backing
-      // off tells whether it stayed put.
-      return LineThenFold(e, "retreat", P::kFold);
+      // does not fail the task; the fingers slide out and the arm folds from there, and the
+      // camera check after backing off tells whether it stayed put.
+      bool done = false;
+      auto r = Line(e, &done);
+      if (r && !done) return r;
+      if (!r) {
+        Say("retreat stopped (" + r.error().message + "): sliding out from here");
+        MoveArm(s().q);
+      } else {
+        out_ = std::move(*r);
+      }
+      if (p.X_WE_retreat) {  // backed out horizontally already
+        MoveArm(config_.camera_clear_q);
+        EnterPhase(P::kFold);
+        return Done();
+      }
+      // Out along the pads' plane (the gripper's x axis: no finger in the way), the side away
+      // from the support, by the base with the arm held.
+      Eigen::Vector2d side = p.X_WE.linear().col(0).head<2>();
+      const Eigen::Vector2d to_robot(pose.x - p.X_WE.translation().x(), pose.y - p.X_WE.translation().y());
+      side = side.norm() > 0.3 ? side.normalized() : to_robot.normalized();
+      if (side.dot(to_robot) < 0) side = -side;
+      ps.slide_goal = {pose.x + config_.slide_out * side.x(), pose.y + config_.slide_out * side.y(), pose.yaw};
+      EnterPhase(P::kSlideOut);
+      return Done();
+    }
+    case P::kSlideOut:
+      if (!Arrived(pose, ps.slide_goal, 0.01, 0.03) && in_phase < 4.0) {
+        DriveBase(pose, ps.slide_goal);
+        return Done();
+      }
+      Emit(StopBase());
+      MoveArm(config_.camera_clear_q);
+      EnterPhase(P::kFold);
+      return Done();
     case P::kFold:
       Emit(StopBase());
       if (!ArmAt(s().q_target)) return Done();

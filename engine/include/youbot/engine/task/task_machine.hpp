@@ -127,6 +127,7 @@ struct TaskConfig {
                                     ///< arm alone keeps less, the base moves along [rad]
   double line_hold_timeout = 4;     ///< a whole-robot segment waits this long at most for
                                     ///< the base to catch up [s]
+  double slide_out = 0.06;          ///< step 12: the base's sideways slide after the retreat [m]
   double verify_backoff = 0.3;      ///< step 12: the base backs off this far after placing,
                                     ///< so the object is beyond the camera's near limit [m] …
   double verify_backoff_timeout = 6;  ///< … for at most this long, then the camera checks [s]
@@ -246,8 +247,12 @@ enum class GraspPhase {
 /// Step 12: to the place stand (or, when the arm alone misses the pre-place, a stand from which
 /// the whole robot comes down), the pre-place, lower, open, retreat, fold, back away and check;
 /// a place given up with the object held low withdraws to the carry pose.
+/// After the retreat the open fingers may still reach round the object (a retreat that rose
+/// short): the base slides them out sideways along the pads' plane first (kSlideOut), with the
+/// arm held, before the fold swings the arm (joint 1 swept a released can over).
 enum class PlacePhase {
-  kToStand, kToPreplaceStand, kToPreplace, kLower, kOpening, kRetreat, kFold, kBackAway, kWithdraw
+  kToStand, kToPreplaceStand, kToPreplace, kLower, kOpening, kRetreat, kSlideOut, kFold, kBackAway,
+  kWithdraw
 };
 std::string_view PhaseName(CirclePhase phase);
 std::string_view PhaseName(GraspPhase phase);
@@ -323,6 +328,7 @@ struct PlaceState {
   core::Pose2d backoff_goal;  ///< kBackAway: where the base backs off to before the check
   int verify_look = 0;        ///< looks for the placed object taken that saw nothing
   int stand_replans = 0;      ///< kToPreplaceStand: stands re-solved from where it stopped
+  core::Pose2d slide_goal;    ///< kSlideOut: where the base slides the fingers out to
 };
 using StepState = std::variant<StartState, SearchState, ApproachState, CircleState, ThinkState,
                                GraspState, PlaceState>;
