@@ -1,6 +1,7 @@
 #pragma once
 // Pick-and-place scenarios in process: SimBackend (speed 0) + ControlLoop + Store + ColourRegistry
 // + TaskRunner wired as in server/src/main.cpp, and ground-truth checks on the simulated scene.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -192,7 +193,7 @@ inline ::testing::AssertionResult RestsOnSurface(const core::Scene& scene,
 
 /// The server's runtime in process.
 struct TaskWorld {
-  explicit TaskWorld(const core::Scene& scene, std::uint64_t seed) {
+  explicit TaskWorld(const core::Scene& scene, std::uint64_t seed) : start(scene) {
     hw::SimConfig config;
     config.scene = scene;
     config.speed = 0;
@@ -288,8 +289,25 @@ struct TaskWorld {
       return ::testing::AssertionFailure() << object << " not at rest: moved " << moved
                                            << " m, turned " << turned << " rad in 0.5 s";
     }
+    // What stood upright at the start (an upright can, a box taller than 1.15 × its width)
+    // stands upright still: the axis that pointed up within 0.2 rad of up.
+    const core::SceneObject& o0 = FindObject(start, object);
+    if (o0.parts.size() == 1) {
+      const core::ShapePart& part = o0.parts.front();
+      const bool tall = part.kind == core::ShapeKind::kCylinder ||
+                        (part.kind == core::ShapeKind::kBox &&
+                         part.size.z() > 1.15 * std::max(part.size.x(), part.size.y()));
+      const Eigen::Vector3d up_in_body = o0.X_WO.linear().transpose() * Eigen::Vector3d::UnitZ();
+      const double tilt = std::acos(std::clamp((X_WO.linear() * up_in_body).z(), -1.0, 1.0));
+      if (tall && tilt > 0.2) {
+        return ::testing::AssertionFailure() << object << " fell over: tilted " << tilt
+                                             << " rad from how it stood";
+      }
+    }
     return RestsOnSurface(scene, object, surface);
   }
+
+  const core::Scene start;  ///< the scene the world began with
 
   const engine::ArmModel arm = engine::MakeYoubotArmModel();
   std::unique_ptr<hw::SimBackend> sim;
