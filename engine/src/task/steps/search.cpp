@@ -86,7 +86,8 @@ void Machine::LookNow(PerceptionRequest look) {
 }
 
 // The next vantage point (frontier-like, greedy): of the points on a 0.5 m grid within
-// explore_radius_max of where the search began, not within 0.7 m of a turn made already and
+// explore_radius_max of where the search began, not within 0.7 m of a turn made already or of
+// a vantage point tried before, and
 // with the chassis clear of what the navigator remembers, the one whose full turn would look
 // over the most floor not looked over yet (cells of the area round the origin between the
 // camera's near and far reach on the floor from a turn, view_near–view_far) per metre of the way
@@ -122,8 +123,10 @@ std::optional<Pose2d> Machine::NextVantage() {
     for (int j = -m; j <= m; ++j) {
       const Eigen::Vector2d p = st.origin + step * Eigen::Vector2d(i, j);
       if ((p - st.origin).norm() > R) continue;
+      // Not where a turn was made, nor a vantage point already tried (one given up stays given up).
       bool visited = false;
       for (const Pose2d& v : s().search.looked_from) visited = visited || (p - Eigen::Vector2d(v.x, v.y)).norm() < 0.7;
+      for (const Pose2d& v : s().search.vantages) visited = visited || (p - Eigen::Vector2d(v.x, v.y)).norm() < 0.7;
       if (visited) continue;
       int gain = 0;
       for (const Eigen::Vector2d& c : unseen) {
