@@ -124,6 +124,7 @@ class Machine {
     return Circle(e, PerceptionRequest::kAddSurfaceView);
   }
   core::Expected<TaskTransition> Circle(const CycleMeasured& e, PerceptionRequest add);  // steps/circle.cpp
+  core::Expected<TaskTransition> EndCircle(const CycleMeasured& e);  // steps/circle.cpp
   core::Expected<TaskTransition> SynthesiseGrasps(const CycleMeasured&) {
     return Ask(PerceptionRequest::kSynthesiseGrasps);
   }

@@ -42,11 +42,23 @@ Pose2d Machine::ViewPose(const CircleState& circle, int k, int views, double arc
           core::WrapAngle(angle + core::kPi)};
 }
 
+// The circling ends from where the base drives (a view pose skipped, no way round): it stops
+// first, and the next step (thinking, which holds the base still) begins at rest.
+core::Expected<TaskTransition> Machine::EndCircle(const CycleMeasured& e) {
+  CircleState& c = In<CircleState>();
+  c.ending = true;
+  Emit(StopBase());
+  const auto& v = e.state.base_velocity;
+  if (std::hypot(v.vx, v.vy) < 0.01 && std::abs(v.wz) < 0.02) EnterStep(NextStep(s().step));
+  return Done();
+}
+
 core::Expected<TaskTransition> Machine::Circle(const CycleMeasured& e, PerceptionRequest add) {
   const bool object = add == PerceptionRequest::kAddObjectView;
   const int views = object ? config_.object_views : config_.surface_views;
   const double arc = object ? config_.object_view_arc : config_.surface_view_arc;
   CircleState& c = In<CircleState>();
+  if (c.ending) return EndCircle(e);
   if (object) {
     NavigationGoal keep;
     keep.target = ExclusionDisc{s().p_WTarget.head<2>(), 0.2};
@@ -69,11 +81,7 @@ core::Expected<TaskTransition> Machine::Circle(const CycleMeasured& e, Perceptio
       Say("view pose " + std::to_string(c.view + 1) + " is blocked by an obstacle: skipped");
       ++c.view;
     }
-    if (c.view >= views) {
-      Emit(StopBase());
-      EnterStep(NextStep(s().step));
-      return Done();
-    }
+    if (c.view >= views) return EndCircle(e);
   }
   const Pose2d goal = ViewPose(c, c.view, views, arc);
   const Pose2d& pose = e.state.odometry;
@@ -84,8 +92,8 @@ core::Expected<TaskTransition> Machine::Circle(const CycleMeasured& e, Perceptio
       ++c.view;
       Say("view pose " + std::to_string(c.view) + " not reached in " +
           Fmt(config_.view_timeout) + " s: skipped");
-      if (c.view >= views) EnterStep(NextStep(s().step));
-      else EnterPhase(CirclePhase::kDrive);
+      if (c.view >= views) return EndCircle(e);
+      EnterPhase(CirclePhase::kDrive);
       return Done();
     }
     if (Arrived(pose, goal, 0.02, 0.03)) {
@@ -105,8 +113,7 @@ core::Expected<TaskTransition> Machine::Circle(const CycleMeasured& e, Perceptio
       Emit(StopBase());
       Say("no way round to view pose " + std::to_string(c.view + 1) +
           " clear of the obstacles seen: circling ends");
-      EnterStep(NextStep(s().step));
-      return Done();
+      return EndCircle(e);
     }
     DriveBase(pose, *carrot);
     return Done();

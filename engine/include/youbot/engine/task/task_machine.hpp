@@ -307,6 +307,7 @@ struct CircleState {
   double direction = 1;  ///< +1 / −1: which way round the views go
   double radius = 0;     ///< of the circle, where the robot arrived [m]
   double heading = 0;    ///< bearing target → robot there [rad]
+  bool ending = false;   ///< circling over: the base stops before the next step
 };
 /// Steps 4, 5, 10, 11: the robot stands while an answer is computed.
 struct ThinkState {};
