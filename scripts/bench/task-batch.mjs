@@ -22,7 +22,8 @@ import { mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { tmpdir } from 'node:os';
 import { startServer, call } from '../../tests/api/harness.mjs';
-import { makeWideScene, judge } from './wide-scenes.mjs';
+// rng: mulberry32, a small seeded generator, so scene k is the same on every machine.
+import { makeWideScene, judge, rng, rot, apply } from './wide-scenes.mjs';
 
 const args = process.argv.slice(2);
 const keepAt = args.indexOf('--keep');
@@ -32,18 +33,6 @@ const wide = wideAt >= 0 && args.splice(wideAt, 1).length > 0;
 const jobsAt = args.indexOf('--jobs');
 const jobs = jobsAt >= 0 ? Number(args.splice(jobsAt, 2)[1]) : 1;
 const [count = 50, firstSeed = 1] = args.map(Number);
-
-// mulberry32: a small seeded generator, so scene k is the same on every machine.
-function rng(seed) {
-  let a = seed >>> 0;
-  return () => {
-    a = (a + 0x6d2b79f5) >>> 0;
-    let t = a;
-    t = Math.imul(t ^ (t >>> 15), t | 1);
-    t ^= t + Math.imul(t ^ (t >>> 7), t | 61);
-    return ((t ^ (t >>> 14)) >>> 0) / 4294967296;
-  };
-}
 
 // Footprint radius of an object on the floor [m], for keeping things apart.
 const footprint = (o) => o.shape === 'box' ? Math.hypot(o.size[0], o.size[1]) / 2
@@ -118,14 +107,6 @@ export function makeScene(seed) {
 
 // Ground truth: the object's centre inside the table's top outline (in the table's frame) and
 // its lowest point on the top within 6 mm.
-function rot(rpy) {
-  const [a, b, c] = rpy;  // roll, pitch, yaw: R = Rz(c) Ry(b) Rx(a)
-  const ca = Math.cos(a), sa = Math.sin(a), cb = Math.cos(b), sb = Math.sin(b), cc = Math.cos(c), sc = Math.sin(c);
-  return [[cc * cb, cc * sb * sa - sc * ca, cc * sb * ca + sc * sa],
-          [sc * cb, sc * sb * sa + cc * ca, sc * sb * ca - cc * sa],
-          [-sb, cb * sa, cb * ca]];
-}
-const apply = (R, p, v) => [0, 1, 2].map((i) => p[i] + R[i][0] * v[0] + R[i][1] * v[1] + R[i][2] * v[2]);
 function lowestZ(o) {
   const R = rot(o.rpy ?? [0, 0, 0]);
   if (o.shape === 'sphere') return o.position[2] - o.radius;

@@ -184,7 +184,7 @@ export function makeWideScene(seed) {
 }
 
 // ---- ground truth ----
-function rot(rpy) {
+export function rot(rpy) {
   const [a, b, c] = rpy;  // roll, pitch, yaw: R = Rz(c) Ry(b) Rx(a)
   const ca = Math.cos(a), sa = Math.sin(a), cb = Math.cos(b), sb = Math.sin(b), cc = Math.cos(c), sc = Math.sin(c);
   return [[cc * cb, cc * sb * sa - sc * ca, cc * sb * ca + sc * sa],
@@ -192,7 +192,7 @@ function rot(rpy) {
           [-sb, cb * sa, cb * ca]];
 }
 const mul = (A, B) => A.map((row) => [0, 1, 2].map((j) => row[0] * B[0][j] + row[1] * B[1][j] + row[2] * B[2][j]));
-const apply = (R, p, v) => [0, 1, 2].map((i) => p[i] + R[i][0] * v[0] + R[i][1] * v[1] + R[i][2] * v[2]);
+export const apply = (R, p, v) => [0, 1, 2].map((i) => p[i] + R[i][0] * v[0] + R[i][1] * v[1] + R[i][2] * v[2]);
 
 // The shape's points in its own frame whose lowest is its lowest point.
 function hullPoints(o) {
