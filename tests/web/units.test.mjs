@@ -1,7 +1,10 @@
-// Pure modules of the dashboard in Node: text command parser, YBC1 decoding, robot model vs the
-// reference kinematics.
-import { test } from 'node:test';
+// Pure modules of the dashboard in Node: text command parser and colour filters; and, against a
+// live youbot-server on the simulation (YOUBOT_SERVER_BIN), the dashboard's YBC1 decoder on the
+// server's own stream frames and its drawn youBot on the server's own states and FK.
+import { test, describe, before, after } from 'node:test';
 import assert from 'node:assert/strict';
+import WebSocket from 'ws';
+import { startServer, waitFor } from './harness.mjs';
 import { parseCommand } from '../../web/command_parser.js';
 import { decodeCloud } from '../../web/ws_client.js';
 import { rgbToHsl, hslPasses } from '../../web/colour.js';
@@ -30,28 +33,6 @@ test('parseCommand explains what it did not understand', () => {
   }
 });
 
-test('decodeCloud reads a YBC1 frame', () => {
-  const n = 2;
-  const buf = new ArrayBuffer(36 + 9 * n);
-  const v = new DataView(buf);
-  [0x59, 0x42, 0x43, 0x31].forEach((b, i) => v.setUint8(i, b));
-  v.setUint32(4, n, true);
-  v.setFloat64(8, 12.5, true);
-  v.setFloat32(16, 0.001, true);
-  v.setFloat32(20, 1, true); v.setFloat32(24, -2, true); v.setFloat32(28, 0.5, true);
-  [100, -200, 300, -1, 0, 1].forEach((q, i) => v.setInt16(36 + 2 * i, q, true));
-  [255, 0, 0, 0, 128, 255].forEach((c, i) => v.setUint8(36 + 6 * n + i, c));
-  const c = decodeCloud(buf);
-  assert.equal(c.count, 2);
-  assert.equal(c.time, 12.5);
-  assert.ok(Math.abs(c.scale - 0.001) < 1e-9);
-  assert.deepEqual(c.origin, [1, -2, 0.5]);
-  assert.deepEqual([...c.positions], [100, -200, 300, -1, 0, 1]);
-  assert.deepEqual([...c.colours], [255, 0, 0, 0, 128, 255]);
-  assert.equal(decodeCloud(new ArrayBuffer(10)), null);
-  assert.equal(decodeCloud(buf.slice(0, 40)), null, 'truncated');
-});
-
 test('HSL filters match the server convention (hue in degrees, wrapping)', () => {
   const red = { hue: [340, 20], saturation: [0.35, 1], lightness: [0.12, 0.85] };
   assert.ok(hslPasses(red, rgbToHsl(220, 30, 30)));
@@ -60,14 +41,138 @@ test('HSL filters match the server convention (hue in degrees, wrapping)', () =>
   assert.equal(h, 240); assert.equal(s, 1); assert.equal(l, 0.5);
 });
 
-test('the drawn youBot puts its tcp where the server FK does (URDF chain)', async () => {
-  const { YouBotModel } = await import('../../web/robot_model.js');
-  const m = new YouBotModel();
-  m.setJoints([0, 0, 0, 0, 0]);
-  const p = m.tcpWorld();
-  // POST /api/v1/kinematics/fk {"joints":[0,0,0,0,0]} (and GET /robot at rest) give this tcp.
-  for (const [a, b] of [[p.x, 0.2108597], [p.y, -0.0077337], [p.z, 0.5048796]]) assert.ok(Math.abs(a - b) < 1e-5, `${a} vs ${b}`);
-  m.setJoints([2.96706, 1.13446, -2.54818, 1.78896, 2.92343]);  // candle: straight up
-  const c = m.tcpWorld();
-  assert.ok(Math.abs(c.y) < 1e-4 && c.z > 0.72 && c.z < 0.73, JSON.stringify(c));
+/// GET /camera/cloud.pcd parsed: {count, x, y, z: Float32Array, rgb: [r, g, b] per point}.
+function parsePcd(bytes) {
+  const text = Buffer.from(bytes.buffer, bytes.byteOffset, Math.min(bytes.length, 4096)).toString('latin1');
+  const end = text.indexOf('DATA binary\n');
+  assert.ok(end > 0, 'PCD header');
+  const count = Number(/\nPOINTS (\d+)\n/.exec(text)[1]);
+  const view = new DataView(bytes.buffer, bytes.byteOffset + end + 'DATA binary\n'.length);
+  assert.equal(view.byteLength, 16 * count, 'PCD size');
+  const x = new Float32Array(count), y = new Float32Array(count), z = new Float32Array(count), rgb = new Uint32Array(count);
+  for (let i = 0; i < count; i += 1) {
+    x[i] = view.getFloat32(16 * i, true); y[i] = view.getFloat32(16 * i + 4, true);
+    z[i] = view.getFloat32(16 * i + 8, true); rgb[i] = view.getUint32(16 * i + 12, true);
+  }
+  return { count, x, y, z, rgb };
+}
+
+describe('against a live server', { timeout: 240000 }, () => {
+  // Robot time at a tenth of wall time: one camera frame (10 Hz of robot time) lasts about 1 s of
+  // wall time, so the stream and GET /camera/cloud.pcd can be caught on the same frame.
+  let server, ws;
+  const clouds = new Map();  // robot time [s] → the raw binary frame (ArrayBuffer) as received
+  const states = [];
+  before(async () => {
+    server = await startServer({ speed: '0.1' });
+    ws = new WebSocket(server.url.replace('http', 'ws') + '/api/v1/stream?token=' + server.token);
+    ws.binaryType = 'arraybuffer';
+    ws.on('open', () => ws.send(JSON.stringify({ subscribe: ['state', 'cloud'], cloud_hz: 5 })));
+    ws.on('message', (data, binary) => {
+      if (!binary) {
+        const m = JSON.parse(data.toString());
+        if (m.type === 'state') states.push(m);
+        return;
+      }
+      const c = decodeCloud(data);
+      if (c && !clouds.has(c.time)) clouds.set(c.time, data);
+      if (clouds.size > 20) clouds.delete(clouds.keys().next().value);
+    });
+  });
+  after(async () => {
+    ws?.close();
+    await server?.stop({ remove: true });
+  });
+
+  test('decodeCloud reads the server\'s stream frames as the points of GET /camera/cloud.pcd', async (t) => {
+    // A camera frame read over REST (its time from /camera/info before and after the cloud: the
+    // same time, so the cloud is of that frame) that the stream also sent.
+    const pcds = new Map();
+    const [time, raw, pcd] = await waitFor(async () => {
+      const t0 = (await server.api('GET', '/camera/info')).json.time;
+      const res = await fetch(server.url + '/api/v1/camera/cloud.pcd', { headers: { authorization: `Bearer ${server.token}` } });
+      assert.equal(res.status, 200);
+      const bytes = new Uint8Array(await res.arrayBuffer());
+      const t1 = (await server.api('GET', '/camera/info')).json.time;
+      if (t0 === t1) pcds.set(t0, bytes);
+      for (const [t, b] of pcds) if (clouds.has(t)) return [t, clouds.get(t), parsePcd(b)];
+      return false;
+    }, { timeout: 120000, interval: 100, what: 'a camera frame both streamed and read as cloud.pcd' });
+
+    const c = decodeCloud(raw);
+    assert.equal(c.time, time, 'frame time = the camera frame\'s robot time (/camera/info)');
+    assert.ok(c.time <= (await server.api('GET', '/robot')).json.time, 'not later than the robot time');
+    assert.equal(c.flags, 0);
+    assert.equal(c.scale, Math.fround(0.001), '1 mm steps (the cloud is narrower than ±32 m)');
+    assert.equal(raw.byteLength, 36 + 9 * c.count);
+    // The stream sends every second pixel in u and v: a quarter of the valid pixels, in the same
+    // (row-major) order. Each decoded point p = origin + scale·q is the next matching REST point:
+    // within half a step (0.5 mm) plus 10 µm per axis, and of the same colour.
+    assert.ok(c.count > 1000, `points in view: ${c.count}`);
+    const ratio = c.count / pcd.count;
+    assert.ok(ratio > 0.2 && ratio < 0.3, `stream ${c.count} of ${pcd.count} REST points`);
+    const tol = c.scale / 2 + 1e-5;
+    const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+    let j = 0, worst = 0;
+    for (let i = 0; i < c.count; i += 1) {
+      const p = [0, 1, 2].map((k) => c.origin[k] + c.scale * c.positions[3 * i + k]);
+      const rgb = (c.colours[3 * i] << 16) | (c.colours[3 * i + 1] << 8) | c.colours[3 * i + 2];
+      for (;; j += 1) {
+        assert.ok(j < pcd.count, `stream point ${i} (${p.map((v) => v.toFixed(4))}, rgb ${rgb.toString(16)}) ` +
+                                 'is not among the REST points after the previous one');
+        const e = Math.max(Math.abs(p[0] - pcd.x[j]), Math.abs(p[1] - pcd.y[j]), Math.abs(p[2] - pcd.z[j]));
+        if (e <= tol && pcd.rgb[j] === rgb) { worst = Math.max(worst, e); break; }
+      }
+      for (const [k, v] of [pcd.x[j], pcd.y[j], pcd.z[j]].entries()) { lo[k] = Math.min(lo[k], v); hi[k] = Math.max(hi[k], v); }
+      j += 1;
+    }
+    assert.ok(worst <= tol, `largest error ${worst} m`);
+    t.diagnostic(`frame t = ${c.time} s: ${c.count} of ${pcd.count} REST points, largest error ${worst.toExponential(2)} m`);
+    // The origin is the middle of the points' bounding box (float32 arithmetic on the server).
+    for (let k = 0; k < 3; k += 1) {
+      assert.ok(Math.abs(c.origin[k] - (lo[k] + hi[k]) / 2) < 1e-5, `origin[${k}] ${c.origin[k]} vs ${(lo[k] + hi[k]) / 2}`);
+    }
+    // Not a YBC1 frame, or cut short: null.
+    assert.equal(decodeCloud(raw.slice(0, raw.byteLength - 1)), null, 'truncated');
+    assert.equal(decodeCloud(raw.slice(0, 35)), null, 'shorter than the header');
+    const other = raw.slice(0);
+    new Uint8Array(other)[3] = 0x32;  // "YBC2"
+    assert.equal(decodeCloud(other), null, 'other magic');
+  });
+
+  test('stream frames carry advancing robot time', async () => {
+    const seen = await waitFor(() => clouds.size >= 2 && [...clouds.keys()], { timeout: 60000, what: 'two cloud frames' });
+    for (let i = 1; i < seen.length; i += 1) assert.ok(seen[i] > seen[i - 1], `in order: ${seen}`);
+  });
+
+  test('the drawn youBot puts its tcp where the server does (streamed state, FK endpoint)', async () => {
+    const { YouBotModel } = await import('../../web/robot_model.js');
+    const m = new YouBotModel();
+    const near = (a, b, what) => {
+      const e = Math.hypot(a.x - b[0], a.y - b[1], a.z - b[2]);
+      assert.ok(e < 1e-5, `${what}: model (${a.x}, ${a.y}, ${a.z}) vs server (${b}) [m]`);
+    };
+    // A state from the stream: its joints and base pose drawn; its tcp is the server's FK of them.
+    const s = await waitFor(() => states.length > 0 && states[states.length - 1], { timeout: 60000, what: 'a state message' });
+    m.setBasePose(s.base.pose);
+    m.setJoints(s.arm.joints);
+    near(m.tcpWorld(), s.arm.tcp.position, `streamed state at t = ${s.time}`);
+    // POST /kinematics/fk: at rest, folded-out zero, the candle, and joint vectors drawn (seed 42)
+    // within the limits GET /robot gives, on a moved and turned base.
+    const { joint_min: qmin, joint_max: qmax } = (await server.api('GET', '/robot')).json.limits;
+    let seed = 42;
+    const rand = () => ((seed = (seed * 16807) % 2147483647) / 2147483647);  // Park–Miller
+    const cases = [{ joints: [0, 0, 0, 0, 0] }, { joints: [2.96706, 1.13446, -2.54818, 1.78896, 2.92343] }];
+    for (let i = 0; i < 10; i += 1) {
+      cases.push({ joints: qmin.map((lo, k) => lo + rand() * (qmax[k] - lo)),
+                   base: { x: 4 * rand() - 2, y: 4 * rand() - 2, yaw: 6 * rand() - 3 } });
+    }
+    for (const c of cases) {
+      const fk = await server.api('POST', '/kinematics/fk', c);
+      assert.equal(fk.status, 200, JSON.stringify(fk.json));
+      m.setBasePose(c.base ?? { x: 0, y: 0, yaw: 0 });
+      m.setJoints(c.joints);
+      near(m.tcpWorld(), fk.json.tcp.position, JSON.stringify(c));
+    }
+  });
 });
