@@ -152,6 +152,11 @@ export class View3d {
     }
     this.controls.update();
     this.renderer.render(this.scene, this.camera);
+    // What the canvas shows now, for the browser tests: the number of cloud frames and the robot
+    // time [s] of the state drawn so far (attributes set only once a frame with them was drawn).
+    const d = this.container.dataset;
+    if (this.cloudFrames > 0 && d.drawnCloudFrames !== String(this.cloudFrames)) d.drawnCloudFrames = this.cloudFrames;
+    if (this.lastTime !== undefined && d.drawnTime !== String(this.lastTime)) d.drawnTime = this.lastTime;
   }
 
   /// A robot state message (Robot schema).
