@@ -52,6 +52,31 @@ function cloudPixels() {
   });
 }
 
+/// Waits until a freshly opened dashboard shows what it loads: the robot time advancing in the
+/// top bar (state flowing), the joint readout, the colour lists, the mask statistics of the
+/// selected colour, a camera image decoded, the cloud readout, and the 3-D canvas having drawn a
+/// frame with a cloud and a robot state in it (#view3d data-drawn-cloud-frames, data-drawn-time).
+async function waitLoaded(p, what) {
+  const t0 = await waitFor(async () => { const t = await p.textContent('#robot-time'); return /\d/.test(t) && t; },
+                           { what: `${what}: robot time shown` });
+  await waitFor(async () => (await p.textContent('#robot-time')) !== t0, { what: `${what}: robot time advancing` });
+  const shown = () => p.evaluate(() => {
+    const $ = (id) => document.getElementById(id);
+    const img = $('camera-rgb'), v = $('view3d').dataset;
+    return {
+      joints: /^joints /.test($('joints').textContent),
+      colours: $('task-object').options.length > 0 && $('colour-select').options.length > 0,
+      mask: $('mask-pixels').dataset.pixels !== undefined && $('camera-mask').dataset.params !== undefined,
+      camera: img.complete && img.naturalWidth > 0,
+      cloudInfo: /\d+ points/.test($('cloud-info').textContent),
+      drawn: Number(v.drawnCloudFrames) >= 1 && v.drawnTime !== undefined,
+    };
+  });
+  let last;
+  await waitFor(async () => { last = await shown(); return Object.values(last).every(Boolean); },
+                { what: `${what}: dashboard loaded` }).catch((e) => { throw new Error(`${e.message}: ${JSON.stringify(last)}`); });
+}
+
 /// selectOption that retries while the panel is (re)filling its options.
 const select = (sel, value) => waitFor(async () => {
   try { await page.selectOption(sel, value, { timeout: 2000 }); return true; } catch { return false; }
@@ -89,7 +114,7 @@ describe('dashboard', { timeout: 400000 }, () => {
     await waitFor(async () => (await page.textContent('#mode')) !== 'mode: –', { what: 'robot state' });
     await waitFor(() => page.evaluate(() => document.getElementById('camera-rgb').naturalWidth > 0), { what: 'camera image' });
     await waitFor(() => page.evaluate(() => document.getElementById('task-object').options.length > 0), { what: 'colours' });
-    await page.waitForTimeout(1500);
+    await waitLoaded(page, 'loaded');
     await shot(page, '01-loaded');
     assert.deepEqual(errors, [], 'no console errors');
   });
@@ -317,12 +342,19 @@ describe('dashboard', { timeout: 400000 }, () => {
     const phoneErrors = watchConsole(phone);
     await phone.goto(server.startUrl);
     await waitFor(async () => (await phone.getAttribute('#conn', 'data-state')) === 'online', { what: 'phone online' });
-    await phone.waitForTimeout(2000);
-    const layout = await phone.evaluate(() => {
-      const r = (sel) => document.querySelector(sel).getBoundingClientRect().toJSON();
-      return { scrollWidth: document.documentElement.scrollWidth, estop: r('#estop'), canvas: r('#view3d canvas'),
-               joystick: r('#joystick'), command: r('#command'), camera: r('#camera-rgb') };
-    });
+    await waitLoaded(phone, 'phone');
+    // Read once what is measured is the same in two successive animation frames (the layout has
+    // settled after the image, the colours and the first drawn frame came in).
+    const layout = await waitFor(() => phone.evaluate(async () => {
+      const read = () => {
+        const r = (sel) => document.querySelector(sel).getBoundingClientRect().toJSON();
+        return { scrollWidth: document.documentElement.scrollWidth, estop: r('#estop'), canvas: r('#view3d canvas'),
+                 joystick: r('#joystick'), command: r('#command'), camera: r('#camera-rgb') };
+      };
+      const a = read();
+      await new Promise((res) => requestAnimationFrame(() => requestAnimationFrame(res)));
+      return JSON.stringify(a) === JSON.stringify(read()) && a;
+    }), { what: 'phone layout settled' });
     assert.ok(layout.scrollWidth <= 390, `no horizontal scrolling: ${layout.scrollWidth}`);
     assert.ok(layout.estop.top >= 0 && layout.estop.bottom <= 844 && layout.estop.right <= 390, 'e-stop visible');
     assert.ok(layout.estop.width >= 44 && layout.estop.height >= 44, 'e-stop is a big touch target');
