@@ -3,9 +3,11 @@
 #include <Simbody.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <mutex>
 #include <random>
 #include <thread>
@@ -50,6 +52,19 @@ constexpr double kRestTime = 0.3;           // [s] resting this long locks the m
 constexpr double kWakeMargin = 0.04;        // [m] robot/moving body this close unlocks it
 constexpr double kGripperStroke = 0.023;    // [m] opening range above the finger offset
 constexpr double kPadContactDepth = 2e-4;   // [m] a pad deeper than this is stopped by the object
+// The grip: no constraint holds a grasped object, only the pads' compliant contact and friction.
+// Each finger pad is a rubber patch of normal and tangential stiffness kPadStiffness; the coupled
+// fingers close until each pad presses with kGripForce (the finger motor's stall force), and
+// keep pressing with it while the object moves in the hand. Friction at a pad is a soft-finger
+// contact that sticks: a tangential spring and a torsional spring (about the pad's normal) to
+// where the object was when it stuck, limited together by the ellipse
+// (|f_t| / μN)² + (|m_n| / (μN·e))² ≤ 1, e the patch's RMS radius. Beyond it the object slips
+// (the anchor slides with it), so a pinch on an edge (e → 0), too little squeeze (N → 0) or an
+// object too heavy for μ·2N turns or slides out of the fingers.
+constexpr double kPadStiffness = 8000.0;  // [N/m] per pad, normal and tangential
+constexpr double kPadZeta = 0.5;          // damping ratio of a pad against the held object
+constexpr double kGripForce = 4.0;        // [N] per pad, the fingers' squeeze at stall
+constexpr double kMinPatchRadius = 1e-3;  // [m] a point contact's torsional lever
 
 const ArmVector kKp = (ArmVector() << 250, 250, 150, 60, 15).finished();  // [N·m/rad]
 const ArmVector kKd = (ArmVector() << 15, 15, 8, 2.5, 0.5).finished();    // [N·m·s/rad]
@@ -187,7 +202,15 @@ struct Shared {
   std::array<ContactShape, 2> pads;  // in link-5 frame, updated with the opening
   ContactShape palm;
   std::vector<bool> locked;      // per scene object: mobiliser locked at rest
-  int held = -1;                 // scene object welded to the anchor, or -1
+  int held = -1;                 // scene object both pads squeeze, or -1
+  /// Where a pad's friction sticks to the held object (set and slid every control tick).
+  struct PadStick {
+    bool stuck = false;
+    Vector3d p_L = Vector3d::Zero();  // the patch point in link 5's frame
+    Vector3d p_O = Vector3d::Zero();  // the same point in the object's frame, when it stuck
+    Eigen::Matrix3d R_LO = Eigen::Matrix3d::Identity();  // object in link 5, when it stuck
+  };
+  std::array<PadStick, 2> stick;
   std::vector<int> object_body;  // scene object → index in `bodies`, or -1 (fixed)
   mutable int last_contacts = 0;
   double robot_mass = 0;
@@ -195,6 +218,74 @@ struct Shared {
 };
 
 struct World;
+
+/// The contact of one pad with the held object.
+struct PadPatch {
+  std::vector<ContactPoint> points;   // normals: the force on the pad
+  Vector3d centre = Vector3d::Zero();  // mean of the points
+  Vector3d n_W = Vector3d::UnitZ();    // mean normal (unit): away from the object
+  double mean_depth = 0;               // [m] pressing force / kPadStiffness
+  double radius = 0;                   // [m] RMS distance of the points from the centre, in-plane
+};
+
+PadPatch CalcPadPatch(const ContactShape& pad, const Isometry3d& X_WP, const ContactBody& object,
+                      const Isometry3d& X_WO) {
+  PadPatch out;
+  for (const ContactShape& sb : object.shapes) {
+    const Isometry3d X_WB = X_WO * sb.X_BS;
+    const double r = pad.bound_radius + sb.bound_radius;
+    if ((X_WP.translation() - X_WB.translation()).squaredNorm() > r * r) continue;
+    internal::CalcContacts(pad, X_WP, sb, X_WB, &out.points);
+  }
+  if (out.points.empty()) return out;
+  Vector3d n = Vector3d::Zero();
+  for (const ContactPoint& c : out.points) {
+    out.centre += c.p_W;
+    out.mean_depth += c.depth;
+    n += c.n_W;
+  }
+  const double npts = static_cast<double>(out.points.size());
+  out.centre /= npts;
+  out.mean_depth /= npts;
+  if (n.norm() > 1e-9) out.n_W = n.normalized();
+  double r2 = 0;
+  for (const ContactPoint& c : out.points) {
+    const Vector3d d = c.p_W - out.centre;
+    r2 += (d - d.dot(out.n_W) * out.n_W).squaredNorm();
+  }
+  out.radius = std::sqrt(r2 / npts);
+  return out;
+}
+
+/// The elastic state of a stuck pad: how far the object's anchored point has moved from the
+/// pad's, along the pad's plane, and how far the object has turned about the pad's normal.
+struct StickStrain {
+  Vector3d P_W, Q_W;  // anchored points on the pad and on the object
+  Vector3d delta_t;   // Q − P, in the pad's plane
+  double theta = 0;   // [rad] turn about n since the stick, in link 5
+  Vector3d n_L;       // the normal in link 5's frame
+};
+
+StickStrain CalcStickStrain(const Shared::PadStick& st, const Isometry3d& X_WL,
+                            const Isometry3d& X_WO, const Vector3d& n_W) {
+  StickStrain out;
+  out.P_W = X_WL * st.p_L;
+  out.Q_W = X_WO * st.p_O;
+  const Vector3d delta = out.Q_W - out.P_W;
+  out.delta_t = delta - delta.dot(n_W) * n_W;
+  out.n_L = X_WL.linear().transpose() * n_W;
+  const Eigen::Matrix3d R_LO = X_WL.linear().transpose() * X_WO.linear();
+  const Eigen::AngleAxisd turn(Eigen::Matrix3d(R_LO * st.R_LO.transpose()));
+  out.theta = turn.angle() * turn.axis().dot(out.n_L);
+  return out;
+}
+
+/// Friction limit of a soft-finger contact: the factor (≥ 1) by which force and moment must
+/// shrink to lie on the ellipse (|f| / μN)² + (|m| / (μN·e))² = 1, or 1 inside it.
+double CalcSlipFactor(double f, double m, double mu_N, double e) {
+  if (mu_N <= 0) return std::numeric_limits<double>::infinity();
+  return std::max(1.0, std::hypot(f / mu_N, m / (mu_N * e)));
+}
 
 /// Arm set-point at time t: position q_sp and speed v_sp (position and velocity modes).
 void CalcArmSetpoint(const Shared& shared, double t, ArmVector* q_sp, ArmVector* v_sp) {
@@ -229,9 +320,7 @@ struct World {
   SimTK::GeneralForceSubsystem forces{system};
   SimTK::MobilizedBody::Planar base;
   std::array<SimTK::MobilizedBody::Pin, 5> joints;
-  SimTK::MobilizedBody::Free anchor;
   std::vector<SimTK::MobilizedBody::Free> objects;  // per scene object (invalid handle: fixed)
-  std::vector<SimTK::Constraint::Weld> welds;       // per scene object
   std::unique_ptr<SimTK::Integrator> integrator;
   SimTK::State initial_state;
 
@@ -326,14 +415,6 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
         if (a.kind == BodyKind::kRobot && b.kind == BodyKind::kRobot) continue;
         // Each unordered pair once: ground bodies only as B; otherwise i < k.
         if (b.kind != BodyKind::kGround && k < i) continue;
-        // The held object does not touch the robot (the weld holds it).
-        if (sh.held >= 0) {
-          const bool a_held = a.kind == BodyKind::kFree && a.object == sh.held;
-          const bool b_held = b.kind == BodyKind::kFree && b.object == sh.held;
-          if ((a_held && b.kind == BodyKind::kRobot) || (b_held && a.kind == BodyKind::kRobot)) {
-            continue;
-          }
-        }
         contacts_.clear();
         for (const ContactShape& sa : a.shapes) {
           const Isometry3d X_WA = poses_[i] * sa.X_BS;
@@ -353,6 +434,13 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
         const double m_eff = b.kind == BodyKind::kGround ? a.mass : std::min(a.mass, b.mass);
         count +=
             Apply(i, static_cast<int>(k), std::min(a.friction, b.friction), m_eff, body_forces);
+        if (sh.held >= 0) {
+          if (a.is_link5 && b.kind == BodyKind::kFree && b.object == sh.held) {
+            count += ApplyGrip(i, k, body_forces);
+          } else if (b.is_link5 && a.kind == BodyKind::kFree && a.object == sh.held) {
+            count += ApplyGrip(k, i, body_forces);
+          }
+        }
       }
     }
     sh.last_contacts = count;
@@ -362,9 +450,12 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
 
  private:
   /// Contacts of the pads and palm of body i (link 5) against body `other` (nullptr = floor).
+  /// The pads' contact with the held object is the grip's (ApplyGrip), not these.
   void AddPads(std::size_t i, std::vector<ContactPoint>* out, const ContactBody* other,
                int k) const {
     const Shared& sh = world_->shared;
+    const bool gripped =
+        other != nullptr && other->kind == BodyKind::kFree && other->object == sh.held;
     const auto one = [&](const ContactShape& pad) {
       const Isometry3d X_WP = poses_[i] * pad.X_BS;
       if (other == nullptr) {
@@ -378,9 +469,60 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
         internal::CalcContacts(pad, X_WP, sb, X_WB, out);
       }
     };
-    one(sh.pads[0]);
-    one(sh.pads[1]);
+    if (!gripped) {
+      one(sh.pads[0]);
+      one(sh.pads[1]);
+    }
     one(sh.palm);
+  }
+
+  /// The grip of link 5 (body l) on the held object (body o): each pad's spring-damper normal
+  /// force at its contact points, and its stuck soft-finger friction (see kPadStiffness).
+  int ApplyGrip(std::size_t l, std::size_t o, SimTK::Vector_<SimTK::SpatialVec>& body_forces) const {
+    const Shared& sh = world_->shared;
+    const ContactBody& object = sh.bodies[o];
+    const double mu = std::min(kRobotFriction, object.friction);
+    const double damping = 2 * kPadZeta * std::sqrt(kPadStiffness * object.mass);
+    const SimTK::MobilizedBodyIndex il = sh.bodies[l].index, io = object.index;
+    const Vector3d& o_L = poses_[l].translation();
+    const Vector3d& o_O = poses_[o].translation();
+    const auto velocity = [&](std::size_t b, const Vector3d& p) {
+      return Vector3d(v_[b] + w_[b].cross(p - poses_[b].translation()));
+    };
+    int count = 0;
+    for (int side = 0; side < 2; ++side) {
+      const PadPatch patch =
+          CalcPadPatch(sh.pads[side], poses_[l] * sh.pads[side].X_BS, object, poses_[o]);
+      if (patch.points.empty()) continue;
+      const double npts = static_cast<double>(patch.points.size());
+      double N = 0;
+      for (const ContactPoint& c : patch.points) {
+        const double vn = (velocity(l, c.p_W) - velocity(o, c.p_W)).dot(c.n_W);
+        const double fn = std::max(0.0, (kPadStiffness * c.depth - damping * vn) / npts);
+        const Vector3d f = fn * c.n_W;  // on the pad
+        body_forces[il] += SimTK::SpatialVec(ToVec3((c.p_W - o_L).cross(f)), ToVec3(f));
+        body_forces[io] -= SimTK::SpatialVec(ToVec3((c.p_W - o_O).cross(f)), ToVec3(f));
+        N += fn;
+      }
+      count += static_cast<int>(patch.points.size());
+      const Shared::PadStick& st = sh.stick[side];
+      if (!st.stuck || N <= 0) continue;
+      const Vector3d& n = patch.n_W;
+      const StickStrain strain = CalcStickStrain(st, poses_[l], poses_[o], n);
+      Vector3d v_t = velocity(o, strain.Q_W) - velocity(l, strain.Q_W);
+      v_t -= v_t.dot(n) * n;
+      const double w_n = (w_[o] - w_[l]).dot(n);
+      const double e = std::max(patch.radius, kMinPatchRadius);
+      Vector3d F = -kPadStiffness * strain.delta_t - damping * v_t;        // on the object
+      double M = -(kPadStiffness * strain.theta + damping * w_n) * e * e;  // about n
+      const double shrink = CalcSlipFactor(F.norm(), std::abs(M), mu * N, e);
+      F /= shrink;
+      M /= shrink;
+      const Vector3d& Q = strain.Q_W;
+      body_forces[io] += SimTK::SpatialVec(ToVec3((Q - o_O).cross(F) + M * n), ToVec3(F));
+      body_forces[il] -= SimTK::SpatialVec(ToVec3((Q - o_L).cross(F) + M * n), ToVec3(F));
+    }
+    return count;
   }
 
   /// Spring-damper normal force and regularised Coulomb friction at every point of contacts_
@@ -468,12 +610,6 @@ World::World(const SimConfig& config, const core::Scene& scene) {
     parent = joints[i];
     shared.robot_mass += m;
   }
-  // Anchor for the grasp weld: a tiny body on link 5, always locked (its pose is set per grasp).
-  SimTK::Body::Rigid anchor_body(
-      SimTK::MassProperties(1e-3, SimTK::Vec3(0), SimTK::UnitInertia(1e-5)));
-  anchor =
-      SimTK::MobilizedBody::Free(joints[4], SimTK::Transform(), anchor_body, SimTK::Transform());
-
   // Contact bodies of the robot.
   ContactBody base_cb;
   base_cb.kind = BodyKind::kRobot;
@@ -508,7 +644,6 @@ World::World(const SimConfig& config, const core::Scene& scene) {
   ground.index = SimTK::GroundIndex;
   shared.object_body.assign(scene.objects.size(), -1);
   objects.resize(scene.objects.size());
-  welds.resize(scene.objects.size());
   shared.locked.assign(scene.objects.size(), false);
   std::vector<ContactBody> fixed_bodies;
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
@@ -528,8 +663,6 @@ World::World(const SimConfig& config, const core::Scene& scene) {
     SimTK::Body::Rigid body(CalcObjectMassProperties(o));
     objects[i] =
         SimTK::MobilizedBody::Free(matter.Ground(), SimTK::Transform(), body, SimTK::Transform());
-    welds[i] = SimTK::Constraint::Weld(anchor, SimTK::Transform(), objects[i], SimTK::Transform());
-    welds[i].setDisabledByDefault(true);
     cb.kind = BodyKind::kFree;
     cb.index = objects[i].getMobilizedBodyIndex();
     cb.object = static_cast<int>(i);
@@ -553,7 +686,6 @@ World::World(const SimConfig& config, const core::Scene& scene) {
     if (!scene.objects[i].fixed)
       objects[i].setQToFitTransform(state, ToTransform(scene.objects[i].X_WO));
   }
-  anchor.lock(state, SimTK::Motion::Position);
   system.realize(state, SimTK::Stage::Position);
   initial_state = state;
 
@@ -562,7 +694,7 @@ World::World(const SimConfig& config, const core::Scene& scene) {
   shared.robot_yaw_inertia = 0;
   for (SimTK::MobilizedBodyIndex b(1); b < matter.getNumBodies(); ++b) {
     const SimTK::MobilizedBody& mb = matter.getMobilizedBody(b);
-    bool robot = b == base.getMobilizedBodyIndex() || b == anchor.getMobilizedBodyIndex();
+    bool robot = b == base.getMobilizedBodyIndex();
     for (const SimTK::MobilizedBody::Pin& j : joints) robot |= j.getMobilizedBodyIndex() == b;
     if (!robot) continue;
     const SimTK::MassProperties& mp = mb.getBodyMassProperties(state);
@@ -791,24 +923,68 @@ struct SimBackend::Impl {
     rest_time[i] = 0;
   }
 
+  /// The fingers no longer squeeze the held object (opened, or it left them).
   void Release() {
     Shared& sh = world->shared;
     if (sh.held < 0) return;
-    world->welds[sh.held].disable(integ().updAdvancedState());
     rest_time[sh.held] = 0;
     sh.held = -1;
+    sh.stick = {};
   }
 
+  /// Both pads touch object i: from now on the fingers squeeze it (the grip, kGripForce).
   void Grasp(std::size_t i) {
     Shared& sh = world->shared;
-    SimTK::State& s = integ().updAdvancedState();
     Unlock(i);
-    const Isometry3d X_L5O = Link5Pose().inverse() * ObjectPose(i);
-    world->anchor.unlock(s);
-    world->anchor.setQToFitTransform(s, ToTransform(X_L5O));
-    world->anchor.lock(s, SimTK::Motion::Position);
-    world->welds[i].enable(s);
     sh.held = static_cast<int>(i);
+    sh.stick = {};
+  }
+
+  PadPatch HeldPadPatch(int side) const {
+    const Shared& sh = world->shared;
+    return CalcPadPatch(sh.pads[side], Link5Pose() * sh.pads[side].X_BS,
+                        sh.bodies[sh.object_body[sh.held]], ObjectPose(sh.held));
+  }
+
+  /// Sticks each pad's friction where it first touches the held object, and slides the anchor
+  /// with the object where the elastic force leaves the friction ellipse (slip). Returns the
+  /// pads' patches.
+  std::array<PadPatch, 2> UpdateSticks() {
+    Shared& sh = world->shared;
+    std::array<PadPatch, 2> patches;
+    if (sh.held < 0) return patches;
+    const Isometry3d X_WL = Link5Pose();
+    const Isometry3d X_WO = ObjectPose(sh.held);
+    const double mu = std::min(kRobotFriction, scene.objects[sh.held].friction);
+    for (int side = 0; side < 2; ++side) {
+      patches[side] = HeldPadPatch(side);
+      const PadPatch& patch = patches[side];
+      Shared::PadStick& st = sh.stick[side];
+      const double N = kPadStiffness * patch.mean_depth;
+      if (patch.points.empty() || N <= 0) {
+        st.stuck = false;
+        continue;
+      }
+      if (!st.stuck) {
+        st.stuck = true;
+        st.p_L = X_WL.inverse() * patch.centre;
+        st.p_O = X_WO.inverse() * patch.centre;
+        st.R_LO = X_WL.linear().transpose() * X_WO.linear();
+        continue;
+      }
+      const StickStrain strain = CalcStickStrain(st, X_WL, X_WO, patch.n_W);
+      const double e = std::max(patch.radius, kMinPatchRadius);
+      const double shrink =
+          CalcSlipFactor(kPadStiffness * strain.delta_t.norm(),
+                         kPadStiffness * e * e * std::abs(strain.theta), mu * N, e);
+      if (shrink <= 1) continue;
+      // Slip: the anchors follow the object until the spring is back on the ellipse.
+      const Vector3d P_W = strain.Q_W - strain.delta_t / shrink;
+      st.p_L = X_WL.inverse() * P_W;
+      const double slid = strain.theta - strain.theta / shrink;
+      st.R_LO = Eigen::AngleAxisd(slid, strain.n_L.normalized()).toRotationMatrix() * st.R_LO;
+    }
+    return patches;
   }
 
   /// Fingers, grasp constraint, rest locks and odometry, every control_period of sim time.
@@ -819,10 +995,26 @@ struct SimBackend::Impl {
     bool geometry_changed = false;
     ++control_ticks;
 
-    // Gripper: coupled fingers move at gripper_speed; closing stops when both pads touch.
+    // Gripper: coupled fingers move at gripper_speed. Closing, they stop when both pads touch an
+    // object and from then on squeeze it with kGripForce per pad (a force servo on the pads'
+    // depth) until told to open; an object that leaves the fingers is no longer held.
     if (sh.held >= 0 && opening_target > opening + 5e-4) {
       Release();
-      instance_changed = true;
+      geometry_changed = true;
+    }
+    if (sh.held >= 0) {
+      const std::array<PadPatch, 2> patches = UpdateSticks();
+      geometry_changed = true;  // the sticks are inputs of the forces
+      if (patches[0].points.empty() && patches[1].points.empty()) {
+        Release();
+      } else if (opening_target < opening - 1e-9) {
+        // Closing by Δ deepens each pad by Δ/2 on a centred object: half that step per tick.
+        const double short_by =
+            kGripForce / kPadStiffness - 0.5 * (patches[0].mean_depth + patches[1].mean_depth);
+        const double step =
+            std::clamp(short_by, -config.gripper_speed * dt, config.gripper_speed * dt);
+        opening = std::clamp(opening - step, opening_target, gripper_max());
+      }
     }
     if (std::abs(opening_target - opening) > 1e-9 && sh.held < 0) {
       const double step = std::clamp(opening_target - opening, -config.gripper_speed * dt,
@@ -841,8 +1033,7 @@ struct SimBackend::Impl {
         }
         if (both >= 0) {
           Grasp(static_cast<std::size_t>(both));
-          instance_changed = true;
-          opening_target = opening;  // stopped on the object
+          instance_changed = true;  // unlocked
         } else {
           opening = next;
           geometry_changed = true;

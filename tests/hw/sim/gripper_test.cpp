@@ -1,6 +1,9 @@
-// The gripper holds what it grasps: lift a 3 cm cube by 10 cm, carry it 1 m, put it down.
+// The gripper holds what it grasps through its pads' contact and friction, not a constraint: lift
+// a 3 cm cube by 10 cm, carry it 1 m, put it down; and a poor grasp (no squeeze, a pinch on the
+// end edge of a bar) does not hold.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -59,6 +62,16 @@ class GripperTest : public ::testing::Test {
   /// A cube of edge `size` [m] on the floor at (0.5, 0) and the robot placed so that the
   /// gripper reaches it pointing down; fingers mounted at `gripper_offset` [m].
   void Build(double size, double gripper_offset) {
+    const std::string s = std::to_string(size);
+    BuildWith(R"({"id": "cube", "shape": "box", "size": [)" + s + ", " + s + ", " + s +
+                  R"(], "position": [0.5, 0, )" + std::to_string(size / 2) +
+                  R"(], "colour": "#22aa44", "mass": 0.05})",
+              gripper_offset);
+  }
+
+  /// The scene object `object` (JSON) and the robot placed so that the gripper reaches
+  /// (0.5, 0, 0.035) pointing down, fingers closing along W's y.
+  void BuildWith(const std::string& object, double gripper_offset) {
     // Grasp centre 3.5 cm above the floor so that the fingertips (3 cm past it) clear the floor.
     const Eigen::Vector3d p_grasp(0.5, 0.0, 0.035);
     grasp_ = Solve(model_, p_grasp);
@@ -67,13 +80,10 @@ class GripperTest : public ::testing::Test {
     const std::string robot = "{\"x\": " + std::to_string(grasp_.base.x) +
                               ", \"y\": " + std::to_string(grasp_.base.y) +
                               ", \"yaw\": " + std::to_string(grasp_.base.yaw) + "}";
-    const std::string s = std::to_string(size);
     const core::Scene scene = test::SceneFromJson(
         R"({"robot": )" + robot.substr(0, robot.size() - 1) +
-        ", \"gripper_offset\": " + std::to_string(gripper_offset) + R"(}, "objects": [
-            {"id": "cube", "shape": "box", "size": [)" +
-        s + ", " + s + ", " + s + R"(], "position": [0.5, 0, )" + std::to_string(size / 2) +
-        R"(], "colour": "#22aa44", "mass": 0.05}]})");
+        ", \"gripper_offset\": " + std::to_string(gripper_offset) + R"(}, "objects": [)" +
+        object + "]}");
     sim_ = std::make_unique<SimBackend>(test::FastSimConfig(scene));
   }
 
@@ -144,6 +154,62 @@ TEST_F(GripperTest, WideFingerMountingHoldsALargerCube) {
   EXPECT_NEAR(sim_->ReadState()->gripper_opening, 0.05, 0.002);
   MoveArm(sim_.get(), pre_.q, 2.0);
   EXPECT_NEAR(test::ObjectPose(*sim_, "cube").translation().z(), 0.125, 0.005) << "lifted 10 cm";
+}
+
+TEST_F(GripperTest, ClosingOnlyToTheCubesWidthDoesNotLiftIt) {
+  // The pads touch the cube but do not squeeze it: nothing but friction could hold it, and
+  // friction needs a normal force.
+  MoveArm(sim_.get(), pre_.q, 3.0);
+  MoveArm(sim_.get(), grasp_.q, 2.0);
+  SetGripper(sim_.get(), 0.03);
+  EXPECT_FALSE(sim_->ReadState()->gripper_holding);
+  MoveArm(sim_.get(), pre_.q, 2.0);
+  EXPECT_NEAR(test::ObjectPose(*sim_, "cube").translation().z(), 0.015, 0.002)
+      << "the cube stays on the floor";
+}
+
+/// Tilt [rad] of a bar's long (x) axis from the horizontal.
+double BarTilt(const Eigen::Isometry3d& X_WO) {
+  return std::asin(std::min(1.0, std::abs(X_WO.linear().col(0).z())));
+}
+
+constexpr const char* kBar =
+    R"({"id": "bar", "shape": "box", "size": [0.14, 0.03, 0.03], "position": [%X%, 0, 0.015],
+        "colour": "#22aa44", "mass": 0.1})";
+
+std::string BarAt(double x) {
+  std::string s = kBar;
+  s.replace(s.find("%X%"), 3, std::to_string(x));
+  return s;
+}
+
+TEST_F(GripperTest, ABarGraspedAtItsMiddleStaysLevelWhenLifted) {
+  BuildWith(BarAt(0.5), 0.02);
+  MoveArm(sim_.get(), pre_.q, 3.0);
+  MoveArm(sim_.get(), grasp_.q, 2.0);
+  SetGripper(sim_.get(), 0.0);
+  ASSERT_TRUE(sim_->ReadState()->gripper_holding);
+  MoveArm(sim_.get(), pre_.q, 2.0);
+  test::SpinFor(sim_.get(), 2.0);
+  const Eigen::Isometry3d X = test::ObjectPose(*sim_, "bar");
+  EXPECT_NEAR(X.translation().z(), 0.115, 0.005) << "lifted 10 cm";
+  EXPECT_LT(BarTilt(X), 2.0 * core::kPi / 180) << "held level";
+  EXPECT_TRUE(sim_->ReadState()->gripper_holding);
+}
+
+TEST_F(GripperTest, ABarPinchedOnItsEndEdgeTurnsOutOfTheFingers) {
+  // The bar's end edge runs across the middle of the pads: half a patch, 7 cm from the bar's
+  // centre of mass. The pads' torsional friction cannot hold that moment, so the bar swings
+  // down about the pinch (a weld would have lifted it level).
+  BuildWith(BarAt(0.5 + 0.07), 0.02);
+  MoveArm(sim_.get(), pre_.q, 3.0);
+  MoveArm(sim_.get(), grasp_.q, 2.0);
+  SetGripper(sim_.get(), 0.0);
+  ASSERT_TRUE(sim_->ReadState()->gripper_holding) << "both pads touch the bar's end";
+  MoveArm(sim_.get(), pre_.q, 2.0);
+  test::SpinFor(sim_.get(), 2.0);
+  const Eigen::Isometry3d X = test::ObjectPose(*sim_, "bar");
+  EXPECT_GT(BarTilt(X), 30.0 * core::kPi / 180) << "z " << X.translation().z();
 }
 
 TEST_F(GripperTest, ClosingOnNothingDoesNotHold) {
