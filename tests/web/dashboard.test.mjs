@@ -272,7 +272,9 @@ describe('dashboard', { timeout: 400000 }, () => {
     const moving = await waitFor(async () => {
       const p = (await robot()).base.pose;
       return Math.hypot(p.x - x0.x, p.y - x0.y) > 0.05 && p;
-    }, { timeout: 15000, what: 'base moving' });
+    }, { timeout: 15000, what: 'base moving' }).catch(async (e) => {
+      throw new Error(`${e.message}: ${JSON.stringify(await page.evaluate(() => ({ focus: document.activeElement?.id || document.activeElement?.tagName, estop: document.body.dataset.estop, conn: document.body.dataset.conn, messages: document.getElementById('messages')?.textContent })))} robot ${JSON.stringify(await robot())} from ${JSON.stringify(x0)}`);
+    });
     assert.ok(moving);
     const atClick = errors.length;
     await page.click('#estop');
