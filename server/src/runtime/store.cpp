@@ -43,7 +43,10 @@ core::Expected<std::unique_ptr<Store>> Store::Open(const std::string& path) {
                           "CREATE TABLE IF NOT EXISTS colours (name TEXT PRIMARY KEY, json TEXT NOT NULL);",
                           "CREATE TABLE IF NOT EXISTS flags (key TEXT PRIMARY KEY, value INTEGER NOT NULL);",
                           "CREATE TABLE IF NOT EXISTS tasks (id INTEGER PRIMARY KEY, json TEXT NOT NULL);"}) {
-    if (auto ok = store->Exec(sql); !ok) return tl::unexpected(ok.error());
+    if (auto ok = store->Exec(sql); !ok) {  // e.g. "file is not a database": say which file
+      return core::MakeError(core::ErrorCode::kHardwareFault, "cannot open " + path + ": " + ok.error().message,
+                             "storage");
+    }
   }
   return store;
 }
