@@ -66,6 +66,9 @@ core::Expected<void> TaskRunner::Load() {
   if (!tasks) return tl::unexpected(tasks.error());
   std::lock_guard<std::mutex> lock(mutex_);
   for (const auto& [id, text] : *tasks) {
+    // Past every stored id, read or not: a new task given the id of a row that could not be
+    // read would overwrite that row (INSERT OR REPLACE), and what it held would be lost.
+    next_id_ = std::max(next_id_, id + 1);
     auto task = codec::ParseTaskRecord(text);
     if (!task) {
       std::cerr << "{\"level\":\"warning\",\"msg\":\"task " << id << " skipped: "
@@ -83,7 +86,6 @@ core::Expected<void> TaskRunner::Load() {
       record->task.cancel_requested = false;
       store_.PutTask(id, codec::ToJson(record->task).dump());
     }
-    next_id_ = std::max(next_id_, id + 1);
     records_[id] = std::move(record);
   }
   auto paused = store_.GetFlag("queue_paused");

@@ -40,7 +40,8 @@ class TaskRunner {
   TaskRunner& operator=(const TaskRunner&) = delete;
 
   /// Restores the task history from the Store; tasks left queued or running by an earlier
-  /// process end as cancelled ("interrupted").
+  /// process end as cancelled ("interrupted"). A stored task that cannot be read is skipped
+  /// (logged) and left in the store as it is: new tasks get ids past every stored one.
   core::Expected<void> Load();
 
   /// Installs OnCycle as the loop's cycle hook.
