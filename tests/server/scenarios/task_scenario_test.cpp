@@ -64,6 +64,9 @@ void RunScenario(const std::string& scene_file, std::uint64_t ci_seed) {
 // is chaotic (faithful time: when an answer lands depends on what it cost).
 void RunScenarioRate(const std::string& scene_file, std::uint64_t first, int n, int need) {
   const core::Scene scene = LoadScenarioScene(scene_file);
+  if (const char* env = std::getenv("YOUBOT_SCENARIO_SEED"); env && *env) {
+    n = need = 1;  // scripts/bench/scenarios.sh: one run per seed, the rate is the script's
+  }
   int ok = 0, done = 0;
   std::string failures;
   for (int k = 0; k < n && ok < need && ok + (n - k) >= need; ++k, ++done) {
