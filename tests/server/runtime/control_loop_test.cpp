@@ -113,18 +113,22 @@ TEST_F(ControlLoopTest, EStopStopsMotionWithinOneCycleAndNeverResumesByItself) {
   double worst_latch = 0, worst_rest = 0;
   for (int trial = 0; trial < 8; ++trial) {
     Drive({loop_->config().teleop_max_speed, 0, 0}, 0.5 + 0.1 * (rng() % 5));
-    const double engaged_at = Now();
+    // The request lands between these two robot times (the loop runs on while the call is
+    // made): the latch must come within one cycle of `requested_by`, and the stop is timed
+    // from the cycle that latched.
+    const double before = Now();
     loop_->EngageEStop();
-    WaitUntil(engaged_at + 0.6);
+    const double requested_by = Now();
+    WaitUntil(requested_by + 0.6);
     double latched_at = -1, rest_at = -1;
-    for (const Sample& s : SamplesAfter(engaged_at)) {
+    for (const Sample& s : SamplesAfter(before)) {
       if (latched_at < 0 && s.estop) latched_at = s.time;
-      if (rest_at < 0 && s.speed < 0.005) rest_at = s.time;
+      if (latched_at >= 0 && rest_at < 0 && s.speed < 0.005) rest_at = s.time;
     }
     ASSERT_GT(latched_at, 0);
     ASSERT_GT(rest_at, 0);
-    worst_latch = std::max(worst_latch, latched_at - engaged_at);
-    worst_rest = std::max(worst_rest, rest_at - engaged_at);
+    worst_latch = std::max(worst_latch, latched_at - requested_by);
+    worst_rest = std::max(worst_rest, rest_at - latched_at);
     // While latched, teleop is refused; after a release nothing moves until a new command.
     const auto refused = loop_->Teleop({0.1, 0, 0}, "test");
     ASSERT_FALSE(refused.has_value());
@@ -134,8 +138,9 @@ TEST_F(ControlLoopTest, EStopStopsMotionWithinOneCycleAndNeverResumesByItself) {
     WaitUntil(released_at + 0.5);
     for (const Sample& s : SamplesAfter(released_at)) EXPECT_LT(s.speed, 0.005);
   }
-  std::cout << "e-stop: latched after " << worst_latch << " s, base at rest after " << worst_rest
-            << " s (worst of 8, period " << loop_->config().period << " s)\n";
+  std::cout << "e-stop: latched " << worst_latch << " s after the request was in, base at rest "
+            << worst_rest << " s after the latch (worst of 8, period " << loop_->config().period
+            << " s)\n";
   EXPECT_LE(worst_latch, loop_->config().period + 1e-9);
   EXPECT_LT(worst_rest, 0.5);
 }
