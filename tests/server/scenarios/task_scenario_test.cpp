@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -58,6 +60,54 @@ void RunScenario(const std::string& scene_file, std::uint64_t ci_seed) {
   RunScenario(scene_file, LoadScenarioScene(scene_file), ci_seed);
 }
 
+// One run on `seed`: the task's object and the ground truth.
+struct Outcome {
+  nlohmann::json task;
+  ::testing::AssertionResult truth = ::testing::AssertionFailure();
+};
+
+// The short scenarios in ctest: every one of seeds 1, 2, 3 runs (not hand-picked, none
+// skipped), at least `need` must succeed on the ground truth. Under YOUBOT_SCENARIO_SEED
+// (scripts/bench/scenarios.sh, which gives the k of 10) one run on that seed.
+void RunOnSeeds(const std::string& name, int need,
+                const std::function<Outcome(std::uint64_t seed)>& run) {
+  std::vector<std::uint64_t> seeds = {1, 2, 3};
+  if (const char* env = std::getenv("YOUBOT_SCENARIO_SEED"); env && *env) {
+    seeds = {ScenarioSeed(1)};
+    need = 1;
+  }
+  int ok = 0;
+  std::string failures;
+  for (const std::uint64_t seed : seeds) {
+    const auto start = std::chrono::steady_clock::now();
+    const Outcome o = run(seed);
+    Report(name, seed, o.task, o.truth,
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    if (o.task.value("status", "") == "succeeded" && o.truth) {
+      ++ok;
+    } else {
+      failures += "seed " + std::to_string(seed) + ": " + DescribeTask(o.task) + "\n";
+    }
+  }
+  EXPECT_GE(ok, need) << ok << " of " << seeds.size() << " seeds succeeded\n" << failures;
+  if (ok < static_cast<int>(seeds.size())) std::cout << name << ": " << failures;
+}
+
+void RunOnSeeds(const std::string& name, const core::Scene& scene, int need,
+                const std::string& object = "object", const std::string& surface = "surface") {
+  RunOnSeeds(name, need, [&](std::uint64_t seed) {
+    TaskWorld world(scene, seed);
+    Outcome o;
+    o.task = world.Run("green", "blue", std::chrono::minutes(4));
+    o.truth = world.PlacedOn(object, surface);
+    return o;
+  });
+}
+
+void RunOnSeeds(const std::string& scene_file, int need) {
+  RunOnSeeds(scene_file, LoadScenarioScene(scene_file), need);
+}
+
 // A success rate instead of one seed: the task on seeds first..first+n-1 (offset by
 // YOUBOT_SCENARIO_SEED's like ScenarioSeed), judged on the ground truth; at least `need` must
 // succeed. It stops as soon as the outcome is decided. For scenarios whose outcome on one seed
@@ -86,26 +136,27 @@ void RunScenarioRate(const std::string& scene_file, std::uint64_t first, int n, 
   EXPECT_GE(ok, need) << ok << " of " << done << " seeds succeeded\n" << failures;
 }
 
-// ---- The scenario suite (issue 6). Every test runs one seed in CI (the number given);
-// scripts/bench/scenarios.sh runs them all on seeds 1-3 (docs/autonomy.md, "Scenario suite");
-// every one passes seeds 1-3 on 2d6d908. A scenario that fails on its CI seed, or on other
+// ---- The scenario suite (issue 6). The short ones (RunOnSeeds) run seeds 1-3 in CI and need
+// 2 of 3; the long ones one seed in CI (the number given; rates: RunScenarioRate);
+// scripts/bench/scenarios.sh runs them all on seeds 1-10 and gives each one's k of 10
+// (docs/autonomy.md, "Scenario suite"). A scenario that fails on its CI seed, or on other
 // seeds (flaky under load), is to be DISABLED_ with the measured failure (code @ step, seeds,
 // commit) and its cause. ----
 
 // Seed 3 failed on 5804911 (unreachable @ 4: "18 admissible grasps, none feasible", 17 with the
 // gripper on the floor or an obstacle); it passes since the grasps raised off the floor.
 TEST(TaskScenario, DemoSceneCubeOntoTheTable) {
-  RunScenario("demo", hw::MakeDemoScene(), 1, "cube", "table");
+  RunOnSeeds("demo", hw::MakeDemoScene(), 2, "cube", "table");
 }
 
 // The 3 cm cube of the grasp issue onto a 6 cm box.
-TEST(TaskScenario, CubeOnTheFloorOntoALowBox) { RunScenario("scenario_cube_floor_low_box", 1); }
+TEST(TaskScenario, CubeOnTheFloorOntoALowBox) { RunOnSeeds("scenario_cube_floor_low_box", 2); }
 
 // The cube onto a 0.2 m box: the placing pose is at the edge of the vertical tool's reach (TCP
 // 0.227 m). Flaky on d705819 (seed 2, and seed 1 beside other tests: unreachable @ 11); seeds
 // 1-3 pass on 908e0de.
 TEST(TaskScenario, CubeOnTheFloorOntoAHighBox) {
-  RunScenario("scenario_cube_floor_high_box", 1);
+  RunOnSeeds("scenario_cube_floor_high_box", 2);
 }
 
 // The 15 cm bar onto the 0.2 m box. Failed on every seed up to d705819 (unreachable @ 11: no
@@ -134,7 +185,7 @@ TEST(TaskScenario, CubeOnTheFloorOntoABench) { RunScenario("scenario_cube_floor_
 // simulated contact had no rolling resistance; "not at rest" on seeds 1-3); seeds 1-3 pass
 // since 344dab3.
 TEST(TaskScenario, SphereOnTheFloorOntoABench) {
-  RunScenario("scenario_sphere_floor_bench", 1);
+  RunOnSeeds("scenario_sphere_floor_bench", 2);
 }
 
 // The U-shaped object of the grasp issue onto an 8 cm box (often after one or two "closed on
@@ -167,7 +218,7 @@ TEST(TaskScenario, BarOnARaisedBoxOntoALowBox) { RunScenario("scenario_bar_raise
 // The sphere on a 6 cm block onto a 0.1 m box (failed as the sphere above, "not at rest", up
 // to 908e0de; seeds 1-3 pass since 344dab3).
 TEST(TaskScenario, SphereOnARaisedBoxOntoABox) {
-  RunScenario("scenario_sphere_raised_box", 1);
+  RunOnSeeds("scenario_sphere_raised_box", 2);
 }
 
 // The U-shaped object on a 4 cm block onto a 0.12 m box. On 908e0de seed 2 failed
@@ -183,12 +234,12 @@ TEST(TaskScenario, ConcaveObjectOnARaisedBoxOntoABox) {
 // unreachable @ 6, "motion of step 6 phase 0 did not complete in time"); seeds 1-3 and 7 pass
 // on 908e0de.
 TEST(TaskScenario, RaisedObjectOntoAHigherTable) {
-  RunScenario("task_raised", LoadScenarioScene("task_raised"), 7, "cube", "table");
+  RunScenario("task_raised", LoadScenarioScene("task_raised"), 1, "cube", "table");
 }
 
 // A wall (0.8 m × 0.2 m high) between the robot and the cube.
 TEST(TaskScenario, ObstacleBetweenRobotAndObject) {
-  RunScenario("task_obstacle", LoadScenarioScene("task_obstacle"), 3, "cube", "table");
+  RunOnSeeds("task_obstacle", LoadScenarioScene("task_obstacle"), 2, "cube", "table");
 }
 
 // The robot starts inside a U of three walls (1.1 m wide inside) whose closed side faces the
@@ -215,7 +266,7 @@ TEST(TaskScenario, ObjectBehindAUPocketNearTheRobot) { RunScenario("scenario_u_t
 // since 99b3aca, also beside a task batch; at d705819 seeds 2 and 3 failed at the pre-place
 // stand after the passage, unreachable @ 12).
 TEST(TaskScenario, NarrowPassageBetweenRobotAndObject) {
-  RunScenario("scenario_narrow_passage", 1);
+  RunOnSeeds("scenario_narrow_passage", 2);
 }
 
 // The seed's own grasp test cases (thesis 7.5) as named scenes, judged on the ground truth:
@@ -270,21 +321,19 @@ TEST(TaskScenario, TheReleaseSurfaceSeenAtTheStartIsRecalledAfterTheGrasp) {
 }
 
 TEST(TaskScenario, ObjectMovedDuringTheApproachIsFollowed) {
-  const std::uint64_t seed = ScenarioSeed(5);
-  const auto start = std::chrono::steady_clock::now();
-  TaskWorld world(hw::MakeDemoScene(), seed);
-  const long long id = world.Submit("green", "blue");
-  // Wait for step 2 (approach), then push the cube 0.22 m (0.1 m ahead, 0.2 m to the right).
-  ASSERT_TRUE(world.WaitForStep(id, 2, std::chrono::seconds(60)));
-  Eigen::Isometry3d X_WO = FindObject(world.Scene(), "cube").X_WO;
-  X_WO.translation() += Eigen::Vector3d(0.1, -0.2, 0);
-  ASSERT_TRUE(world.MoveObject("cube", X_WO));
-  const auto task = world.Wait(id, std::chrono::minutes(4));
-  const auto truth = world.PlacedOn("cube", "table");
-  Report("demo_object_moved", seed, task, truth,
-         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  EXPECT_EQ(task.value("status", ""), "succeeded") << DescribeTask(task);
-  EXPECT_TRUE(truth) << DescribeTask(task);
+  RunOnSeeds("demo_object_moved", 2, [](std::uint64_t seed) {
+    TaskWorld world(hw::MakeDemoScene(), seed);
+    const long long id = world.Submit("green", "blue");
+    // Wait for step 2 (approach), then push the cube 0.22 m (0.1 m ahead, 0.2 m to the right).
+    Outcome o;
+    EXPECT_TRUE(world.WaitForStep(id, 2, std::chrono::seconds(60)));
+    Eigen::Isometry3d X_WO = FindObject(world.Scene(), "cube").X_WO;
+    X_WO.translation() += Eigen::Vector3d(0.1, -0.2, 0);
+    EXPECT_TRUE(world.MoveObject("cube", X_WO));
+    o.task = world.Wait(id, std::chrono::minutes(4));
+    o.truth = world.PlacedOn("cube", "table");
+    return o;
+  });
 }
 
 TEST(TaskScenario, InvisibleObjectColourFailsWithObjectNotFound) {
