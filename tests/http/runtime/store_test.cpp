@@ -98,7 +98,7 @@ TEST_F(StoreTest, AFileThatIsNoDatabaseIsRefusedNamingItAndLeftAsItWas) {
   EXPECT_EQ(Slurp(path_), garbage) << "the file was changed";
 }
 
-TEST_F(StoreTest, ATruncatedDatabaseIsReportedNeverReadAsEmpty) {
+TEST_F(StoreTest, ATruncatedDatabaseIsRefusedNamingItAndLeftAsItWas) {
   Fill(200);
   const auto size = fs::file_size(path_);
   ASSERT_FALSE(fs::exists(path_ + "-wal") && fs::file_size(path_ + "-wal") > 0)
@@ -106,17 +106,31 @@ TEST_F(StoreTest, ATruncatedDatabaseIsReportedNeverReadAsEmpty) {
   ASSERT_GT(size, 200u * 2000u);
   fs::resize_file(path_, size / 2);  // the tail of the file lost (a full disk, a bad copy)
   const std::string truncated = Slurp(path_);
-  auto store = Store::Open(path_);
-  if (!store) {  // refused at once: fine, if it says so
-    EXPECT_EQ(store.error().code, core::ErrorCode::kHardwareFault);
-  } else {
-    const auto tasks = (*store)->Tasks();
-    ASSERT_FALSE(tasks) << "a truncated database read as " << tasks->size() << " of 200 tasks";
-    EXPECT_EQ(tasks.error().code, core::ErrorCode::kHardwareFault);
-    EXPECT_FALSE(tasks.error().message.empty());
-  }
-  store = {};
+  const auto store = Store::Open(path_);
+  ASSERT_FALSE(store) << "a truncated database was opened";
+  EXPECT_EQ(store.error().code, core::ErrorCode::kHardwareFault);
+  EXPECT_NE(store.error().message.find(path_), std::string::npos) << store.error().message;
   EXPECT_EQ(Slurp(path_), truncated) << "what was left of the file was changed";
+}
+
+TEST_F(StoreTest, ADamagedPageIsReportedWhenReadNeverReadAsFewerTasks) {
+  Fill(200);
+  const auto size = fs::file_size(path_);
+  {  // four pages in the middle overwritten (a bad sector, a stray write); the header intact
+    std::fstream f(path_, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(size / 2 - (size / 2) % 4096));
+    const std::string junk(4 * 4096, '\xa5');
+    f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+  }
+  const std::string damaged = Slurp(path_);
+  {
+    auto store = Store::Open(path_);
+    ASSERT_TRUE(store) << "the header is intact: " << store.error().message;
+    const auto tasks = (*store)->Tasks();
+    ASSERT_FALSE(tasks) << "a damaged database read as " << tasks->size() << " of 200 tasks";
+    EXPECT_EQ(tasks.error().code, core::ErrorCode::kHardwareFault);
+  }
+  EXPECT_EQ(Slurp(path_), damaged) << "the damaged file was changed";
 }
 
 TEST_F(StoreTest, ConcurrentWritersLoseNothing) {
