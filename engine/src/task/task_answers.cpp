@@ -47,7 +47,7 @@ SeedGraspSynthesiser::SeedGraspSynthesiser(const TaskConfig& task, bool align_rh
     : arm_(task.arm), align_rho4_(align_rho4) {
   generation_.gripper.finger_offset = task.gripper_min;
   generation_.gripper.stroke = task.gripper_max - task.gripper_min;
-  generation_.min_squeeze = task.empty_margin;  // what the grasp check in step 6 calls held
+  generation_.min_squeeze = task.min_squeeze;  // above what step 6 calls closed on nothing
 }
 
 GraspSynthesis SeedGraspSynthesiser::Synthesise(const perception::OrientedCloud& model,

@@ -117,7 +117,10 @@ struct TaskConfig {
                                         ///< the base actually stopped; this only keeps the arm
                                         ///< off its hard stops) [rad]
   double gripper_settle = 1.6;      ///< closing / opening takes at most this [s]
-  double empty_margin = 0.004;      ///< closed within this of gripper_min = closed on nothing [m]
+  double empty_margin = 0.002;      ///< closed within this of gripper_min = closed on nothing [m]
+                                    ///< (the pads give about 0.5 mm each under the squeeze)
+  double min_squeeze = 0.004;       ///< a grasp needs the faces under its pads this much
+                                    ///< wider than gripper_min [m]
   int max_grasp_attempts = 3;       ///< grasps tried (re-synthesised) before grasp_failed
   int max_place_attempts = 3;       ///< places tried (the surface approached again from
                                     ///< another side) before unreachable
