@@ -27,7 +27,8 @@ info:
 
     E-stop: `POST /api/v1/robot/estop` applies the stop on the request's own thread (not at the next
     control cycle) and stores the latch before it answers; a server that stopped latched (even by
-    kill -9) comes up latched. Engaging cancels the running and queued tasks and pauses the queue;
+    kill -9) comes up latched. Engaging ends the running task (`failed`, code `estop`), cancels
+    the queued ones and pauses the queue;
     while latched, `POST /api/v1/tasks` is 409 `estop`. Releasing never starts motion: the queue
     stays paused (also across restarts) until `POST /api/v1/tasks/resume`.
 

@@ -87,10 +87,11 @@ test('engaging the e-stop cancels the running and the queued tasks and pauses th
   try {
     await until('both ended', async () => !['queued', 'running'].includes(await taskStatus(server, a)) &&
                 !['queued', 'running'].includes(await taskStatus(server, b)), { timeoutMs: 60000 });
-    // The running one is cancelled or ends failed by the e-stop (as before); the queued one is cancelled.
+    // The running one ends failed with code estop (always: not cancelled by a race with the
+    // control cycle); the queued one is cancelled.
     const ta = (await call(server, 'GET', `/api/v1/tasks/${a}`)).json;
-    assert.ok(ta.status === 'cancelled' || (ta.status === 'failed' && /estop|e-stop|emergency/i.test(JSON.stringify(ta.error))),
-              `the running task: ${ta.status} ${JSON.stringify(ta.error)}`);
+    assert.equal(`${ta.status}/${ta.error && ta.error.code}`, 'failed/estop',
+                 `the running task: ${ta.status} ${JSON.stringify(ta.error)}`);
     assert.equal(await taskStatus(server, b), 'cancelled', 'the queued task');
     assert.equal((await tasks(server)).queue, 'paused');
   } finally {

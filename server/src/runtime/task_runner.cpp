@@ -340,7 +340,12 @@ void TaskRunner::OnCycle(hw::RobotBackend& backend, const RobotSnapshot& snap) {
     std::lock_guard<std::mutex> lock(mutex_);
     cancel = cancel_requested_.count(a.id) > 0;
   }
-  loop_.set_hold_world(a.run->Cycle(backend, snap, cancel, loop_.config().period));
+  // The e-stop latches before it requests the cancel (POST robot/estop): a cancel seen here
+  // with the latch set is the e-stop's, so the task ends `estop` whichever of the two this
+  // cycle's snapshot, taken earlier, caught.
+  RobotSnapshot seen = snap;
+  seen.estop = snap.estop || loop_.estop();
+  loop_.set_hold_world(a.run->Cycle(backend, seen, cancel, loop_.config().period));
 
   // Publish: step changes and the end are persisted.
   const engine::TaskState& s = a.run->state();

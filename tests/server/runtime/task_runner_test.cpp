@@ -197,11 +197,11 @@ TEST_F(TaskRunnerTest, AReleasedEStopNeverStartsAQueuedTask) {
   ASSERT_TRUE(runner_->Pause());
   runner_->RequestCancelAll("estop");
 
-  // Ended at once, either way the spec allows: cancelled by the engage, or failed `estop` when
-  // the loop's cycle saw the latch before the cancel.
+  // Ended at once, always by the e-stop: failed `estop`, never `cancelled` (which of the two a
+  // cycle saw first, the latch or the cancel, used to decide).
   const json stopped = WaitFinished(a);
   const std::string how = stopped.value("status", "") + "/" + stopped["error"].value("code", "");
-  EXPECT_TRUE(how == "cancelled/cancelled" || how == "failed/estop") << how;
+  EXPECT_EQ(how, "failed/estop");
   const json cancelled = WaitFinished(b);
   EXPECT_EQ(cancelled.value("status", ""), "cancelled");
   EXPECT_TRUE(cancelled["started_at"].is_null());
