@@ -283,6 +283,13 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
         width = std::max(width, spread(a));
       }
       object_upright_ = object_height_ > 1.15 * width;
+      // How it stood when first seen upright: a can that fell over before a grasp held it
+      // (squeezed out of the fingers, knocked over) is modelled lying the next time, and placed
+      // lying it must not count as placed as it stood.
+      if (object_upright_ && !stood_upright_) {
+        stood_upright_ = true;
+        stood_height_ = object_height_;
+      }
     }
   }
   auto oriented = perception::PreprocessCloud(object_model_);
@@ -591,12 +598,13 @@ TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& ca
   // laid on a side by the plan, must stand as tall again: seen at under 3/4 of its height it fell
   // over (a standing can now lies).
   const bool kept_upright = findings_.place_tilt.value_or(0.0) < 1.0;  // not laid on a side
-  const double expected = object_height_;
-  e.fell_over = e.on_surface && kept_upright && object_upright_ &&
+  const double expected = stood_upright_ ? stood_height_ : object_height_;
+  e.fell_over = e.on_surface && kept_upright && stood_upright_ &&
                 highest - top < 0.75 * expected;
   e.message = std::to_string(p.cols()) + " points, highest " + std::to_string(highest) +
               " m (surface " + std::to_string(top) + " m; it stood " + std::to_string(expected) +
-              " m high), " + std::to_string(off) + " m from the placing pose";
+              " m high" + (stood_upright_ && !object_upright_ ? " when first seen, and was grasped lying" : "") +
+              "), " + std::to_string(off) + " m from the placing pose";
   findings_.placement_seen = PlacementSeen{static_cast<int>(p.cols()), highest, off, e.on_surface};
   return e;
 }

@@ -8,11 +8,15 @@
 #include <gtest/gtest.h>
 
 #include "support/perception_scenes.hpp"
+#include "youbot/hw/scene_json.hpp"
 
 namespace youbot::engine {
 namespace {
 
 struct Views {
+  Views() = default;
+  explicit Views(core::Scene s) : scene(std::move(s)) {}
+
   core::Scene scene = test::LoadTestScene("grasp_small_cube");
   Eigen::Vector3d p_WO = test::FindObject(scene, "target").X_WO.translation();
   std::vector<core::Pose2d> poses = TaskViewPoses();
@@ -173,6 +177,73 @@ TEST(TaskAnswers, ALookSeesTheOtherColourAndTheObstaclesInTheSameFrame) {
     on_crate += d.cwiseAbs().maxCoeff() < 0.15 + 0.02;  // the crate is 0.3 m square
   }
   EXPECT_GT(on_crate, 0.9 * crate.obstacles.cols()) << on_crate << " of " << crate.obstacles.cols();
+}
+
+}  // namespace
+}  // namespace youbot::engine
+
+namespace youbot::engine {
+namespace {
+
+// A green can 0.9 m ahead, standing (rpy 0) or lying (axis along y), on the floor or on a
+// 0.1 m blue table.
+core::Scene CanScene(bool lying, double table) {
+  const double r = 0.015, l = 0.06;
+  const double z = table + (lying ? r : l / 2);
+  std::string objects = R"({"id": "target", "shape": "cylinder", "radius": 0.015, "length": 0.06,
+      "position": [0.9, 0, )" + std::to_string(z) + R"(], "rpy": [)" + (lying ? "1.5708" : "0") +
+                        R"(, 0, 0], "colour": "#22aa44", "mass": 0.05})";
+  if (table > 0) {
+    objects += R"(, {"id": "table", "shape": "box", "size": [0.4, 0.4, )" + std::to_string(table) +
+               R"(], "position": [0.9, 0, )" + std::to_string(table / 2) +
+               R"(], "colour": "#2244cc", "fixed": true})";
+  }
+  auto scene = hw::ParseScene(R"({"robot": {"x": 0, "y": 0, "yaw": 0}, "objects": [)" + objects + "]}");
+  EXPECT_TRUE(scene.has_value()) << (scene ? "" : scene.error().message);
+  return scene ? *scene : core::Scene{};
+}
+
+// Step 12's look at a can lying on the table where it was placed, after the task modelled it
+// standing (`stood_first`) and then lying (a retry after it fell out of the fingers).
+PlacementVerified VerifyLyingCan(bool stood_first) {
+  TaskConfig config;
+  TaskAnswers answers(config, AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  for (bool lying : {false, true}) {
+    if (!lying && !stood_first) continue;
+    Views v(CanScene(lying, 0));
+    v.Take(answers, s);
+    answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+  }
+  const core::Scene placed = CanScene(true, 0.1);
+  hw::RaycastCamera camera{placed, hw::RaycastCameraConfig{}};
+  s.place.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.9, 0, 0.1));
+  s.pose = {0.2, 0, 0};  // backed off, facing it
+  const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
+    return camera.Render(hw::CalcCameraPose(s.pose));
+  };
+  const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
+  EXPECT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
+  return e && std::holds_alternative<PlacementVerified>(*e) ? std::get<PlacementVerified>(*e)
+                                                             : PlacementVerified{};
+}
+
+TEST(TaskAnswers, ACanThatStoodWhenFirstSeenAndIsPlacedLyingFellOver) {
+  // The scenario suite's false success (can onto a round table, seed 3): the can squeezed out of
+  // an off-centre grasp and fell, was grasped again lying and placed lying; the check compared
+  // it with the lying model and called it placed.
+  const PlacementVerified e = VerifyLyingCan(true);
+  ASSERT_TRUE(e.seen) << e.message;
+  EXPECT_TRUE(e.on_surface) << e.message;
+  EXPECT_TRUE(e.fell_over) << e.message;
+  EXPECT_NE(e.message.find("grasped lying"), std::string::npos) << e.message;
+}
+
+TEST(TaskAnswers, ACanLyingFromTheStartIsPlacedAsItLay) {
+  const PlacementVerified e = VerifyLyingCan(false);
+  ASSERT_TRUE(e.seen) << e.message;
+  EXPECT_TRUE(e.on_surface) << e.message;
+  EXPECT_FALSE(e.fell_over) << e.message;
 }
 
 }  // namespace

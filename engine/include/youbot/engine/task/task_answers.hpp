@@ -174,6 +174,8 @@ class TaskAnswers {
   Eigen::Matrix3Xd placed_object_ = Eigen::Matrix3Xd(3, 0);
   double object_height_ = 0;     ///< the merged model's height as it stood [m] …
   bool object_upright_ = false;  ///< … taller than 1.15 × its width: kept upright
+  bool stood_upright_ = false;   ///< some model of this task's object was upright …
+  double stood_height_ = 0;      ///< … the first such model's height: how it stood [m]
   TaskFindings findings_;
 };
 
