@@ -170,9 +170,11 @@ TEST(TaskScenario, BarOnTheFloorOntoAHighBox) {
 // An upright can (r 15 mm, 6 cm) onto a round table (cylinder, r 0.25 m, 0.12 m high), judged
 // upright since 06c5452: before the base slid the open fingers out after the retreat, the
 // fold's swing knocked the released can over on seed 1 (grasp_failed @ 12, "fell over"); on
-// 06c5452 seed 1 passes. Judged as a rate: 2 of seeds 1-3.
+// 06c5452 seed 1 passes. With the grip by contact (no weld) 8 of seeds 1-10 on 5f64d9f, and
+// one of the 8 (seed 3) a false success since fixed (0652c98: the can squeezed out of an
+// off-centre grasp, fell, and was placed lying): 7 of 10. Judged as a rate: 3 of seeds 1-6.
 TEST(TaskScenario, CanOnTheFloorOntoARoundTable) {
-  RunScenarioRate("scenario_can_floor_round_table", 1, 3, 2);
+  RunScenarioRate("scenario_can_floor_round_table", 1, 6, 3);
 }
 
 // The cube onto a compound bench (top 0.5 × 0.3 m at 0.15 m on two legs). Seeds 2, 3 failed on
@@ -224,7 +226,7 @@ TEST(TaskScenario, SphereOnARaisedBoxOntoABox) {
 // The U-shaped object on a 4 cm block onto a 0.12 m box. On 908e0de seed 2 failed
 // (unreachable @ 6): two grasps across a 1.5 cm wall closed on nothing (the gripper closes to
 // 2 cm), then the back-off hit joint 4's limit. Seeds 1-3 pass since 2d6d908 (grasps must
-// squeeze the part).
+// squeeze the part). 8 of seeds 1-10 on 5f64d9f (seeds 5, 7: no_grasp @ 4).
 TEST(TaskScenario, ConcaveObjectOnARaisedBoxOntoABox) {
   RunScenario("scenario_concave_raised_box", 1);
 }
@@ -273,6 +275,10 @@ TEST(TaskScenario, NarrowPassageBetweenRobotAndObject) {
 // 1 small cube, 2 bar, 3 concave object, 4 small sphere, 6 cube on cube and 7 cylinder on cube
 // are CubeOnTheFloor…, BarOnTheFloor…, ConcaveObjectOnTheFloor…, SphereOnTheFloor…,
 // CubeOnARaisedBox… and CanOnARaisedBox… above; 5, 8, 9, 10 and 11 are these.
+// Below the suite's 9 of 10 on 5f64d9f (scripts/bench/scenarios.sh, issue 23's to fix): case 5
+// 7 of 10 (unreachable @ 6 on seeds 3, 5, @ 12 on 6), case 8 6 of 10 (unreachable @ 6 on seeds
+// 3, 6, 9, 10: the arm's pre-grasp between the blocks not reached, or the base blocked off its
+// stand). Their CI seed, 1, passed every run so far.
 TEST(TaskScenario, SeedTestCase5ConcaveBigObjectOnAPedestal) {
   RunScenario("seed_tc05_concave_big_object", 1);
 }
