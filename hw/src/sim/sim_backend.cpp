@@ -987,7 +987,7 @@ struct SimBackend::Impl {
     return patches;
   }
 
-  /// Fingers, grasp constraint, rest locks and odometry, every control_period of sim time.
+  /// Fingers and grip, rest locks and odometry, every control_period of sim time.
   void ControlTick() {
     Shared& sh = world->shared;
     const double dt = config.control_period;

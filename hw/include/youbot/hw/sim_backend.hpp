@@ -70,7 +70,8 @@ class PreparedScene {
 /// The simulated youBot (seed appendix B, JyouBot) on Simbody 3.7: planar base under
 /// velocity set-points with force limits, the 5 arm joints with URDF geometry
 /// (engine::MakeYoubotArmModel), the seed's dynamic parameters (appendix D), joint limits,
-/// speed and torque limits; coupled kinematic fingers with a grasp constraint; compliant
+/// speed and torque limits; coupled kinematic fingers that squeeze what they grasp (held by the
+/// pads' compliant contact and stuck soft-finger friction, no constraint); compliant
 /// point contact with regularised friction between scene shapes (own narrow phase, since
 /// Simbody 3.7 skips brick–brick pairs); ray-cast RGB-D camera and proximity rays; seeded
 /// odometry drift. Deterministic for a given seed and sequence of calls. Thread-safe (one mutex).
