@@ -130,7 +130,9 @@ struct TaskConfig {
                                     ///< arm alone keeps less, the base moves along [rad]
   double line_hold_timeout = 4;     ///< a whole-robot segment waits this long at most for
                                     ///< the base to catch up [s]
-  double slide_out = 0.06;          ///< step 12: the base's sideways slide after the retreat [m]
+  double slide_out = 0.10;          ///< step 12: the base's sideways slide after the retreat [m]
+                                    ///< (6 cm left the pads 1.4 cm clear of a 3 cm can after a
+                                    ///< 3 cm rise, and the fold swept them back into it)
   double verify_backoff = 0.3;      ///< step 12: the base backs off this far after placing,
                                     ///< so the object is beyond the camera's near limit [m] …
   double verify_backoff_timeout = 6;  ///< … for at most this long, then the camera checks [s]
