@@ -59,6 +59,14 @@ info:
     `{"type":"subscribed","state","tasks","cloud_hz"}`); a bad message gets
     `{"type":"error","error":{code,message,details}}` (the REST error shape).
 
+    Drive commands: `{"teleop":{"vx","vy","wz","ttl"},"id"}` is `POST /api/v1/robot/base/velocity`
+    with that body, the connection's token role and its client id (`?client=` on the upgrade URL, or
+    `X-Client-Id`), so the same rules hold: a viewer token gets 403 `forbidden`, a latched e-stop 409
+    (`condition` `estop`), another client's lease 409 `lease_held`, bounds 422. The answer is
+    `{"type":"teleop","id","accepted":true,"expires_in","twist"}`, or
+    `{"type":"error","id","status",error}` with the HTTP status the REST call would have had. A
+    teleop message carries nothing but `teleop` and `id`.
+
     - `state` (JSON text, `{"type":"state", ...Robot}`): at 20 Hz, latest-only — if the previous
       state message has not been written yet it is replaced by the newer one.
     - `tasks` (JSON text): `{"type":"task","task":Task}` when a task is queued, starts, changes
@@ -195,13 +203,20 @@ paths:
       tags: [robot]
       operationId: teleopBase
       x-access: operator
-      summary: Teleop twist in base_footprint; expires after 0.15 s, the base is at rest within 0.5 s of the last command.
-      description: Bounds (never clamped, 422 beyond them) — |(vx, vy)| ≤ 0.3 m/s, |wz| ≤ 1.0 rad/s.
+      summary: Teleop twist in base_footprint, valid `ttl` s (default 0.15 s, at most 0.5 s); then the base brakes by itself.
+      description: >-
+        Bounds (never clamped, 422 beyond them) — |(vx, vy)| ≤ 0.3 m/s, |wz| ≤ 1.0 rad/s, 0.01 s ≤ ttl ≤ 0.5 s.
+        A command holds until its deadline (`ttl` of robot or wall time after it arrived, whichever
+        ends first; each new command replaces the last one and its deadline). Once it lapses the control
+        loop ramps the set-point down (3 m/s², 6 rad/s²) and the base brakes: with the default validity it
+        is at rest within 0.5 s of the last command, with 0.5 s within 0.3 s of the deadline. A client
+        streaming commands (the dashboard: 10 Hz, each valid 0.5 s) tolerates late ones without the base
+        braking between them. The same command can be sent on the stream (`{"teleop":{…}}`).
       requestBody:
         required: true
         content:
           application/json:
-            schema: {$ref: '#/components/schemas/Twist'}
+            schema: {$ref: '#/components/schemas/TeleopCommand'}
       responses:
         '200':
           description: Accepted.
@@ -833,6 +848,14 @@ components:
         vx: {type: number, description: '[m/s] forward'}
         vy: {type: number, description: '[m/s] left'}
         wz: {type: number, description: '[rad/s] counter-clockwise'}
+    TeleopCommand:
+      type: object
+      additionalProperties: false
+      properties:
+        vx: {type: number, description: '[m/s] forward (default 0)'}
+        vy: {type: number, description: '[m/s] left (default 0)'}
+        wz: {type: number, description: '[rad/s] counter-clockwise (default 0)'}
+        ttl: {type: number, minimum: 0.01, maximum: 0.5, description: 'How long the command holds [s] (default 0.15).'}
     ArmCommand:
       type: object
       additionalProperties: false
@@ -856,6 +879,7 @@ components:
       properties:
         accepted: {const: true}
         expires_in: {type: number, description: '[s]'}
+        twist: {$ref: '#/components/schemas/Twist'}
         joints: {$ref: '#/components/schemas/Joints'}
         opening: {type: number}
     EstopState:
@@ -883,6 +907,8 @@ components:
             pose_source: {enum: [ground_truth, odometry]}
             odometry: {$ref: '#/components/schemas/Pose2d'}
             velocity: {$ref: '#/components/schemas/Twist'}
+            setpoint: {$ref: '#/components/schemas/Twist', description: 'The twist the control loop commanded last (teleop after its ramps) [m/s, rad/s].'}
+            teleop_expires_in: {type: number, description: 'Robot time [s] the last teleop command still holds; 0 once it lapsed.'}
         arm:
           type: object
           required: [joints, velocities, torques, tcp]
@@ -927,7 +953,8 @@ components:
           properties:
             teleop_max_speed: {type: number}
             teleop_max_yaw_rate: {type: number}
-            teleop_ttl: {type: number}
+            teleop_ttl: {type: number, description: 'Default validity of a teleop command [s].'}
+            teleop_max_ttl: {type: number, description: 'Longest validity a teleop command may ask for [s].'}
             lease_ttl: {type: number}
             joint_min: {$ref: '#/components/schemas/Joints'}
             joint_max: {$ref: '#/components/schemas/Joints'}

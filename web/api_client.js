@@ -98,7 +98,7 @@ export class ApiClient {
 
   // The operations the dashboard uses, by their names in the spec.
   robot() { return this.get('/robot'); }
-  teleop(vx, vy, wz) { return this.post('/robot/base/velocity', { vx, vy, wz }); }
+  teleop(vx, vy, wz, ttl) { return this.post('/robot/base/velocity', ttl ? { vx, vy, wz, ttl } : { vx, vy, wz }); }
   armNamed(named) { return this.put('/robot/arm', { named }); }
   gripper(state) { return this.put('/robot/gripper', { state }); }
   engageEstop() { return this.post('/robot/estop'); }

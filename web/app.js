@@ -25,15 +25,15 @@ try {
   viewBox.textContent = '3-D view unavailable in this browser (WebGL): ' + e.message;
 }
 
+const stream = new StreamClient(token, { subscribe: ['state', 'tasks', 'cloud'], cloud_hz: 5 }, window, clientId());
 const estop = setupEstop({ api, notify });
-const teleop = setupTeleop({ api, notify, store });
+const teleop = setupTeleop({ api, notify, store, stream });
 const colours = setupColours({ api, notify, store });
 const tasks = setupTasks({
   api, notify, store,
   onTask: (t) => view?.setTask(t, t ? { object: store.colours[t.object_colour], release: store.colours[t.release_colour] } : null),
 });
 
-const stream = new StreamClient(token, { subscribe: ['state', 'tasks', 'cloud'], cloud_hz: 5 });
 setupStatus({ stream, notify });
 
 const modeBadge = document.getElementById('mode');
@@ -48,7 +48,7 @@ function onState(s) {
   estop.showQueue(s.queue, s.estop);
   if (s.fault) notify('Robot fault: ' + s.fault.message);
   const now = performance.now();
-  if (now - lastStateAt > 200) { showJoints(s); lastStateAt = now; }
+  if (now - lastStateAt > 200) { showJoints(s); teleop.showState(s); lastStateAt = now; }
   view?.setState(s);
 }
 
@@ -65,7 +65,10 @@ stream.addEventListener('cloud', (ev) => {
     frames = 0; frameWindow = now;
   }
 });
-stream.addEventListener('error', (ev) => notify('Stream: ' + (ev.detail?.error?.message || 'error')));
+stream.addEventListener('error', (ev) => {
+  if (String(ev.detail?.id ?? '').startsWith('drive-')) return;  // the drive panel says why
+  notify('Stream: ' + (ev.detail?.error?.message || 'error'));
+});
 stream.addEventListener('open', () => {
   store.online = true;
   // Resynchronise what may have changed while disconnected (e.g. the server restarted).

@@ -24,9 +24,11 @@ export function decodeCloud(buffer) {
 
 export class StreamClient extends EventTarget {
   /// @param token the session token; @param subscription e.g. {subscribe: ['state','tasks','cloud'], cloud_hz: 5}
-  constructor(token, subscription, win = window) {
+  /// @param client the tab's client id (the control lease's owner for drive commands on the stream)
+  constructor(token, subscription, win = window, client = '') {
     super();
     this.token = token;
+    this.client = client;
     this.subscription = subscription;
     this.win = win;
     this.ws = null;
@@ -40,7 +42,8 @@ export class StreamClient extends EventTarget {
 
   url() {
     const proto = this.win.location.protocol === 'https:' ? 'wss:' : 'ws:';
-    return `${proto}//${this.win.location.host}/api/v1/stream?token=${encodeURIComponent(this.token)}`;
+    const client = this.client ? `&client=${encodeURIComponent(this.client)}` : '';
+    return `${proto}//${this.win.location.host}/api/v1/stream?token=${encodeURIComponent(this.token)}${client}`;
   }
 
   setStatus(status, detail = {}) {
@@ -108,8 +111,14 @@ export class StreamClient extends EventTarget {
     }
   }
 
+  /// True while connected (a message sent now goes out).
+  isOpen() { return !!this.ws && this.ws.readyState === WebSocket.OPEN; }
+
+  /// Sends a client message; @returns false when not connected (nothing sent).
   send(msg) {
-    if (this.ws && this.ws.readyState === WebSocket.OPEN) this.ws.send(JSON.stringify(msg));
+    if (!this.isOpen()) return false;
+    this.ws.send(JSON.stringify(msg));
+    return true;
   }
 
   close() {

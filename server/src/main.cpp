@@ -157,6 +157,8 @@ int main(int argc, char** argv) {
   RegisterColourRoutes(router, services);
   RegisterSimRoutes(router, services);
   RegisterTaskRoutes(router, tasks);
+  // The stream's drive commands go through the same route as REST teleop (roles, bounds, e-stop).
+  hub->set_command_handler([&router](ApiRequest request) { return router.Dispatch(std::move(request)); });
 
   // Streaming and operations.
   loop.set_state_observer([&](const RobotSnapshot& snapshot) {

@@ -207,6 +207,17 @@ test('sampling a colour at the cube\'s centre stores a filter that finds the cub
   await call(server, 'DELETE', '/api/v1/colours/cube-sample');
 });
 
+test('POST /robot/base/velocity takes a validity up to 0.5 s and refuses a longer one (422 naming ttl)', async () => {
+  const ok = await call(server, 'POST', '/api/v1/robot/base/velocity', { body: { vx: 0, vy: 0, wz: 0, ttl: 0.5 } });
+  assert.equal(ok.status, 200, ok.text);
+  assert.equal(ok.json.expires_in, 0.5);
+  const dflt = await call(server, 'POST', '/api/v1/robot/base/velocity', { body: { vx: 0 } });
+  assert.equal(dflt.json.expires_in, 0.15);
+  const long = await call(server, 'POST', '/api/v1/robot/base/velocity', { body: { vx: 0.1, ttl: 0.6 } });
+  assert.equal(long.status, 422, long.text);
+  assert.equal(long.json.error.details.field, 'ttl');
+});
+
 test('POST /robot/base/velocity drives the base while commands come and it stops when they end', async () => {
   assert.equal((await call(server, 'POST', '/api/v1/sim/reset')).status, 200);
   const pose = async () => (await call(server, 'GET', '/api/v1/robot')).json.base.pose;

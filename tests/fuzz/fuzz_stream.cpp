@@ -1,5 +1,6 @@
 // The WebSocket stream's client-message handler (HandleStreamMessage): any text → a reply that is
-// one JSON object of type "subscribed" or "error", and a subscription only with "subscribed".
+// one JSON object of type "subscribed" or "error", and a subscription only with "subscribed"; or a
+// teleop command (an object) for the REST handler and no reply text.
 // Invariant: the reply parses, nests at most kMaxJsonDepth + 1 levels, and a cloud rate stays in
 // (0, max] or is 0.
 #include <cmath>
@@ -19,6 +20,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   now.state = size % 2;
   now.cloud_hz = size % 3 ? 0 : 5;
   const StreamReply reply = HandleStreamMessage(text, now, 15);
+  if (reply.teleop) {  // a drive command, passed on to the REST handler: an object, nothing else
+    if (!reply.teleop->is_object() || !reply.text.empty() || reply.next) std::abort();
+    return 0;
+  }
   const nlohmann::json j = nlohmann::json::parse(reply.text, nullptr, false);
   if (j.is_discarded() || !j.is_object() || !j.contains("type")) std::abort();
   if (codec::JsonDepth(reply.text) > codec::kMaxJsonDepth + 1) std::abort();

@@ -18,13 +18,13 @@ function ensureVendor() {
   }
 }
 
-/// Starts the server; pass {port, dataDir} to restart on the same ones.
-export async function startServer({ port = 0, dataDir, speed = '0' } = {}) {
+/// Starts the server; pass {port, dataDir} to restart on the same ones, `args` for more options.
+export async function startServer({ port = 0, dataDir, speed = '0', args = [] } = {}) {
   ensureVendor();
   const bin = process.env.YOUBOT_SERVER_BIN || join(root, 'build', 'bin', 'youbot-server');
   const dir = dataDir || mkdtempSync(join(tmpdir(), 'youbot-web-'));
   const child = spawn(bin, ['--port', String(port), '--data-dir', dir, '--speed', speed,
-                            '--web-dir', join(root, 'web')], { stdio: ['ignore', 'pipe', 'pipe'] });
+                            '--web-dir', join(root, 'web'), ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
   const log = createWriteStream(join(artifacts, `server-${Date.now()}.log`));
   child.stderr.pipe(log);
   const lines = createInterface({ input: child.stdout });

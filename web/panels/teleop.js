@@ -1,11 +1,13 @@
 // Teleop: WASD/QE keys and an on-screen joystick with hold-to-move (dead-man) behaviour, gripper,
-// arm named poses. Twists are re-sent every 100 ms while held; the server stops the base 0.15 s
-// after the last one, and a release sends an explicit zero.
+// arm named poses. While held, the twist goes out at a steady 10 Hz over the stream (REST when the
+// stream is down), each command valid TTL_S: a late command or two does not brake the base, and
+// the server ramps the base to rest once the last one lapses. A release sends an explicit zero.
 
 const PERIOD_MS = 100;
+const TTL_S = 0.5;   // [s] validity of each drive command (the server's bound)
 const MAX_WZ = 0.8;  // [rad/s] at full deflection (spec bound 1.0)
 
-export function setupTeleop({ api, notify, store }) {
+export function setupTeleop({ api, notify, store, stream }) {
   const speed = document.getElementById('speed');
   const speedValue = document.getElementById('speed-value');
   const keys = new Set();
@@ -33,21 +35,52 @@ export function setupTeleop({ api, notify, store }) {
   }
   const active = () => keys.size > 0 || joy.active || holds.size > 0;
 
+  // Commanded (what this page sends) and actual (the robot's measured) speed, shown side by side.
+  const speeds = document.getElementById('drive-speeds');
+  let commanded = { vx: 0, vy: 0, wz: 0 };
+  let sent = 0, seq = 0;
+  function showCommanded(t) {
+    commanded = t;
+    speeds.dataset.commanded = Math.hypot(t.vx, t.vy).toFixed(3);
+    speeds.dataset.commandedWz = t.wz.toFixed(3);
+    render();
+  }
+  function render() {
+    const c = Math.hypot(commanded.vx, commanded.vy), a = Number(speeds.dataset.actual || 0);
+    speeds.textContent = `commanded ${c.toFixed(2)} m/s, ${commanded.wz.toFixed(2)} rad/s · actual ${a.toFixed(2)} m/s, ` +
+                         `${Number(speeds.dataset.actualWz || 0).toFixed(2)} rad/s`;
+  }
   async function send(t) {
-    if (sending) return;
     if (document.body.dataset.estop === 'true') {
       if (t.vx || t.vy || t.wz) notify('E-stop latched: release it to drive.');
+      showCommanded({ vx: 0, vy: 0, wz: 0 });
       return;
     }
+    showCommanded(t);
+    sent += 1;
+    speeds.dataset.sent = String(sent);
+    // The stream first: no request per command, no HTTP queue behind a camera image.
+    if (stream && stream.send({ teleop: { ...t, ttl: TTL_S }, id: 'drive-' + (++seq) })) return;
+    if (sending) return;
     sending = true;
     try {
-      await api.teleop(t.vx, t.vy, t.wz);
+      await api.teleop(t.vx, t.vy, t.wz, TTL_S);
     } catch (e) {
       notify('Drive refused: ' + e.message);
     } finally {
       sending = false;
     }
   }
+  // A drive command the server refused (on the stream): say why once, stop sending.
+  stream?.addEventListener('error', (ev) => {
+    if (!String(ev.detail?.id ?? '').startsWith('drive-')) return;
+    const err = ev.detail.error || {};
+    const why = err.details?.condition === 'estop' ? 'the e-stop is latched; release it first'
+      : err.details?.condition === 'task_running' ? 'a task is running; cancel it to drive'
+      : err.details?.condition === 'lease_held' ? 'another client is driving'
+      : ev.detail.status === 403 ? 'this token is read-only (viewer)' : err.message;
+    notify('Drive refused: ' + why);
+  });
   function update() {
     if (active()) {
       if (!timer) {
@@ -60,6 +93,13 @@ export function setupTeleop({ api, notify, store }) {
       sending = false;
       send({ vx: 0, vy: 0, wz: 0 });
     }
+  }
+  /// The measured base velocity of a state message (B in B).
+  function showState(s) {
+    const v = s.base.velocity;
+    speeds.dataset.actual = Math.hypot(v.vx, v.vy).toFixed(3);
+    speeds.dataset.actualWz = v.wz.toFixed(3);
+    render();
   }
   function releaseAll() {
     keys.clear(); holds.clear(); joy.active = false;
@@ -123,7 +163,7 @@ export function setupTeleop({ api, notify, store }) {
       try { await api.armNamed(b.dataset.arm); } catch (e) { notify('Arm: ' + e.message); }
     });
   }
-  return { releaseAll };
+  return { releaseAll, showState };
 }
 
 /// Joint and gripper readout (degrees only here, in display code).

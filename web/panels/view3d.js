@@ -51,7 +51,7 @@ function setPoints(points, pos, col) {
 export class View3d {
   constructor(container, { followCheckbox } = {}) {
     this.container = container;
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: false });
     this.renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
     this.renderer.setClearColor(0x1b1f24);
@@ -131,7 +131,24 @@ export class View3d {
 
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
-    this.renderer.setAnimationLoop(() => this.render());
+    // Draw on demand, within a budget: a frame only when something changed (a state, a cloud,
+    // a plan, the user moving the view), and at most one every max(50 ms, 4 × what the last frame
+    // cost the page), measured from its start to the next animation frame so that the wait on
+    // software WebGL counts; at least one a second. On a slow machine (SwiftShader, a throttled
+    // phone) drawing then takes about a quarter of the main thread: drive commands and the stream
+    // come first (a frame cost ~100 ms here and left gaps of 0.5 s between drive commands).
+    this.dirty = true;
+    this.lastFrameAt = -1e9;
+    this.frameCost = 16;
+    let measuring = false;
+    this.controls.addEventListener('change', () => { this.dirty = true; });
+    this.renderer.setAnimationLoop((now) => {
+      if (measuring) { this.frameCost = 0.6 * this.frameCost + 0.4 * (now - this.lastFrameAt); measuring = false; }
+      if (!this.dirty || now - this.lastFrameAt < Math.min(1000, Math.max(50, 4 * this.frameCost))) return;
+      this.render();
+      this.lastFrameAt = now;
+      measuring = true;
+    });
   }
 
   resize() {
@@ -141,6 +158,7 @@ export class View3d {
     this.renderer.domElement.style.height = '100%';
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    this.dirty = true;
   }
 
   render() {
@@ -150,7 +168,8 @@ export class View3d {
       t.add(d);
       this.camera.position.add(d);
     }
-    this.controls.update();
+    this.dirty = false;
+    this.controls.update();  // may set dirty again (damping still moving)
     this.renderer.render(this.scene, this.camera);
     // What the canvas shows now, for the browser tests: the number of cloud frames and the robot
     // time [s] of the state drawn so far (attributes set only once a frame with them was drawn).
@@ -162,6 +181,7 @@ export class View3d {
   /// A robot state message (Robot schema).
   setState(s) {
     if (!s || !s.base) return;
+    this.dirty = true;
     const pose = s.base.pose;
     if (this.lastTime !== undefined && s.time < this.lastTime) this.pathPoints = [];  // restart / reset
     this.lastTime = s.time;
@@ -180,6 +200,7 @@ export class View3d {
 
   /// A decoded YBC1 frame (ws_client.decodeCloud).
   setCloud(c) {
+    this.dirty = true;
     if (!this.points || c.count > this.capacity) {
       this.capacity = Math.max(c.count, 1024, Math.ceil(this.capacity * 1.5));
       const g = new THREE.BufferGeometry();
@@ -233,6 +254,7 @@ export class View3d {
 
   /// The current task (Task schema) and the filters of its colours, or null.
   setTask(task, filters) {
+    this.dirty = true;
     this.filters = task && task.status === 'running' ? filters : null;
     const r = (task && task.result) || {};
     this.placeOutline(this.grasp, r.chosen_grasp && r.chosen_grasp.position, r.chosen_grasp);
@@ -258,6 +280,7 @@ export class View3d {
 
   /// A `plan` stream message (what the running task plans and perceives), or inactive.
   setPlan(p) {
+    this.dirty = true;
     this.plan = p && p.active ? p : null;
     clearGroup(this.baseGoal);
     clearGroup(this.search);

@@ -44,7 +44,9 @@ json RobotToJson(const RobotSnapshot& s, const engine::ArmModel& arm, const std:
        {{"pose", codec::ToJson(pose)},
         {"pose_source", st.has_ground_truth ? "ground_truth" : "odometry"},
         {"odometry", codec::ToJson(st.odometry)},
-        {"velocity", {{"vx", st.base_velocity.vx}, {"vy", st.base_velocity.vy}, {"wz", st.base_velocity.wz}}}}},
+        {"velocity", {{"vx", st.base_velocity.vx}, {"vy", st.base_velocity.vy}, {"wz", st.base_velocity.wz}}},
+        {"setpoint", {{"vx", s.base_setpoint.vx}, {"vy", s.base_setpoint.vy}, {"wz", s.base_setpoint.wz}}},
+        {"teleop_expires_in", s.teleop_expires_in}}},
       {"arm",
        {{"joints", codec::ToJson(Eigen::VectorXd(st.q))},
         {"velocities", codec::ToJson(Eigen::VectorXd(st.v))},
@@ -71,7 +73,8 @@ void RegisterRobotRoutes(Router& router, Services& sv) {
     if (sv.queue_paused) j["queue"] = sv.queue_paused() ? "paused" : "running";
     const ControlLoopConfig& c = sv.loop.config();
     j["limits"] = {{"teleop_max_speed", c.teleop_max_speed}, {"teleop_max_yaw_rate", c.teleop_max_yaw_rate},
-                   {"teleop_ttl", c.teleop_ttl}, {"lease_ttl", c.lease_ttl},
+                   {"teleop_ttl", c.teleop_ttl},
+                   {"teleop_max_ttl", c.teleop_max_ttl}, {"lease_ttl", c.lease_ttl},
                    {"joint_min", codec::ToJson(Eigen::VectorXd(sv.arm.q_min))},
                    {"joint_max", codec::ToJson(Eigen::VectorXd(sv.arm.q_max))}};
     return codec::Ok(j);
@@ -80,18 +83,23 @@ void RegisterRobotRoutes(Router& router, Services& sv) {
   router.Add(http::verb::post, "/api/v1/robot/base/velocity", Access::kOperator, [&sv](const ApiRequest& r) {
     const auto body = codec::ParseObject(r.body);
     if (!body) return body.error();
-    if (auto bad = codec::RejectUnknownKeys(*body, "", {"vx", "vy", "wz"})) return *bad;
+    if (auto bad = codec::RejectUnknownKeys(*body, "", {"vx", "vy", "wz", "ttl"})) return *bad;
     core::BaseTwist t;
     for (const auto& [key, out] : {std::pair<const char*, double*>{"vx", &t.vx}, {"vy", &t.vy}, {"wz", &t.wz}}) {
       const auto v = codec::ReadNumber(*body, key, 0.0);
       if (!v) return v.error();
       *out = *v;
     }
-    if (auto ok = sv.loop.Teleop(t, r.client_id); !ok) {
+    // The command's own validity (Spot's end time, as a duration): the page streams commands at
+    // 10 Hz valid 0.5 s each, so a late one or two do not brake the base between them.
+    const ControlLoopConfig& c = sv.loop.config();
+    const auto ttl = codec::ReadNumber(*body, "ttl", c.teleop_ttl, 0.01, c.teleop_max_ttl);
+    if (!ttl) return ttl.error();
+    if (auto ok = sv.loop.Teleop(t, r.client_id, *ttl); !ok) {
       if (ok.error().code == core::ErrorCode::kInvalidArgument) return codec::InvalidField("body", ok.error().message);
       return ErrorResponse(ok.error());
     }
-    return Accepted({{"expires_in", sv.loop.config().teleop_ttl}});
+    return Accepted({{"expires_in", *ttl}, {"twist", {{"vx", t.vx}, {"vy", t.vy}, {"wz", t.wz}}}});
   });
 
   router.Add(http::verb::put, "/api/v1/robot/arm", Access::kOperator, [&sv](const ApiRequest& r) {

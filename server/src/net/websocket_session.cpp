@@ -94,11 +94,24 @@ StreamReply HandleStreamMessage(const std::string& text, const StreamSubscriptio
   const json m = json::parse(text, nullptr, false);
   if (m.is_discarded() || !m.is_object()) return {StreamError("invalid_json", "client messages are JSON objects"), {}};
   for (const auto& item : m.items()) {
-    if (item.key() != "subscribe" && item.key() != "unsubscribe" && item.key() != "cloud_hz" && item.key() != "id") {
-      return {StreamError("invalid_request",
-                          "unknown field " + item.key().substr(0, 64) + " (expected subscribe, unsubscribe, cloud_hz)"),
+    if (item.key() != "subscribe" && item.key() != "unsubscribe" && item.key() != "cloud_hz" && item.key() != "id" &&
+        item.key() != "teleop") {
+      return {StreamError("invalid_request", "unknown field " + item.key().substr(0, 64) +
+                                                 " (expected subscribe, unsubscribe, cloud_hz, teleop)"),
               {}};
     }
+  }
+  if (m.contains("teleop")) {  // a drive command: only teleop and id
+    if (m.size() > (m.contains("id") ? 2u : 1u)) {
+      return {StreamError("invalid_request", "a teleop message carries only teleop and id"), {}};
+    }
+    if (!m["teleop"].is_object()) {
+      return {StreamError("invalid_request", "teleop must be an object {vx, vy, wz, ttl}"), {}};
+    }
+    StreamReply r;
+    r.teleop = m["teleop"];
+    if (m.contains("id")) r.id = m["id"];
+    return r;
   }
   StreamSubscription next = current;
   if (m.contains("cloud_hz")) {
@@ -136,6 +149,19 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
       : ws_(std::move(stream)), hub_(std::move(hub)), role_(role), slot_(std::move(slot)) {}
 
   void Start(beast::http::request<beast::http::string_body>&& req) {
+    // The control lease's owner: ?client= (a browser cannot set headers on a WebSocket) or X-Client-Id.
+    if (const auto id = req.find("X-Client-Id"); id != req.end() && !id->value().empty()) {
+      client_id_ = std::string(id->value()).substr(0, 64);
+    } else {
+      const std::string target(req.target());
+      for (size_t at = target.find('?'); at != std::string::npos; at = target.find('&', at + 1)) {
+        if (target.compare(at + 1, 7, "client=") != 0) continue;
+        const size_t end = target.find('&', at + 1);
+        const std::string v = target.substr(at + 8, end == std::string::npos ? std::string::npos : end - at - 8);
+        if (!v.empty()) client_id_ = v.substr(0, 64);
+        break;
+      }
+    }
     websocket::stream_base::timeout t;
     t.handshake_timeout = std::chrono::seconds(10);
     t.idle_timeout = hub_->limits().idle_timeout;  // a ping after half of it; closed at the end
@@ -276,6 +302,27 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     now.cloud_hz = cloud_hz_;
     now.cloud_hz_requested = cloud_hz_requested_;
     StreamReply reply = HandleStreamMessage(text, now, hub_->limits().max_cloud_hz);
+    if (reply.teleop) {  // the REST handler decides (role, bounds, e-stop, lease)
+      ApiRequest request;
+      request.method = beast::http::verb::post;
+      request.path = "/api/v1/robot/base/velocity";
+      request.body = reply.teleop->dump();
+      request.role = role_;
+      request.client_id = client_id_;
+      const ApiResponse answer = hub_->HandleCommand(std::move(request));
+      json out;
+      if (static_cast<unsigned>(answer.status) < 300) {
+        out = answer.body;
+        out["type"] = "teleop";
+      } else {
+        out = {{"type", "error"}, {"status", static_cast<unsigned>(answer.status)},
+               {"error", answer.body.value("error", json::object())}};
+      }
+      if (!reply.id.is_null()) out["id"] = reply.id;
+      Enqueue(Kind::kControl, std::make_shared<const std::string>(out.dump(-1, ' ', false, json::error_handler_t::replace)),
+              false);
+      return;
+    }
     if (reply.next) {
       state_ = reply.next->state;
       tasks_ = reply.next->tasks;
@@ -309,6 +356,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   websocket::stream<beast::tcp_stream> ws_;
   std::shared_ptr<StreamHub> hub_;
   Role role_;
+  std::string client_id_ = "anonymous";
   std::shared_ptr<void> slot_;
   beast::flat_buffer buffer_;
   std::deque<Outgoing> queue_;
@@ -380,6 +428,22 @@ double StreamHub::WantedCloudHz() const {
   double hz = 0;
   for (const auto& s : sessions_) hz = std::max(hz, s->cloud_hz());
   return hz;
+}
+
+ApiResponse StreamHub::HandleCommand(ApiRequest request) const {
+  CommandHandler handler;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    handler = command_handler_;
+  }
+  if (!handler) {
+    ApiResponse r;
+    r.status = beast::http::status::service_unavailable;
+    r.body = {{"error", {{"code", "unavailable"}, {"message", "this server takes no commands on the stream"},
+                         {"details", json::object()}}}};
+    return r;
+  }
+  return handler(std::move(request));
 }
 
 StreamHub::Stats StreamHub::stats() const {

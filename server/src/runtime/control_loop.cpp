@@ -96,10 +96,15 @@ core::Expected<void> ControlLoop::TakeLease(const std::string& client) {  // mut
   return {};
 }
 
-core::Expected<void> ControlLoop::Teleop(const core::BaseTwist& t, const std::string& client) {
+core::Expected<void> ControlLoop::Teleop(const core::BaseTwist& t, const std::string& client, double ttl) {
   if (!std::isfinite(t.vx) || !std::isfinite(t.vy) || !std::isfinite(t.wz)) {
     return MakeError(ErrorCode::kInvalidArgument, "velocities must be finite");
   }
+  if (!std::isfinite(ttl) || ttl > config_.teleop_max_ttl + 1e-12) {
+    return MakeError(ErrorCode::kInvalidArgument, "ttl = " + std::to_string(ttl) + " s exceeds the longest validity " +
+                                                      std::to_string(config_.teleop_max_ttl) + " s");
+  }
+  if (ttl <= 0) ttl = config_.teleop_ttl;
   if (std::hypot(t.vx, t.vy) > config_.teleop_max_speed + 1e-12) {
     return MakeError(ErrorCode::kInvalidArgument,
                      "|(vx, vy)| = " + std::to_string(std::hypot(t.vx, t.vy)) + " m/s exceeds the teleop limit " +
@@ -114,6 +119,7 @@ core::Expected<void> ControlLoop::Teleop(const core::BaseTwist& t, const std::st
   teleop_target_ = t;
   teleop_robot_time_ = snapshot_.state.time;
   teleop_wall_ = Clock::now();
+  teleop_command_ttl_ = ttl;
   return {};
 }
 
@@ -304,16 +310,25 @@ void ControlLoop::Cycle() {
       std::lock_guard<std::mutex> lock(mutex_);
       const double now_robot = snapshot_.state.time;
       const double wall_age = std::chrono::duration<double>(start - teleop_wall_).count();
-      const bool fresh = now_robot - teleop_robot_time_ < config_.teleop_ttl && wall_age < config_.teleop_ttl;
+      const double ttl = teleop_command_ttl_;
+      const bool fresh = now_robot - teleop_robot_time_ < ttl && wall_age < ttl;
       const core::BaseTwist target = fresh ? teleop_target_ : core::BaseTwist{};
-      // Ramp up with the acceleration bound; brake at once (the backend limits deceleration).
-      const double max_dv = config_.teleop_max_acceleration * config_.period;
-      auto ramp = [&](double sent, double want) {
-        if (std::abs(want) < std::abs(sent) && want * sent >= 0) return want;
-        return sent + std::clamp(want - sent, -max_dv, max_dv);
+      // Towards a faster set-point with the acceleration bound, towards a slower one (a lapsed
+      // command: zero) with the deceleration bound: the base brakes smoothly, never by a step.
+      const double up = config_.teleop_max_acceleration * config_.period;
+      auto ramp = [&](double sent, double want, double down) {
+        if (std::abs(want) < std::abs(sent) && want * sent >= 0) {
+          return sent + std::clamp(want - sent, -down, down);
+        }
+        if (want * sent < 0) {  // reversing: slow down to zero first
+          return sent + std::clamp(-sent, -down, down);
+        }
+        return sent + std::clamp(want - sent, -up, up);
       };
-      core::BaseTwist next{ramp(base_sent_.vx, target.vx), ramp(base_sent_.vy, target.vy),
-                           ramp(base_sent_.wz, target.wz * 1.0)};
+      const double down = config_.teleop_max_deceleration * config_.period;
+      const double down_yaw = config_.teleop_max_yaw_deceleration * config_.period;
+      core::BaseTwist next{ramp(base_sent_.vx, target.vx, down), ramp(base_sent_.vy, target.vy, down),
+                           ramp(base_sent_.wz, target.wz, down_yaw)};
       if (!task_active_ || clear_stop_) {
         const bool changed = next.vx != base_sent_.vx || next.vy != base_sent_.vy || next.wz != base_sent_.wz;
         if (changed || fresh || clear_stop_) {
@@ -376,7 +391,9 @@ void ControlLoop::Cycle() {
       snapshot_.period_max = std::max(snapshot_.period_max, period);
     }
     last_cycle_start_ = start;
-    const bool teleop_live = snapshot_.state.time - teleop_robot_time_ < config_.teleop_ttl;
+    const bool teleop_live = snapshot_.state.time - teleop_robot_time_ < teleop_command_ttl_;
+    snapshot_.teleop_expires_in = std::max(0.0, teleop_robot_time_ + teleop_command_ttl_ - snapshot_.state.time);
+    snapshot_.base_setpoint = base_sent_;
     const bool lease_live = !lease_holder_.empty() && Clock::now() < lease_expiry_;
     snapshot_.lease_holder = lease_live ? lease_holder_ : "";
     snapshot_.mode = !fault.empty() || (state && state->fault) ? "fault"

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <future>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -52,22 +53,24 @@ class Client {
 
   // Connects through `acceptor` and hands the upgrade request to `hub`, as HttpServer does.
   // `small_buffers`: the kernel holds little of what the client does not read (a slow link).
-  Client(tcp::acceptor& acceptor, StreamHub& hub, bool small_buffers = false) : ws_(ioc_) {
+  Client(tcp::acceptor& acceptor, StreamHub& hub, bool small_buffers = false, Role role = Role::kViewer,
+         const std::string& target = "/api/v1/stream")
+      : ws_(ioc_) {
     tcp::socket& socket = beast::get_lowest_layer(ws_).socket();
     socket.open(tcp::v4());
     if (small_buffers) socket.set_option(net::socket_base::receive_buffer_size(4096));
     socket.connect(acceptor.local_endpoint());
-    auto server_side = std::async(std::launch::async, [&acceptor, &hub, small_buffers] {
+    auto server_side = std::async(std::launch::async, [&acceptor, &hub, small_buffers, role] {
       tcp::socket s = acceptor.accept();
       if (small_buffers) s.set_option(net::socket_base::send_buffer_size(4096));
       beast::flat_buffer buffer;
       beast::http::request<beast::http::string_body> req;
       beast::http::read(s, buffer, req);
-      hub.Accept(beast::tcp_stream(std::move(s)), std::move(req), Role::kViewer);
+      hub.Accept(beast::tcp_stream(std::move(s)), std::move(req), role);
     });
     beast::error_code ec;
     bool done = false;
-    ws_.async_handshake("127.0.0.1", "/api/v1/stream", [&](beast::error_code e) {
+    ws_.async_handshake("127.0.0.1", target, [&](beast::error_code e) {
       ec = e;
       done = true;
     });
@@ -146,8 +149,9 @@ class StreamHubTest : public ::testing::Test {
     ioc_.stop();
     if (thread_.joinable()) thread_.join();
   }
-  std::unique_ptr<Client> Connect(bool small_buffers = false) {
-    return std::make_unique<Client>(*acceptor_, *hub_, small_buffers);
+  std::unique_ptr<Client> Connect(bool small_buffers = false, Role role = Role::kViewer,
+                                  const std::string& target = "/api/v1/stream") {
+    return std::make_unique<Client>(*acceptor_, *hub_, small_buffers, role, target);
   }
   static json Event(int seq, std::size_t pad = 0) {
     return {{"type", "task"}, {"seq", seq}, {"pad", std::string(pad, 'p')}};
@@ -180,6 +184,59 @@ TEST_F(StreamHubTest, SubscribersGetWhatIsPublishedOnTheirTopicsInOrder) {
   const auto s = state->Read();
   ASSERT_TRUE(s);
   EXPECT_EQ(s->text(), (json{{"type", "state"}, {"time", 1.5}}));
+}
+
+// Drive commands on the stream go to the command handler as the REST teleop call, with the
+// session's role and client id: the router's access rule refuses a viewer (403 in the error),
+// what the handler refuses comes back in the REST error shape, each reply carries the id.
+TEST_F(StreamHubTest, TeleopMessagesBecomeTheRestCallWithTheSessionsRoleAndClient) {
+  Start();
+  std::mutex mutex;
+  std::vector<ApiRequest> seen;
+  Router router;
+  router.Add(http::verb::post, "/api/v1/robot/base/velocity", Access::kOperator, [&](const ApiRequest& r) {
+    std::lock_guard<std::mutex> lock(mutex);
+    seen.push_back(r);
+    const json body = json::parse(r.body);
+    if (body.value("ttl", 0.0) > 0.5) {
+      ApiResponse e;
+      e.status = http::status::unprocessable_entity;
+      e.body = {{"error", {{"code", "invalid_request"}, {"message", "ttl"}, {"details", {{"field", "ttl"}}}}}};
+      return e;
+    }
+    return ApiResponse{http::status::ok, {{"accepted", true}, {"expires_in", body.value("ttl", 0.15)}}};
+  });
+  hub_->set_command_handler([&router](ApiRequest r) { return router.Dispatch(std::move(r)); });
+
+  auto op = Connect(false, Role::kOperator, "/api/v1/stream?token=x&client=web-abc");
+  const json ok = op->Ask({{"teleop", {{"vx", 0.2}, {"vy", 0}, {"wz", 0}, {"ttl", 0.5}}}, {"id", 7}});
+  EXPECT_EQ(ok.value("type", ""), "teleop");
+  EXPECT_EQ(ok.value("id", 0), 7);
+  EXPECT_EQ(ok.value("expires_in", 0.0), 0.5);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    ASSERT_EQ(seen.size(), 1u);
+    EXPECT_EQ(seen[0].client_id, "web-abc");
+    EXPECT_EQ(seen[0].role, Role::kOperator);
+    EXPECT_EQ(json::parse(seen[0].body).value("vx", 0.0), 0.2);
+  }
+  const json refused = op->Ask({{"teleop", {{"vx", 0.2}, {"ttl", 0.9}}}, {"id", 8}});
+  EXPECT_EQ(refused.value("type", ""), "error");
+  EXPECT_EQ(refused.value("status", 0), 422);
+  EXPECT_EQ(refused["error"].value("code", ""), "invalid_request");
+  EXPECT_EQ(refused.value("id", 0), 8);
+
+  auto viewer = Connect(false, Role::kViewer);
+  const json forbidden = viewer->Ask({{"teleop", {{"vx", 0.2}}}, {"id", 9}});
+  EXPECT_EQ(forbidden.value("status", 0), 403);
+  EXPECT_EQ(forbidden["error"].value("code", ""), "forbidden");
+  EXPECT_EQ(forbidden.value("id", 0), 9);
+  // Malformed: not an object, or mixed with a subscription (the REST handler never sees them).
+  EXPECT_EQ(op->Ask({{"teleop", 3}})["error"].value("code", ""), "invalid_request");
+  EXPECT_EQ(op->Ask({{"teleop", {{"vx", 0.1}}}, {"subscribe", {"state"}}})["error"].value("code", ""),
+            "invalid_request");
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_EQ(seen.size(), 2u);  // the viewer's and the malformed ones never reached it
 }
 
 TEST_F(StreamHubTest, AnUnsubscribedTopicStopsAndAClosedClientLeaves) {

@@ -21,6 +21,7 @@ struct Sample {
   double time;
   double speed;  // |base velocity| [m/s]
   bool estop;
+  double setpoint = 0;  // |(vx, vy)| of the set-point the loop commanded [m/s]
 };
 
 class ControlLoopTest : public ::testing::Test {
@@ -32,7 +33,8 @@ class ControlLoopTest : public ::testing::Test {
     loop_ = std::make_unique<ControlLoop>(*sim_, arm_, 0.02, 0.043);
     loop_->set_cycle_hook([this](hw::RobotBackend&, const RobotSnapshot& s) {
       std::lock_guard<std::mutex> lock(mutex_);
-      samples_.push_back({s.state.time, std::hypot(s.state.base_velocity.vx, s.state.base_velocity.vy), s.estop});
+      samples_.push_back({s.state.time, std::hypot(s.state.base_velocity.vx, s.state.base_velocity.vy), s.estop,
+                          std::hypot(s.base_setpoint.vx, s.base_setpoint.vy)});
     });
     loop_->Start();
   }
@@ -64,12 +66,13 @@ class ControlLoopTest : public ::testing::Test {
     }
     return out;
   }
-  // Drives with teleop for `duration` [s] of robot time, commanding every `every` [s].
-  double Drive(const core::BaseTwist& t, double duration, double every = 0.05) {
+  // Drives with teleop for `duration` [s] of robot time, commanding every `every` [s], each
+  // command valid `ttl` [s] (0: the default).
+  double Drive(const core::BaseTwist& t, double duration, double every = 0.05, double ttl = 0) {
     const double start = Now();
     double last = start;
     while (Now() < start + duration) {
-      EXPECT_TRUE(loop_->Teleop(t, "test").has_value());
+      EXPECT_TRUE(loop_->Teleop(t, "test", ttl).has_value());
       last = Now();
       WaitUntil(last + every);
     }
@@ -143,6 +146,45 @@ TEST_F(ControlLoopTest, EStopStopsMotionWithinOneCycleAndNeverResumesByItself) {
             << " s)\n";
   EXPECT_LE(worst_latch, loop_->config().period + 1e-9);
   EXPECT_LT(worst_rest, 0.5);
+}
+
+// Commands valid 0.5 s each, arriving 0.4 s apart (a page on a slow, throttled browser): the
+// base never brakes between them, and after the last one it holds the speed until the deadline,
+// then brakes smoothly (set-point ramped at the deceleration bound) and is at rest soon after.
+TEST_F(ControlLoopTest, ACommandHoldsForItsOwnValidityThenTheBaseBrakesSmoothly) {
+  const double speed = 0.2, ttl = 0.5;
+  const double start = Now();
+  const double last = Drive({speed, 0, 0}, 2.0, 0.4, ttl);
+  WaitUntil(last + ttl + 0.6);
+  // From the end of the ramp-up (0.2 m/s at 1 m/s² takes 0.2 s; the base follows) to the deadline.
+  double slowest = 1, rest_at = -1, largest_drop = 0, prev_setpoint = -1;
+  for (const Sample& s : SamplesAfter(start + 0.5)) {
+    if (s.time < last + ttl - 0.03) slowest = std::min(slowest, s.speed);
+    if (s.time >= last && prev_setpoint >= 0) largest_drop = std::max(largest_drop, prev_setpoint - s.setpoint);
+    prev_setpoint = s.setpoint;
+    if (s.time > last + ttl && rest_at < 0 && s.speed < 0.005) rest_at = s.time;
+  }
+  std::cout << "teleop with 0.5 s validity, commands 0.4 s apart: slowest " << slowest << " m/s before the deadline, "
+            << "at rest " << rest_at - last << " s after the last command\n";
+  EXPECT_GT(slowest, 0.9 * speed) << "the base braked between commands";
+  ASSERT_GT(rest_at, 0) << "never came to rest";
+  EXPECT_LT(rest_at - last, ttl + 0.35);
+  const ControlLoopConfig& c = loop_->config();
+  EXPECT_LE(largest_drop, c.teleop_max_deceleration * c.period + 1e-9) << "braked by a step, not a ramp";
+}
+
+TEST_F(ControlLoopTest, RefusesAValidityAboveTheBoundAndAnyCommandWhileLatched) {
+  const auto longer = loop_->Teleop({0.1, 0, 0}, "test", loop_->config().teleop_max_ttl + 0.1);
+  ASSERT_FALSE(longer.has_value());
+  EXPECT_EQ(longer.error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_FALSE(loop_->Teleop({0.1, 0, 0}, "test", std::nan("")).has_value());
+  loop_->EngageEStop();
+  const auto latched = loop_->Teleop({0.1, 0, 0}, "test", 0.5);
+  ASSERT_FALSE(latched.has_value());
+  EXPECT_EQ(latched.error().condition, "estop");
+  const double t = Now();
+  WaitUntil(t + 0.6);
+  for (const Sample& s : SamplesAfter(t)) EXPECT_LT(s.speed, 0.005);
 }
 
 TEST_F(ControlLoopTest, OneControllerAtATime) {

@@ -1,5 +1,6 @@
 #pragma once
 #include <atomic>
+#include <functional>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -52,6 +53,17 @@ class StreamHub : public std::enable_shared_from_this<StreamHub> {
   /// Highest cloud_hz among cloud subscribers (0 = nobody wants clouds).
   double WantedCloudHz() const;
 
+  /// What a `{"teleop":{…}}` client message becomes: the REST call
+  /// POST /api/v1/robot/base/velocity with that body, the session's role and client id (the
+  /// composition root passes Router::Dispatch). Unset: teleop messages are refused.
+  using CommandHandler = std::function<ApiResponse(ApiRequest)>;
+  void set_command_handler(CommandHandler handler) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    command_handler_ = std::move(handler);
+  }
+  /// Runs the handler (called by sessions); 503 when none is set.
+  ApiResponse HandleCommand(ApiRequest request) const;
+
   struct Stats {
     std::size_t clients = 0;
     std::uint64_t dropped_clouds = 0;
@@ -74,6 +86,7 @@ class StreamHub : public std::enable_shared_from_this<StreamHub> {
   StreamLimits limits_;
   mutable std::mutex mutex_;
   std::set<std::shared_ptr<WebSocketSession>> sessions_;
+  CommandHandler command_handler_;
 };
 
 /// Binary cloud frame (little-endian), documented in api/openapi.yaml:
@@ -99,6 +112,10 @@ struct StreamSubscription {
 struct StreamReply {
   std::string text;
   std::optional<StreamSubscription> next;
+  /// A `{"teleop":{"vx","vy","wz","ttl"},"id"}` message: the command's body (its fields are
+  /// checked by the REST handler it is passed to) and its id; `text` is then empty.
+  std::optional<nlohmann::json> teleop;
+  nlohmann::json id;
 };
 StreamReply HandleStreamMessage(const std::string& text, const StreamSubscription& current, double max_cloud_hz);
 

@@ -19,15 +19,20 @@
 
 namespace youbot::server {
 
-/// Safety and pacing of the control loop. Teleop expiry: a base command lives `teleop_ttl`
-/// [s]; the base then brakes, and with teleop speeds bounded by `teleop_max_speed` it is at rest
-/// well within 0.5 s of the last command (measured in tests/server/runtime).
+/// Safety and pacing of the control loop. Teleop expiry: a base command lives its own validity
+/// (`ttl` of the command, default `teleop_ttl`, at most `teleop_max_ttl` [s]); then the loop ramps
+/// the set-point down at `teleop_max_deceleration` and the base brakes. With teleop speeds bounded
+/// by `teleop_max_speed` a default command leaves the base at rest within 0.5 s of it, a 0.5 s
+/// one within 0.5 s of its deadline (measured in tests/server/runtime).
 struct ControlLoopConfig {
   double period = 0.02;            ///< [s] of robot time per cycle (50 Hz)
   double teleop_ttl = 0.15;        ///< [s] a base velocity command holds this long (robot or wall time, whichever first)
+  double teleop_max_ttl = 0.5;     ///< [s] the longest validity a command may ask for (above → kInvalidArgument)
   double teleop_max_speed = 0.3;   ///< [m/s] |(vx, vy)| allowed by teleop (requests above → 422)
   double teleop_max_yaw_rate = 1.0;    ///< [rad/s]
-  double teleop_max_acceleration = 1.0;  ///< [m/s²] ramp of the set-point (braking is the backend's)
+  double teleop_max_acceleration = 1.0;  ///< [m/s²] (and rad/s²) ramp of the set-point towards a faster one
+  double teleop_max_deceleration = 3.0;  ///< [m/s²] ramp of the set-point when it slows or lapses (0.1 s from 0.3 m/s)
+  double teleop_max_yaw_deceleration = 6.0;  ///< [rad/s²] the same for the yaw rate
   double lease_ttl = 2.0;          ///< [s] of wall time a control lease lasts without renewal
   double state_publish_period = 0.05;  ///< [s] wall time between state publications (20 Hz)
   double watchdog_stall = 0.25;    ///< [s] of wall time a cycle may take before the watchdog reports a stall
@@ -47,6 +52,8 @@ struct EStopLatency {
 /// What the API and the stream show of the robot now.
 struct RobotSnapshot {
   core::RobotState state;
+  core::BaseTwist base_setpoint;   ///< the base twist the loop commanded last (B in B) [m/s, rad/s]
+  double teleop_expires_in = 0;    ///< [s] of robot time the last teleop command still holds (0 = lapsed)
   bool estop = false;
   std::string mode = "starting";   ///< "idle" | "teleop" | "arm" | "task" | "estop" | "fault"
   std::string fault;               ///< last backend error message, "" if none
@@ -90,9 +97,11 @@ class ControlLoop {
   void set_state_observer(StateObserver observer);
   void set_cycle_hook(CycleHook hook);
 
-  /// Teleop twist of B in B. kBusy (condition "estop" / "lease_held" / "task_running") when
-  /// refused; kInvalidArgument outside the teleop bounds (never silently clamped).
-  core::Expected<void> Teleop(const core::BaseTwist& twist, const std::string& client);
+  /// Teleop twist of B in B, obeyed for `ttl` [s] (robot or wall time, whichever ends first;
+  /// ≤ 0 = the config's teleop_ttl), then ramped down to rest. kBusy (condition "estop" /
+  /// "lease_held" / "task_running") when refused; kInvalidArgument outside the teleop bounds or
+  /// for a ttl above teleop_max_ttl (never silently clamped).
+  core::Expected<void> Teleop(const core::BaseTwist& twist, const std::string& client, double ttl = 0);
   /// Arm joint position target q_u [rad] (within limits, else kJointLimit).
   core::Expected<void> MoveArm(const core::ArmVector& q, const std::string& client);
   /// Gripper opening [m] within [gripper_min, gripper_max], else kInvalidArgument.
@@ -182,6 +191,7 @@ class ControlLoop {
   // Operator set-points.
   core::BaseTwist teleop_target_;
   double teleop_robot_time_ = -1e9;  // robot time of the last teleop command [s]
+  double teleop_command_ttl_ = 0.15;  // [s] validity of the last teleop command
   std::chrono::steady_clock::time_point teleop_wall_;
   std::optional<core::ArmVector> arm_target_;
   std::optional<double> gripper_target_;
