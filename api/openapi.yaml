@@ -493,7 +493,18 @@ paths:
       tags: [colours]
       operationId: sampleColour
       x-access: operator
-      summary: Fit and store a filter from the live image around pixel (u, v).
+      summary: Fit a filter from the live image at pixel (u, v); stored unless it is a preview.
+      description: >-
+        Without `region`: the filter covering every pixel of a disc of `radius` px around (u, v),
+        stored at once (the first API; one click on a small object takes floor pixels too). With
+        `"region": true`: the region grown from the clicked pixel over connected pixels of a similar
+        colour (same hue angle in CIE Lab within `tolerance` degrees and at least a quarter of the
+        seed's chroma, any lightness — an object's lit and shaded faces, not the grey floor or its
+        shadows; for a grey seed a Lab distance within `tolerance`), fitted with robust statistics
+        (5th–95th percentiles, widened by 6° and 0.06). With `"preview": true` nothing is stored: the
+        answer says what the filter would match (`pixels`, `fraction` of the image, `region_pixels`,
+        `region_matched`), and `PUT /colours/{name}` stores it (`POST /colours/{name}/undo` puts back
+        what a save replaced).
       requestBody:
         required: true
         content:
@@ -505,18 +516,61 @@ paths:
               properties:
                 u: {type: number, minimum: 0, description: 'Column [px].'}
                 v: {type: number, minimum: 0, description: 'Row [px].'}
-                radius: {type: number, minimum: 0, maximum: 50, default: 3, description: 'Disc radius [px].'}
+                radius: {type: number, minimum: 0, maximum: 50, default: 3, description: 'Disc radius [px] (without region only).'}
+                region: {type: boolean, default: false, description: 'Fit the region grown from (u, v).'}
+                tolerance: {type: number, minimum: 1, maximum: 100, default: 20, description: 'Region growing: hue angle [deg] (Lab distance for a grey seed). With region only.'}
+                preview: {type: boolean, default: false, description: 'Do not store (with region only).'}
       responses:
         '200':
-          description: The fitted, stored filter.
+          description: The fitted filter (stored unless preview).
           content:
             application/json:
-              schema: {$ref: '#/components/schemas/NamedColourFilter'}
+              schema:
+                allOf:
+                  - {$ref: '#/components/schemas/NamedColourFilter'}
+                  - type: object
+                    properties:
+                      stored: {type: boolean}
+                      tolerance: {type: number}
+                      pixels: {type: integer, description: 'Pixels of the whole image the filter passes.'}
+                      fraction: {type: number, description: 'pixels / image pixels (0–1).'}
+                      region_pixels: {type: integer, description: 'Pixels of the grown region.'}
+                      region_matched: {type: integer, description: 'Region pixels the filter passes.'}
+                      width: {type: integer}
+                      height: {type: integer}
         '400': {$ref: '#/components/responses/InvalidJson'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '422': {$ref: '#/components/responses/Unprocessable'}
         '503': {$ref: '#/components/responses/Unavailable'}
+  /api/v1/colours/{name}/undo:
+    parameters:
+      - {name: name, in: path, required: true, schema: {type: string, pattern: '^[a-z0-9_-]{1,32}$'}}
+    post:
+      tags: [colours]
+      operationId: undoColour
+      x-access: operator
+      summary: Undo the last change of a colour (a save, a stored sample or a delete).
+      description: >-
+        The server keeps, per name, the filter its last change replaced (in memory since the start,
+        one step): undo stores it again, or deletes a name that the change created. A second undo
+        is 404 (`condition` `nothing_to_undo`) until the next change. Installing or restoring the
+        defaults is no change to undo.
+      responses:
+        '200':
+          description: Undone.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [name, restored, deleted]
+                properties:
+                  name: {type: string}
+                  restored: {oneOf: [{$ref: '#/components/schemas/ColourFilterOut'}, {type: 'null'}], description: 'The filter stored now; null if the name was removed.'}
+                  deleted: {type: boolean}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
   /api/v1/tasks:
     get:
       tags: [tasks]

@@ -111,6 +111,11 @@ export class ApiClient {
   sampleColour(name, u, v, radius = 3) {
     return this.post('/colours/' + encodeURIComponent(name) + '/sample', { u, v, radius });
   }
+  /// Fit from the region grown at pixel (u, v) with a tolerance, not stored (Save stores it).
+  previewColourRegion(name, u, v, tolerance) {
+    return this.post('/colours/' + encodeURIComponent(name) + '/sample', { u, v, region: true, tolerance, preview: true });
+  }
+  undoColour(name) { return this.post('/colours/' + encodeURIComponent(name) + '/undo'); }
   restoreColours() { return this.post('/colours/defaults'); }
   maskStats(params) { return this.get('/camera/mask.json?' + new URLSearchParams(params)); }
   tasks() { return this.get('/tasks'); }

@@ -207,6 +207,29 @@ test('sampling a colour at the cube\'s centre stores a filter that finds the cub
   await call(server, 'DELETE', '/api/v1/colours/cube-sample');
 });
 
+test('a region fit previews without storing; a save is undone by POST /colours/{name}/undo, once', async () => {
+  const green = (await call(server, 'GET', '/api/v1/camera/mask.json?colour=green')).json;
+  assert.ok(green.centroid, 'the demo cube is in view');
+  const at = { u: Math.round(green.centroid.u), v: Math.round(green.centroid.v) };
+  const preview = await call(server, 'POST', '/api/v1/colours/undo-test/sample', { body: { ...at, region: true, preview: true } });
+  assert.equal(preview.status, 200, preview.text);
+  assert.equal(preview.json.stored, false);
+  assert.ok(preview.json.region_pixels > 20 && preview.json.fraction < 0.01, preview.text);
+  assert.equal((await call(server, 'GET', '/api/v1/colours/undo-test')).status, 404, 'a preview stores nothing');
+  const bad = await call(server, 'POST', '/api/v1/colours/undo-test/sample', { body: { ...at, radius: 2, tolerance: 5 } });
+  assert.equal(bad.status, 422, 'tolerance only with region');
+  const filter = { hue: preview.json.hue, saturation: preview.json.saturation, lightness: preview.json.lightness };
+  assert.equal((await call(server, 'PUT', '/api/v1/colours/undo-test', { body: filter })).status, 200);
+  assert.equal((await call(server, 'PUT', '/api/v1/colours/undo-test', { body: { hue: [0, 360], saturation: [0, 1], lightness: [0, 1] } })).status, 200);
+  const undone = await call(server, 'POST', '/api/v1/colours/undo-test/undo');
+  assert.equal(undone.status, 200, undone.text);
+  assert.deepEqual((await call(server, 'GET', '/api/v1/colours/undo-test')).json.hue, filter.hue, 'the good fit is back');
+  const again = await call(server, 'POST', '/api/v1/colours/undo-test/undo');
+  assert.equal(again.status, 404);
+  assert.equal(again.json.error.details.condition, 'nothing_to_undo');
+  await call(server, 'DELETE', '/api/v1/colours/undo-test');
+});
+
 test('POST /robot/base/velocity takes a validity up to 0.5 s and refuses a longer one (422 naming ttl)', async () => {
   const ok = await call(server, 'POST', '/api/v1/robot/base/velocity', { body: { vx: 0, vy: 0, wz: 0, ttl: 0.5 } });
   assert.equal(ok.status, 200, ok.text);

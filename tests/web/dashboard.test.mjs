@@ -151,12 +151,17 @@ describe('dashboard', { timeout: 400000 }, () => {
     const x = box.x + (box.width - nat[0] * s) / 2 + (red.centroid.u + 0.5) * s;
     const y = box.y + (box.height - nat[1] * s) / 2 + (red.centroid.v + 0.5) * s;
     // A user clicks again when nothing happens; on a loaded machine one camera frame takes > 1 s.
-    let stored = null;
-    for (let attempt = 0; attempt < 3 && !stored; attempt += 1) {
+    // The click shows a preview; Save stores it.
+    let shown = false;
+    for (let attempt = 0; attempt < 3 && !shown; attempt += 1) {
       await page.mouse.click(x, y);
-      stored = await waitFor(async () => { const r = await server.api('GET', '/colours/picked'); return r.status === 200 && r.json; },
-                             { timeout: 10000, what: 'colour "picked" stored' }).catch(() => null);
+      shown = await waitFor(() => page.isVisible('#calib-preview'), { timeout: 10000, what: 'fit preview shown' }).catch(() => false);
     }
+    assert.ok(shown, 'a preview after clicking the camera image');
+    assert.equal((await server.api('GET', '/colours/picked')).status, 404, 'nothing stored before Save');
+    await page.click('#calib-save');
+    const stored = await waitFor(async () => { const r = await server.api('GET', '/colours/picked'); return r.status === 200 && r.json; },
+                                 { timeout: 10000, what: 'colour "picked" stored' }).catch(() => null);
     assert.ok(stored, 'colour "picked" stored after clicking the camera image');
     assert.ok(stored.hue.length === 2, `fitted around the ${red.colour} object: ${JSON.stringify(stored)}`);
     await waitFor(async () => (await page.inputValue('#colour-select')) === 'picked', { what: 'picked selected' });

@@ -3,12 +3,66 @@
 // Every wait is on a state (robot time, DOM attributes, stream messages), never on wall time.
 import { describe, it, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, watchConsole, shot, waitFor } from './harness.mjs';
+import { startServer, launchBrowser, watchConsole, shot, waitFor, artifacts } from './harness.mjs';
+import { join } from 'node:path';
+import { decodePng } from './png.mjs';
 
 const VIEWER = 'viewer-token-issue18';
 let server, browser, page, errors;
 
 const robot = async () => (await server.api('GET', '/robot')).json;
+const binary = async (path) => {
+  const r = await fetch(server.url + '/api/v1' + path, { headers: { authorization: `Bearer ${server.token}` } });
+  assert.equal(r.status, 200, path);
+  return decodePng(await r.arrayBuffer());
+};
+/// The demo's objects: a 3 cm green cube 1 m ahead (about 10 × 11 px in the 320 × 240 camera).
+const CUBE = { id: 'cube', shape: 'box', size: [0.03, 0.03, 0.03], position: [1.0, 0, 0.015], rpy: [0, 0, 0.3], colour: '#22aa44', mass: 0.05 };
+const calibrationScene = (withCube) => ({
+  name: 'calibration', floor: { colour: '#8c8c85' }, robot: { x: 0, y: 0, yaw: 0 },
+  lighting: { ambient: 0.35, sun: { direction: [-0.28, -0.19, -0.94], intensity: 0.75 } },
+  objects: [
+    ...(withCube ? [CUBE] : []),
+    { id: 'table', shape: 'box', size: [0.5, 0.4, 0.12], position: [0.4, 1.1, 0.06], colour: '#2244cc', fixed: true },
+    { id: 'ball', shape: 'sphere', radius: 0.03, position: [1.4, -0.9, 0.03], colour: '#dd3322', mass: 0.05 },
+    { id: 'can', shape: 'cylinder', radius: 0.02, length: 0.08, position: [1.6, 0.7, 0.04], colour: '#ddcc22', mass: 0.05 },
+    { id: 'wedge', shape: 'prism', size: [0.06, 0.04, 0.05], position: [2.0, -0.3, 0.025], colour: '#ee7711', mass: 0.03 }],
+});
+/// Loads a scene and waits until the robot stands at rest where the scene puts it and the camera
+/// has a frame taken after that.
+async function loadScene(scene) {
+  assert.equal((await server.api('PUT', '/sim/scene', scene)).status, 200);
+  const settled = await waitFor(async () => {
+    const r = await robot();
+    return Math.hypot(r.base.pose.x, r.base.pose.y) < 0.01 && Math.hypot(r.base.velocity.vx, r.base.velocity.vy) < 0.002 &&
+      r.arm.velocities.every((q) => Math.abs(q) < 0.01) && r;
+  }, { interval: 50, what: 'the robot at rest at the start pose' });
+  await waitFor(async () => (await server.api('GET', '/camera/info')).json.time > settled.time + 0.1,
+                { interval: 50, what: 'a camera frame of the scene' });
+}
+/// Clicks pixel (u, v) of the camera image as shown (object-fit: contain).
+async function clickPixel(p, u, v) {
+  await p.evaluate(() => document.getElementById('camera-rgb').scrollIntoView({ block: 'center' }));
+  const nat = await waitFor(() => p.evaluate(() => {
+    const i = document.getElementById('camera-rgb');
+    return i.naturalWidth > 0 && [i.naturalWidth, i.naturalHeight];
+  }), { interval: 20, what: 'camera image shown' });
+  const box = await p.locator('#camera-rgb').boundingBox();
+  const s = Math.min(box.width / nat[0], box.height / nat[1]);
+  await p.mouse.click(box.x + (box.width - nat[0] * s) / 2 + (u + 0.5) * s, box.y + (box.height - nat[1] * s) / 2 + (v + 0.5) * s);
+}
+/// Waits for a preview of the fit at the current tolerance; @returns its dataset.
+async function previewShown(p, what, differentFrom = null) {
+  return waitFor(async () => {
+    const d = await p.evaluate(() => {
+      const b = document.getElementById('calib-preview');
+      return !b.hidden && b.dataset.pixels !== undefined && { ...b.dataset, bad: b.classList.contains('bad'),
+        text: document.getElementById('calib-summary').textContent };
+    });
+    return d && (!differentFrom || d.pixels !== differentFrom.pixels) && d;
+  }, { what });
+}
+const sameFilter = (a, b) => ['hue', 'saturation', 'lightness'].every((k) => a[k].every((x, i) => Math.abs(x - b[k][i]) < 1e-9));
 const distance = (a, b) => Math.hypot(a.x - b.x, a.y - b.y);
 
 /// Waits until the base is at rest (under 5 mm/s) for `hold` s of robot time; returns the state then.
@@ -124,6 +178,66 @@ describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
     await waitFor(async () => /read-only/.test(await viewer.textContent('#messages')), { what: 'viewer told it is read-only' });
     await shot(viewer, 'i18-03-teleop-viewer');
     await ctx.close();
+  });
+
+  it('calibration: a click on a 10 px cube previews a mask of ≥ 80 % of it and < 1 % of the rest; Save, Cancel, Undo', async () => {
+    // The cube's pixels, from the depth image: nearer with the cube than without it.
+    await loadScene(calibrationScene(false));
+    const bare = await binary('/camera/depth.png');
+    await loadScene(calibrationScene(true));
+    const depth = await binary('/camera/depth.png');
+    const W = depth.width, H = depth.height, cube = new Uint8Array(W * H);
+    let n = 0, su = 0, sv = 0;
+    for (let i = 0; i < W * H; i += 1) {
+      if (depth.data[i] && (!bare.data[i] || bare.data[i] - depth.data[i] > 5)) { cube[i] = 1; n += 1; su += i % W; sv += Math.floor(i / W); }
+    }
+    assert.ok(n > 60 && n < 200, `the cube covers ${n} px`);
+    const u = Math.round(su / n), v = Math.round(sv / n);
+    const judge = async (params) => {
+      const mask = await binary('/camera/mask.png?' + new URLSearchParams(JSON.parse(params)));
+      let hit = 0, leak = 0;
+      for (let i = 0; i < W * H; i += 1) if (mask.data[i]) { if (cube[i]) hit += 1; else leak += 1; }
+      return { coverage: hit / n, leakage: leak / (W * H - n) };
+    };
+
+    await page.fill('#colour-name', 'cube-green');
+    await clickPixel(page, u, v);
+    const good = await previewShown(page, 'the preview of the click on the cube');
+    assert.equal((await server.api('GET', '/colours/cube-green')).status, 404, 'nothing stored by the click');
+    // The mask drawn over the image is the previewed filter's.
+    await waitFor(async () => (await page.getAttribute('#camera-mask', 'data-params')) === good.params, { what: 'preview mask shown' });
+    const q = await judge(good.params);
+    console.log(`calibration: cube ${n} px, preview ${good.pixels} px, coverage ${(100 * q.coverage).toFixed(1)} %, ` +
+                `leakage ${(100 * q.leakage).toFixed(3)} % of the rest (tolerance ${await page.inputValue('#calib-tolerance')})`);
+    assert.ok(q.coverage >= 0.8, `coverage ${q.coverage}`);
+    assert.ok(q.leakage < 0.01, `leakage ${q.leakage}`);
+    assert.match(good.text, /\d+ pixels match/);
+    await page.locator('.camera').screenshot({ path: join(artifacts, 'i18-04-calibration-preview.png') });
+    await page.click('#calib-save');
+    const saved = await waitFor(async () => { const r = await server.api('GET', '/colours/cube-green'); return r.status === 200 && r.json; },
+                                { what: 'saved' });
+    await waitFor(async () => !(await page.isVisible('#calib-preview')), { what: 'preview closed' });
+
+    // A bad fit (a click on the floor, the tolerance up): shown as too much, cancelled: unchanged.
+    await page.fill('#calib-tolerance', '45');
+    await clickPixel(page, 40, 200);
+    const bad = await previewShown(page, 'the preview of a click on the floor', good);
+    assert.ok(bad.bad && Number(bad.fraction) > 0.05, `the floor preview is flagged: ${JSON.stringify(bad)}`);
+    await page.locator('.camera').screenshot({ path: join(artifacts, 'i18-05-calibration-bad-preview.png') });
+    await page.click('#calib-cancel');
+    await waitFor(async () => !(await page.isVisible('#calib-preview')), { what: 'preview cancelled' });
+    assert.ok(sameFilter((await server.api('GET', '/colours/cube-green')).json, saved), 'cancel left the stored filter');
+    // Saved by mistake, then undone: the stored filter is the good one again.
+    await clickPixel(page, 40, 200);
+    await previewShown(page, 'the floor again', good);
+    await page.click('#calib-save');
+    await waitFor(async () => !sameFilter((await server.api('GET', '/colours/cube-green')).json, saved), { what: 'bad fit stored' });
+    await waitFor(async () => !(await page.isDisabled('#colour-undo')), { what: 'undo offered' });
+    await page.click('#colour-undo');
+    await waitFor(async () => sameFilter((await server.api('GET', '/colours/cube-green')).json, saved), { what: 'undone' });
+    await waitFor(async () => (await page.getAttribute('#mask-pixels', 'data-pixels')) === good.pixels, { what: 'the good mask again' });
+    await shot(page, 'i18-06-calibration-undone');
+    await page.fill('#calib-tolerance', '20');
   });
 
   it('has no console errors', () => {

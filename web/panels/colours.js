@@ -1,5 +1,8 @@
 // Camera view (live RGB, the mask over it while calibrating) and colour calibration: HSL range
-// sliders with the mask updating live, click a pixel to fit a filter, save, delete, defaults.
+// sliders with the mask updating live; a click on an object fits a filter to the region grown
+// from that pixel (server-side, robust statistics) and shows it as a preview — mask and pixel
+// count, a tolerance control — until Save or Cancel; Undo puts back what the last save replaced
+// (the server keeps it). Delete, defaults. Edits survive a reconnect.
 import { filterParams } from '../api_client.js';
 import { filterSwatch } from '../colour.js';
 
@@ -21,6 +24,14 @@ export function setupColours({ api, notify, store }) {
   const inputs = {};
   let filter = { hue: [90, 160], saturation: [0.35, 1], lightness: [0.12, 0.85] };
   let maskDirty = true;
+  let edited = false;      // the sliders hold something not stored (a preview or a drag)
+  let preview = null;      // {name, u, v, fit} while a fit waits for Save / Cancel
+  const undoable = new Set();  // names saved from this page (the server keeps what they replaced)
+  const box = document.getElementById('calib-preview');
+  const summary = document.getElementById('calib-summary');
+  const tolerance = document.getElementById('calib-tolerance');
+  const toleranceValue = document.getElementById('calib-tolerance-value');
+  const undo = document.getElementById('colour-undo');
 
   for (const r of RANGES) {
     for (const end of [0, 1]) {
@@ -35,6 +46,7 @@ export function setupColours({ api, notify, store }) {
       out.htmlFor = input.id;
       input.addEventListener('input', () => {
         filter[r.key][end] = Number(input.value);
+        edited = true;
         showValues();
         maskDirty = true;
         refreshMask();
@@ -56,6 +68,8 @@ export function setupColours({ api, notify, store }) {
   function load(name) {
     const f = store.colours[name];
     if (!f) return;
+    edited = false;
+    undo.disabled = !undoable.has(name);
     filter = { hue: [...f.hue], saturation: [...f.saturation], lightness: [...f.lightness] };
     nameInput.value = name;
     select.value = name;
@@ -64,6 +78,8 @@ export function setupColours({ api, notify, store }) {
     refreshMask();
   }
 
+  /// Refreshes the list; `keep` selects and loads that name. Without it (e.g. after a reconnect)
+  /// the selection stays, and unsaved edits or a preview are left as they are.
   async function reloadColours(keep) {
     try {
       store.colours = (await api.colours()).colours;
@@ -72,12 +88,17 @@ export function setupColours({ api, notify, store }) {
       return;
     }
     const names = Object.keys(store.colours).sort();
+    const current = select.value;
     select.replaceChildren(...names.map((n) => new Option(n, n)));
     store.onColours();
-    const pick = names.includes(keep) ? keep : names.includes(select.value) ? select.value : names[0];
+    if (!keep && (edited || preview)) {  // the user's work in progress wins
+      if (names.includes(current)) select.value = current;
+      return;
+    }
+    const pick = names.includes(keep) ? keep : names.includes(current) ? current : names[0];
     if (pick) load(pick);
   }
-  select.addEventListener('change', () => load(select.value));
+  select.addEventListener('change', () => { endPreview(); load(select.value); });
 
   const validName = () => {
     const n = nameInput.value.trim().toLowerCase();
@@ -87,20 +108,45 @@ export function setupColours({ api, notify, store }) {
     }
     return n;
   };
-  document.getElementById('colour-save').addEventListener('click', async () => {
-    const n = validName();
+  async function save() {
+    const n = preview ? preview.name : validName();
     if (!n) return;
     try {
       await api.putColour(n, filter);
-      notify(`Saved colour "${n}".`, 'info', 2500);
+      undoable.add(n);
+      endPreview();
+      notify(`Saved colour "${n}". "Undo last save" puts the previous one back.`, 'info', 3000);
       await reloadColours(n);
     } catch (e) { notify('Save: ' + e.message); }
+  }
+  document.getElementById('colour-save').addEventListener('click', save);
+  document.getElementById('calib-save').addEventListener('click', save);
+  document.getElementById('calib-cancel').addEventListener('click', () => {
+    const n = preview?.name;
+    endPreview();
+    edited = false;
+    if (n && store.colours[n]) load(n);
+    else if (store.colours[select.value]) load(select.value);
+    notify('Fit discarded; the stored colour is unchanged.', 'info', 2500);
+  });
+  undo.addEventListener('click', async () => {
+    const n = select.value;
+    try {
+      const r = await api.undoColour(n);
+      undoable.delete(n);
+      notify(r.deleted ? `Undone: "${n}" did not exist before, removed.` : `Undone: "${n}" is back to what it was.`, 'info', 3000);
+      await reloadColours(r.deleted ? undefined : n);
+      if (r.deleted) load(select.value);
+    } catch (e) { notify('Undo: ' + e.message); }
   });
   document.getElementById('colour-delete').addEventListener('click', async () => {
     const n = select.value;
     if (!n) return;
     try {
       await api.deleteColour(n);
+      undoable.add(n);
+      endPreview();
+      edited = false;
       notify(`Deleted colour "${n}".`, 'info', 2500);
       await reloadColours();
     } catch (e) { notify('Delete: ' + e.message); }
@@ -128,14 +174,52 @@ export function setupColours({ api, notify, store }) {
     if (u < 0 || v < 0 || u >= w || v >= h) return;
     const n = validName();
     if (!n) return;
+    await runPreview(n, Math.round(u), Math.round(v));
+  });
+
+  // The preview: the fit from the region grown at (u, v), shown and counted, stored only by Save.
+  let previewBusy = false, previewAgain = false;
+  async function runPreview(name, u, v) {
+    if (previewBusy) { previewAgain = true; preview = { ...(preview || {}), name, u, v }; return; }
+    previewBusy = true;
     try {
-      const fitted = await api.sampleColour(n, Math.round(u), Math.round(v), 4);
-      notify(`Fitted "${n}" around pixel (${Math.round(u)}, ${Math.round(v)}).`, 'info', 2500);
+      const fit = await api.previewColourRegion(name, u, v, Number(tolerance.value));
+      preview = { name, u, v, fit };
+      filter = { hue: [...fit.hue], saturation: [...fit.saturation], lightness: [...fit.lightness] };
+      edited = true;
+      showValues();
       showMask.checked = true;
       mask.hidden = false;
-      await reloadColours(n);
-      if (!store.colours[n]) store.colours[n] = fitted;
-    } catch (e) { notify('Calibrate: ' + e.message); }
+      mask.classList.add('preview');
+      maskDirty = true;
+      refreshMask();
+      const pct = (fit.fraction * 100).toFixed(fit.fraction < 0.01 ? 2 : 1);
+      const bad = fit.fraction > 0.05;
+      box.classList.toggle('bad', bad);
+      box.dataset.pixels = fit.pixels;
+      box.dataset.regionPixels = fit.region_pixels;
+      box.dataset.fraction = fit.fraction;
+      box.dataset.params = JSON.stringify(filterParams(filter));  // the mask.png query of this preview
+      summary.textContent = `Preview of "${name}": ${fit.pixels} pixels match (${pct} % of the image); ` +
+        `the region you clicked has ${fit.region_pixels} pixels. ` +
+        (bad ? 'That is more than one object: lower the tolerance, click the middle of the object, or Cancel.'
+             : 'Save stores it; Cancel keeps the stored colour.');
+      box.hidden = false;
+    } catch (e) {
+      notify('Calibrate: ' + e.message);
+    } finally {
+      previewBusy = false;
+      if (previewAgain && preview) { previewAgain = false; runPreview(preview.name, preview.u, preview.v); }
+    }
+  }
+  function endPreview() {
+    preview = null;
+    box.hidden = true;
+    mask.classList.remove('preview');
+  }
+  tolerance.addEventListener('input', () => {
+    toleranceValue.textContent = tolerance.value;
+    if (preview) runPreview(preview.name, preview.u, preview.v);
   });
   showMask.addEventListener('change', () => { mask.hidden = !showMask.checked; maskDirty = true; refreshMask(); });
 
@@ -181,5 +265,5 @@ export function setupColours({ api, notify, store }) {
   setInterval(refreshCamera, 300);
   setInterval(() => { if (store.online && !document.hidden) refreshMask(); }, 700);
   showValues();
-  return { reloadColours, current: () => filter };
+  return { reloadColours, current: () => filter, editing: () => edited || !!preview };
 }

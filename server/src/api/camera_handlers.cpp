@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "youbot/server/api/codec.hpp"
+#include "youbot/server/api/colour_fit.hpp"
 #include "youbot/server/api/error_response.hpp"
 #include "youbot/server/api/services.hpp"
 #include "youbot/server/net/stream_hub.hpp"
@@ -208,6 +209,15 @@ void RegisterColourRoutes(Router& router, Services& sv) {
     if (!*deleted) return ErrorResponse(core::Error{core::ErrorCode::kNotFound, "no colour named '" + r.path_params.at("name") + "'", "colour"});
     return codec::Ok({{"deleted", r.path_params.at("name")}});
   });
+  // Undo of the last change of a colour (PUT, a stored sample or DELETE): the server keeps the
+  // filter it replaced (in memory, one step per name) and puts it back, or deletes a new name.
+  router.Add(http::verb::post, "/api/v1/colours/{name}/undo", Access::kOperator, [&sv](const ApiRequest& r) {
+    const std::string& name = r.path_params.at("name");
+    const auto undone = sv.colours.Undo(name);
+    if (!undone) return ErrorResponse(undone.error());
+    json j = {{"name", name}, {"restored", *undone ? ToJson(**undone) : json(nullptr)}, {"deleted", !*undone}};
+    return codec::Ok(j);
+  });
   router.Add(http::verb::post, "/api/v1/colours/defaults", Access::kOperator, [&sv](const ApiRequest&) {
     if (auto ok = sv.colours.RestoreDefaults(); !ok) return ErrorResponse(ok.error());
     json out = json::object();
@@ -219,7 +229,13 @@ void RegisterColourRoutes(Router& router, Services& sv) {
     if (!ColourRegistry::IsValidName(name)) return codec::InvalidField("name", "1-32 characters of a-z, 0-9, _ and -");
     const auto body = codec::ParseObject(r.body);
     if (!body) return body.error();
-    if (auto bad = codec::RejectUnknownKeys(*body, "", {"u", "v", "radius"})) return *bad;
+    if (auto bad = codec::RejectUnknownKeys(*body, "", {"u", "v", "radius", "region", "tolerance", "preview"})) {
+      return *bad;
+    }
+    for (const char* key : {"region", "preview"}) {
+      if (body->contains(key) && !(*body)[key].is_boolean()) return codec::InvalidField(key, "true or false");
+    }
+    const bool region = body->value("region", false), preview = body->value("preview", false);
     const auto f = LiveFrame(sv);
     if (!f) return f.error();
     const auto& K = (*f)->intrinsics;
@@ -227,6 +243,31 @@ void RegisterColourRoutes(Router& router, Services& sv) {
     if (!u) return u.error();
     const auto v = codec::ReadNumber(*body, "v", std::nullopt, 0, K.height - 1);
     if (!v) return v.error();
+    if (region) {  // the region grown from the click, robust statistics; stored only without preview
+      if (body->contains("radius")) return codec::InvalidField("radius", "only without region");
+      const auto tolerance = codec::ReadNumber(*body, "tolerance", 20.0, 1, 100);
+      if (!tolerance) return tolerance.error();
+      const auto fit = FitColourRegion((*f)->rgb, K.width, K.height, static_cast<int>(std::round(*u)),
+                                       static_cast<int>(std::round(*v)), *tolerance);
+      if (!fit) return ErrorResponse(fit.error());
+      if (!preview) {
+        if (auto ok = sv.colours.Put(name, fit->filter); !ok) return ColourPutError(ok.error());
+      }
+      json j = ToJson(fit->filter);
+      j["name"] = name;
+      j["stored"] = !preview;
+      j["tolerance"] = *tolerance;
+      j["region_pixels"] = fit->region_pixels;
+      j["region_matched"] = fit->region_matched;
+      j["pixels"] = fit->mask_pixels;
+      j["fraction"] = double(fit->mask_pixels) / (K.width * K.height);
+      j["width"] = K.width;
+      j["height"] = K.height;
+      return codec::Ok(j);
+    }
+    if (body->contains("tolerance") || preview) {
+      return codec::InvalidField(body->contains("tolerance") ? "tolerance" : "preview", "only with region: true");
+    }
     const auto radius = codec::ReadNumber(*body, "radius", 3.0, 0, 50);
     if (!radius) return radius.error();
     std::vector<std::uint8_t> samples;

@@ -96,21 +96,53 @@ core::Expected<void> ColourRegistry::Put(const std::string& name, const percepti
   }
   if (auto ok = store_.PutColour(name, ToJson(filter).dump()); !ok) return ok;
   std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = filters_.find(name);
+  previous_[name] = it == filters_.end() ? std::nullopt : std::optional<perception::ColourFilter>(it->second);
   filters_[name] = filter;
   return {};
 }
 
 core::Expected<bool> ColourRegistry::Delete(const std::string& name) {
+  std::lock_guard<std::mutex> put_lock(put_mutex_);
   const auto deleted = store_.DeleteColour(name);
   if (!deleted) return deleted;
   std::lock_guard<std::mutex> lock(mutex_);
-  filters_.erase(name);
+  if (const auto it = filters_.find(name); it != filters_.end()) {
+    previous_[name] = it->second;
+    filters_.erase(it);
+  }
   return *deleted;
+}
+
+core::Expected<std::optional<perception::ColourFilter>> ColourRegistry::Undo(const std::string& name) {
+  std::lock_guard<std::mutex> put_lock(put_mutex_);
+  std::optional<perception::ColourFilter> before;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = previous_.find(name);
+    if (it == previous_.end()) {
+      return core::MakeError(core::ErrorCode::kNotFound, "no change of colour '" + name + "' to undo",
+                             "nothing_to_undo");
+    }
+    before = it->second;
+  }
+  if (before) {
+    if (auto ok = store_.PutColour(name, ToJson(*before).dump()); !ok) return tl::unexpected(ok.error());
+  } else if (auto ok = store_.DeleteColour(name); !ok) {
+    return tl::unexpected(ok.error());
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (before) filters_[name] = *before;
+  else filters_.erase(name);
+  previous_.erase(name);  // one step: undo is not redone by a second undo
+  return before;
 }
 
 core::Expected<void> ColourRegistry::RestoreDefaults() {
   for (const auto& [name, filter] : perception::MakeDefaultColourFilters()) {
     if (auto ok = Put(name, filter); !ok) return ok;
+    std::lock_guard<std::mutex> lock(mutex_);
+    previous_.erase(name);  // installing the defaults is no change a user undoes
   }
   return store_.SetFlag("default_colours_installed", true);
 }

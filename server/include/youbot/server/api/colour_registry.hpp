@@ -1,6 +1,7 @@
 #pragma once
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -26,6 +27,10 @@ class ColourRegistry {
   static constexpr std::size_t kMaxColours = 64;
   core::Expected<bool> Delete(const std::string& name);
   core::Expected<void> RestoreDefaults();
+  /// Undoes the last Put or Delete of `name` (one step, kept in memory since the start): puts the
+  /// filter it replaced back, or deletes a name that was new. @returns the filter now stored, or
+  /// nullopt when the name was deleted; kNotFound (condition "nothing_to_undo") without a change.
+  core::Expected<std::optional<perception::ColourFilter>> Undo(const std::string& name);
 
   /// 1–32 characters of [a-z0-9_-].
   static bool IsValidName(const std::string& name);
@@ -35,6 +40,8 @@ class ColourRegistry {
   std::mutex put_mutex_;
   mutable std::mutex mutex_;
   std::map<std::string, perception::ColourFilter> filters_;
+  /// Per name, what the last change replaced (nullopt: the name did not exist).
+  std::map<std::string, std::optional<perception::ColourFilter>> previous_;
 };
 
 nlohmann::json ToJson(const perception::ColourFilter& f);
