@@ -4,10 +4,13 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <string>
+#include <utility>
 
 #include <Eigen/Eigenvalues>
 
+#include "youbot/core/frames.hpp"
 #include "youbot/engine/task/motion_planner.hpp"
 #include "youbot/perception/cloud/acquisition.hpp"
 #include "youbot/perception/cloud/preprocessing.hpp"
@@ -29,6 +32,14 @@ double PlanarDistance(const Eigen::Vector3d& p, const core::Pose2d& X) {
   return std::hypot(p.x() - X.x, p.y() - X.y);
 }
 
+// The 95th percentile of z (a surface's top without its flying pixels) [m]; 0 for none.
+double UpperZ(std::vector<double> z) {
+  if (z.empty()) return 0;
+  const auto k = static_cast<std::ptrdiff_t>(z.size() * 95 / 100);
+  std::nth_element(z.begin(), z.begin() + k, z.end());
+  return z[static_cast<std::size_t>(k)];
+}
+
 }  // namespace
 
 std::string_view to_string(PlaceApproach approach) {
@@ -38,6 +49,41 @@ std::string_view to_string(PlaceApproach approach) {
     case PlaceApproach::kTilted: return "tilted";
   }
   return "vertical";
+}
+
+// The check (task_answers.hpp): ρ2 and, for a vertical tool, ρ4 scanned, ρ1 = 0, the joint
+// margin of step 11's first attempt; no keep-out (the surface's outline is not known yet).
+bool CanReleaseAt(const TaskConfig& tc, const core::Pose2d& pose, const Eigen::Isometry3d& X_WE,
+                double bottom, double top) {
+  constexpr double kAbove = 0.01;  // the object's bottom over the top at the release [m]
+  constexpr double kMargin = 0.05;  // joint margin, as step 11's first attempt [rad]
+  const Eigen::Vector3d approach = X_WE.linear().col(2);
+  const Eigen::Vector2d ahead = approach.head<2>().norm() > 0.1
+                                    ? Eigen::Vector2d(approach.head<2>().normalized())
+                                    : Eigen::Vector2d(std::cos(pose.yaw), std::sin(pose.yaw));
+  Eigen::Isometry3d X = X_WE;
+  X.translation() << pose.x + 0.6 * ahead.x(), pose.y + 0.6 * ahead.y(),
+      top + kAbove + (X_WE.translation().z() - bottom);
+  Eigen::Isometry3d X_retreat = X;
+  X_retreat.translation() += approach.head<2>().norm() > 0.1 ? Eigen::Vector3d(-tc.retreat_height * approach)
+                                                             : Eigen::Vector3d(0, 0, tc.retreat_height);
+  IkOptions options;
+  options.limit_margin = kMargin;
+  const bool vertical = approach.head<2>().norm() < 1e-6;
+  const double heading = std::atan2(ahead.y(), ahead.x());
+  for (int k = 0; k < (vertical ? 13 : 1); ++k) {
+    Redundancy r;
+    r.rho4 = vertical ? core::WrapAngle(heading + 0.15 * (k - 6)) : 0.0;
+    auto range = CalcRho2Range(tc.arm, X, r, options);
+    if (!range) continue;
+    for (int j = 0; j <= 16; ++j) {
+      r.rho2 = range->lo + (range->hi - range->lo) * j / 16;
+      if (!range->Contains(r.rho2)) continue;
+      auto c = SolveWholeBodyIk(tc.arm, X, r, options);
+      if (c && SolveArmSetpoint(tc.arm, c->base, X_retreat, kMargin)) return true;
+    }
+  }
+  return false;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -119,6 +165,7 @@ TargetSighted TaskAnswers::Sighting(const TaskState& s, const Look& l,
     const perception::PointCloud& o = l.clouds.obstacles;
     TargetSighted::Other seen;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    std::vector<double> z;
     double best = std::numeric_limits<double>::infinity();
     for (Eigen::Index i = 0; i < o.points.cols(); ++i) {
       const std::uint32_t c = o.rgb[static_cast<std::size_t>(i)];
@@ -126,6 +173,7 @@ TargetSighted TaskAnswers::Sighting(const TaskState& s, const Look& l,
       const Eigen::Vector3d p = o.points.col(i);
       if (PlanarDistance(p, s.pose) < config_.own_body_radius) continue;  // held in the gripper
       sum += p;
+      z.push_back(p.z());
       ++seen.points;
       const double d = PlanarDistance(p, s.pose);
       if (d < best) {
@@ -135,6 +183,7 @@ TargetSighted TaskAnswers::Sighting(const TaskState& s, const Look& l,
     }
     if (seen.points >= config_.other_min_points) {
       seen.p_WCentroid = sum / seen.points;
+      seen.top = UpperZ(std::move(z));
       e.other = seen;
     }
   }
@@ -143,6 +192,7 @@ TargetSighted TaskAnswers::Sighting(const TaskState& s, const Look& l,
   e.found = true;
   e.points = static_cast<int>(p.cols());
   e.p_WCentroid = perception::CalcCentroid(p);
+  e.top = UpperZ(std::vector<double>(p.row(2).begin(), p.row(2).end()));
   double best = std::numeric_limits<double>::infinity();
   for (Eigen::Index i = 0; i < p.cols(); ++i) {
     const double d = PlanarDistance(p.col(i), s.pose);
@@ -229,6 +279,60 @@ TaskEvent TaskAnswers::AddObjectView(const TaskState& s, const FrameSource& came
 // ---------------------------------------------------------------------------------------------
 // Step 3: the views merged, grasps synthesised.
 
+// The release surface's top as remembered (the most trusted sighting of its colour) [m].
+std::optional<double> TaskAnswers::RememberedSurfaceTop(const TaskState& s) const {
+  const RememberedSighting* best = nullptr;
+  double best_c = task_.memory_min_confidence;
+  for (const RememberedSighting& m : s.memory) {
+    const double c = Confidence(m, s.time, task_);
+    if (m.surface && m.top > 0 && c >= best_c) {
+      best = &m;
+      best_c = c;
+    }
+  }
+  if (best == nullptr) return std::nullopt;
+  return best->top;
+}
+
+// With the release surface already seen (its top remembered), the feasible grasps from which
+// the arm can also let go of the object on it come first, in their order: a grasp from above a
+// can reaches no lower than the vertical tool's ≈ 0.23 m TCP allows, so on a high table a side
+// grasp is the one that can be placed (step 11 would find no way to release, or only a
+// release at the edge of the reach that cannot retreat clear of what it let go).
+std::string TaskAnswers::PreferReleasable(const TaskState& s, GraspSynthesis* synthesis) const {
+  if (!synthesis->ranked || synthesis->ranked->size() < 2 || object_model_.size() < 10) return {};
+  const std::optional<double> top = RememberedSurfaceTop(s);
+  if (!top) return {};
+  std::vector<double> z(object_model_.points.row(2).begin(), object_model_.points.row(2).end());
+  const auto k = static_cast<std::ptrdiff_t>(z.size() / 50);
+  std::nth_element(z.begin(), z.begin() + k, z.end());
+  const double bottom = z[static_cast<std::size_t>(k)];
+  std::vector<perception::ScoredGrasp>& ranked = *synthesis->ranked;
+  // Whether it releases depends on the tool's angle to the vertical and the TCP's height over
+  // the object's bottom (the base stands anywhere): checked once per 0.02 rad and 2 mm.
+  std::map<std::pair<long, long>, bool> known;
+  const std::size_t n = ranked.size();
+  std::vector<char> releasable(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Isometry3d& X = ranked[i].X_WE;
+    const double tilt = std::acos(std::clamp(-X.linear()(2, 2), -1.0, 1.0));
+    const std::pair<long, long> key{std::lround(tilt / 0.02), std::lround((X.translation().z() - bottom) / 0.002)};
+    auto it = known.find(key);
+    if (it == known.end()) it = known.emplace(key, CanReleaseAt(task_, s.pose, X, bottom, *top)).first;
+    releasable[i] = it->second;
+  }
+  const auto count = std::count(releasable.begin(), releasable.end(), char{1});
+  const std::string surface = "the release surface remembered " + std::to_string(*top).substr(0, 5) + " m high";
+  if (count == 0) return "none lets go of the object on " + surface + " (the best kept)";
+  if (releasable[0]) return {};
+  std::vector<perception::ScoredGrasp> order;
+  order.reserve(ranked.size());
+  for (std::size_t i = 0; i < n; ++i) if (releasable[i]) order.push_back(ranked[i]);
+  for (std::size_t i = 0; i < ranked.size(); ++i) if (i >= n || !releasable[i]) order.push_back(ranked[i]);
+  ranked = std::move(order);
+  return "the best of the " + std::to_string(count) + " that let go of the object on " + surface;
+}
+
 TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
   GraspsSynthesised e;
   if (object_views_.empty()) {
@@ -298,7 +402,8 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
     e.message = "pre-processing: " + oriented.error().message;
     return e;
   }
-  const GraspSynthesis synthesis = synthesiser_->Synthesise(*oriented, obstacles_, s);
+  GraspSynthesis synthesis = synthesiser_->Synthesise(*oriented, obstacles_, s);
+  const std::string release_note = PreferReleasable(s, &synthesis);
   const std::vector<perception::GraspCandidate>& candidates = synthesis.admissible;
   findings_.admissible_grasps = static_cast<int>(candidates.size());
   std::vector<ListedGrasp> listed;  // what the dashboard draws: the best feasible, else admissible
@@ -324,6 +429,7 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
   }
   const perception::ScoredGrasp& best = synthesis.ranked->front();
   e.ok = true;
+  e.message = release_note;
   e.plan.X_WE = best.X_WE;
   e.plan.X_WE_pregrasp = best.X_WE_pregrasp;
   e.plan.base = best.configuration.base;

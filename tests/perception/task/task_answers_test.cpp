@@ -248,3 +248,60 @@ TEST(TaskAnswers, ACanLyingFromTheStartIsPlacedAsItLay) {
 
 }  // namespace
 }  // namespace youbot::engine
+
+namespace youbot::engine {
+namespace {
+
+// A tool pose (W) with the approach `approach` and the fingers closing along y, TCP z high.
+Eigen::Isometry3d ToolPose(const Eigen::Vector3d& approach, double z) {
+  Eigen::Matrix3d R;
+  R.col(2) = approach.normalized();
+  R.col(1) = Eigen::Vector3d::UnitY();
+  R.col(0) = R.col(1).cross(R.col(2));
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = R;
+  X.translation() << 0.6, 0, z;
+  return X;
+}
+
+TEST(TaskAnswers, AGraspFromAboveCannotLetGoOfACanOnAHighTableAGraspFromTheSideCan) {
+  const TaskConfig config;
+  const core::Pose2d robot{0, 0, 0};
+  // A 6 cm can on the floor, held from above 1.5 cm below its top, or from the side at half height.
+  const Eigen::Isometry3d above = ToolPose({0, 0, -1}, 0.045);
+  const Eigen::Isometry3d side = ToolPose({1, 0, 0}, 0.03);
+  EXPECT_TRUE(CanReleaseAt(config, robot, above, 0.0, 0.08));
+  EXPECT_FALSE(CanReleaseAt(config, robot, above, 0.0, 0.25));  // the vertical tool's ≈ 0.23 m
+  EXPECT_TRUE(CanReleaseAt(config, robot, side, 0.0, 0.25));
+  EXPECT_FALSE(CanReleaseAt(config, robot, side, 0.0, 0.9));  // above the arm altogether
+}
+
+// The release surface seen (remembered) before the grasp: of the grasps of a standing can the one
+// chosen is one that can let go of it on that table's top, 26 cm high — from the side.
+TEST(TaskAnswers, WithAHighReleaseTableRememberedTheGraspChosenCanLetGoOnIt) {
+  TaskConfig config;
+  TaskAnswers answers(config, AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  Views v(CanScene(false, 0));
+  v.Take(answers, s);
+  RememberedSighting table;
+  table.surface = true;
+  table.p_WCentroid = {0, 1.5, 0.2};
+  table.p_WNearest = {0, 1.3, 0.26};
+  table.top = 0.26;
+  table.points = 2000;
+  table.sightings = 3;
+  s.memory.push_back(table);
+  const auto e = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+  ASSERT_TRUE(e && std::holds_alternative<GraspsSynthesised>(*e));
+  const auto& g = std::get<GraspsSynthesised>(*e);
+  ASSERT_TRUE(g.ok) << g.message;
+  EXPECT_NE(g.message.find("let go of the object on the release surface remembered 0.260 m high"),
+            std::string::npos) << g.message;
+  const double bottom = 0.0;
+  EXPECT_TRUE(CanReleaseAt(config, s.pose, g.plan.X_WE, bottom, 0.26));
+  EXPECT_GT(g.plan.X_WE.linear().col(2).head<2>().norm(), 0.3) << "not from above";
+}
+
+}  // namespace
+}  // namespace youbot::engine

@@ -21,7 +21,7 @@ core::Expected<TaskTransition> Machine::Start(const CycleMeasured& e) {
 }
 
 void Machine::Remember(bool surface, const Eigen::Vector3d& p_WCentroid,
-                       const Eigen::Vector3d& p_WNearest, int points) {
+                       const Eigen::Vector3d& p_WNearest, int points, double top) {
   std::vector<RememberedSighting>& memory = s().memory;
   // A surface is large: its centroid moves with what of it is in view.
   const double match = config_.memory_match + (surface ? 0.3 : 0.0);
@@ -31,6 +31,7 @@ void Machine::Remember(bool surface, const Eigen::Vector3d& p_WCentroid,
     m.p_WCentroid = 0.4 * m.p_WCentroid + 0.6 * p_WCentroid;
     m.p_WNearest = p_WNearest;
     m.points = std::max(m.points, points);
+    m.top = std::max(m.top, top);  // a near view may see only the side below the top
     ++m.sightings;
     m.misses = 0;
     m.last_seen = s().time;
@@ -41,6 +42,7 @@ void Machine::Remember(bool surface, const Eigen::Vector3d& p_WCentroid,
   m.p_WCentroid = p_WCentroid;
   m.p_WNearest = p_WNearest;
   m.points = points;
+  m.top = top;
   m.sightings = 1;
   m.first_seen = m.last_seen = s().time;
   memory.push_back(m);

@@ -30,7 +30,7 @@ core::Expected<TaskTransition> Machine::operator()(const GraspsSynthesised& e) {
   s().grasp = e.plan;
   Say(std::to_string(e.plan.admissible) + " admissible grasps, " +
       std::to_string(e.plan.feasible) + " feasible; chosen score " + Fmt(e.plan.score) +
-      ", opening " + Fmt(e.plan.opening) + " m");
+      ", opening " + Fmt(e.plan.opening) + " m" + (e.message.empty() ? "" : "; " + e.message));
   EnterStep(TaskStep::kPlanGrasp);
   return Done();
 }

@@ -51,6 +51,15 @@ struct GraspSynthesis {
       core::MakeError(core::ErrorCode::kNoGraspFound, "not synthesised");
 };
 
+/// Whether the arm can let go of an object grasped with the TCP at X_WE (W), the object's lowest
+/// point `bottom` high, on a surface whose top is `top` high [m], from some stand of the base
+/// near X_WB: the tool at the same angle to the object as at the grasp (what stood stays
+/// standing), the object's bottom just above the top, and the retreat after the release
+/// (straight up, or back along a side grasp's approach, as step 12 makes it) reached in full
+/// by the arm alone. A grasp from above reaches a high table's top only with a short object.
+bool CanReleaseAt(const TaskConfig& task, const core::Pose2d& X_WB, const Eigen::Isometry3d& X_WE,
+                  double bottom, double top);
+
 /// A grasp synthesis algorithm: the object's oriented model and the obstacles around it → grasps.
 /// The default is the seed's (SeedGraspSynthesiser); another algorithm is one class.
 class GraspSynthesiser {
@@ -157,6 +166,8 @@ class TaskAnswers {
                           const Eigen::Vector3d& p_WO, double radius, double z_min) const;
   TaskEvent AddObjectView(const TaskState& s, const FrameSource& camera);
   TaskEvent SynthesiseGrasps(const TaskState& s);
+  std::optional<double> RememberedSurfaceTop(const TaskState& s) const;
+  std::string PreferReleasable(const TaskState& s, GraspSynthesis* synthesis) const;
   TaskEvent TrackObject(const FrameSource& camera);
   TaskEvent SolvePlacing(const TaskState& s);
   TaskEvent PlanPlace(const TaskState& s);

@@ -189,6 +189,7 @@ struct RememberedSighting {
   Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();
   int points = 0;                    ///< of the largest sighting
+  double top = 0;                    ///< highest its points were seen (95th percentile of z) [m]
   int sightings = 0;                 ///< frames that saw it
   int misses = 0;                    ///< looks facing it from near that did not
   double first_seen = 0, last_seen = 0;  ///< [s]
@@ -397,6 +398,7 @@ struct TargetSighted {
   Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< nearest to the base centre (x, y)
   int points = 0;
+  double top = 0;  ///< 95th percentile of the target points' z (a surface's top) [m]
   Eigen::Matrix2Xd obstacles = Eigen::Matrix2Xd(2, 0);  ///< other points of the view above
                                                          ///< the floor (W, on the floor plane) [m]
   /// A look (kLookFor*) also segments the task's other colour in the same frame: the surface
@@ -405,6 +407,7 @@ struct TargetSighted {
     Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();
     Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();
     int points = 0;
+    double top = 0;  ///< as TargetSighted::top [m]
   };
   std::optional<Other> other;
 };
