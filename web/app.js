@@ -26,11 +26,18 @@ try {
 }
 
 const stream = new StreamClient(token, { subscribe: ['state', 'tasks', 'cloud'], cloud_hz: 5 }, window, clientId());
-const estop = setupEstop({ api, notify });
+const estop = setupEstop({ api, notify, onQueue: (q) => tasks.setQueue(q) });  // called only after setup
 const teleop = setupTeleop({ api, notify, store, stream });
 const colours = setupColours({ api, notify, store });
 const tasks = setupTasks({
   api, notify, store,
+  onResume: async () => {
+    try {
+      const r = await api.resumeTasks();
+      estop.showQueue(r.queue, false);
+      tasks.setQueue(r.queue);
+    } catch (e) { notify('Could not resume the task queue: ' + e.message); }
+  },
   onTask: (t) => view?.setTask(t, t ? { object: store.colours[t.object_colour], release: store.colours[t.release_colour] } : null),
 });
 
@@ -46,6 +53,7 @@ function onState(s) {
   timeBadge.textContent = `t = ${s.time.toFixed(1)} s`;
   estop.show(s.estop, true);
   estop.showQueue(s.queue, s.estop);
+  tasks.setQueue(s.queue);
   if (s.fault) notify('Robot fault: ' + s.fault.message);
   const now = performance.now();
   if (now - lastStateAt > 200) { showJoints(s); teleop.showState(s); lastStateAt = now; }

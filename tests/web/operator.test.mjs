@@ -240,6 +240,34 @@ describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
     await page.fill('#calib-tolerance', '20');
   });
 
+  it('queue: after an e-stop release a queued task shows as paused, with "Resume" beside it', async () => {
+    await page.click('#estop');
+    await waitFor(async () => (await robot()).estop, { what: 'e-stop latched' });
+    await page.click('#estop-release');
+    await waitFor(async () => !(await robot()).estop, { what: 'released' });
+    assert.equal((await server.api('GET', '/tasks')).json.queue, 'paused');
+    // A task submitted now waits: the page says so and offers Resume in the task panel.
+    await page.selectOption('#task-object', 'green');
+    await page.selectOption('#task-release', 'blue');
+    await page.click('#task-submit');
+    const id = await waitFor(async () => (await server.api('GET', '/tasks')).json.tasks.find((t) => t.status === 'queued')?.id,
+                             { what: 'task queued' });
+    await waitFor(async () => (await page.getAttribute(`#task-history li[data-id="${id}"]`, 'data-status')) === 'paused',
+                  { what: 'the queued task listed as paused' });
+    await waitFor(async () => (await page.isVisible('#task-resume')) && /Paused/.test(await page.textContent('#task-outcome')) &&
+                              /paused/.test(await page.textContent('#task-status')), { what: 'paused shown with Resume' });
+    await shot(page, 'i18-07-queue-paused');
+    const t = (await server.api('GET', `/tasks/${id}`)).json;
+    assert.equal(t.status, 'queued', 'still waiting while paused');
+    await page.click('#task-resume');
+    await waitFor(async () => (await server.api('GET', '/tasks')).json.queue === 'running', { what: 'queue resumed' });
+    await waitFor(async () => (await server.api('GET', `/tasks/${id}`)).json.status !== 'queued', { what: 'the task started' });
+    await waitFor(async () => !(await page.isVisible('#task-resume')), { what: 'Resume hidden' });
+    await server.api('POST', `/tasks/${id}/cancel`);
+    await waitFor(async () => ['cancelled', 'failed', 'succeeded'].includes((await server.api('GET', `/tasks/${id}`)).json.status),
+                  { what: 'the task ended' });
+  });
+
   it('has no console errors', () => {
     assert.deepEqual(errors, []);
   });

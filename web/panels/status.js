@@ -44,7 +44,7 @@ export function setupStatus({ stream, notify }) {
   });
 }
 
-export function setupEstop({ api, notify }) {
+export function setupEstop({ api, notify, onQueue = () => {} }) {
   const button = document.getElementById('estop');
   const release = document.getElementById('estop-release');
   const banner = document.getElementById('estop-banner');
@@ -78,6 +78,7 @@ export function setupEstop({ api, notify }) {
     resume.hidden = !paused || latched;
     queueBanner.hidden = !paused || latched;
     document.body.dataset.queue = paused ? 'paused' : 'running';
+    onQueue(paused ? 'paused' : 'running');
   };
   release.addEventListener('click', async () => {
     try {

@@ -6,7 +6,7 @@ import { parseCommand } from '../command_parser.js';
 const label = (name) => name.replace(/_/g, ' ');
 const ended = (t) => ['succeeded', 'failed', 'cancelled'].includes(t.status);
 
-export function setupTasks({ api, notify, store, onTask }) {
+export function setupTasks({ api, notify, store, onTask, onResume }) {
   const objectSel = document.getElementById('task-object');
   const releaseSel = document.getElementById('task-release');
   const title = document.getElementById('task-title');
@@ -19,6 +19,13 @@ export function setupTasks({ api, notify, store, onTask }) {
   const tasks = new Map();
   let shown = null;  // id of the task shown in detail
   let pinned = false;  // the user clicked a history entry
+  let queue = 'running';  // 'paused' after an e-stop release, until someone resumes it
+  const resume = document.getElementById('task-resume');
+  const box = document.getElementById('task-current');
+  resume.addEventListener('click', async () => {
+    resume.disabled = true;
+    try { await onResume(); } finally { resume.disabled = false; }
+  });
 
   status.hidden = true;
   // The chart's steps as the server declares them (GET /api/v1/tasks: steps).
@@ -58,7 +65,10 @@ export function setupTasks({ api, notify, store, onTask }) {
     history.replaceChildren(...byId.slice(0, 50).map((t) => {
       const li = document.createElement('li');
       li.dataset.id = t.id;
-      li.innerHTML = `<span>#${t.id}</span><span>${t.object_colour} → ${t.release_colour}</span><span class="st-${t.status}">${t.status}</span>`;
+      const paused = t.status === 'queued' && queue === 'paused';
+      li.innerHTML = `<span>#${t.id}</span><span>${t.object_colour} → ${t.release_colour}</span>` +
+        `<span class="st-${paused ? 'paused' : t.status}">${paused ? 'paused' : t.status}</span>`;
+      li.dataset.status = paused ? 'paused' : t.status;
       li.tabIndex = 0;
       li.addEventListener('click', () => { pinned = true; shown = t.id; render(); });
       return li;
@@ -66,11 +76,15 @@ export function setupTasks({ api, notify, store, onTask }) {
     if (!pinned || !tasks.has(shown)) shown = current()?.id ?? null;
     const t = tasks.get(shown);
     onTask(t && !ended(t) ? t : current());
+    const waiting = [...tasks.values()].filter((o) => o.status === 'queued').length;
+    box.dataset.queue = queue;
+    resume.hidden = !(queue === 'paused' && waiting > 0);
     if (!t) return;
     title.textContent = `#${t.id}: pick ${t.object_colour}, put on ${t.release_colour}`;
     status.hidden = false;
-    status.textContent = t.status;
-    status.className = 'badge st-' + t.status;
+    const paused = t.status === 'queued' && queue === 'paused';
+    status.textContent = paused ? 'queued · paused' : t.status;
+    status.className = 'badge st-' + (paused ? 'paused' : t.status);
     status.dataset.status = t.status;
     cancel.hidden = ended(t);
     steps.dataset.step = t.step;
@@ -93,6 +107,9 @@ export function setupTasks({ api, notify, store, onTask }) {
     } else if (t.status === 'failed' || t.status === 'cancelled') {
       outcome.textContent = `${t.status === 'failed' ? 'Failed' : 'Cancelled'} at step ${t.step} (${label(t.step_name)})` +
         (t.error ? `: ${t.error.message}` : '.');
+    } else if (t.status === 'queued' && queue === 'paused') {
+      outcome.textContent = 'Paused: after the emergency stop the queue waits for you. ' +
+        (waiting === 1 ? 'This task starts' : `These ${waiting} tasks run one after another`) + ' once you press "Resume".';
     } else if (t.status === 'queued') {
       const ahead = [...tasks.values()].filter((o) => !ended(o) && Number(o.id) < Number(t.id)).length;
       outcome.textContent = `Queued${ahead ? `, ${ahead} ahead` : ''}.`;
@@ -183,5 +200,13 @@ export function setupTasks({ api, notify, store, onTask }) {
     polling = false;
   }, 500);
 
-  return { update, reload };
+  /// The queue's state from a state message or an answer ('running' | 'paused').
+  function setQueue(q) {
+    const next = q === 'paused' ? 'paused' : 'running';
+    if (next === queue) return;
+    queue = next;
+    render();
+  }
+
+  return { update, reload, setQueue };
 }
