@@ -1,12 +1,14 @@
 // Dashboard entry point: token from the start URL, REST client, stream, and the panels.
 import { ApiClient, takeToken, clientId } from './api_client.js';
 import { StreamClient } from './ws_client.js';
-import { createMessages, setupStatus, setupEstop } from './panels/status.js';
+import { createMessages, createEventLog, setupStatus, setupEstop } from './panels/status.js';
 import { setupTeleop, showJoints } from './panels/teleop.js';
 import { setupColours } from './panels/colours.js';
 import { setupTasks } from './panels/tasks.js';
 
-const notify = createMessages(document.getElementById('messages'));
+const log = createEventLog(document.getElementById('event-log'));
+document.getElementById('log-clear').addEventListener('click', () => log.clear());
+const notify = createMessages(document.getElementById('messages'), log);
 const token = takeToken();
 const api = new ApiClient(token, clientId());
 const store = { colours: {}, online: false, state: null, onColours: () => {} };
@@ -30,7 +32,7 @@ const estop = setupEstop({ api, notify, onQueue: (q) => tasks.setQueue(q) });  /
 const teleop = setupTeleop({ api, notify, store, stream });
 const colours = setupColours({ api, notify, store });
 const tasks = setupTasks({
-  api, notify, store,
+  api, notify, store, log,
   onResume: async () => {
     try {
       const r = await api.resumeTasks();
@@ -46,7 +48,15 @@ setupStatus({ stream, notify });
 const modeBadge = document.getElementById('mode');
 const timeBadge = document.getElementById('robot-time');
 let lastStateAt = 0;
+let lastEstop = null, lastFault = null;
 function onState(s) {
+  if (lastEstop !== null && s.estop !== lastEstop) {
+    log(s.estop ? 'Emergency stop engaged: all motion stopped.' : 'Emergency stop released; nothing moves until you drive or resume tasks.', 'safety');
+  }
+  lastEstop = s.estop;
+  const fault = s.fault ? s.fault.message : null;
+  if (fault !== lastFault && fault) log('Robot fault: ' + fault, 'error');
+  lastFault = fault;
   store.state = s;
   modeBadge.textContent = 'mode: ' + s.mode;
   modeBadge.dataset.mode = s.mode;

@@ -268,6 +268,54 @@ describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
                   { what: 'the task ended' });
   });
 
+  it('status: the text box names unknown colours and unsupported relations, one click says yes; plain steps and failures, top bar, event log', async () => {
+    await page.fill('#command', 'pick the purple thing and put it on the blue box');
+    await page.press('#command', 'Enter');
+    await waitFor(async () => /"purple"/.test(await page.textContent('#command-feedback')), { what: 'the unknown colour named' });
+    assert.equal(await page.isVisible('#command-yes'), false, 'nothing to say yes to');
+    await page.fill('#command', 'put the red ball next to the yellow can');
+    await page.press('#command', 'Enter');
+    await waitFor(async () => /"next to"/.test(await page.textContent('#command-feedback')) && (await page.isVisible('#command-yes')),
+                  { what: 'the relation named, a suggestion offered' });
+    assert.match(await page.textContent('#command-yes'), /put it on the yellow one/);
+    await shot(page, 'i18-08-command-suggestion', { clip: await page.locator('.tasks').boundingBox() });
+    const before = (await server.api('GET', '/tasks')).json.tasks.length;
+    await page.click('#command-yes');
+    const task = await waitFor(async () => {
+      const list = (await server.api('GET', '/tasks')).json.tasks;
+      return list.length > before && list[list.length - 1];
+    }, { what: 'the suggested task submitted' });
+    assert.deepEqual([task.object_colour, task.release_colour], ['red', 'yellow']);
+    // Running: the top bar says what it does, in words, with the step.
+    await waitFor(async () => (await server.api('GET', `/tasks/${task.id}`)).json.status === 'running', { what: 'running' });
+    const top = await waitFor(async () => {
+      const t = await page.textContent('#topbar-step');
+      return (await page.isVisible('#topbar-step')) && /step \d+ of 12/.test(t) && !/_/.test(t) && t;
+    }, { what: 'the step in the top bar' });
+    assert.match(top, new RegExp(`#${task.id} `));
+    await shot(page, 'i18-09-topbar-step', { clip: { x: 0, y: 0, width: 1400, height: 120 } });
+    // Stopped by the e-stop: the failure in plain words with what to do, the details apart.
+    await page.click('#estop');
+    const failed = await waitFor(async () => { const t = (await server.api('GET', `/tasks/${task.id}`)).json; return ['failed', 'cancelled'].includes(t.status) && t; },
+                                 { what: 'the task ended by the e-stop' });
+    const outcome = await waitFor(async () => { const o = await page.textContent('#task-outcome'); return /emergency stop/i.test(o) && o; },
+                                  { what: 'the failure in plain words' });
+    assert.match(outcome, /Release the e-stop/);
+    assert.ok(!/_/.test(outcome), `no wire names: ${outcome}`);
+    const logText = async () => page.textContent('#event-log');
+    await waitFor(async () => new RegExp(`Task #${task.id} queued`).test(await logText()) &&
+                              new RegExp(`Task #${task.id} ${failed.status}`).test(await logText()) &&
+                              /Emergency stop engaged/.test(await logText()), { what: 'the event log' });
+    await shot(page, 'i18-10-failure-and-log', { clip: await page.locator('.tasks').boundingBox() });
+    await page.click('#estop-release');
+    await waitFor(async () => !(await robot()).estop, { what: 'released' });
+    await server.api('POST', '/tasks/resume');
+    // The log persists across a reload.
+    await page.reload();
+    await waitOnline(page, 'reloaded');
+    assert.match(await logText(), new RegExp(`Task #${task.id} queued`));
+  });
+
   it('has no console errors', () => {
     assert.deepEqual(errors, []);
   });

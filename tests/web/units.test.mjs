@@ -6,6 +6,7 @@ import assert from 'node:assert/strict';
 import WebSocket from 'ws';
 import { startServer, waitFor } from './harness.mjs';
 import { parseCommand } from '../../web/command_parser.js';
+import { stepText, failureText } from '../../web/status_text.js';
 import { decodeCloud } from '../../web/ws_client.js';
 import { rgbToHsl, hslPasses } from '../../web/colour.js';
 
@@ -30,6 +31,36 @@ test('parseCommand explains what it did not understand', () => {
     const r = parseCommand(text, colours);
     assert.equal(r.ok, false, text);
     assert.match(r.message, re, text);
+  }
+});
+
+test('parseCommand names unknown colours and unsupported relations, and suggests what it can do', () => {
+  const purple = parseCommand('pick the purple thing and put it on the blue box', colours);
+  assert.equal(purple.ok, false);
+  assert.deepEqual(purple.unknown, ['purple']);
+  assert.match(purple.message, /"purple"/);
+  assert.equal(purple.suggestion, undefined);
+  const next = parseCommand('put the red ball next to the yellow can', colours);
+  assert.equal(next.ok, false);
+  assert.equal(next.relation, 'next to');
+  assert.deepEqual([next.suggestion.object_colour, next.suggestion.release_colour], ['red', 'yellow']);
+  assert.equal(parseCommand('green blue', colours).suggestion.release_colour, 'blue');
+  assert.doesNotMatch(parseCommand('pick the blue one', colours).message, /blue object and put it on the blue/);
+});
+
+test('steps and failures read as plain language, never wire names', () => {
+  const t = { status: 'failed', step: 2, step_name: 'approach_object', object_colour: 'green', release_colour: 'blue',
+              error: { code: 'hardware_fault', message: 'motion of step 0 phase 0 did not complete in time (base at (0.585, 0.562, 1.837))' } };
+  assert.equal(stepText(t), 'Driving to the green object');
+  const f = failureText(t);
+  assert.doesNotMatch(f.what + f.hint, /_|phase|\(0\./);
+  for (const step_name of ['start', 'find_object', 'approach_object', 'circle_object', 'grasp_synthesis', 'plan_grasp', 'grasp',
+                           'find_release_surface', 'approach_release_surface', 'circle_release_surface', 'placing', 'plan_place', 'place']) {
+    assert.doesNotMatch(stepText({ ...t, step_name }), /_/, step_name);
+  }
+  for (const code of ['object_not_found', 'release_surface_not_found', 'no_grasp', 'grasp_failed', 'no_path', 'unreachable', 'estop']) {
+    const x = failureText({ ...t, error: { code, message: 'x' } });
+    assert.ok(x.what.length > 10 && x.hint.length > 10 && !/_/.test(x.what + x.hint), code);
   }
 });
 

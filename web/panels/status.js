@@ -1,11 +1,44 @@
 // Status bar (connection, robot mode, time), messages where the user looks, and the e-stop.
 
-export function createMessages(box) {
+const LOG_KEY = 'youbot.events';
+const LOG_MAX = 200;
+
+/// The event log: what happened, newest first, kept in localStorage (it survives a reload and a
+/// reconnect; the last LOG_MAX entries). @returns log(text, kind = 'info'|'error'|'task'|'safety').
+export function createEventLog(list, storage = window.localStorage) {
+  let entries = [];
+  try { entries = JSON.parse(storage.getItem(LOG_KEY) || '[]'); } catch { entries = []; }
+  const item = (e) => {
+    const li = document.createElement('li');
+    li.className = 'ev-' + e.kind;
+    const t = document.createElement('time');
+    t.dateTime = new Date(e.at).toISOString();
+    t.textContent = new Date(e.at).toLocaleTimeString([], { hour: '2-digit', minute: '2-digit', second: '2-digit' });
+    li.append(t, document.createTextNode(' ' + e.text));
+    return li;
+  };
+  list.replaceChildren(...entries.slice().reverse().map(item));
+  const log = (text, kind = 'info') => {
+    const last = entries[entries.length - 1];
+    if (last && last.text === text && Date.now() - last.at < 3000) return;  // no repeats
+    const e = { at: Date.now(), text, kind };
+    entries.push(e);
+    if (entries.length > LOG_MAX) entries = entries.slice(-LOG_MAX);
+    try { storage.setItem(LOG_KEY, JSON.stringify(entries)); } catch { /* full or private: the page still shows it */ }
+    list.prepend(item(e));
+    while (list.children.length > LOG_MAX) list.lastChild.remove();
+  };
+  log.clear = () => { entries = []; storage.removeItem(LOG_KEY); list.replaceChildren(); };
+  return log;
+}
+
+export function createMessages(box, log = () => {}) {
   const recent = new Map();
   return function notify(text, kind = 'error', ms = 6000) {
     const now = Date.now();
     if (recent.get(text) > now - 3000) return;  // the same message at most every 3 s
     recent.set(text, now);
+    log(text, kind === 'error' ? 'error' : 'info');
     const div = document.createElement('div');
     div.className = 'msg ' + kind;
     div.textContent = text;

@@ -2,11 +2,11 @@
 // 12 steps with the current one highlighted and the time spent in each, result or failure
 // reason, cancel; history (persisted by the server). Also the text command box.
 import { parseCommand } from '../command_parser.js';
+import { stepText, failureText, stepCount } from '../status_text.js';
 
-const label = (name) => name.replace(/_/g, ' ');
 const ended = (t) => ['succeeded', 'failed', 'cancelled'].includes(t.status);
 
-export function setupTasks({ api, notify, store, onTask, onResume }) {
+export function setupTasks({ api, notify, store, onTask, onResume, log = () => {} }) {
   const objectSel = document.getElementById('task-object');
   const releaseSel = document.getElementById('task-release');
   const title = document.getElementById('task-title');
@@ -16,6 +16,10 @@ export function setupTasks({ api, notify, store, onTask, onResume }) {
   const outcome = document.getElementById('task-outcome');
   const history = document.getElementById('task-history');
   const feedback = document.getElementById('command-feedback');
+  const yes = document.getElementById('command-yes');
+  const topStep = document.getElementById('topbar-step');
+  const detail = document.getElementById('task-detail');
+  const logged = new Map();  // id → "status step" last written to the event log
   const tasks = new Map();
   let shown = null;  // id of the task shown in detail
   let pinned = false;  // the user clicked a history entry
@@ -38,7 +42,8 @@ export function setupTasks({ api, notify, store, onTask, onResume }) {
       li.dataset.step = s.step;
       li.title = s.summary || '';
       const name = document.createElement('span');
-      name.textContent = `${s.step}. ${label(s.name)}`;
+      name.className = 'name';
+      name.textContent = `${s.step}. ${stepText({ step_name: s.name, object_colour: 'chosen', release_colour: 'chosen' })}`;
       const dur = document.createElement('span');
       dur.className = 'dur';
       li.append(name, dur);
@@ -79,6 +84,7 @@ export function setupTasks({ api, notify, store, onTask, onResume }) {
     const waiting = [...tasks.values()].filter((o) => o.status === 'queued').length;
     box.dataset.queue = queue;
     resume.hidden = !(queue === 'paused' && waiting > 0);
+    showTop(current());
     if (!t) return;
     title.textContent = `#${t.id}: pick ${t.object_colour}, put on ${t.release_colour}`;
     status.hidden = false;
@@ -98,6 +104,7 @@ export function setupTasks({ api, notify, store, onTask, onResume }) {
       if (i === t.step) li.setAttribute('aria-current', 'step'); else li.removeAttribute('aria-current');
       const d = durations[stepNames[i]];
       li.querySelector('.dur').textContent = d ? d.toFixed(1) + ' s' : '';
+      li.querySelector('.name').textContent = `${i}. ${stepText({ ...t, step_name: stepNames[i] })}`;
     }
     outcome.className = 'outcome ' + t.status;
     const r = t.result || {};
@@ -105,8 +112,8 @@ export function setupTasks({ api, notify, store, onTask, onResume }) {
       outcome.textContent = `Succeeded in ${(r.duration ?? 0).toFixed(1)} s (simulated), base travel ${(r.base_travel ?? 0).toFixed(2)} m` +
         (r.admissible_grasps !== undefined ? `, ${r.admissible_grasps} admissible grasps.` : '.');
     } else if (t.status === 'failed' || t.status === 'cancelled') {
-      outcome.textContent = `${t.status === 'failed' ? 'Failed' : 'Cancelled'} at step ${t.step} (${label(t.step_name)})` +
-        (t.error ? `: ${t.error.message}` : '.');
+      const f = failureText(t);
+      outcome.textContent = `${t.status === 'failed' ? 'Failed' : 'Cancelled'} at step ${t.step}: ${f.what} ${f.hint}`;
     } else if (t.status === 'queued' && queue === 'paused') {
       outcome.textContent = 'Paused: after the emergency stop the queue waits for you. ' +
         (waiting === 1 ? 'This task starts' : `These ${waiting} tasks run one after another`) + ' once you press "Resume".';
@@ -120,8 +127,13 @@ export function setupTasks({ api, notify, store, onTask, onResume }) {
       const looking = (t.step === 1 || t.step === 7) && sr && (sr.looked_from?.length || sr.vantages?.length);
       const where = looking ? ` (looked from ${sr.looked_from.length} place${sr.looked_from.length === 1 ? '' : 's'}, ` +
         `${sr.vantages.length} of at most ${sr.bounds.vantages} vantage points, ${sr.explore_distance.toFixed(1)} m explored)` : '';
-      outcome.textContent = t.cancel_requested ? 'Cancelling…' : last ? last.message + where : 'Running…';
+      outcome.textContent = t.cancel_requested ? 'Cancelling…' : `${stepText(t)}${where} (${stepCount(t)}).`;
+      if (last) detail.dataset.last = last.message;
     }
+    // The server's own words, for whoever wants the details.
+    const dev = t.error ? `${t.error.code}: ${t.error.message}` : '';
+    detail.hidden = !dev;
+    detail.textContent = dev;
   }
 
   // A task only moves forward: queued, running, then ended, its events growing. Answers cross on
@@ -131,9 +143,42 @@ export function setupTasks({ api, notify, store, onTask, onResume }) {
   const older = (n, o) => !!o && (rank(n) < rank(o) ||
     (rank(n) === rank(o) && (n.events?.length ?? 0) < (o.events?.length ?? 0)));
 
+  // The current task in the top bar (also on the phone): what it does now, or how it ended.
+  function showTop(t) {
+    if (!t) { topStep.hidden = true; return; }
+    const paused = t.status === 'queued' && queue === 'paused';
+    topStep.hidden = false;
+    topStep.className = 'badge step-badge st-' + (paused ? 'paused' : t.status);
+    topStep.dataset.status = t.status;
+    topStep.dataset.step = t.step;
+    topStep.textContent = t.status === 'running' ? `#${t.id} ${stepText(t)} · ${stepCount(t)}`
+      : paused ? `#${t.id} paused: press Resume`
+      : t.status === 'queued' ? `#${t.id} queued`
+      : t.status === 'succeeded' ? `#${t.id} done: ${t.object_colour} on ${t.release_colour}`
+      : `#${t.id} ${t.status} at step ${t.step}`;
+    topStep.title = topStep.textContent;
+  }
+
+  // One event-log line per change of a task's status or step.
+  function logTask(t) {
+    const key = `${t.status} ${t.step}`;
+    if (logged.get(t.id) === key) return;
+    const first = !logged.has(t.id);
+    logged.set(t.id, key);
+    if (first && ended(t)) return;  // history loaded at start: already in the log
+    if (t.status === 'queued') log(`Task #${t.id} queued: pick the ${t.object_colour} object, put it on the ${t.release_colour} one.`, 'task');
+    else if (t.status === 'running') log(`Task #${t.id}, step ${t.step}: ${stepText(t)}.`, 'task');
+    else if (t.status === 'succeeded') log(`Task #${t.id} succeeded: the ${t.object_colour} object is on the ${t.release_colour} surface.`, 'task');
+    else {
+      const f = failureText(t);
+      log(`Task #${t.id} ${t.status} at step ${t.step}: ${f.what} ${f.hint}`, 'error');
+    }
+  }
+
   function update(t) {
     if (!t || t.id === undefined || older(t, tasks.get(t.id))) return;
     tasks.set(t.id, t);
+    logTask(t);
     render();
   }
 
@@ -146,6 +191,7 @@ export function setupTasks({ api, notify, store, onTask, onResume }) {
       for (const t of list.tasks) {
         const o = known.get(t.id);
         tasks.set(t.id, older(t, o) ? o : t);
+        logTask(tasks.get(t.id));
       }
       render();
     } catch (e) {
@@ -179,11 +225,27 @@ export function setupTasks({ api, notify, store, onTask, onResume }) {
     const text = document.getElementById('command').value;
     const parsed = parseCommand(text, Object.keys(store.colours));
     feedback.className = 'feedback ' + (parsed.ok ? 'ok' : 'error');
+    suggestion = parsed.suggestion || null;
+    yes.hidden = !suggestion;
+    if (suggestion) yes.textContent = `Yes: ${suggestion.text}`;
     if (!parsed.ok) { feedback.textContent = parsed.message; return; }
-    feedback.textContent = `Understood: pick the ${parsed.object_colour} object, put it on the ${parsed.release_colour} one.`;
-    const t = await submit(parsed.object_colour, parsed.release_colour);
+    await run(parsed);
+  });
+  let suggestion = null;
+  async function run(p) {
+    feedback.className = 'feedback ok';
+    feedback.textContent = `Understood: pick the ${p.object_colour} object, put it on the ${p.release_colour} one.`;
+    const t = await submit(p.object_colour, p.release_colour);
     if (t) feedback.textContent += ` Task #${t.id} queued.`;
     else feedback.className = 'feedback error';
+  }
+  yes.addEventListener('click', async () => {
+    if (!suggestion) return;
+    const p = suggestion;
+    suggestion = null;
+    yes.hidden = true;
+    document.getElementById('command').value = p.text;
+    await run(p);
   });
 
   // Tasks that have not ended are also polled, so the view advances even if the stream's task
