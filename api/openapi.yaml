@@ -55,8 +55,8 @@ info:
     Upgrade with a valid token (`?token=` or `Authorization`); without one the upgrade is refused
     with 401 before the handshake completes. The server sends `{"type":"hello","role","topics"}`.
     Client messages are JSON objects: `{"subscribe":["state","tasks","cloud"],"cloud_hz":5}`,
-    `{"unsubscribe":["cloud"]}` (optional `"id"` echoed in the acknowledgement
-    `{"type":"subscribed","state","tasks","cloud_hz"}`); a bad message gets
+    `{"unsubscribe":["cloud"]}`, `{"cloud_stride":4}` (optional `"id"` echoed in the acknowledgement
+    `{"type":"subscribed","state","tasks","cloud_hz","cloud_stride"}`); a bad message gets
     `{"type":"error","error":{code,message,details}}` (the REST error shape).
 
     Drive commands: `{"teleop":{"vx","vy","wz","ttl"},"id"}` is `POST /api/v1/robot/base/velocity`
@@ -84,7 +84,9 @@ info:
       chose and what it remembers of the two colours with its confidence (0–1);
       `{"type":"plan","task_id","active":false}` once it ended.
     - `cloud` (binary): the camera's point cloud in `world` at `cloud_hz` (0 < cloud_hz ≤ 15,
-      default 5), every second pixel in u and v. Little-endian frame:
+      default 5), every `cloud_stride`-th pixel in u and v (an integer 1–16, default 2): the server
+      decimates for each client, so a phone can ask for every 8th pixel (1/16 of the bytes) while
+      another client gets every second one. Little-endian frame:
 
       | offset | type | field |
       |---|---|---|

@@ -27,7 +27,25 @@ try {
   viewBox.textContent = '3-D view unavailable in this browser (WebGL): ' + e.message;
 }
 
-const stream = new StreamClient(token, { subscribe: ['state', 'tasks', 'cloud'], cloud_hz: 5 }, window, clientId());
+// The cloud's rate and density (server-side decimation for this page): 2 Hz, every 4th pixel by
+// default (about 130 kB/s for an idle dashboard, web/README.md); the choice is kept per browser.
+const cloudRate = document.getElementById('cloud-rate');
+const cloudDensity = document.getElementById('cloud-density');
+for (const [sel, key] of [[cloudRate, 'youbot.cloud_hz'], [cloudDensity, 'youbot.cloud_stride']]) {
+  const kept = localStorage.getItem(key);
+  if (kept && [...sel.options].some((o) => o.value === kept)) sel.value = kept;
+}
+const cloudChoice = () => ({ cloud_hz: Number(cloudRate.value), cloud_stride: Number(cloudDensity.value) });
+const stream = new StreamClient(token, { subscribe: ['state', 'tasks', 'cloud'], ...cloudChoice() }, window, clientId());
+for (const [sel, key] of [[cloudRate, 'youbot.cloud_hz'], [cloudDensity, 'youbot.cloud_stride']]) {
+  sel.addEventListener('change', () => {
+    localStorage.setItem(key, sel.value);
+    Object.assign(stream.subscription, cloudChoice());
+    stream.send(cloudChoice());
+    view?.setCloudStride(Number(cloudDensity.value));
+  });
+}
+view?.setCloudStride(Number(cloudDensity.value));
 const estop = setupEstop({ api, notify, onQueue: (q) => tasks.setQueue(q) });  // called only after setup
 const teleop = setupTeleop({ api, notify, store, stream });
 const colours = setupColours({ api, notify, store });

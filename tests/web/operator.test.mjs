@@ -316,6 +316,43 @@ describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
     assert.match(await logText(), new RegExp(`Task #${task.id} queued`));
   });
 
+  it('bandwidth: an idle dashboard receives ≤ 150 kB/s at the default density; the density selector decimates on the server', async () => {
+    const cdp = await page.context().newCDPSession(page);
+    await cdp.send('Network.enable');
+    const got = { text: 0, clouds: 0, http: 0 };
+    let on = false;
+    cdp.on('Network.webSocketFrameReceived', (e) => {
+      if (!on) return;
+      const p = e.response.payloadData;
+      if (e.response.opcode === 2) got.clouds += Math.floor(p.length * 3 / 4) - (p.endsWith('==') ? 2 : p.endsWith('=') ? 1 : 0);
+      else got.text += Buffer.byteLength(p);
+    });
+    cdp.on('Network.loadingFinished', (e) => { if (on) got.http += e.encodedDataLength; });
+    assert.equal(await page.inputValue('#cloud-rate'), '2');
+    assert.equal(await page.inputValue('#cloud-density'), '4');
+    // 10 s of robot time (the server runs at real time); the rate is over the wall time it took.
+    const t0 = (await robot()).time, w0 = Date.now();
+    on = true;
+    await waitFor(async () => (await robot()).time >= t0 + 10, { interval: 100, timeout: 60000, what: '10 s of robot time' });
+    on = false;
+    const seconds = (Date.now() - w0) / 1000;
+    const kBps = (got.text + got.clouds + got.http) / seconds / 1000;
+    console.log(`idle dashboard: ${kBps.toFixed(1)} kB/s over ${seconds.toFixed(1)} s (clouds ${(got.clouds / seconds / 1000).toFixed(1)}, ` +
+                `stream JSON ${(got.text / seconds / 1000).toFixed(1)}, HTTP ${(got.http / seconds / 1000).toFixed(1)} kB/s)`);
+    assert.ok(kBps <= 150, `${kBps} kB/s`);
+    await cdp.detach();
+    // Density: the points per frame follow the selector (the server decimates for this page).
+    const points = async () => Number((/^(\d+) points/.exec(await page.textContent('#cloud-info')) || [])[1]);
+    const medium = await waitFor(points, { what: 'cloud points shown' });
+    await page.selectOption('#cloud-density', '8');
+    const low = await waitFor(async () => { const n = await points(); return n < medium / 2 && n; }, { what: 'fewer points at low density' });
+    await page.selectOption('#cloud-density', '2');
+    const high = await waitFor(async () => { const n = await points(); return n > medium * 2 && n; }, { what: 'more points at high density' });
+    console.log(`cloud points per frame: low ${low}, medium ${medium}, high ${high}`);
+    await shot(page, 'i18-11-cloud-density-high', { clip: await page.locator('.view3d').boundingBox() });
+    await page.selectOption('#cloud-density', '4');
+  });
+
   it('has no console errors', () => {
     assert.deepEqual(errors, []);
   });

@@ -262,7 +262,7 @@ export function setupColours({ api, notify, store }) {
       camBusy = false;
     }
   }
-  setInterval(refreshCamera, 300);
+  setInterval(refreshCamera, 500);  // 2 Hz: about 20 kB/s of JPEG
   setInterval(() => { if (store.online && !document.hidden) refreshMask(); }, 700);
   showValues();
   return { reloadColours, current: () => filter, editing: () => edited || !!preview };

@@ -198,6 +198,12 @@ export class View3d {
     }
   }
 
+  /// The cloud's decimation (every stride-th pixel): sparser clouds are drawn with larger points.
+  setCloudStride(stride) {
+    this.pointsMaterial.size = Math.min(8, Math.max(2, 1.5 * stride));
+    this.dirty = true;
+  }
+
   /// A decoded YBC1 frame (ws_client.decodeCloud).
   setCloud(c) {
     this.dirty = true;

@@ -3,6 +3,8 @@
 #include <cstring>
 #include <deque>
 #include <iostream>
+#include <map>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <boost/asio/dispatch.hpp>
@@ -95,9 +97,9 @@ StreamReply HandleStreamMessage(const std::string& text, const StreamSubscriptio
   if (m.is_discarded() || !m.is_object()) return {StreamError("invalid_json", "client messages are JSON objects"), {}};
   for (const auto& item : m.items()) {
     if (item.key() != "subscribe" && item.key() != "unsubscribe" && item.key() != "cloud_hz" && item.key() != "id" &&
-        item.key() != "teleop") {
+        item.key() != "teleop" && item.key() != "cloud_stride") {
       return {StreamError("invalid_request", "unknown field " + item.key().substr(0, 64) +
-                                                 " (expected subscribe, unsubscribe, cloud_hz, teleop)"),
+                                                 " (expected subscribe, unsubscribe, cloud_hz, cloud_stride, teleop)"),
               {}};
     }
   }
@@ -122,6 +124,13 @@ StreamReply HandleStreamMessage(const std::string& text, const StreamSubscriptio
     }
     next.cloud_hz_requested = v.get<double>();
   }
+  if (m.contains("cloud_stride")) {
+    const json& v = m["cloud_stride"];
+    if (!v.is_number_integer() || v.get<long long>() < 1 || v.get<long long>() > 16) {
+      return {StreamError("invalid_request", "cloud_stride must be an integer in [1, 16]"), {}};
+    }
+    next.cloud_stride = static_cast<int>(v.get<long long>());
+  }
   bool cloud = current.cloud_hz > 0;
   for (const char* key : {"subscribe", "unsubscribe"}) {
     if (!m.contains(key)) continue;
@@ -136,7 +145,8 @@ StreamReply HandleStreamMessage(const std::string& text, const StreamSubscriptio
     }
   }
   next.cloud_hz = cloud ? next.cloud_hz_requested : 0.0;
-  json ack = {{"type", "subscribed"}, {"state", next.state}, {"tasks", next.tasks}, {"cloud_hz", next.cloud_hz}};
+  json ack = {{"type", "subscribed"}, {"state", next.state}, {"tasks", next.tasks}, {"cloud_hz", next.cloud_hz},
+              {"cloud_stride", next.cloud_stride}};
   if (m.contains("id")) ack["id"] = m["id"];
   return {ack.dump(-1, ' ', false, json::error_handler_t::replace), next};
 }
@@ -196,6 +206,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   bool wants_tasks() const { return tasks_; }
   bool wants_cloud() const { return cloud_hz_ > 0; }
   double cloud_hz() const { return cloud_hz_; }
+  int cloud_stride() const { return cloud_stride_; }
 
   /// Rate gate for clouds (called from any thread).
   bool CloudDue(std::chrono::steady_clock::time_point now) {
@@ -301,6 +312,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     now.tasks = tasks_;
     now.cloud_hz = cloud_hz_;
     now.cloud_hz_requested = cloud_hz_requested_;
+    now.cloud_stride = cloud_stride_;
     StreamReply reply = HandleStreamMessage(text, now, hub_->limits().max_cloud_hz);
     if (reply.teleop) {  // the REST handler decides (role, bounds, e-stop, lease)
       ApiRequest request;
@@ -328,6 +340,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
       tasks_ = reply.next->tasks;
       cloud_hz_ = reply.next->cloud_hz;
       cloud_hz_requested_ = reply.next->cloud_hz_requested;
+      cloud_stride_ = reply.next->cloud_stride;
     }
     Enqueue(Kind::kControl, std::make_shared<const std::string>(std::move(reply.text)), false);
   }
@@ -365,6 +378,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   bool closing_ = false;
   std::atomic<bool> state_{false}, tasks_{false};
   std::atomic<double> cloud_hz_{0};
+  std::atomic<int> cloud_stride_{2};
   double cloud_hz_requested_ = 5;
   std::mutex gate_;
   std::chrono::steady_clock::time_point last_cloud_;
@@ -420,6 +434,24 @@ void StreamHub::PublishCloud(std::shared_ptr<const std::string> frame) {
   std::lock_guard<std::mutex> lock(mutex_);
   for (const auto& s : sessions_) {
     if (s->CloudDue(now)) s->Send(WebSocketSession::Kind::kCloud, frame, true);
+  }
+}
+
+void StreamHub::PublishClouds(const CloudEncoder& encode) {
+  const auto now = std::chrono::steady_clock::now();
+  std::vector<std::shared_ptr<WebSocketSession>> due;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& s : sessions_) {
+      if (s->CloudDue(now)) due.push_back(s);
+    }
+  }
+  std::map<int, std::shared_ptr<const std::string>> frames;  // one encoding per stride
+  for (const auto& s : due) {
+    const int stride = s->cloud_stride();
+    auto it = frames.find(stride);
+    if (it == frames.end()) it = frames.emplace(stride, encode(stride)).first;
+    if (it->second) s->Send(WebSocketSession::Kind::kCloud, it->second, true);
   }
 }
 

@@ -86,8 +86,8 @@ std::string Metrics::Render(const StreamHub::Stats& stream, const RobotSnapshot&
   return out.str();
 }
 
-CloudStreamer::CloudStreamer(ControlLoop& loop, std::shared_ptr<StreamHub> hub, int stride)
-    : loop_(loop), hub_(std::move(hub)), stride_(stride) {}
+CloudStreamer::CloudStreamer(ControlLoop& loop, std::shared_ptr<StreamHub> hub)
+    : loop_(loop), hub_(std::move(hub)) {}
 
 CloudStreamer::~CloudStreamer() { Stop(); }
 
@@ -110,15 +110,19 @@ void CloudStreamer::Run() {
       continue;
     }
     const auto start = Clock::now();
-    const int stride = stride_;
-    const auto frame = loop_.RunOnLoop<std::shared_ptr<const std::string>>(
-        [stride](hw::RobotBackend& b) -> core::Expected<std::shared_ptr<const std::string>> {
-          const auto f = b.ReadCamera();
-          if (!f) return tl::unexpected(f.error());
-          return std::make_shared<const std::string>(EncodeCloudFrame(BackProject(*f, stride), f->time));
+    // One camera frame, decimated per client (each subscriber's cloud_stride).
+    const auto f = loop_.RunOnLoop<std::shared_ptr<const core::RgbdFrame>>(
+        [](hw::RobotBackend& b) -> core::Expected<std::shared_ptr<const core::RgbdFrame>> {
+          auto frame = b.ReadCamera();
+          if (!frame) return tl::unexpected(frame.error());
+          return std::make_shared<const core::RgbdFrame>(std::move(*frame));
         },
         std::chrono::milliseconds(2000));
-    if (frame) hub_->PublishCloud(*frame);
+    if (f) {
+      hub_->PublishClouds([&f](int stride) {
+        return std::make_shared<const std::string>(EncodeCloudFrame(BackProject(**f, stride), (*f)->time));
+      });
+    }
     const auto next = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     while (running_ && Clock::now() < next) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstring>
 #include <future>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -169,7 +170,7 @@ TEST_F(StreamHubTest, SubscribersGetWhatIsPublishedOnTheirTopicsInOrder) {
   auto tasks = Connect();
   auto state = Connect();
   EXPECT_EQ(tasks->Ask({{"subscribe", {"tasks"}}}),
-            (json{{"type", "subscribed"}, {"state", false}, {"tasks", true}, {"cloud_hz", 0.0}}));
+            (json{{"type", "subscribed"}, {"state", false}, {"tasks", true}, {"cloud_hz", 0.0}, {"cloud_stride", 2}}));
   EXPECT_EQ(state->Ask({{"subscribe", {"state"}}, {"id", 3}}).value("id", 0), 3);
   EXPECT_EQ(hub_->stats().clients, 2u);
   for (int i = 0; i < 20; ++i) hub_->PublishEvent(Event(i));
@@ -204,7 +205,9 @@ TEST_F(StreamHubTest, TeleopMessagesBecomeTheRestCallWithTheSessionsRoleAndClien
       e.body = {{"error", {{"code", "invalid_request"}, {"message", "ttl"}, {"details", {{"field", "ttl"}}}}}};
       return e;
     }
-    return ApiResponse{http::status::ok, {{"accepted", true}, {"expires_in", body.value("ttl", 0.15)}}};
+    ApiResponse ok;
+    ok.body = {{"accepted", true}, {"expires_in", body.value("ttl", 0.15)}};
+    return ok;
   });
   hub_->set_command_handler([&router](ApiRequest r) { return router.Dispatch(std::move(r)); });
 
@@ -237,6 +240,32 @@ TEST_F(StreamHubTest, TeleopMessagesBecomeTheRestCallWithTheSessionsRoleAndClien
             "invalid_request");
   std::lock_guard<std::mutex> lock(mutex);
   EXPECT_EQ(seen.size(), 2u);  // the viewer's and the malformed ones never reached it
+}
+
+// Per-client decimation: each cloud subscriber gets the frame of the stride it asked for, and
+// each stride is encoded once per publication however many clients share it.
+TEST_F(StreamHubTest, EachCloudSubscriberGetsItsOwnDensityEncodedOncePerStride) {
+  Start();
+  auto fine = Connect();
+  auto coarse = Connect();
+  auto coarse2 = Connect();
+  EXPECT_EQ(fine->Ask({{"subscribe", {"cloud"}}, {"cloud_hz", 10}}).value("cloud_stride", 0), 2);  // the default
+  EXPECT_EQ(coarse->Ask({{"subscribe", {"cloud"}}, {"cloud_hz", 10}, {"cloud_stride", 8}}).value("cloud_stride", 0), 8);
+  EXPECT_EQ(coarse2->Ask({{"subscribe", {"cloud"}}, {"cloud_stride", 8}}).value("cloud_stride", 0), 8);
+  EXPECT_EQ(coarse->Ask({{"cloud_stride", 0}})["error"].value("code", ""), "invalid_request");
+  EXPECT_EQ(coarse->Ask({{"cloud_stride", 2.5}})["error"].value("code", ""), "invalid_request");
+  std::map<int, int> encoded;
+  hub_->PublishClouds([&](int stride) {
+    encoded[stride]++;
+    return std::make_shared<const std::string>("stride " + std::to_string(stride));
+  });
+  EXPECT_EQ(encoded, (std::map<int, int>{{2, 1}, {8, 1}}));
+  const auto a = fine->Read(), b = coarse->Read(), c = coarse2->Read();
+  ASSERT_TRUE(a && b && c);
+  EXPECT_TRUE(a->binary);
+  EXPECT_EQ(a->data, "stride 2");
+  EXPECT_EQ(b->data, "stride 8");
+  EXPECT_EQ(c->data, "stride 8");
 }
 
 TEST_F(StreamHubTest, AnUnsubscribedTopicStopsAndAClosedClientLeaves) {

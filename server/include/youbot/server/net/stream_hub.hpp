@@ -26,6 +26,7 @@ struct StreamLimits {
   std::size_t max_queued_control = 512;    ///< task/error messages; beyond this the client is closed
   std::size_t max_queued_bytes = 16 << 20; ///< whole queue; beyond this the client is closed
   double max_cloud_hz = 15;                ///< upper bound of a client's cloud_hz
+  int max_cloud_stride = 16;               ///< coarsest decimation a client may ask for
   std::chrono::seconds idle_timeout{15};   ///< dead peers (no pong) are closed within this
 };
 
@@ -49,6 +50,11 @@ class StreamHub : public std::enable_shared_from_this<StreamHub> {
   void PublishPlan(const nlohmann::json& message);
   /// A binary cloud frame (EncodeCloudFrame) to "cloud" subscribers whose rate allows it.
   void PublishCloud(std::shared_ptr<const std::string> frame);
+  /// Per-client decimation: `encode(stride)` makes the frame of every stride-th pixel; it is
+  /// called once per stride that a subscriber whose rate allows a frame now asked for (outside
+  /// the hub's lock), and each gets the frame of its own stride.
+  using CloudEncoder = std::function<std::shared_ptr<const std::string>(int stride)>;
+  void PublishClouds(const CloudEncoder& encode);
 
   /// Highest cloud_hz among cloud subscribers (0 = nobody wants clouds).
   double WantedCloudHz() const;
@@ -106,6 +112,7 @@ struct StreamSubscription {
   bool state = false, tasks = false;
   double cloud_hz = 0;            ///< 0 = no clouds
   double cloud_hz_requested = 5;  ///< the rate used when "cloud" is subscribed
+  int cloud_stride = 2;           ///< every cloud_stride-th pixel in u and v (1–16): the density
 };
 /// One client message (text) applied to `current`: the reply to send (a "subscribed" ack or an
 /// "error") and, when accepted, the new subscription. Pure; nesting deeper than 32 is refused.
@@ -114,8 +121,8 @@ struct StreamReply {
   std::optional<StreamSubscription> next;
   /// A `{"teleop":{"vx","vy","wz","ttl"},"id"}` message: the command's body (its fields are
   /// checked by the REST handler it is passed to) and its id; `text` is then empty.
-  std::optional<nlohmann::json> teleop;
-  nlohmann::json id;
+  std::optional<nlohmann::json> teleop = std::nullopt;
+  nlohmann::json id = nullptr;
 };
 StreamReply HandleStreamMessage(const std::string& text, const StreamSubscription& current, double max_cloud_hz);
 

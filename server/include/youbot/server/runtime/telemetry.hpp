@@ -29,10 +29,11 @@ class Metrics {
   std::map<std::string, std::uint64_t> task_outcomes_;
 };
 
-/// Streams camera clouds to the hub at the highest rate a subscriber asked for (none: idle).
+/// Streams camera clouds to the hub at the highest rate a subscriber asked for (none: idle),
+/// each subscriber's at the density it asked for (StreamHub::PublishClouds).
 class CloudStreamer {
  public:
-  CloudStreamer(ControlLoop& loop, std::shared_ptr<StreamHub> hub, int stride = 2);
+  CloudStreamer(ControlLoop& loop, std::shared_ptr<StreamHub> hub);
   ~CloudStreamer();
   void Start();
   void Stop();
@@ -41,7 +42,6 @@ class CloudStreamer {
   void Run();
   ControlLoop& loop_;
   std::shared_ptr<StreamHub> hub_;
-  int stride_;
   std::atomic<bool> running_{false};
   std::thread thread_;
 };
