@@ -35,11 +35,30 @@ bool ParseUnsigned(const std::string& s, std::uint64_t max, std::uint64_t* out) 
 }  // namespace
 
 std::string UsageText() {
-  return "usage: youbot-server [--backend sim|ros] [--scene FILE] [--host ADDR] [--port N]\n"
-         "                     [--speed F] [--think-scale F] [--seed N] [--data-dir DIR] [--token T] [--viewer-token T]\n"
-         "                     [--allow-origin ORIGIN]... [--allow-host NAME]... [--web-dir DIR]\n"
-         "                     [--run-task OBJECT:RELEASE]\n"
-         "  --backend ros only:  [--camera-mount H,F,L,PITCH,YAW] [--gripper-offset M] [name:=value]...\n";
+  return "usage: youbot-server [OPTION]... [name:=value]...\n"
+         "Serves the dashboard and the REST/WebSocket API (api/openapi.yaml) of a KUKA youBot,\n"
+         "simulated (Simbody) or real (its ROS driver). Prints one line, listening on URL/?token=TOKEN.\n"
+         "\n"
+         "  --backend sim|ros        hardware: the simulation, or the youBot's ROS 1 driver      [sim]\n"
+         "  --scene FILE             scene JSON for the simulation (docs: contracts, Scene JSON)  [built-in demo]\n"
+         "  --host ADDR              address to listen on; 0.0.0.0 for every interface            [127.0.0.1]\n"
+         "  --port N                 TCP port; 0 picks a free one                                 [8080]\n"
+         "  --speed F                simulation time factor: 1 real time, 0 as fast as possible   [1]\n"
+         "  --think-scale F          sim: the robot's thinking costs F x its CPU time of robot time [1]\n"
+         "  --seed N                 seed of every random number of the simulation                [1]\n"
+         "  --data-dir DIR           colours, task history, e-stop latch and generated token      [./youbot-data]\n"
+         "  --token T                operator token (or env YOUBOT_TOKEN)      [generated, in DIR/token]\n"
+         "  --viewer-token T         read-only token (or env YOUBOT_VIEWER_TOKEN)                 [none]\n"
+         "  --allow-origin ORIGIN    another web origin allowed to call the API (repeatable)     [none]\n"
+         "  --allow-host NAME        a host name browsers may use besides IPs and localhost (repeatable) [none]\n"
+         "  --web-dir DIR            the dashboard's files                          [the source tree's web/]\n"
+         "  --run-task OBJECT:RELEASE  run one pick-and-place task, print the task as JSON, exit (0 ok, 3 failed) [off]\n"
+         "  -h, --help               this text\n"
+         "\n"
+         "With --backend ros only (docs/ros.md):\n"
+         "  --camera-mount H,F,L,PITCH,YAW  camera height, forward, left [m], pitch, yaw [rad]  [the youBot's]\n"
+         "  --gripper-offset M       finger mounting: the opening ranges over [M, M + 0.023] m    [0.02]\n"
+         "  name:=value              ROS remappings, e.g. camera/rgb/image_raw:=/xtion/rgb/image_raw\n";
 }
 
 core::Expected<Options> ParseOptions(int argc, const char* const* argv) {

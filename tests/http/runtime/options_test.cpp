@@ -1,5 +1,9 @@
 #include "youbot/server/runtime/options.hpp"
 
+#include <fstream>
+#include <iterator>
+#include <regex>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -35,6 +39,30 @@ TEST(ParseOptions, RefusesABadCameraMountOrGripperOffset) {
   }
   // A plain word is still an unexpected argument; only name:=value passes to ROS.
   EXPECT_FALSE(Parse({"cmd_vel"}));
+}
+
+}  // namespace
+}  // namespace youbot::server
+
+namespace youbot::server {
+namespace {
+
+// --help: every option the parser knows is listed with what it does and its default in [ ].
+TEST(UsageText, NamesEveryParsedOptionWithADescriptionAndItsDefault) {
+  std::ifstream in(std::string(YOUBOT_SOURCE_DIR) + "/server/src/runtime/options.cpp");
+  const std::string source((std::istreambuf_iterator<char>(in)), {});
+  const std::regex parsed("name == \"(--[a-z-]+)\"");
+  const std::string usage = UsageText();
+  int n = 0;
+  for (auto it = std::sregex_iterator(source.begin(), source.end(), parsed); it != std::sregex_iterator(); ++it, ++n) {
+    const std::string flag = (*it)[1];
+    const size_t at = usage.find("  " + flag + " ");
+    ASSERT_NE(at, std::string::npos) << flag << " is not in --help";
+    const std::string line = usage.substr(at, usage.find('\n', at) - at);
+    EXPECT_GT(line.size(), flag.size() + 30) << "no description: " << line;
+    EXPECT_NE(line.find('['), std::string::npos) << "no default: " << line;
+  }
+  EXPECT_GE(n, 15);
 }
 
 }  // namespace
