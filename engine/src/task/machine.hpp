@@ -109,7 +109,7 @@ class Machine {
                                         ErrorCode reason);  // steps/search.cpp
   // The memory of sightings and the search's phases (steps/search.cpp).
   void Remember(bool surface, const Eigen::Vector3d& p_WCentroid, const Eigen::Vector3d& p_WNearest,
-                int points, double top);
+                int points, double top, bool top_clipped);
   int Recall(bool surface) const;  ///< the most trusted remembered sighting, −1: none
   void EnterSearchPhase(SearchPhase phase);
   std::optional<Pose2d> NextVantage();

@@ -5,7 +5,9 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <string>
+#include <tuple>
 #include <utility>
 
 #include <Eigen/Eigenvalues>
@@ -116,6 +118,14 @@ GraspSynthesis SeedGraspSynthesiser::Synthesise(const perception::OrientedCloud&
 struct TaskAnswers::Look {
   bool ok = false;
   perception::SegmentedClouds clouds;
+  core::CameraIntrinsics intrinsics;  // of the frame, and where it was taken
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+  // Whether p_W (W) images within 3 % of the frame's height of its top edge: a blob reaching
+  // that row may go on above the view (a table's top beyond what a far view sees).
+  bool AtTopEdge(const Eigen::Vector3d& p_W) const {
+    const Eigen::Vector3d p_C = X_WC.inverse() * p_W;
+    return p_C.z() > 0 && intrinsics.fy * p_C.y() / p_C.z() + intrinsics.cy < 0.03 * intrinsics.height;
+  }
 };
 
 TaskAnswers::TaskAnswers(const TaskConfig& task, AnswerConfig config,
@@ -139,6 +149,8 @@ TaskAnswers::Look TaskAnswers::LookAt(const perception::ColourFilter& filter,
   auto clouds = perception::AcquireClouds(*frame, filter, params);
   if (!clouds) return out;
   out.ok = true;
+  out.intrinsics = frame->intrinsics;
+  out.X_WC = frame->X_WC;
   out.clouds = std::move(*clouds);
   return out;
 }
@@ -174,6 +186,7 @@ TargetSighted TaskAnswers::Sighting(const TaskState& s, const Look& l,
       if (PlanarDistance(p, s.pose) < config_.own_body_radius) continue;  // held in the gripper
       sum += p;
       z.push_back(p.z());
+      seen.top_clipped = seen.top_clipped || l.AtTopEdge(p);
       ++seen.points;
       const double d = PlanarDistance(p, s.pose);
       if (d < best) {
@@ -193,6 +206,7 @@ TargetSighted TaskAnswers::Sighting(const TaskState& s, const Look& l,
   e.points = static_cast<int>(p.cols());
   e.p_WCentroid = perception::CalcCentroid(p);
   e.top = UpperZ(std::vector<double>(p.row(2).begin(), p.row(2).end()));
+  for (Eigen::Index i = 0; i < p.cols() && !e.top_clipped; ++i) e.top_clipped = l.AtTopEdge(p.col(i));
   double best = std::numeric_limits<double>::infinity();
   for (Eigen::Index i = 0; i < p.cols(); ++i) {
     const double d = PlanarDistance(p.col(i), s.pose);
@@ -279,8 +293,9 @@ TaskEvent TaskAnswers::AddObjectView(const TaskState& s, const FrameSource& came
 // ---------------------------------------------------------------------------------------------
 // Step 3: the views merged, grasps synthesised.
 
-// The release surface's top as remembered (the most trusted sighting of its colour) [m].
-std::optional<double> TaskAnswers::RememberedSurfaceTop(const TaskState& s) const {
+// The release surface's top as remembered (the most trusted sighting of its colour) [m], and
+// whether it may be higher (only views cut off below its top saw it).
+std::optional<std::pair<double, bool>> TaskAnswers::RememberedSurfaceTop(const TaskState& s) const {
   const RememberedSighting* best = nullptr;
   double best_c = task_.memory_min_confidence;
   for (const RememberedSighting& m : s.memory) {
@@ -291,46 +306,60 @@ std::optional<double> TaskAnswers::RememberedSurfaceTop(const TaskState& s) cons
     }
   }
   if (best == nullptr) return std::nullopt;
-  return best->top;
+  return std::make_pair(best->top, best->top_clipped);
 }
 
 // With the release surface already seen (its top remembered), the feasible grasps from which
 // the arm can also let go of the object on it come first, in their order: a grasp from above a
 // can reaches no lower than the vertical tool's ≈ 0.23 m TCP allows, so on a high table a side
 // grasp is the one that can be placed (step 11 would find no way to release, or only a
-// release at the edge of the reach that cannot retreat clear of what it let go).
+// release at the edge of the reach that cannot retreat clear of what it let go). A top seen
+// only in views cut off below it may be higher: those that let go 0.1 m higher come first then.
 std::string TaskAnswers::PreferReleasable(const TaskState& s, GraspSynthesis* synthesis) const {
   if (!synthesis->ranked || synthesis->ranked->size() < 2 || object_model_.size() < 10) return {};
-  const std::optional<double> top = RememberedSurfaceTop(s);
-  if (!top) return {};
+  const auto remembered = RememberedSurfaceTop(s);
+  if (!remembered) return {};
+  const auto [top, clipped] = *remembered;
   std::vector<double> z(object_model_.points.row(2).begin(), object_model_.points.row(2).end());
   const auto k = static_cast<std::ptrdiff_t>(z.size() / 50);
   std::nth_element(z.begin(), z.begin() + k, z.end());
   const double bottom = z[static_cast<std::size_t>(k)];
+  std::vector<double> heights = {top};
+  if (clipped) heights.insert(heights.begin(), top + 0.1);
   std::vector<perception::ScoredGrasp>& ranked = *synthesis->ranked;
   // Whether it releases depends on the tool's angle to the vertical and the TCP's height over
   // the object's bottom (the base stands anywhere): checked once per 0.02 rad and 2 mm.
-  std::map<std::pair<long, long>, bool> known;
-  const std::size_t n = ranked.size();
-  std::vector<char> releasable(n);
-  for (std::size_t i = 0; i < n; ++i) {
+  std::map<std::tuple<long, long, std::size_t>, bool> known;
+  std::vector<std::size_t> tier(ranked.size(), heights.size());  // the first height it releases at
+  for (std::size_t i = 0; i < ranked.size(); ++i) {
     const Eigen::Isometry3d& X = ranked[i].X_WE;
     const double tilt = std::acos(std::clamp(-X.linear()(2, 2), -1.0, 1.0));
-    const std::pair<long, long> key{std::lround(tilt / 0.02), std::lround((X.translation().z() - bottom) / 0.002)};
-    auto it = known.find(key);
-    if (it == known.end()) it = known.emplace(key, CanReleaseAt(task_, s.pose, X, bottom, *top)).first;
-    releasable[i] = it->second;
+    for (std::size_t h = 0; h < heights.size() && tier[i] == heights.size(); ++h) {
+      const std::tuple<long, long, std::size_t> key{
+          std::lround(tilt / 0.02), std::lround((X.translation().z() - bottom) / 0.002), h};
+      auto it = known.find(key);
+      if (it == known.end()) it = known.emplace(key, CanReleaseAt(task_, s.pose, X, bottom, heights[h])).first;
+      if (it->second) tier[i] = h;
+    }
   }
-  const auto count = std::count(releasable.begin(), releasable.end(), char{1});
-  const std::string surface = "the release surface remembered " + std::to_string(*top).substr(0, 5) + " m high";
-  if (count == 0) return "none lets go of the object on " + surface + " (the best kept)";
-  if (releasable[0]) return {};
-  std::vector<perception::ScoredGrasp> order;
-  order.reserve(ranked.size());
-  for (std::size_t i = 0; i < n; ++i) if (releasable[i]) order.push_back(ranked[i]);
-  for (std::size_t i = 0; i < ranked.size(); ++i) if (i >= n || !releasable[i]) order.push_back(ranked[i]);
-  ranked = std::move(order);
-  return "the best of the " + std::to_string(count) + " that let go of the object on " + surface;
+  const std::size_t best_tier = *std::min_element(tier.begin(), tier.end());
+  char surface[120];
+  std::snprintf(surface, sizeof surface, "the release surface remembered %.3f m high%s", top,
+                clipped ? " (or higher: its top was above the views)" : "");
+  if (best_tier == heights.size()) return std::string("none lets go of the object on ") + surface + " (the best kept)";
+  if (tier[0] == best_tier) return {};
+  const auto count = std::count(tier.begin(), tier.end(), best_tier);
+  std::vector<std::size_t> order(ranked.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return tier[a] < tier[b]; });
+  std::vector<perception::ScoredGrasp> sorted;
+  sorted.reserve(ranked.size());
+  for (const std::size_t i : order) sorted.push_back(ranked[i]);
+  ranked = std::move(sorted);
+  char note[96];
+  std::snprintf(note, sizeof note, "the best of the %ld that let go of the object %.3f m high on ",
+                static_cast<long>(count), heights[best_tier]);
+  return note + std::string(surface);
 }
 
 TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {

@@ -157,9 +157,10 @@ core::Expected<TaskTransition> Machine::operator()(const TargetSighted& e) {
   const TaskStep step = s().step;
   // What was seen goes into the memory: the colour looked for and the task's other one.
   const bool surface_look = StepInfo(step).carrying;  // steps 7–12 look for the surface
-  if (e.found) Remember(surface_look, e.p_WCentroid, e.p_WNearest, e.points, e.top);
+  if (e.found) Remember(surface_look, e.p_WCentroid, e.p_WNearest, e.points, e.top, e.top_clipped);
   if (e.other) {
-    Remember(!surface_look, e.other->p_WCentroid, e.other->p_WNearest, e.other->points, e.other->top);
+    Remember(!surface_look, e.other->p_WCentroid, e.other->p_WNearest, e.other->points, e.other->top,
+             e.other->top_clipped);
   }
   if (look && !Navigates(step)) return Done();  // answered after the step had moved on
   if (e.found) {

@@ -296,7 +296,7 @@ TEST(TaskAnswers, WithAHighReleaseTableRememberedTheGraspChosenCanLetGoOnIt) {
   ASSERT_TRUE(e && std::holds_alternative<GraspsSynthesised>(*e));
   const auto& g = std::get<GraspsSynthesised>(*e);
   ASSERT_TRUE(g.ok) << g.message;
-  EXPECT_NE(g.message.find("let go of the object on the release surface remembered 0.260 m high"),
+  EXPECT_NE(g.message.find("let go of the object 0.260 m high on the release surface remembered 0.260 m high"),
             std::string::npos) << g.message;
   const double bottom = 0.0;
   EXPECT_TRUE(CanReleaseAt(config, s.pose, g.plan.X_WE, bottom, 0.26));

@@ -21,7 +21,8 @@ core::Expected<TaskTransition> Machine::Start(const CycleMeasured& e) {
 }
 
 void Machine::Remember(bool surface, const Eigen::Vector3d& p_WCentroid,
-                       const Eigen::Vector3d& p_WNearest, int points, double top) {
+                       const Eigen::Vector3d& p_WNearest, int points, double top,
+                       bool top_clipped) {
   std::vector<RememberedSighting>& memory = s().memory;
   // A surface is large: its centroid moves with what of it is in view.
   const double match = config_.memory_match + (surface ? 0.3 : 0.0);
@@ -31,7 +32,12 @@ void Machine::Remember(bool surface, const Eigen::Vector3d& p_WCentroid,
     m.p_WCentroid = 0.4 * m.p_WCentroid + 0.6 * p_WCentroid;
     m.p_WNearest = p_WNearest;
     m.points = std::max(m.points, points);
-    m.top = std::max(m.top, top);  // a near view may see only the side below the top
+    // The highest seen, from a view that saw it whole if one did (a near view may see only
+    // the side below the top, a far one only what is below its upper edge).
+    if (top > m.top + 0.01 || (top > m.top - 0.01 && !top_clipped)) {
+      m.top_clipped = top_clipped && (top > m.top + 0.01 || m.top_clipped);
+      m.top = std::max(m.top, top);
+    }
     ++m.sightings;
     m.misses = 0;
     m.last_seen = s().time;
@@ -43,6 +49,7 @@ void Machine::Remember(bool surface, const Eigen::Vector3d& p_WCentroid,
   m.p_WNearest = p_WNearest;
   m.points = points;
   m.top = top;
+  m.top_clipped = top_clipped;
   m.sightings = 1;
   m.first_seen = m.last_seen = s().time;
   memory.push_back(m);

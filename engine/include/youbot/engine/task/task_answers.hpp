@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -166,7 +167,7 @@ class TaskAnswers {
                           const Eigen::Vector3d& p_WO, double radius, double z_min) const;
   TaskEvent AddObjectView(const TaskState& s, const FrameSource& camera);
   TaskEvent SynthesiseGrasps(const TaskState& s);
-  std::optional<double> RememberedSurfaceTop(const TaskState& s) const;
+  std::optional<std::pair<double, bool>> RememberedSurfaceTop(const TaskState& s) const;
   std::string PreferReleasable(const TaskState& s, GraspSynthesis* synthesis) const;
   TaskEvent TrackObject(const FrameSource& camera);
   TaskEvent SolvePlacing(const TaskState& s);

@@ -190,6 +190,7 @@ struct RememberedSighting {
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();
   int points = 0;                    ///< of the largest sighting
   double top = 0;                    ///< highest its points were seen (95th percentile of z) [m]
+  bool top_clipped = false;          ///< … in a view whose top edge cut it: it may be higher
   int sightings = 0;                 ///< frames that saw it
   int misses = 0;                    ///< looks facing it from near that did not
   double first_seen = 0, last_seen = 0;  ///< [s]
@@ -399,6 +400,7 @@ struct TargetSighted {
   Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();  ///< nearest to the base centre (x, y)
   int points = 0;
   double top = 0;  ///< 95th percentile of the target points' z (a surface's top) [m]
+  bool top_clipped = false;  ///< some target point at the image's top edge: it may go on above
   Eigen::Matrix2Xd obstacles = Eigen::Matrix2Xd(2, 0);  ///< other points of the view above
                                                          ///< the floor (W, on the floor plane) [m]
   /// A look (kLookFor*) also segments the task's other colour in the same frame: the surface
@@ -408,6 +410,7 @@ struct TargetSighted {
     Eigen::Vector3d p_WNearest = Eigen::Vector3d::Zero();
     int points = 0;
     double top = 0;  ///< as TargetSighted::top [m]
+    bool top_clipped = false;
   };
   std::optional<Other> other;
 };
