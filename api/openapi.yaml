@@ -52,8 +52,10 @@ info:
 
     ## WebSocket stream: `GET /api/v1/stream`
 
-    Upgrade with a valid token (`?token=` or `Authorization`); without one the upgrade is refused
-    with 401 before the handshake completes. The server sends `{"type":"hello","role","topics"}`.
+    Upgrade with a valid token (`?token=`, `Authorization`, or — what a browser can do without
+    putting the token in a URL that its console prints when the connection fails — the subprotocols
+    `youbot.v1, bearer.TOKEN`, answered with `Sec-WebSocket-Protocol: youbot.v1`); without one the
+    upgrade is refused with 401 before the handshake completes. The server sends `{"type":"hello","role","topics"}`.
     Client messages are JSON objects: `{"subscribe":["state","tasks","cloud"],"cloud_hz":5}`,
     `{"unsubscribe":["cloud"]}`, `{"cloud_stride":4}` (optional `"id"` echoed in the acknowledgement
     `{"type":"subscribed","state","tasks","cloud_hz","cloud_stride"}`); a bad message gets

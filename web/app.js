@@ -111,10 +111,20 @@ stream.addEventListener('open', () => {
   colours.reloadColours();
   tasks.reload();
 });
+// A short drop (a reconnect within 3 s) leaves the page as it is; a longer one dims it, so that
+// nobody trusts stale numbers.
+let staleTimer = null;
 stream.addEventListener('status', (ev) => {
   store.online = ev.detail.status === 'online';
   document.body.dataset.conn = ev.detail.status;
   if (!store.online) teleop.releaseAll();
+  if (store.online) {
+    clearTimeout(staleTimer);
+    staleTimer = null;
+    document.body.dataset.stale = 'false';
+  } else if (!staleTimer && document.body.dataset.stale !== 'true') {
+    staleTimer = setTimeout(() => { document.body.dataset.stale = 'true'; }, 3000);
+  }
 });
 document.addEventListener('visibilitychange', () => { if (!document.hidden) stream.retryNow(); });
 if (token) stream.connect();

@@ -40,10 +40,18 @@ export class StreamClient extends EventTarget {
     this.nextRetryAt = 0;
   }
 
+  /// The token goes in a subprotocol ("bearer.TOKEN"), not in the URL: a WebSocket that fails to
+  /// connect has its URL printed in the console. A token with characters a subprotocol cannot
+  /// carry falls back to ?token=.
+  tokenInProtocol() { return /^[0-9A-Za-z!#$%&'*+.^_`|~-]+$/.test(this.token || ''); }
+
   url() {
     const proto = this.win.location.protocol === 'https:' ? 'wss:' : 'ws:';
-    const client = this.client ? `&client=${encodeURIComponent(this.client)}` : '';
-    return `${proto}//${this.win.location.host}/api/v1/stream?token=${encodeURIComponent(this.token)}${client}`;
+    const query = new URLSearchParams();
+    if (!this.tokenInProtocol()) query.set('token', this.token);
+    if (this.client) query.set('client', this.client);
+    const q = query.toString();
+    return `${proto}//${this.win.location.host}/api/v1/stream${q ? '?' + q : ''}`;
   }
 
   setStatus(status, detail = {}) {
@@ -58,7 +66,8 @@ export class StreamClient extends EventTarget {
     this.setStatus(this.attempt === 1 ? 'connecting' : 'reconnecting', { attempt: this.attempt });
     let ws;
     try {
-      ws = new WebSocket(this.url());
+      ws = this.tokenInProtocol() ? new WebSocket(this.url(), ['youbot.v1', 'bearer.' + this.token])
+                                  : new WebSocket(this.url());
     } catch {
       this.scheduleReconnect();
       return;

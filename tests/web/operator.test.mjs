@@ -9,6 +9,7 @@ import { decodePng } from './png.mjs';
 
 const VIEWER = 'viewer-token-issue18';
 let server, browser, page, errors;
+const consoleTexts = [];  // every console message of the page (the token must be in none)
 
 const robot = async () => (await server.api('GET', '/robot')).json;
 const binary = async (path) => {
@@ -108,6 +109,7 @@ describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
     browser = await launchBrowser();
     page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
     errors = watchConsole(page);
+    page.on('console', (m) => consoleTexts.push(m.text()));
     await page.goto(server.startUrl);
     await waitOnline(page, 'dashboard');
   });
@@ -235,7 +237,13 @@ describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
     await waitFor(async () => !(await page.isDisabled('#colour-undo')), { what: 'undo offered' });
     await page.click('#colour-undo');
     await waitFor(async () => sameFilter((await server.api('GET', '/colours/cube-green')).json, saved), { what: 'undone' });
-    await waitFor(async () => (await page.getAttribute('#mask-pixels', 'data-pixels')) === good.pixels, { what: 'the good mask again' });
+    // The page shows the stored filter's mask again (its count within a few pixels of the preview's:
+    // the camera is noisy from frame to frame).
+    const savedParams = JSON.stringify({ hue_lo: saved.hue[0], hue_hi: saved.hue[1], sat_lo: saved.saturation[0],
+                                         sat_hi: saved.saturation[1], light_lo: saved.lightness[0], light_hi: saved.lightness[1] });
+    await waitFor(async () => (await page.getAttribute('#camera-mask', 'data-params')) === savedParams &&
+                              Math.abs(Number(await page.getAttribute('#mask-pixels', 'data-pixels')) - Number(good.pixels)) <= 10,
+                  { what: 'the good mask again' });
     await shot(page, 'i18-06-calibration-undone');
     await page.fill('#calib-tolerance', '20');
   });
@@ -351,6 +359,43 @@ describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
     console.log(`cloud points per frame: low ${low}, medium ${medium}, high ${high}`);
     await shot(page, 'i18-11-cloud-density-high', { clip: await page.locator('.view3d').boundingBox() });
     await page.selectOption('#cloud-density', '4');
+  });
+
+  it('reconnect: a short drop neither dims the page nor loses edits; a long one dims it; the token never reaches the console', async () => {
+    await page.selectOption('#colour-select', 'red');
+    await page.fill('#slider-hue-1', '30');
+    await page.selectOption('#task-object', 'yellow');
+    const edits = async () => page.evaluate(() => ({ colour: document.getElementById('colour-select').value,
+      hue: document.getElementById('slider-hue-1').value, object: document.getElementById('task-object').value }));
+    const before = await edits();
+    assert.deepEqual(before, { colour: 'red', hue: '30', object: 'yellow' });
+    // Short: the stream drops and comes back by itself; the page's opacity is sampled every frame.
+    await page.evaluate(() => {
+      window.__minOpacity = 1;
+      const grid = document.querySelector('.grid');
+      const f = () => { window.__minOpacity = Math.min(window.__minOpacity, Number(getComputedStyle(grid).opacity)); requestAnimationFrame(f); };
+      requestAnimationFrame(f);
+      window.dashboard.stream.ws.close();
+    });
+    await waitFor(async () => (await page.getAttribute('#conn', 'data-state')) !== 'online', { interval: 20, what: 'the drop seen' });
+    await waitOnline(page, 'after a short drop');
+    assert.equal(await page.evaluate(() => window.__minOpacity), 1, 'dimmed for a short drop');
+    assert.deepEqual(await edits(), before, 'edits kept over a short drop');
+    // Long: the server stops; after 3 s the page dims; it comes back with the edits still there.
+    const at = errors.length;
+    const { port, dataDir } = server;
+    await server.stop();
+    await waitFor(async () => (await page.getAttribute('body', 'data-stale')) === 'true', { what: 'dimmed while offline' });
+    await shot(page, 'i18-12-offline-dimmed');
+    server = await startServer({ port, dataDir, speed: '1', args: ['--viewer-token', VIEWER] });
+    await waitOnline(page, 'after the restart');
+    await waitFor(async () => (await page.getAttribute('body', 'data-stale')) === 'false', { what: 'not dimmed once online' });
+    await waitFor(() => page.evaluate(() => document.getElementById('colour-select').options.length > 0), { what: 'colours again' });
+    assert.deepEqual(await edits(), before, 'edits kept over a restart');
+    errors.splice(at);  // refused connections while the server was down are expected
+    const leaked = consoleTexts.filter((t) => t.includes(server.token));
+    assert.deepEqual(leaked, [], 'the token in the console');
+    assert.ok(consoleTexts.some((t) => /WebSocket/.test(t)), 'the failed connections were logged (without the token)');
   });
 
   it('has no console errors', () => {

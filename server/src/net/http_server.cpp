@@ -70,8 +70,10 @@ std::string MimeType(const std::string& path) {
   return "application/octet-stream";
 }
 
-// The presented token: "Bearer TOKEN" (scheme case-insensitive, RFC 7235) or ?token=; "" when
-// none; nullopt when an Authorization header is there but is not a bearer token.
+// The presented token: "Bearer TOKEN" (scheme case-insensitive, RFC 7235), ?token=, or for a
+// WebSocket upgrade the offered subprotocol "bearer.TOKEN" (a browser cannot set headers on a
+// WebSocket, and a token in its URL is printed in the console when the connection fails); ""
+// when none; nullopt when an Authorization header is there but is not a bearer token.
 std::optional<std::string> BearerToken(const http::request<http::string_body>& req,
                                        const std::map<std::string, std::string>& query) {
   const auto it = req.find(http::field::authorization);
@@ -85,7 +87,20 @@ std::optional<std::string> BearerToken(const http::request<http::string_body>& r
     return std::nullopt;
   }
   const auto q = query.find("token");
-  return q == query.end() ? std::string() : q->second;
+  if (q != query.end()) return q->second;
+  if (const auto p = req.find(http::field::sec_websocket_protocol); p != req.end()) {
+    const std::string offered(p->value());
+    for (size_t at = 0; at <= offered.size();) {
+      size_t end = offered.find(',', at);
+      if (end == std::string::npos) end = offered.size();
+      std::string item = offered.substr(at, end - at);
+      item.erase(0, item.find_first_not_of(" \t"));
+      item.erase(item.find_last_not_of(" \t") + 1);
+      if (item.rfind("bearer.", 0) == 0 && item.size() > 7) return item.substr(7);
+      at = end + 1;
+    }
+  }
+  return std::string();
 }
 
 }  // namespace

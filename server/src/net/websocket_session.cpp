@@ -178,8 +178,21 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     t.keep_alive_pings = true;
     ws_.set_option(t);
     ws_.read_message_max(64 << 10);
-    ws_.set_option(websocket::stream_base::decorator(
-        [](websocket::response_type& res) { res.set(beast::http::field::server, "youbot-server"); }));
+    // A browser that offered subprotocols (the dashboard: "youbot.v1" and "bearer.TOKEN") must get
+    // one of them back; the token's is never echoed.
+    bool offered_v1 = false;
+    if (const auto p = req.find(beast::http::field::sec_websocket_protocol); p != req.end()) {
+      const std::string offered(p->value());
+      for (size_t at = offered.find("youbot.v1"); at != std::string::npos; at = offered.find("youbot.v1", at + 1)) {
+        const bool starts = at == 0 || offered[at - 1] == ',' || offered[at - 1] == ' ';
+        const size_t end = at + 9;
+        if (starts && (end == offered.size() || offered[end] == ',' || offered[end] == ' ')) offered_v1 = true;
+      }
+    }
+    ws_.set_option(websocket::stream_base::decorator([offered_v1](websocket::response_type& res) {
+      res.set(beast::http::field::server, "youbot-server");
+      if (offered_v1) res.set(beast::http::field::sec_websocket_protocol, "youbot.v1");
+    }));
     auto self = shared_from_this();
     auto request = std::make_shared<beast::http::request<beast::http::string_body>>(std::move(req));
     ws_.async_accept(*request, [self, request](beast::error_code ec) {

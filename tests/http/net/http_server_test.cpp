@@ -5,6 +5,11 @@
 #include <filesystem>
 #include <fstream>
 
+#include <boost/asio/buffers_iterator.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/read_until.hpp>
+#include <boost/asio/streambuf.hpp>
+#include <boost/asio/write.hpp>
 #include <gtest/gtest.h>
 
 #include "support/server_process.hpp"
@@ -156,6 +161,32 @@ TEST_F(ServerTest, ForeignBrowserOriginsAreRefused) {
   const auto same = Request(port(), "POST", "/api/v1/kinematics/fk", R"({"joints":[1,1,-1,1,1]})", token(),
                             {{"Origin", "http://127.0.0.1:" + std::to_string(port())}});
   EXPECT_EQ(same.status, 200u);
+}
+
+// A browser's WebSocket cannot carry headers: the dashboard offers its token as the subprotocol
+// "bearer.TOKEN" beside "youbot.v1" (so that no URL with a token reaches a console), and gets
+// "youbot.v1" back, never the token; a wrong one is 401 before the handshake.
+TEST_F(ServerTest, TheStreamTakesItsTokenFromASubprotocolAndEchoesOnlyYoubotV1) {
+  auto upgrade = [&](const std::string& protocols) {  // the response's header only
+    boost::asio::io_context ioc;
+    boost::asio::ip::tcp::socket socket(ioc);
+    socket.connect({boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(port())});
+    boost::asio::write(socket, boost::asio::buffer(
+                                   "GET /api/v1/stream HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port()) +
+                                   "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                                   "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n"
+                                   "Sec-WebSocket-Protocol: " + protocols + "\r\n\r\n"));
+    boost::asio::streambuf buf;
+    boost::system::error_code ec;
+    boost::asio::read_until(socket, buf, "\r\n\r\n", ec);
+    return std::string(boost::asio::buffers_begin(buf.data()), boost::asio::buffers_end(buf.data()));
+  };
+  const std::string ok = upgrade("youbot.v1, bearer." + token());
+  EXPECT_NE(ok.find("101"), std::string::npos) << ok.substr(0, 200);
+  EXPECT_NE(ok.find("Sec-WebSocket-Protocol: youbot.v1"), std::string::npos) << ok.substr(0, 300);
+  EXPECT_EQ(ok.find(token()), std::string::npos) << "the token came back";
+  const std::string wrong = upgrade("youbot.v1, bearer.not-the-token");
+  EXPECT_NE(wrong.find("401"), std::string::npos) << wrong.substr(0, 200);
 }
 
 TEST_F(ServerTest, MalformedHttpIsAnsweredAndClosed) {
