@@ -129,5 +129,10 @@ stream.addEventListener('status', (ev) => {
 document.addEventListener('visibilitychange', () => { if (!document.hidden) stream.retryNow(); });
 if (token) stream.connect();
 
+// A placeholder that fits a phone's text box.
+if (window.matchMedia('(max-width: 600px)').matches) {
+  document.getElementById('command').placeholder = 'pick green, put on blue';
+}
+
 // For diagnostics and the browser tests.
 window.dashboard = { api, stream, store, view };

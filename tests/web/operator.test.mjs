@@ -398,6 +398,56 @@ describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
     assert.ok(consoleTexts.some((t) => /WebSocket/.test(t)), 'the failed connections were logged (without the token)');
   });
 
+  it('phone (390 × 844): the 3-D view and the joystick on one screen, 44 px targets, a compact e-stop banner', async () => {
+    const ctx = await browser.newContext({ viewport: { width: 390, height: 844 }, isMobile: true, hasTouch: true, deviceScaleFactor: 1 });
+    const phone = await ctx.newPage();
+    const phoneErrors = watchConsole(phone);
+    await phone.goto(server.startUrl);
+    await waitOnline(phone, 'phone');
+    await waitFor(() => phone.evaluate(() => document.getElementById('colour-select').options.length > 0), { what: 'phone: colours' });
+    // Measured once the layout is the same in two successive frames.
+    const measure = () => waitFor(() => phone.evaluate(async () => {
+      const read = () => {
+        const r = (sel) => document.querySelector(sel).getBoundingClientRect().toJSON();
+        const small = [];
+        for (const el of document.querySelectorAll('button, select, input[type=range], input[type=text], label.inline')) {
+          const b = el.getBoundingClientRect();
+          if (b.width === 0 || el.closest('[hidden]')) continue;  // not shown
+          if (b.height < 44 || b.width < 44) small.push(`${el.id || el.tagName.toLowerCase()}${el.className ? '.' + el.className : ''} ${Math.round(b.width)}×${Math.round(b.height)}`);
+        }
+        return { scrollWidth: document.documentElement.scrollWidth, canvas: r('#view3d canvas'), joystick: r('#joystick'),
+                 topbar: r('.topbar'), banner: r('#estop-banner'), placeholderFits: (() => {
+                   const i = document.getElementById('command'); const c = document.createElement('canvas').getContext('2d');
+                   c.font = getComputedStyle(i).font; return c.measureText(i.placeholder).width <= i.clientWidth - 16; })(), small };
+      };
+      const a = read();
+      await new Promise((res) => requestAnimationFrame(() => requestAnimationFrame(res)));
+      return JSON.stringify(a) === JSON.stringify(read()) && a;
+    }), { what: 'phone layout settled' });
+    const l = await measure();
+    assert.ok(l.scrollWidth <= 390, `no sideways scrolling: ${l.scrollWidth}`);
+    for (const k of ['canvas', 'joystick']) {
+      assert.ok(l[k].top >= 0 && l[k].bottom <= 844 && l[k].height > 100, `${k} on the first screen: ${JSON.stringify(l[k])}`);
+    }
+    assert.deepEqual(l.small, [], 'touch targets under 44 px');
+    assert.ok(l.placeholderFits, 'the text box placeholder fits');
+    await shot(phone, 'i18-13-phone');
+    // Latched: the banner is one compact line and the joystick is still on the first screen.
+    await phone.click('#estop');
+    await waitFor(async () => (await robot()).estop, { what: 'phone: e-stop' });
+    await waitFor(() => phone.isVisible('#estop-banner'), { what: 'phone: banner shown' });
+    const latched = await measure();
+    console.log(`phone: top bar ${Math.round(l.topbar.height)} px, latched ${Math.round(latched.topbar.height)} px (banner ${Math.round(latched.banner.height)} px); ` +
+                `canvas ${Math.round(l.canvas.top)}–${Math.round(l.canvas.bottom)}, joystick ${Math.round(l.joystick.top)}–${Math.round(l.joystick.bottom)} px`);
+    assert.ok(latched.banner.height <= 40, `banner ${latched.banner.height} px`);
+    assert.ok(latched.joystick.bottom <= 844, `joystick pushed off screen by the banner: ${JSON.stringify(latched.joystick)}`);
+    await shot(phone, 'i18-14-phone-estop');
+    await phone.click('#estop-release');
+    await waitFor(async () => !(await robot()).estop, { what: 'phone: released' });
+    assert.deepEqual(phoneErrors, []);
+    await ctx.close();
+  });
+
   it('has no console errors', () => {
     assert.deepEqual(errors, []);
   });
