@@ -107,6 +107,7 @@ stream.addEventListener('error', (ev) => {
 });
 stream.addEventListener('open', () => {
   store.online = true;
+  view?.setPlan(null);  // a plan drawn before the drop may be over (a restart sends no end)
   // Resynchronise what may have changed while disconnected (e.g. the server restarted).
   colours.reloadColours();
   tasks.reload();
@@ -128,6 +129,17 @@ stream.addEventListener('status', (ev) => {
 });
 document.addEventListener('visibilitychange', () => { if (!document.hidden) stream.retryNow(); });
 if (token) stream.connect();
+
+// The 3-D view's layers (legend checkboxes), kept per browser.
+for (const box of document.querySelectorAll('.legend input[data-layer]')) {
+  const key = 'youbot.layer.' + box.dataset.layer;
+  if (localStorage.getItem(key) === 'off') box.checked = false;
+  view?.setLayer(box.dataset.layer, box.checked);
+  box.addEventListener('change', () => {
+    localStorage.setItem(key, box.checked ? 'on' : 'off');
+    view?.setLayer(box.dataset.layer, box.checked);
+  });
+}
 
 // A placeholder that fits a phone's text box.
 if (window.matchMedia('(max-width: 600px)').matches) {

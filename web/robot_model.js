@@ -35,7 +35,8 @@ export class YouBotModel {
   constructor() {
     this.root = new THREE.Group();  // base_footprint
     this.root.name = 'youbot';
-    const orange = mat(0xf08a24), dark = mat(0x333333), grey = mat(0x9aa0a6);
+    // Mid greys, not near-black: the view's background is dark (#1b1f24).
+    const orange = mat(0xf08a24), dark = mat(0x6b7480), grey = mat(0xb4bac2);
     // Chassis 0.570 × 0.357 × 0.122, 0.015–0.137 m above the floor; mecanum wheels.
     this.root.add(box(0.57, 0.357, 0.122, dark, 0, 0, 0.076));
     this.root.add(box(0.50, 0.30, 0.01, orange, 0, 0, 0.142));

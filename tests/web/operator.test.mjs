@@ -398,6 +398,59 @@ describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
     assert.ok(consoleTexts.some((t) => /WebSocket/.test(t)), 'the failed connections were logged (without the token)');
   });
 
+  it('3-D view: follows the robot by default, layers toggle, the plan goes when the task ends or the server restarts, arm links stand out', async () => {
+    assert.equal(await page.isChecked('#follow'), true, 'follow is on by default');
+    const view = () => page.evaluate(() => {
+      const v = window.dashboard.view;
+      return { target: [v.controls.target.x, v.controls.target.y], pose: v.lastPose,
+               plan: v.plannedPath.visible || v.baseGoal.children.length > 0 || v.search.children.length > 0,
+               layers: Object.fromEntries(Object.entries(v.layers).map(([k, g]) => [k, g.visible])) };
+    });
+    // Driven away, the view's centre goes with the robot.
+    await page.locator('body').click({ position: { x: 5, y: 300 } });
+    await holdKey(page, 'a', 1.5);
+    await baseAtRest('after driving left');
+    await waitFor(async () => { const v = await view(); return Math.hypot(v.target[0] - v.pose.x, v.target[1] - v.pose.y) < 0.05; },
+                  { what: 'the view centred on the robot' });
+    // Layers: unticked, the group is hidden; ticked again, shown.
+    await page.uncheck('.legend input[data-layer="cloud"]');
+    await waitFor(async () => (await view()).layers.cloud === false, { what: 'cloud hidden' });
+    await shot(page, 'i18-15-view-cloud-hidden', { clip: await page.locator('.view3d').boundingBox() });
+    await page.check('.legend input[data-layer="cloud"]');
+    await waitFor(async () => (await view()).layers.cloud === true, { what: 'cloud shown' });
+    // A running task's plan is drawn, and goes when the task is cancelled.
+    const planned = async (what) => {
+      const r = await server.api('POST', '/tasks', { object_colour: 'green', release_colour: 'blue' });
+      assert.equal(r.status, 202, JSON.stringify(r.json));
+      await waitFor(async () => (await view()).plan, { timeout: 60000, what: `${what}: a plan drawn` });
+      return r.json.id;
+    };
+    const id = await planned('cancel');
+    await shot(page, 'i18-16-view-plan', { clip: await page.locator('.view3d').boundingBox() });
+    await server.api('POST', `/tasks/${id}/cancel`);
+    await waitFor(async () => !(await view()).plan, { what: 'the plan cleared when the task ended' });
+    // … and when the server restarts under it (no end message comes).
+    await planned('restart');
+    const { port, dataDir } = server;
+    const at = errors.length;
+    await server.stop();
+    server = await startServer({ port, dataDir, speed: '1', args: ['--viewer-token', VIEWER] });
+    await waitOnline(page, 'after the restart');
+    await waitFor(async () => !(await view()).plan, { what: 'the plan cleared after the restart' });
+    errors.splice(at);  // refused connections while the server was down are expected
+    // Arm links: every part of the drawn robot stands out from the dark background.
+    const dimmest = await page.evaluate(() => {
+      let min = 1;
+      window.dashboard.view.robot.root.traverse((o) => {
+        if (!o.isMesh || !o.material.color) return;
+        const c = o.material.color;
+        min = Math.min(min, 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b);
+      });
+      return min;
+    });
+    assert.ok(dimmest >= 0.1, `the dimmest robot part has luminance ${dimmest} (background 0.012)`);
+  });
+
   it('phone (390 × 844): the 3-D view and the joystick on one screen, 44 px targets, a compact e-stop banner', async () => {
     const ctx = await browser.newContext({ viewport: { width: 390, height: 844 }, isMobile: true, hasTouch: true, deviceScaleFactor: 1 });
     const phone = await ctx.newPage();

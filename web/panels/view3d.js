@@ -60,6 +60,13 @@ export class View3d {
     container.appendChild(this.renderer.domElement);
 
     this.scene = new THREE.Scene();
+    // Layers the user can hide (the legend's checkboxes): each a group in the scene.
+    this.layers = {};
+    for (const name of ['cloud', 'grasps', 'plan', 'obstacles', 'travel']) {
+      this.layers[name] = new THREE.Group();
+      this.layers[name].name = 'layer-' + name;
+      this.scene.add(this.layers[name]);
+    }
     this.camera = new THREE.PerspectiveCamera(55, 1, 0.02, 100);
     this.camera.up.set(0, 0, 1);
     this.camera.position.set(-1.6, -2.2, 2.0);
@@ -86,24 +93,24 @@ export class View3d {
     this.pointsMaterial = new THREE.PointsMaterial({ size: 3, sizeAttenuation: false, vertexColors: true });
     this.clusterMaterial = new THREE.PointsMaterial({ size: 5, sizeAttenuation: false, vertexColors: true });
     this.cluster = new THREE.Points(new THREE.BufferGeometry(), this.clusterMaterial);
-    this.scene.add(this.cluster);
+    this.layers.cloud.add(this.cluster);
     this.cloudCount = 0;
     this.cloudFrames = 0;
 
     this.grasp = gripperOutline(0x39d353);
     this.grasp.renderOrder = 1;  // over the candidate it was chosen from
     this.place = gripperOutline(0x58a6ff);
-    this.scene.add(this.grasp, this.place);
+    this.layers.grasps.add(this.grasp, this.place);
     this.goals = new THREE.Group();
-    this.scene.add(this.goals);
+    this.layers.grasps.add(this.goals);
     this.pathPoints = [];
     this.path = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0xe3b341 }));
-    this.scene.add(this.path);
+    this.layers.travel.add(this.path);
 
     // Grasp candidates (result.grasp_candidates): amber when feasible, grey when not.
     this.candidates = new THREE.Group();
     this.candidates.name = 'grasp-candidates';
-    this.scene.add(this.candidates);
+    this.layers.grasps.add(this.candidates);
     // The `plan` message: planned base path (dashed cyan), base goal (ring + arrow), the
     // navigator's obstacle points (red, fading with age) and the grasp obstacle cloud (orange).
     this.plannedPath = new THREE.Line(new THREE.BufferGeometry(),
@@ -112,7 +119,7 @@ export class View3d {
     this.plannedPath.visible = false;
     this.baseGoal = new THREE.Group();
     this.search = new THREE.Group();  // where the search turned, its vantage points, its memory
-    this.scene.add(this.search);
+    this.layers.plan.add(this.search);
     this.obstacles = new THREE.Points(new THREE.BufferGeometry(),
                                       new THREE.PointsMaterial({ size: 6, sizeAttenuation: false, vertexColors: true }));
     this.obstacles.name = 'obstacles';
@@ -121,11 +128,13 @@ export class View3d {
                                            new THREE.PointsMaterial({ size: 3, sizeAttenuation: false, color: 0xf0883e }));
     this.graspObstacles.name = 'grasp-obstacles';
     this.graspObstacles.visible = false;
-    this.scene.add(this.plannedPath, this.baseGoal, this.obstacles, this.graspObstacles);
+    this.layers.plan.add(this.plannedPath, this.baseGoal);
+    this.layers.obstacles.add(this.obstacles, this.graspObstacles);
     this.plan = null;
 
-    this.follow = false;
-    if (followCheckbox) followCheckbox.addEventListener('change', () => { this.follow = followCheckbox.checked; });
+    // Follow the robot by default (the view turns and zooms around it); untick to look elsewhere.
+    this.follow = followCheckbox ? followCheckbox.checked : true;
+    if (followCheckbox) followCheckbox.addEventListener('change', () => { this.follow = followCheckbox.checked; this.dirty = true; });
     this.filters = null;  // {object: filter, release: filter} of the current task
     this.lastPose = null;
 
@@ -198,6 +207,13 @@ export class View3d {
     }
   }
 
+  /// Shows or hides a layer: 'cloud', 'grasps', 'plan', 'obstacles', 'travel'.
+  setLayer(name, visible) {
+    if (!this.layers[name]) return;
+    this.layers[name].visible = visible;
+    this.dirty = true;
+  }
+
   /// The cloud's decimation (every stride-th pixel): sparser clouds are drawn with larger points.
   setCloudStride(stride) {
     this.pointsMaterial.size = Math.min(8, Math.max(2, 1.5 * stride));
@@ -212,11 +228,11 @@ export class View3d {
       const g = new THREE.BufferGeometry();
       g.setAttribute('position', new THREE.BufferAttribute(new Int16Array(3 * this.capacity), 3));
       g.setAttribute('color', new THREE.BufferAttribute(new Uint8Array(3 * this.capacity), 3, true));
-      if (this.points) { this.scene.remove(this.points); this.points.geometry.dispose(); }
+      if (this.points) { this.layers.cloud.remove(this.points); this.points.geometry.dispose(); }
       this.points = new THREE.Points(g, this.pointsMaterial);
       this.points.frustumCulled = false;
       this.points.name = 'cloud';
-      this.scene.add(this.points);
+      this.layers.cloud.add(this.points);
     }
     const g = this.points.geometry;
     g.attributes.position.array.set(c.positions);
@@ -261,6 +277,9 @@ export class View3d {
   /// The current task (Task schema) and the filters of its colours, or null.
   setTask(task, filters) {
     this.dirty = true;
+    // A task that is not running has no plan: whatever was drawn of it goes (the stream's
+    // inactive plan may be lost in a restart).
+    if (!task || task.status !== 'running') this.setPlan(null);
     this.filters = task && task.status === 'running' ? filters : null;
     const r = (task && task.result) || {};
     this.placeOutline(this.grasp, r.chosen_grasp && r.chosen_grasp.position, r.chosen_grasp);
