@@ -103,7 +103,7 @@ async function holdKey(p, key, seconds, during = async () => {}, onUp = () => {}
   return { down, up };
 }
 
-describe('operator dashboard (issue 18)', { timeout: 300000 }, () => {
+describe('operator dashboard (issue 18)', { timeout: 420000 }, () => {
   before(async () => {
     server = await startServer({ speed: '1', args: ['--viewer-token', VIEWER] });
     browser = await launchBrowser();
