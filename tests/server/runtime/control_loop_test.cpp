@@ -156,7 +156,7 @@ TEST_F(ControlLoopTest, ACommandHoldsForItsOwnValidityThenTheBaseBrakesSmoothly)
   const double start = Now();
   const double last = Drive({speed, 0, 0}, 2.0, 0.4, ttl);
   WaitUntil(last + ttl + 0.6);
-  // From the end of the ramp-up (0.2 m/s at 1 m/s² takes 0.2 s; the base follows) to the deadline.
+  // From the end of the ramp-up (0.2 m/s at 1.5 m/s² takes 0.13 s; the base follows) to the deadline.
   double slowest = 1, rest_at = -1, largest_drop = 0, prev_setpoint = -1;
   for (const Sample& s : SamplesAfter(start + 0.5)) {
     if (s.time < last + ttl - 0.03) slowest = std::min(slowest, s.speed);

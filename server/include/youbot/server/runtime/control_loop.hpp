@@ -30,7 +30,7 @@ struct ControlLoopConfig {
   double teleop_max_ttl = 0.5;     ///< [s] the longest validity a command may ask for (above → kInvalidArgument)
   double teleop_max_speed = 0.3;   ///< [m/s] |(vx, vy)| allowed by teleop (requests above → 422)
   double teleop_max_yaw_rate = 1.0;    ///< [rad/s]
-  double teleop_max_acceleration = 1.0;  ///< [m/s²] (and rad/s²) ramp of the set-point towards a faster one
+  double teleop_max_acceleration = 1.5;  ///< [m/s²] (and rad/s²) ramp of the set-point towards a faster one (the simulated base's drive limit)
   double teleop_max_deceleration = 3.0;  ///< [m/s²] ramp of the set-point when it slows or lapses (0.1 s from 0.3 m/s)
   double teleop_max_yaw_deceleration = 6.0;  ///< [rad/s²] the same for the yaw rate
   double lease_ttl = 2.0;          ///< [s] of wall time a control lease lasts without renewal
