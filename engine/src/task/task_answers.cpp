@@ -736,10 +736,23 @@ TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& ca
   const double expected = stood_upright_ ? stood_height_ : object_height_;
   e.fell_over = e.on_surface && kept_upright && stood_upright_ &&
                 highest - top < 0.75 * expected;
+  // Seen lower than it stood, but reaching the view's upper edge (a high table seen from too far
+  // back): it may stand taller above the view. Not known from here — not a fall.
+  bool at_edge = false;
+  for (Eigen::Index i = 0; i < p.cols() && !at_edge; ++i) at_edge = l.AtTopEdge(p.col(i));
+  if (e.fell_over && at_edge) {
+    e.fell_over = false;
+    e.seen = false;
+    e.cut_off = true;
+  }
   e.message = std::to_string(p.cols()) + " points, highest " + std::to_string(highest) +
               " m (surface " + std::to_string(top) + " m; it stood " + std::to_string(expected) +
               " m high" + (stood_upright_ && !object_upright_ ? " when first seen, and was grasped lying" : "") +
               "), " + std::to_string(off) + " m from the placing pose";
+  if (e.cut_off) {
+    e.message = "the view's upper edge cuts the object (" + e.message + "): its height is not known from here";
+    return e;
+  }
   findings_.placement_seen = PlacementSeen{static_cast<int>(p.cols()), highest, off, e.on_surface};
   return e;
 }

@@ -305,3 +305,45 @@ TEST(TaskAnswers, WithAHighReleaseTableRememberedTheGraspChosenCanLetGoOnIt) {
 
 }  // namespace
 }  // namespace youbot::engine
+
+namespace youbot::engine {
+namespace {
+
+// Step 12's look at a can standing where it was placed on a 0.28 m table, from `back` [m] behind
+// the placing pose (the base's centre), as after a release and the back-off.
+PlacementVerified VerifyStandingCanOnAHighTable(double back) {
+  TaskConfig config;
+  TaskAnswers answers(config, AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  Views v(CanScene(false, 0));
+  v.Take(answers, s);
+  answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);  // modelled standing
+  const core::Scene placed = CanScene(false, 0.28);
+  hw::RaycastCamera camera{placed, hw::RaycastCameraConfig{}};
+  s.place.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.9, 0, 0.28));
+  s.pose = {0.9 - back, 0, 0};
+  const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
+    return camera.Render(hw::CalcCameraPose(s.pose));
+  };
+  const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
+  EXPECT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
+  return e && std::holds_alternative<PlacementVerified>(*e) ? std::get<PlacementVerified>(*e)
+                                                             : PlacementVerified{};
+}
+
+// The held-out scene 2051's false failure: a standing block on a 28 cm table, seen from so far
+// back that the view's upper edge cut off its top, was called fallen over. From there its height
+// is not known (looked at again from nearer); from nearer it stands.
+TEST(TaskAnswers, AStandingCanCutOffByTheViewsUpperEdgeIsNotCalledFallen) {
+  const PlacementVerified far = VerifyStandingCanOnAHighTable(1.1);
+  EXPECT_FALSE(far.fell_over) << far.message;
+  EXPECT_FALSE(far.seen) << far.message;
+  EXPECT_TRUE(far.cut_off) << far.message;
+  EXPECT_NE(far.message.find("upper edge"), std::string::npos) << far.message;
+  const PlacementVerified near = VerifyStandingCanOnAHighTable(TaskConfig{}.verify_near + 0.1);
+  EXPECT_TRUE(near.seen && near.on_surface) << near.message;
+  EXPECT_FALSE(near.fell_over || near.cut_off) << near.message;
+}
+
+}  // namespace
+}  // namespace youbot::engine

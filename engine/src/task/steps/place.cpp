@@ -246,13 +246,20 @@ core::Expected<TaskTransition> Machine::operator()(const PlacementVerified& e) {
     const Eigen::Vector2d here(s().pose.x, s().pose.y);
     Eigen::Vector2d away = here - placed;
     if (away.norm() < 1e-6) away = -Eigen::Vector2d(std::cos(s().pose.yaw), std::sin(s().pose.yaw));
-    const double distance = away.norm() + (ps.verify_look == 1 ? config_.verify_backoff : 0.0);
+    // Cut off by the view's upper edge (too far back for its height): nearer, not farther.
+    const double distance =
+        e.cut_off ? std::max(config_.verify_near, away.norm() - config_.verify_backoff)
+                  : away.norm() + (ps.verify_look == 1 ? config_.verify_backoff : 0.0);
     away.normalize();
-    const double turn = ps.verify_look == 2 ? config_.verify_turn : ps.verify_look == 3 ? -config_.verify_turn : 0.0;
+    const double turn = e.cut_off ? 0.0
+                        : ps.verify_look == 2 ? config_.verify_turn
+                        : ps.verify_look == 3 ? -config_.verify_turn
+                                              : 0.0;
     const Eigen::Vector2d stand = placed + distance * away;
     ps.backoff_goal = {stand.x(), stand.y(), core::WrapAngle(std::atan2(-away.y(), -away.x()) + turn)};
-    Say("the placed object is not in view: looking again (" + std::to_string(ps.verify_look + 1) +
-        " of " + std::to_string(config_.verify_looks) + ")");
+    Say(std::string(e.cut_off ? e.message + ": looking again from nearer ("
+                              : "the placed object is not in view: looking again (") +
+        std::to_string(ps.verify_look + 1) + " of " + std::to_string(config_.verify_looks) + ")");
     EnterPhase(PlacePhase::kBackAway);
     return Done();
   }

@@ -140,6 +140,9 @@ struct TaskConfig {
                                     ///< there, from verify_backoff farther back, then turned by
   double verify_turn = 0.5;         ///< ± this each way (it rolled or fell out of view) [rad];
                                     ///< not seen in any is grasp_failed, never a success
+  double verify_near = 0.7;         ///< a look from nearer (the object cut off by the view's
+                                    ///< upper edge) stands at least this far from it: the depth
+                                    ///< camera's 0.5 m near limit ahead of the base centre [m]
   double view_clearance = 0.05;     ///< step 3: a view pose whose chassis comes this close to
   int view_block_points = 4;        ///< this many remembered obstacle points (3 cm cells; fewer
                                     ///< are stray pixels) is blocked [m]
@@ -441,6 +444,8 @@ struct PlacementVerified {
   bool seen = false;        ///< object points in the frame
   bool on_surface = false;  ///< they stand on the release surface at the placing pose
   bool fell_over = false;   ///< on it, but much lower than placed (an upright object lying)
+  bool cut_off = false;     ///< seen lower than it stood, but the view's upper edge cut it: its
+                            ///< height is not known from here (not seen; look again from nearer)
   std::string message;      ///< what was seen (heights, distance)
 };
 struct CancelRequested {};
