@@ -310,9 +310,9 @@ std::optional<std::pair<double, bool>> TaskAnswers::RememberedSurfaceTop(const T
 }
 
 // With the release surface already seen (its top remembered), the feasible grasps from which
-// the arm can also let go of the object on it come first, in their order: a grasp from above a
-// can reaches no lower than the vertical tool's ≈ 0.23 m TCP allows, so on a high table a side
-// grasp is the one that can be placed (step 11 would find no way to release, or only a
+// the arm can also let go of the object on it come first, in their order: a grasp from above
+// puts the TCP no higher than about 0.23 m (joint 4 bounds a vertical tool), so on a high table
+// a tall object is placed from a side or inclined grasp (step 11 would find no way to release, or only a
 // release at the edge of the reach that cannot retreat clear of what it let go). A top seen
 // only in views cut off below it may be higher: those that let go 0.1 m higher come first then.
 std::string TaskAnswers::PreferReleasable(const TaskState& s, GraspSynthesis* synthesis) const {
