@@ -45,10 +45,14 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
   GraspState& gs = In<GraspState>();
   switch (gs.phase) {
     case P::kToStand: {
-      const bool arrived = Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance);
+      // Under an overhang the base first stands `withdraw` out from under it, the arm as at
+      // the grasp: the base carries the gripper in along the approach.
+      const Pose2d stand{g.base.x + g.withdraw * g.out.x(), g.base.y + g.withdraw * g.out.y(),
+                         g.base.yaw};
+      const bool arrived = Arrived(pose, stand, config_.base_tolerance, config_.base_yaw_tolerance);
       const bool stuck = !arrived && BaseStuck(pose);
       if (!arrived && !stuck) {
-        DriveBase(pose, WayToGraspStand(pose, g.base));
+        DriveBase(pose, WayToGraspStand(pose, stand));
         return Done();
       }
       Emit(StopBase());
@@ -62,6 +66,17 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
         }
         Say("the base is blocked " + off + " off the grasp stand: grasping from there");
       }
+      if (g.withdraw > 0) {
+        // Out from under it, and up to carry_in_rise higher within the headroom: an arm
+        // stretched out sags, and the gripper must pass over the edge of what the object
+        // stands on.
+        Eigen::Isometry3d X_out = g.X_WE;
+        X_out.translation().head<2>() += g.withdraw * g.out;
+        X_out.translation().z() += std::clamp(g.headroom - 0.01, 0.0, config_.carry_in_rise);
+        s().grasp.X_WE_pregrasp = X_out;
+        Say("something is above the object: the base carries the gripper " + Fmt(g.withdraw) +
+            " m in under it");
+      }
       // The pre-grasp of synthesis was checked with the whole robot; with the base standing
       // at the grasp it may be out of the arm's reach: come in along a shorter segment then.
       auto q = SolveApproachSetpoint(pose, g.X_WE, &s().grasp.X_WE_pregrasp);
@@ -73,7 +88,27 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
     }
     case P::kToPregrasp:
       Emit(StopBase());
-      if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(g.X_WE_pregrasp, g.X_WE, P::kCloseIn);
+      if (ArmAt(s().q_target) && in_phase > 0.5) {
+        if (g.withdraw > 0) {
+          // The base carries the arm in by what separates the pre-grasp from the grasp.
+          const Eigen::Vector3d d = g.X_WE.translation() - g.X_WE_pregrasp.translation();
+          gs.withdraw_goal = {pose.x + d.x(), pose.y + d.y(), pose.yaw};
+          Progress() = StandProgress{pose, s().time};
+          EnterPhase(P::kBaseIn);
+        } else {
+          StartLine(g.X_WE_pregrasp, g.X_WE, P::kCloseIn);
+        }
+      }
+      return Done();
+    case P::kBaseIn:
+      if (Arrived(pose, gs.withdraw_goal, config_.base_tolerance, config_.base_yaw_tolerance) ||
+          BaseStuck(pose) || in_phase > config_.carry_move_time) {
+        Emit(StopBase());
+        // The arm mends what the base missed.
+        StartLine(CalcTcpPose(config_.arm, pose, s().q), g.X_WE, P::kCloseIn);
+      } else {
+        DriveBase(pose, gs.withdraw_goal);
+      }
       return Done();
     case P::kCloseIn: {
       auto r = Line(e, &done);
@@ -94,7 +129,11 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
                      " m)");
       }
       Say("grasp verified: holding at opening " + Fmt(e.state.gripper_opening) + " m");
-      StartLine(g.X_WE, Rise(g.X_WE, config_.lift_height, s().grasp.keepout), P::kLift);
+      const double rise = std::clamp(g.headroom, 0.0, config_.lift_height);
+      if (rise < config_.lift_height) {
+        Say("lifting " + Fmt(rise) + " m: something is " + Fmt(g.headroom) + " m above the gripper");
+      }
+      StartLine(g.X_WE, Rise(g.X_WE, rise, s().grasp.keepout), P::kLift);
       return Done();
     }
     case P::kLift: {
@@ -103,6 +142,27 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       if (!done) return r;
       out_ = std::move(*r);
       if (!e.state.gripper_holding) return Retry("the object slipped out while lifting");
+      if (g.withdraw > 0) {
+        gs.withdraw_goal = {pose.x + g.withdraw * g.out.x(), pose.y + g.withdraw * g.out.y(), pose.yaw};
+        Say("backing out " + Fmt(g.withdraw) + " m from under what is above the object");
+        EnterPhase(P::kWithdraw);
+        return Done();
+      }
+      gs.q_lifted = s().q_target;
+      MoveArm(CarryPose(config_));
+      EnterPhase(P::kToCarry);
+      return Done();
+    }
+    case P::kWithdraw: {
+      // The arm held where the lift left it; the base backs out.
+      const bool arrived = Arrived(pose, gs.withdraw_goal, config_.base_tolerance, config_.base_yaw_tolerance);
+      if (!arrived && !BaseStuck(pose) && in_phase <= config_.carry_move_time) {
+        DriveBase(pose, gs.withdraw_goal);
+        return Done();
+      }
+      Emit(StopBase());
+      if (!arrived) Say("backing out stopped " + Fmt(Distance(pose, gs.withdraw_goal)) + " m short: carrying from here");
+      if (!e.state.gripper_holding) return Retry("the object was lost while backing out");
       gs.q_lifted = s().q_target;
       MoveArm(CarryPose(config_));
       EnterPhase(P::kToCarry);
