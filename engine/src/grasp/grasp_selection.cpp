@@ -239,8 +239,13 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
       ++out_of_reach;
       continue;
     }
+    // The first collision-free ρ2 (mid-range first) whose joints keep limit_clearance off
+    // their limits, else the collision-free one that keeps the most: a base that stops a cm
+    // off its stand, or an arm that sags, asks a few hundredths of a radian more of a joint
+    // at its limit than the plan did.
     bool feasible = false, solved = false;
     engine::WholeBodyConfiguration config;
+    double best_clearance = -1, best_rho2 = 0;
     for (double rho2 : Rho2Samples(*range, params.rho2_samples, 0.01)) {
       redundancy.rho2 = rho2;
       const auto solution = engine::SolveWholeBodyIk(model, X_WE, redundancy, ik);
@@ -250,10 +255,17 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
               CalcRobotCuboids(model, *solution, g, c.opening, params.link_width))) {
         continue;
       }
-      config = *solution;
-      feasible = true;
-      break;
+      const double clearance = std::min((solution->q - model.q_min).minCoeff(),
+                                        (model.q_max - solution->q).minCoeff());
+      if (clearance > best_clearance) {
+        best_clearance = clearance;
+        best_rho2 = rho2;
+        config = *solution;
+        feasible = true;
+      }
+      if (clearance >= params.limit_clearance) break;
     }
+    if (feasible) redundancy.rho2 = best_rho2;
     if (!feasible) {
       ++(solved ? robot_blocked : out_of_reach);
       continue;

@@ -51,6 +51,7 @@ std::string_view PhaseName(GraspPhase phase) {
     case GraspPhase::kToPregrasp: return "to_pregrasp";
     case GraspPhase::kBaseIn: return "base_in";
     case GraspPhase::kCloseIn: return "close_in";
+    case GraspPhase::kReachIn: return "reach_in";
     case GraspPhase::kClosing: return "closing";
     case GraspPhase::kLift: return "lift";
     case GraspPhase::kWithdraw: return "withdraw";

@@ -29,6 +29,15 @@ core::Expected<TaskTransition> Machine::Retry(const std::string& why) {
                 why + " (" + std::to_string(s().attempt) + " attempts)");
   }
   Say(why + ": retrying (attempt " + std::to_string(s().attempt + 1) + ")");
+  const GraspPlan& g = s().grasp;
+  GraspState& gs = In<GraspState>();
+  if (g.withdraw > 0 && (gs.phase == GraspPhase::kClosing || gs.phase == GraspPhase::kLift)) {
+    // Still under an overhang: out from under it with the base before the arm folds.
+    gs.empty = true;
+    gs.withdraw_goal = {s().pose.x + g.withdraw * g.out.x(), s().pose.y + g.withdraw * g.out.y(), s().pose.yaw};
+    EnterPhase(GraspPhase::kWithdraw);
+    return Done();
+  }
   Eigen::Isometry3d X_WE = CalcTcpPose(config_.arm, s().pose, s().q);
   Eigen::Isometry3d up = X_WE;
   up.translation().z() += config_.lift_height;
@@ -70,9 +79,11 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
         // Out from under it, and up to carry_in_rise higher within the headroom: an arm
         // stretched out sags, and the gripper must pass over the edge of what the object
         // stands on.
-        Eigen::Isometry3d X_out = g.X_WE;
+        // The pre-grasp of the plan (back along the approach), carried out from under it.
+        Eigen::Isometry3d X_out = g.X_WE_pregrasp;
         X_out.translation().head<2>() += g.withdraw * g.out;
-        X_out.translation().z() += std::clamp(g.headroom - 0.01, 0.0, config_.carry_in_rise);
+        const double above = g.X_WE_pregrasp.translation().z() - g.X_WE.translation().z();
+        X_out.translation().z() += std::clamp(g.headroom - above - 0.01, 0.0, config_.carry_in_rise);
         s().grasp.X_WE_pregrasp = X_out;
         Say("something is above the object: the base carries the gripper " + Fmt(g.withdraw) +
             " m in under it");
@@ -91,8 +102,9 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       if (ArmAt(s().q_target) && in_phase > 0.5) {
         if (g.withdraw > 0) {
           // The base carries the arm in by what separates the pre-grasp from the grasp.
-          const Eigen::Vector3d d = g.X_WE.translation() - g.X_WE_pregrasp.translation();
-          gs.withdraw_goal = {pose.x + d.x(), pose.y + d.y(), pose.yaw};
+          // To the stand of the plan (not by the pre-grasp's offset from where the base
+          // stopped: that adds the stop's error to the grasp's).
+          gs.withdraw_goal = g.base;
           Progress() = StandProgress{pose, s().time};
           EnterPhase(P::kBaseIn);
         } else {
@@ -112,6 +124,23 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       return Done();
     case P::kCloseIn: {
       auto r = Line(e, &done);
+      if (!r && g.withdraw > 0) {
+        // Carried in by the base, a few cm off the stand: the grasp at full stretch may be
+        // just out of the arm's reach. The TCP up to 1.5 cm nearer the base still has the
+        // object between the pads (4.5 cm long); the arm goes there directly, a short move.
+        for (const double pull : {0.005, 0.01, 0.015}) {
+          Eigen::Isometry3d X_near = g.X_WE;
+          X_near.translation().head<2>() += pull * g.out;
+          if (auto q = SolveArmSetpoint(config_.arm, pose, X_near, config_.segment_limit_margin)) {
+            Say("the grasp is just out of reach from where the base stopped: " + Fmt(pull) +
+                " m nearer the base");
+            s().grasp.X_WE = X_near;
+            MoveArm(*q);
+            EnterPhase(P::kReachIn);
+            return Done();
+          }
+        }
+      }
       if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
       if (!done) return r;
       out_ = std::move(*r);
@@ -119,6 +148,15 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       EnterPhase(P::kClosing);
       return Done();
     }
+    case P::kReachIn:
+      Emit(StopBase());
+      if (ArmAt(s().q_target) && in_phase > 0.3) {
+        Emit(GripperCommand(config_.gripper_min));
+        EnterPhase(P::kClosing);
+      } else if (in_phase > config_.carry_move_time) {
+        return Fail(ErrorCode::kUnreachable, "the arm did not reach the grasp from where the base stopped");
+      }
+      return Done();
     case P::kClosing: {
       Emit(StopBase());
       if (in_phase < config_.gripper_settle) return Done();
@@ -129,8 +167,9 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
                      " m)");
       }
       Say("grasp verified: holding at opening " + Fmt(e.state.gripper_opening) + " m");
-      const double rise = std::clamp(g.headroom, 0.0, config_.lift_height);
-      if (rise < config_.lift_height) {
+      // Under an overhang only off what it stands on: the base backs it out from under first.
+      const double rise = std::clamp(g.headroom, 0.0, g.withdraw > 0 ? config_.overhang_lift : config_.lift_height);
+      if (rise < config_.lift_height && g.withdraw <= 0) {
         Say("lifting " + Fmt(rise) + " m: something is " + Fmt(g.headroom) + " m above the gripper");
       }
       StartLine(g.X_WE, Rise(g.X_WE, rise, s().grasp.keepout), P::kLift);
@@ -138,6 +177,11 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
     }
     case P::kLift: {
       auto r = Line(e, &done);
+      if (!r && g.withdraw > 0) {
+        Say("lift stopped (" + r.error().message + "): backing out from here");
+        r = Done();
+        done = true;
+      }
       if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
       if (!done) return r;
       out_ = std::move(*r);
@@ -161,6 +205,11 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
         return Done();
       }
       Emit(StopBase());
+      if (gs.empty) {  // a retry: nothing held, fold and approach again
+        MoveArm(config_.camera_clear_q);
+        EnterPhase(P::kRefold);
+        return Done();
+      }
       if (!arrived) Say("backing out stopped " + Fmt(Distance(pose, gs.withdraw_goal)) + " m short: carrying from here");
       if (!e.state.gripper_holding) return Retry("the object was lost while backing out");
       gs.q_lifted = s().q_target;

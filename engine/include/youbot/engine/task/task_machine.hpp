@@ -158,6 +158,8 @@ struct TaskConfig {
                                     ///< the object this far off (chassis half-width + 0.27) [m]
   double carry_in_rise = 0.025;     ///< step 6: the base carries the gripper in this much above
                                     ///< the grasp when the headroom allows (the arm then lowers it) [m]
+  double overhang_lift = 0.02;      ///< step 6: under an overhang the grasp rises this much
+                                    ///< (within the headroom) before the base backs it out [m]
   double carry_move_time = 10;      ///< step 6: the base carrying the arm in or out from under an
                                     ///< overhang stops after this long [s]
   double carry_block_time = 4;      ///< step 6: the arm not at the carry pose after this long is
@@ -264,11 +266,12 @@ enum class CirclePhase { kDrive, kLook };
 /// the carry pose; after an empty grasp: back off upwards, fold, approach again.
 /// Under an overhang (GraspPlan::withdraw) the stand and the pre-grasp lie `withdraw` out from
 /// under it: the base carries the arm, held as at the grasp, in (kBaseIn; the arm then mends
-/// what the base missed, kCloseIn) and, after a lift within the headroom, out again (kWithdraw). A carry pose the arm does not reach (raised into a board over the grasp
+/// what the base missed, kCloseIn, or goes straight to the grasp when that line is just out of
+/// reach, kReachIn) and, after a lift within the headroom, out again (kWithdraw). A carry pose the arm does not reach (raised into a board over the grasp
 /// all the same) backs the base out first (kCarryWithdraw) and raises it again.
 enum class GraspPhase {
-  kToStand, kToPregrasp, kBaseIn, kCloseIn, kClosing, kLift, kWithdraw, kToCarry, kCarryWithdraw,
-  kBackOff, kRefold
+  kToStand, kToPregrasp, kBaseIn, kCloseIn, kReachIn, kClosing, kLift, kWithdraw, kToCarry,
+  kCarryWithdraw, kBackOff, kRefold
 };
 /// Step 12: to the place stand (or, when the arm alone misses the pre-place, a stand from which
 /// the whole robot comes down), the pre-place, lower, open, retreat, fold, back away and check;
@@ -343,8 +346,9 @@ struct GraspState {
   Segment segment;
   StandProgress progress;
   core::ArmVector q_lifted = core::ArmVector::Zero();  ///< the arm's set-point after the lift
-  core::Pose2d withdraw_goal;   ///< kCarryWithdraw: where the base backs out to
+  core::Pose2d withdraw_goal;   ///< kBaseIn, kWithdraw, kCarryWithdraw: where the base drives to
   bool withdrew = false;        ///< … done once
+  bool empty = false;           ///< kWithdraw after an empty grasp: fold, then approach again
 };
 /// Step 12.
 struct PlaceState {
