@@ -340,6 +340,26 @@ TEST(TaskAnswers, ABoardOverAGraspIsOverheadAWallIsNot) {
   EXPECT_TRUE(std::isinf(open.headroom));
 }
 
+// Structure cut off on both sides of an object (a bench's two legs, 0.3 m apart, seen up to
+// 0.33 m) holds a roof over their extent at their highest point; one wall beside it does not.
+TEST(TaskAnswers, CutOffStructureOnBothSidesOfTheObjectHoldsARoofOneWallDoesNot) {
+  const Eigen::Vector3d object(1, 0, 0.015);
+  std::vector<Eigen::Vector3d> legs, wall;
+  for (double x = 0.85; x <= 1.15; x += 0.03) {
+    for (const double y : {-0.3, 0.3}) legs.emplace_back(x, y, y > 0 ? 0.33 : 0.31);
+    wall.emplace_back(x, 0.3, 0.33);
+  }
+  const Eigen::Matrix3Xd roof = HypothesiseRoof(legs, object, 0.03);
+  ASSERT_GT(roof.cols(), 100);
+  EXPECT_NEAR(roof.row(2).minCoeff(), 0.33, 1e-9);  // the highest the legs were seen
+  EXPECT_NEAR(roof.row(2).maxCoeff(), 0.33, 1e-9);
+  EXPECT_NEAR(roof.row(0).minCoeff(), 0.85 - 0.02, 0.011);
+  EXPECT_NEAR(roof.row(1).maxCoeff(), 0.3 + 0.02, 0.011);
+  EXPECT_EQ(HypothesiseRoof(wall, object, 0.03).cols(), 0);
+  // Never lower than just over the object.
+  EXPECT_NEAR(HypothesiseRoof(legs, object, 0.31).row(2).minCoeff(), 0.35, 1e-9);
+}
+
 // The seed's test case 10: a 3 cm cube on a shelf's lower board (top 0.15 m), the upper board's
 // underside 0.41 m. No grasp from above fits under the upper board; from the side the palm,
 // behind the fingers, meets the lower board unless the grasp is raised off it. The grasp chosen

@@ -76,10 +76,9 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
         Say("the base is blocked " + off + " off the grasp stand: grasping from there");
       }
       if (g.withdraw > 0) {
-        // Out from under it, and up to carry_in_rise higher within the headroom: an arm
-        // stretched out sags, and the gripper must pass over the edge of what the object
-        // stands on.
-        // The pre-grasp of the plan (back along the approach), carried out from under it.
+        // The plan's pre-grasp (back along the approach) carried out from under it, and up to
+        // carry_in_rise higher within the headroom: an arm stretched out sags, and the gripper
+        // must pass over the edge of what the object stands on.
         Eigen::Isometry3d X_out = g.X_WE_pregrasp;
         X_out.translation().head<2>() += g.withdraw * g.out;
         const double above = g.X_WE_pregrasp.translation().z() - g.X_WE.translation().z();
@@ -101,9 +100,8 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       Emit(StopBase());
       if (ArmAt(s().q_target) && in_phase > 0.5) {
         if (g.withdraw > 0) {
-          // The base carries the arm in by what separates the pre-grasp from the grasp.
-          // To the stand of the plan (not by the pre-grasp's offset from where the base
-          // stopped: that adds the stop's error to the grasp's).
+          // The base carries the arm in to the plan's stand (not by the pre-grasp's offset
+          // from where the base stopped: that would add the stop's error to the grasp's).
           gs.withdraw_goal = g.base;
           Progress() = StandProgress{pose, s().time};
           EnterPhase(P::kBaseIn);
