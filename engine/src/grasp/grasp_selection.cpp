@@ -207,8 +207,10 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
     // is in P_obst: a gripper that reaches into it is raised the same way, in steps, while the
     // pads hold (a lateral grasp of a cube on a board: the palm behind the fingers reaches
     // below the cube's bottom).
-    for (double up = lift + params.support_lift_step; !free && up <= params.max_floor_lift + 1e-9;
-         up += params.support_lift_step) {
+    // (Not a grasp the floor alone blocks and that could not be raised off it: as before.)
+    const bool floor_refused = lowest < params.floor_clearance && lift == 0;
+    for (double up = lift + params.support_lift_step;
+         !free && !floor_refused && up <= params.max_floor_lift + 1e-9; up += params.support_lift_step) {
       const Isometry3d X_up = Eigen::Translation3d(up * Vector3d::UnitZ()) * X_WE;
       if (!holds(X_up)) break;
       if (gripper_free(X_up)) {

@@ -95,7 +95,7 @@ bool CanReleaseAt(const TaskConfig& tc, const core::Pose2d& pose, const Eigen::I
 
 GraspClearance CalcGraspClearance(const Eigen::Matrix3Xd& obstacles, const Eigen::Isometry3d& X_WE,
                                   const core::Pose2d& X_WB, double corridor_half_width,
-                                  double reach, double band, double margin) {
+                                  double reach, double band, double margin, double min_height) {
   GraspClearance c;
   const Eigen::Vector3d p = X_WE.translation();
   Eigen::Vector2d out = -X_WE.linear().col(2).head<2>();
@@ -120,7 +120,7 @@ GraspClearance CalcGraspClearance(const Eigen::Matrix3Xd& obstacles, const Eigen
     const double dz = obstacles(2, i) - p.z();
     if (dz > -0.01 && dz <= band) {
       walls.insert(key(along, across));
-    } else if (dz > band && dz <= reach) {
+    } else if (dz > band && dz <= reach && obstacles(2, i) > min_height) {
       overhead.push_back({along, across, dz});
     }
   }
@@ -194,6 +194,20 @@ GraspSynthesis SeedGraspSynthesiser::Synthesise(const perception::OrientedCloud&
   sel.X_WB_now = state.pose;
   sel.q_now = state.q;
   sel.align_rho4 = align_rho4_;
+  // Under something (obstacle points 10–60 cm above the object's top, over it): the arm
+  // reaches in at full stretch, where a base a cm off its stand asks a few hundredths of a
+  // radian more of a joint at its limit than the plan did; keep the joints off their limits.
+  if (!model.empty()) {
+    const Eigen::Vector3d c = perception::CalcCentroid(model.points);
+    const double top = model.points.row(2).maxCoeff();
+    for (Eigen::Index i = 0; i < obstacles.cols(); ++i) {
+      const Eigen::Vector3d p = obstacles.col(i);
+      if ((p - c).head<2>().norm() < 0.15 && p.z() > top + 0.1 && p.z() < top + 0.6) {
+        sel.limit_clearance = 0.15;
+        break;
+      }
+    }
+  }
   out.ranked = perception::SelectGrasps(arm_, out.admissible, model, obstacles, sel);
   return out;
 }

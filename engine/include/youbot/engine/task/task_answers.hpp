@@ -80,12 +80,14 @@ struct GraspClearance {
 /// The clearance of a grasp with the TCP at X_WE and the base at X_WB (W), among `obstacles`
 /// (3×N, W): the points over a corridor `corridor_half_width` wide running from the gripper
 /// back along the approach's horizontal (towards the base for a vertical one) for `reach` [m],
-/// higher than the gripper's own band (up to `band` above the TCP) and with nothing in that band
-/// under them (a board, not a wall) are overhead. withdraw takes the TCP `margin` past the last
-/// of them.
+/// higher than the gripper's own band (up to `band` above the TCP) and than `min_height` (what
+/// stands about on the floor, a ball's top seen over its hidden underside) and with nothing in
+/// that band under them (a board, not a wall) are overhead. withdraw takes the TCP `margin` past
+/// the last of them.
 GraspClearance CalcGraspClearance(const Eigen::Matrix3Xd& obstacles, const Eigen::Isometry3d& X_WE,
                                   const core::Pose2d& X_WB, double corridor_half_width = 0.07,
-                                  double reach = 0.6, double band = 0.035, double margin = 0.07);
+                                  double reach = 0.6, double band = 0.035, double margin = 0.07,
+                                  double min_height = 0.17);
 
 /// A roof hypothesised over an object from structure the views cut off (3×N points, W): when
 /// obstacle points beside the object at p_WO that were seen up to the limit of a view

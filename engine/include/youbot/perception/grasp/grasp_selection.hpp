@@ -19,8 +19,9 @@ struct SelectionParams {
   double pregrasp_distance = 0.08;   ///< pre-grasp TCP this far back along −a_G [m]
   double limit_margin = 0.02;        ///< joint-limit safety margin [rad]
   int rho2_samples = 9;              ///< coarse ρ2 scan over the admissible range
-  double limit_clearance = 0.15;     ///< the scan stops at a ρ2 whose joints keep this off their
-                                     ///< limits (else takes the one that keeps the most) [rad]
+  double limit_clearance = 0;        ///< the scan stops at a ρ2 whose joints keep this off their
+                                     ///< limits (else takes the one that keeps the most) [rad];
+                                     ///< 0: the first collision-free one
   double floor_clearance = 0.002;    ///< gripper and links stay this far above z = 0 [m]
   /// A grasp whose gripper would reach below floor_clearance is raised (along z) to
   /// floor_clearance + floor_lift_clearance, by at most max_floor_lift, when each pad then
