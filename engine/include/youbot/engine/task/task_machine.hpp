@@ -157,7 +157,8 @@ struct TaskConfig {
   double circle_min_pass = 0.45;    ///< … or straight to the view pose when that way passes
                                     ///< the object this far off (chassis half-width + 0.27) [m]
   double carry_in_rise = 0.025;     ///< step 6: the base carries the gripper in this much above
-                                    ///< the grasp when the headroom allows (the arm then lowers it) [m]
+                                    ///< the pre-grasp when the headroom allows (the arm then
+                                    ///< lowers it) [m]
   double overhang_lift = 0.02;      ///< step 6: under an overhang the grasp rises this much
                                     ///< (within the headroom) before the base backs it out [m]
   double carry_move_time = 10;      ///< step 6: the base carrying the arm in or out from under an
@@ -267,8 +268,9 @@ enum class CirclePhase { kDrive, kLook };
 /// Under an overhang (GraspPlan::withdraw) the stand and the pre-grasp lie `withdraw` out from
 /// under it: the base carries the arm, held as at the grasp, in (kBaseIn; the arm then mends
 /// what the base missed, kCloseIn, or goes straight to the grasp when that line is just out of
-/// reach, kReachIn) and, after a lift within the headroom, out again (kWithdraw). A carry pose the arm does not reach (raised into a board over the grasp
-/// all the same) backs the base out first (kCarryWithdraw) and raises it again.
+/// reach, kReachIn) and, after a lift within the headroom, out again (kWithdraw). A carry pose
+/// the arm does not reach (raised into a board over the grasp all the same) backs the base out
+/// first (kCarryWithdraw) and raises it again.
 enum class GraspPhase {
   kToStand, kToPregrasp, kBaseIn, kCloseIn, kReachIn, kClosing, kLift, kWithdraw, kToCarry,
   kCarryWithdraw, kBackOff, kRefold
