@@ -95,8 +95,9 @@ GraspClearance CalcGraspClearance(const Eigen::Matrix3Xd& obstacles, const Eigen
 /// than 120° apart as seen from the object — a board may span them above what any view saw (a
 /// bench's board, a shelf's upper board: the camera, 0.5 m high and pitched down, sees nothing
 /// higher than 0.5 m − 0.22 m per metre ahead, and nothing nearer than 0.5 m). The roof fills
-/// their extent (along their principal axes, grown by 2 cm) on a `spacing` grid at the height of the highest of them (the lowest a board over them
-/// can be), and no lower than `object_top` + 4 cm. Empty when they do not stand round it.
+/// their extent (along their principal axes, grown by 2 cm) on a `spacing` grid at the height
+/// of the highest of them (the lowest a board over them can be), and no lower than
+/// `object_top` + 4 cm. Empty when they do not stand round it.
 Eigen::Matrix3Xd HypothesiseRoof(const std::vector<Eigen::Vector3d>& cut_off,
                                  const Eigen::Vector3d& p_WO, double object_top,
                                  double spacing = 0.02);
