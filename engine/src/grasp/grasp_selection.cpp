@@ -210,7 +210,8 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
     // (Not a grasp the floor alone blocks and that could not be raised off it: as before.)
     const bool floor_refused = lowest < params.floor_clearance && lift == 0;
     for (double up = lift + params.support_lift_step;
-         !free && !floor_refused && up <= params.max_floor_lift + 1e-9; up += params.support_lift_step) {
+         params.support_lift_step > 0 && !free && !floor_refused && up <= params.max_floor_lift + 1e-9;
+         up += params.support_lift_step) {
       const Isometry3d X_up = Eigen::Translation3d(up * Vector3d::UnitZ()) * X_WE;
       if (!holds(X_up)) break;
       if (gripper_free(X_up)) {

@@ -197,17 +197,21 @@ GraspSynthesis SeedGraspSynthesiser::Synthesise(const perception::OrientedCloud&
   // Under something (obstacle points 10–60 cm above the object's top, over it): the arm
   // reaches in at full stretch, where a base a cm off its stand asks a few hundredths of a
   // radian more of a joint at its limit than the plan did; keep the joints off their limits.
+  // Raising a gripper off the board it meets (the support lift) too, only there.
+  bool overhead = false;
   if (!model.empty()) {
     const Eigen::Vector3d c = perception::CalcCentroid(model.points);
     const double top = model.points.row(2).maxCoeff();
     for (Eigen::Index i = 0; i < obstacles.cols(); ++i) {
       const Eigen::Vector3d p = obstacles.col(i);
       if ((p - c).head<2>().norm() < 0.15 && p.z() > top + 0.1 && p.z() < top + 0.6) {
-        sel.limit_clearance = 0.15;
+        overhead = true;
         break;
       }
     }
   }
+  sel.limit_clearance = overhead ? 0.15 : 0.0;
+  if (!overhead) sel.support_lift_step = 0;
   out.ranked = perception::SelectGrasps(arm_, out.admissible, model, obstacles, sel);
   return out;
 }
@@ -395,6 +399,7 @@ TaskEvent TaskAnswers::AddObjectView(const TaskState& s, const FrameSource& came
   if (ViewsTaken(s) == 0) {  // a new round of views (a retry starts over)
     object_views_.clear();
     obstacles_.resize(3, 0);
+    denoised_.resize(3, 0);
     cut_off_.clear();
     object_top_ = 0;
   }
@@ -408,8 +413,10 @@ TaskEvent TaskAnswers::AddObjectView(const TaskState& s, const FrameSource& came
   const Eigen::Matrix3Xd kept = around(
       Eigen::all, perception::CalcRadiusFilter(around, config_.obstacle_noise_radius,
                                                config_.obstacle_noise_neighbours));
-  obstacles_.conservativeResize(3, obstacles_.cols() + kept.cols());
-  obstacles_.rightCols(kept.cols()) = kept;
+  obstacles_.conservativeResize(3, obstacles_.cols() + around.cols());
+  obstacles_.rightCols(around.cols()) = around;
+  denoised_.conservativeResize(3, denoised_.cols() + kept.cols());
+  denoised_.rightCols(kept.cols()) = kept;
   object_top_ = std::max(object_top_, e.top);
   for (Eigen::Index i = 0; i < kept.cols(); ++i) {
     const Eigen::Vector3d p = kept.col(i);
@@ -571,8 +578,11 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
   // What the views may have cut off above the object counts as an obstacle (HypothesiseRoof).
   const Eigen::Vector3d p_WO = perception::CalcCentroid(object_model_.points);
   const Eigen::Matrix3Xd roof = HypothesiseRoof(cut_off_, p_WO, object_top_);
-  Eigen::Matrix3Xd obstacles(3, obstacles_.cols() + roof.cols());
-  obstacles << obstacles_, roof;
+  // Under a roof the stands are few and lone noise points must not block them; elsewhere the
+  // obstacles are as they were seen (what the project's own batch was measured on).
+  const Eigen::Matrix3Xd& seen = roof.cols() > 0 ? denoised_ : obstacles_;
+  Eigen::Matrix3Xd obstacles(3, seen.cols() + roof.cols());
+  obstacles << seen, roof;
   GraspSynthesis synthesis = synthesiser_->Synthesise(*oriented, obstacles, s);
   const std::string release_note = PreferReleasable(s, &synthesis);
   const std::vector<perception::GraspCandidate>& candidates = synthesis.admissible;

@@ -227,6 +227,7 @@ class TaskAnswers {
   // Step 3's obstacle points beside the object seen up to the limit of a view (structure that
   // may go on above what was seen), and the object's top in those views [m].
   std::vector<Eigen::Vector3d> cut_off_;
+  Eigen::Matrix3Xd denoised_ = Eigen::Matrix3Xd(3, 0);  // obstacles_ without lone points
   double object_top_ = 0;
   Eigen::Matrix3Xd support_ = Eigen::Matrix3Xd(3, 0);
   std::optional<perception::PlacingPose> placing_;  // step 10's, with the object it placed
