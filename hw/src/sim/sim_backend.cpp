@@ -767,6 +767,7 @@ struct SimBackend::Impl {
   // Gripper (kinematic fingers, coupled).
   double opening = 0;         // pad-to-pad [m]
   double opening_target = 0;  // [m]
+  bool open_commanded = false;  // the last gripper command was "fully open"
   // Rest detection.
   std::vector<double> rest_time;
   // Odometry.
@@ -823,6 +824,7 @@ struct SimBackend::Impl {
     ++generation;
     opening = gripper_max();
     opening_target = opening;
+    open_commanded = false;
     UpdatePads();
     rest_time.assign(scene.objects.size(), 0.0);
     rng.seed(config.seed);
@@ -997,8 +999,10 @@ struct SimBackend::Impl {
 
     // Gripper: coupled fingers move at gripper_speed. Closing, they stop when both pads touch an
     // object and from then on squeeze it with kGripForce per pad (a force servo on the pads'
-    // depth) until told to open; an object that leaves the fingers is no longer held.
-    if (sh.held >= 0 && opening_target > opening + 5e-4) {
+    // depth) until told to open; an object that leaves the fingers is no longer held. Told to
+    // open fully, the servo stops squeezing even when the fingers are already at their stroke's
+    // end (an object held at the full opening is let go, not carried on).
+    if (sh.held >= 0 && (opening_target > opening + 5e-4 || open_commanded)) {
       Release();
       geometry_changed = true;
     }
@@ -1388,6 +1392,7 @@ core::Expected<void> SimBackend::Send(const core::RobotCommand& command) {
   }
   if (command.has_gripper) {
     m.opening_target = std::clamp(command.gripper_opening, m.gripper_min(), m.gripper_max());
+    m.open_commanded = command.gripper_opening >= m.gripper_max() - 1e-9;
   }
   m.Reinitialize(SimTK::Stage::Dynamics);
   return {};
@@ -1456,6 +1461,7 @@ void SimBackend::EmergencyStop() noexcept {
     m.world->shared.inputs.base_expires = -1;
     m.HoldArm();
     m.opening_target = m.opening;
+    m.open_commanded = false;  // a held object stays held
     m.Reinitialize(SimTK::Stage::Dynamics);
   } catch (...) {
     // Never fails: the worst case is a stop that takes effect at the next Spin.
