@@ -728,7 +728,15 @@ TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& ca
   const double highest = p.row(2).maxCoeff();
   const double off = (c - s.place.X_WO.translation()).head<2>().norm();
   e.seen = true;
-  e.on_surface = highest > top + 0.005 && off < 0.12;
+  // Above the surface's top, and either near the placing pose or with its centroid over the
+  // outline of what was seen of the surface (a long bar that slid 15 cm along a box still lies
+  // on it; the ground truth judges by the centre as well).
+  bool over_surface = off < 0.12;
+  if (!over_surface && support_.cols() >= 3) {
+    const std::vector<Eigen::Vector2d> outline = perception::CalcHull2d(support_, false, 0.0);
+    over_surface = outline.size() >= 3 && perception::IsInsidePolygon(c.head<2>(), outline);
+  }
+  e.on_surface = highest > top + 0.005 && over_surface;
   // An object that stood upright (taller than 1.15 × its width where it was seen first), not
   // laid on a side by the plan, must stand as tall again: seen at under 3/4 of its height it fell
   // over (a standing can now lies).

@@ -347,3 +347,87 @@ TEST(TaskAnswers, AStandingCanCutOffByTheViewsUpperEdgeIsNotCalledFallen) {
 
 }  // namespace
 }  // namespace youbot::engine
+
+namespace youbot::engine {
+namespace {
+
+// A 15 cm green bar lying across x at (x, y, z) and, when `table`, the blue table it is released
+// on: 0.3 m deep (x 0.75–1.05), 0.8 m long along y, 0.1 m high.
+core::Scene BarScene(const Eigen::Vector3d& bar, bool table) {
+  std::string objects = R"({"id": "target", "shape": "box", "size": [0.03, 0.15, 0.03],
+      "position": [)" + std::to_string(bar.x()) + ", " + std::to_string(bar.y()) + ", " +
+                        std::to_string(bar.z()) + R"(], "colour": "#22aa44", "mass": 0.05})";
+  if (table) {
+    objects += R"(, {"id": "table", "shape": "box", "size": [0.3, 0.8, 0.1],
+        "position": [0.9, 0, 0.05], "colour": "#2244cc", "fixed": true})";
+  }
+  auto scene = hw::ParseScene(R"({"robot": {"x": 0, "y": 0, "yaw": 0}, "objects": [)" + objects + "]}");
+  EXPECT_TRUE(scene.has_value()) << (scene ? "" : scene.error().message);
+  return scene ? *scene : core::Scene{};
+}
+
+// Step 12's looks at the bar after it was released on the table and came to rest at each of
+// `rests`: slid [m] from the placing pose along the table (true) or fallen as far in front of it.
+std::vector<PlacementVerified> VerifySlidBar(const std::vector<std::pair<double, bool>>& rests) {
+  TaskConfig config;
+  TaskAnswers answers(config, AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  Views v(BarScene({0.9, 0, 0.015}, false));
+  v.Take(answers, s);
+  const auto g = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+  EXPECT_TRUE(g && std::holds_alternative<GraspsSynthesised>(*g) &&
+              std::get<GraspsSynthesised>(*g).ok);
+  if (g && std::holds_alternative<GraspsSynthesised>(*g)) {
+    s.grasp.X_WE = std::get<GraspsSynthesised>(*g).plan.X_WE;
+  }
+  // The table (the bar now held, out of view), seen from the robot 0.75 m before its edge.
+  s.pose = {0, 0, 0};
+  s.in_step = CircleState{};
+  const core::Scene table = BarScene({5, 5, 0.015}, true);
+  hw::RaycastCamera table_camera{table, hw::RaycastCameraConfig{}};
+  const FrameSource table_frame = [&]() -> core::Expected<core::RgbdFrame> {
+    return table_camera.Render(hw::CalcCameraPose(s.pose));
+  };
+  const auto seen = answers.Answer(s, PerceptionRequest::kAddSurfaceView, table_frame);
+  EXPECT_TRUE(seen && std::holds_alternative<TargetSighted>(*seen) &&
+              std::get<TargetSighted>(*seen).found);
+  const auto placing = answers.Answer(s, PerceptionRequest::kSolvePlacing, nullptr);
+  EXPECT_TRUE(placing && std::holds_alternative<PlacingSolved>(*placing) &&
+              std::get<PlacingSolved>(*placing).ok);
+  std::vector<PlacementVerified> out(rests.size());
+  if (!placing || !std::holds_alternative<PlacingSolved>(*placing)) return out;
+  s.place.X_WO = std::get<PlacingSolved>(*placing).X_WO;
+  const Eigen::Vector3d p = s.place.X_WO.translation();
+  for (std::size_t k = 0; k < rests.size(); ++k) {
+    const auto [slid, on_table] = rests[k];
+    const Eigen::Vector3d rest =
+        on_table ? Eigen::Vector3d(p.x(), p.y() + slid, 0.1 + 0.015)
+                 : Eigen::Vector3d(0.75 - slid, p.y(), 0.015);  // fell off its near edge
+    const core::Scene placed = BarScene(rest, true);
+    hw::RaycastCamera camera{placed, hw::RaycastCameraConfig{}};
+    const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
+      return camera.Render(hw::CalcCameraPose(s.pose));
+    };
+    const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
+    EXPECT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
+    if (e && std::holds_alternative<PlacementVerified>(*e)) out[k] = std::get<PlacementVerified>(*e);
+  }
+  return out;
+}
+
+// The scenario suite's false failure (bar onto a high box, seed 8): the bar slid 15 cm along the
+// box after the release and lay on it, and was called "not on the release surface" for being
+// more than 12 cm from the placing pose. On the surface's outline it is on it; fallen in front of
+// the table it is not.
+TEST(TaskAnswers, ABarThatSlidAlongTheTableIsOnItOneFallenInFrontOfItIsNot) {
+  const std::vector<PlacementVerified> e = VerifySlidBar({{0.2, true}, {0.15, false}});
+  const PlacementVerified& slid = e[0];
+  ASSERT_TRUE(slid.seen) << slid.message;
+  EXPECT_TRUE(slid.on_surface) << slid.message;
+  const PlacementVerified& fallen = e[1];
+  ASSERT_TRUE(fallen.seen) << fallen.message;
+  EXPECT_FALSE(fallen.on_surface) << fallen.message;
+}
+
+}  // namespace
+}  // namespace youbot::engine
