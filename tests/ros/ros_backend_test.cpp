@@ -99,8 +99,9 @@ class RosBackendTest : public ::testing::Test {
 TEST_F(RosBackendTest, ReadsTheDriversJointStatesAndOdometry) {
   auto state = backend_->ReadState();
   ASSERT_TRUE(state) << state.error().message;
-  // The simulation starts folded at q_u = (0.02, 0.02, -0.03, 0.04, 0.12) (SimConfig).
-  const core::ArmVector folded = (core::ArmVector() << 0.02, 0.02, -0.03, 0.04, 0.12).finished();
+  // The simulation starts folded, turned out of the camera's view: q_u = (0.5, 0.02, -0.03, 0.04,
+  // 0.12) (SimConfig).
+  const core::ArmVector folded = (core::ArmVector() << 0.5, 0.02, -0.03, 0.04, 0.12).finished();
   EXPECT_LT((state->q - folded).cwiseAbs().maxCoeff(), 0.02) << state->q.transpose();
   EXPECT_GE(state->gripper_opening, 0.02 - 1e-9);
   EXPECT_LE(state->gripper_opening, 0.043 + 1e-9);

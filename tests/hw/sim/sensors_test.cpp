@@ -39,6 +39,27 @@ TEST(SimBackendCamera, SeesTheGreenCubeWhereItReallyIs) {
   EXPECT_NEAR(centroid.z(), p_WO.z(), 0.02);
 }
 
+// The arm as the simulation starts it (and as a task's step 0 holds it) is out of the camera's
+// image: on an empty floor every quadrant of the depth image reads the floor. Folded at the rest
+// pose (q1 = 0.02) the gripper hid 17 % of the top-left quadrant (an object there went unseen).
+TEST(SimBackendCamera, TheStartingArmPoseLeavesTheWholeImageToTheFloor) {
+  SimBackend sim(test::FastSimConfig(test::SceneFromJson(R"({"objects": []})")));
+  test::SpinFor(&sim, 0.2);
+  const core::RgbdFrame f = *sim.ReadCamera();
+  const int w = f.intrinsics.width, h = f.intrinsics.height;
+  for (int quadrant = 0; quadrant < 4; ++quadrant) {
+    int invalid = 0;
+    for (int v = (quadrant / 2) * h / 2; v < (quadrant / 2 + 1) * h / 2; ++v) {
+      for (int u = (quadrant % 2) * w / 2; u < (quadrant % 2 + 1) * w / 2; ++u) {
+        const float z = f.depth[static_cast<std::size_t>(v * w + u)];
+        invalid += !(z > 0.5f);  // nothing nearer than the floor's nearest (about 0.6 m)
+      }
+    }
+    EXPECT_LT(invalid, 0.02 * (w / 2) * (h / 2))
+        << "quadrant " << quadrant << " (0 top-left, 1 top-right, 2, 3 bottom)";
+  }
+}
+
 TEST(SimBackendCamera, RendersAtMostAtItsRateAndFollowsTheBase) {
   SimConfig config = test::FastSimConfig(MakeDemoScene());
   config.camera_width = 640;

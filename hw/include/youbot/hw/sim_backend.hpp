@@ -41,8 +41,9 @@ struct SimConfig {
   double base_max_yaw_acceleration = 3.0;  ///< [rad/s²]
   double gripper_speed = 0.02;             ///< opening rate of the coupled fingers [m/s]
   OdometryNoise odometry;
-  /// Arm joint angles q_u at start [rad]: the folded rest pose (inside the limits).
-  core::ArmVector initial_arm_q = (core::ArmVector() << 0.02, 0.02, -0.03, 0.04, 0.12).finished();
+  /// Arm joint angles q_u at start [rad]: folded, turned on joint 1 out of the camera's view (the
+  /// rest pose, q1 = 0.02, hides the image's top-left corner; clear for q1 of 0.3 or more).
+  core::ArmVector initial_arm_q = (core::ArmVector() << 0.5, 0.02, -0.03, 0.04, 0.12).finished();
 };
 
 /// Counters for benchmarks and tests.
