@@ -95,6 +95,7 @@ export function setupTasks({ api, notify, store, onTask, onResume, log = () => {
     cancel.hidden = ended(t);
     steps.dataset.step = t.step;
     const durations = (t.result && t.result.step_durations) || {};
+    const thinking = (t.result && t.result.step_think_seconds) || {};
     for (const li of steps.children) {
       const i = Number(li.dataset.step);
       li.className = '';
@@ -102,8 +103,15 @@ export function setupTasks({ api, notify, store, onTask, onResume, log = () => {
       if (i === t.step && (t.status === 'running' || t.status === 'queued')) li.classList.add('current');
       if (i === t.step && (t.status === 'failed' || t.status === 'cancelled')) li.classList.add('failed');
       if (i === t.step) li.setAttribute('aria-current', 'step'); else li.removeAttribute('aria-current');
+      // Robot time in the step and, of it, the time the robot stood thinking (perception and
+      // planning answers) — "12.4 s · 9.8 s thinking".
       const d = durations[stepNames[i]];
-      li.querySelector('.dur').textContent = d ? d.toFixed(1) + ' s' : '';
+      const th = thinking[stepNames[i]];
+      const dur = li.querySelector('.dur');
+      dur.textContent = d ? d.toFixed(1) + ' s' + (th >= 0.05 ? ` · ${th.toFixed(1)} s thinking` : '') : '';
+      dur.title = d ? `${d.toFixed(2)} s of robot time in this step` +
+        (th >= 0.05 ? `, of which ${th.toFixed(2)} s waiting for perception and planning` : '') : '';
+      if (th >= 0.05) dur.dataset.think = th.toFixed(2); else delete dur.dataset.think;
       li.querySelector('.name').textContent = `${i}. ${stepText({ ...t, step_name: stepNames[i] })}`;
     }
     outcome.className = 'outcome ' + t.status;

@@ -203,11 +203,13 @@ nlohmann::json ToJson(const TaskRecord& t) {
     result["base_travel"] = r.base_travel;
     result["retries"] = r.retries;
     result["grasp_tracking_correction"] = r.grasp_tracking_correction;
-    json durations = json::object();
+    json durations = json::object(), thinking = json::object();
     for (const engine::TaskStepInfo& info : engine::TaskSteps()) {
       durations[std::string(info.name)] = r.step_seconds[static_cast<std::size_t>(info.step)];
+      thinking[std::string(info.name)] = r.step_think_seconds[static_cast<std::size_t>(info.step)];
     }
     result["step_durations"] = std::move(durations);
+    result["step_think_seconds"] = std::move(thinking);
     result["search"] = ToJson(r.search, r.memory, r.end_time);
   } else if (!t.stored_result.empty()) {
     result = json::parse(t.stored_result, nullptr, false);

@@ -62,6 +62,7 @@ TaskResult TaskExecution::Result() const {
   result.retries = state_.attempt;
   result.grasp_tracking_correction = state_.tracking_correction;
   result.step_seconds = state_.step_seconds;
+  result.step_think_seconds = step_think_;
   result.search = state_.search;
   result.end_time = state_.time;
   result.memory = state_.memory;
@@ -205,7 +206,9 @@ bool TaskExecution::Cycle(hw::RobotBackend& backend, const RobotSnapshot& snap, 
     // nothing new).
     Step(engine::Transition(state_, cycle, tc), backend);
     if (answer && !ended()) {
+      // Pending, the machine has stayed in the step that asked.
       think_seconds_ += snap.state.time - job_->robot_time;
+      step_think_[static_cast<std::size_t>(state_.step)] += snap.state.time - job_->robot_time;
       job_.reset();
       // The worker is done with the workspace: publish what it found.
       findings_ = ws_->answers.findings();

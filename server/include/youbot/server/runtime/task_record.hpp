@@ -44,6 +44,8 @@ struct TaskResult {
   int retries = 0;
   double grasp_tracking_correction = 0;  ///< [m]
   std::array<double, engine::kNumTaskSteps> step_seconds{};
+  /// Of step_seconds, the robot time each step waited for its answers (thinking) [s].
+  std::array<double, engine::kNumTaskSteps> step_think_seconds{};
   engine::SearchRecord search;         ///< where steps 1 and 7 looked
   double end_time = 0;                 ///< robot time of the last cycle (memory's clock) [s]
   std::vector<engine::RememberedSighting> memory;  ///< what was seen of both colours (W)
