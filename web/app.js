@@ -61,6 +61,10 @@ const tasks = setupTasks({
   onTask: (t) => view?.setTask(t, t ? { object: store.colours[t.object_colour], release: store.colours[t.release_colour] } : null),
 });
 
+// The remembered map's labels are the calibrated colours.
+const tasksOnColours = store.onColours;
+store.onColours = () => { tasksOnColours(); view?.setColours(store.colours); };
+
 setupStatus({ stream, notify });
 
 const modeBadge = document.getElementById('mode');

@@ -501,6 +501,120 @@ describe('operator dashboard (issue 18)', { timeout: 420000 }, () => {
     await ctx.close();
   });
 
+  it('camera: the arm leaves the whole image to the scene; the image zooms to 4× pixel for pixel and a click there still fits the cube', async () => {
+    await loadScene(calibrationScene(true));
+    // The yellow can at the image's top-left (hidden by the folded gripper before): the default
+    // yellow filter finds it in the image as the robot starts.
+    const yellow = (await server.api('GET', '/colours/yellow')).json;
+    const q = new URLSearchParams({ hue_lo: yellow.hue[0], hue_hi: yellow.hue[1], sat_lo: yellow.saturation[0],
+                                    sat_hi: yellow.saturation[1], light_lo: yellow.lightness[0], light_hi: yellow.lightness[1] });
+    const can = (await server.api('GET', '/camera/mask.json?' + q)).json;
+    assert.ok(can.pixels >= 20, `the yellow can in view at the start: ${JSON.stringify(can)}`);
+    // The cube's pixel (from the depth image), as in the calibration test.
+    const depth = await binary('/camera/depth.png');
+    await loadScene(calibrationScene(false));
+    const bare = await binary('/camera/depth.png');
+    await loadScene(calibrationScene(true));
+    let n = 0, su = 0, sv = 0;
+    for (let i = 0; i < depth.width * depth.height; i += 1) {
+      if (depth.data[i] && (!bare.data[i] || bare.data[i] - depth.data[i] > 5)) { n += 1; su += i % depth.width; sv += Math.floor(i / depth.width); }
+    }
+    const u = su / n, v = sv / n;
+    await page.click('#camera-zoom-in');
+    await page.click('#camera-zoom-in');
+    await waitFor(async () => (await page.textContent('#camera-zoom-level')) === '4×', { what: 'zoomed to 4×' });
+    const sizes = await page.evaluate(() => ({ box: document.getElementById('camera-box').clientWidth,
+                                               img: document.getElementById('camera-rgb').getBoundingClientRect().width,
+                                               rendering: getComputedStyle(document.getElementById('camera-rgb')).imageRendering }));
+    assert.ok(Math.abs(sizes.img - 4 * sizes.box) < 2, `the image 4× the box: ${JSON.stringify(sizes)}`);
+    assert.equal(sizes.rendering, 'pixelated');
+    // Scrolled so that the cube is in the middle of the box, then clicked where it is shown.
+    await page.evaluate(() => document.getElementById('camera-box').scrollIntoView({ block: 'center' }));
+    const at = await page.evaluate(([u, v]) => {
+      const box = document.getElementById('camera-box'), img = document.getElementById('camera-rgb');
+      const s = img.getBoundingClientRect().width / img.naturalWidth;
+      box.scrollLeft = (u + 0.5) * s - box.clientWidth / 2;
+      box.scrollTop = (v + 0.5) * s - box.clientHeight / 2;
+      const r = img.getBoundingClientRect();
+      return { x: r.left + (u + 0.5) * s, y: r.top + (v + 0.5) * s, px: s };
+    }, [u, v]);
+    assert.ok(at.px >= 4, `a camera pixel is ${at.px} screen px`);
+    await page.fill('#colour-name', 'zoom-green');
+    await page.mouse.click(at.x, at.y);
+    const fit = await previewShown(page, 'the preview of the click at 4×');
+    assert.ok(!fit.bad && Number(fit.pixels) >= 0.8 * n && Number(fit.fraction) < 0.01,
+              `the cube's ${n} px fitted from the zoomed image: ${JSON.stringify(fit)}`);
+    await page.locator('.camera').screenshot({ path: join(artifacts, 'i18-17-camera-zoomed-preview.png') });
+    await page.click('#calib-cancel');
+    await page.click('#camera-zoom-out');
+    await page.click('#camera-zoom-out');
+    await waitFor(async () => (await page.textContent('#camera-zoom-level')) === '1×', { what: 'back to 1×' });
+  });
+
+  it('3-D view: a remembered map labelled by colour, grasp candidates that tell what they are when clicked, thinking time per step', async () => {
+    await loadScene(calibrationScene(true));
+    const labels = async () => (await page.getAttribute('#view3d', 'data-labels')) ?? '';
+    // Seen from the start: the green cube 1 m ahead, the yellow can and the red ball.
+    await waitFor(async () => /(^|,)green/.test(await labels()) && /yellow/.test(await labels()),
+                  { what: 'the cube and the can labelled' });
+    // Turned away (the cube out of the camera's view), the cube is still on the map.
+    await page.locator('body').click({ position: { x: 5, y: 300 } });
+    await holdKey(page, 'e', 2.5);
+    await baseAtRest('turned away');
+    const cubeInView = async () => (await server.api('GET', '/camera/mask.json?' + new URLSearchParams({
+      hue_lo: 90, hue_hi: 160, sat_lo: 0.35, sat_hi: 1, light_lo: 0.12, light_hi: 0.85 }))).json.pixels;
+    assert.ok(await cubeInView() < 5, 'the cube left the camera image');
+    await waitFor(async () => /(^|,)green/.test(await labels()), { what: 'the cube remembered while out of view' });
+    await shot(page, 'i18-18-view-remembered-map', { clip: await page.locator('.view3d').boundingBox() });
+
+    // A task: once it has grasp candidates, a click on one shows its score, opening and approach.
+    const r = await server.api('POST', '/tasks', { object_colour: 'green', release_colour: 'blue' });
+    assert.equal(r.status, 202, JSON.stringify(r.json));
+    const id = r.json.id;
+    const task = await waitFor(async () => {
+      const t = (await server.api('GET', `/tasks/${id}`)).json;
+      assert.ok(['queued', 'running'].includes(t.status), `the task ended early: ${JSON.stringify(t.error)}`);
+      return t.step >= 5 && t.result?.grasp_candidates?.length > 0 && t;
+    }, { timeout: 240000, interval: 200, what: 'grasp candidates' });
+    await waitFor(async () => /green · object/.test(await labels()), { what: 'the object labelled as the task\'s' });
+    await page.uncheck('#follow');  // the view stays put while the user clicks
+    const target = await waitFor(() => page.evaluate(() => {
+      const v = window.dashboard.view;
+      if (!v.candidates.children.length) return false;
+      v.render();
+      const c = v.candidates.children[0];
+      const p = v.toClient(c.localToWorld(c.position.clone().set(0, 0, 0)).toArray());
+      return p && { x: p[0], y: p[1], n: v.candidates.children.length };
+    }), { what: 'candidates drawn' });
+    await page.mouse.click(target.x, target.y);
+    const info = await waitFor(async () => (await page.isVisible('#grasp-info')) &&
+                                 page.evaluate(() => ({ ...document.getElementById('grasp-info').dataset,
+                                                        text: document.getElementById('grasp-info').textContent })),
+                               { what: 'the grasp info box' });
+    const listed = task.result.grasp_candidates;
+    const picked = info.index === 'chosen' ? task.result.chosen_grasp : listed[Number(info.index)];
+    assert.ok(picked, JSON.stringify(info));
+    assert.ok(Math.abs(Number(info.score) - picked.score) < 1e-6 && Math.abs(Number(info.opening) - picked.opening) < 1e-9,
+              `the box tells the clicked grasp: ${JSON.stringify(info)} vs ${JSON.stringify(picked)}`);
+    assert.match(info.text, /score\s*\d+\.\d/);
+    assert.match(info.text, /opening\s*\d+\.\d cm/);
+    assert.match(info.text, /(from above|inclined|from the side), -?\d+° below horizontal/);
+    await shot(page, 'i18-19-view-grasp-clicked', { clip: await page.locator('.view3d').boundingBox() });
+    // Thinking time: step 4 (grasp synthesis) shows how long the robot stood thinking.
+    const think = await waitFor(async () => page.evaluate(() => {
+      const d = document.querySelector('#task-steps li[data-step="4"] .dur');
+      return d && d.dataset.think && { think: Number(d.dataset.think), text: d.textContent };
+    }), { what: 'step 4 thinking time shown' });
+    const served = (await server.api('GET', `/tasks/${id}`)).json.result.step_think_seconds.grasp_synthesis;
+    assert.ok(think.think > 0 && served >= think.think - 0.01, `shown ${JSON.stringify(think)}, served ${served}`);
+    assert.match(think.text, /s · \d+\.\d s thinking/);
+    await shot(page, 'i18-20-steps-thinking', { clip: await page.locator('.tasks').boundingBox() });
+    await server.api('POST', `/tasks/${id}/cancel`);
+    await waitFor(async () => ['cancelled', 'failed', 'succeeded'].includes((await server.api('GET', `/tasks/${id}`)).json.status),
+                  { what: 'the task ended' });
+    await page.check('#follow');
+  });
+
   it('has no console errors', () => {
     assert.deepEqual(errors, []);
   });

@@ -9,6 +9,7 @@ import { parseCommand } from '../../web/command_parser.js';
 import { stepText, failureText } from '../../web/status_text.js';
 import { decodeCloud } from '../../web/ws_client.js';
 import { rgbToHsl, hslPasses } from '../../web/colour.js';
+import { WorldMemory } from '../../web/panels/world_memory.js';
 
 const colours = ['red', 'green', 'blue', 'yellow', 'orange', 'light-blue'];
 
@@ -206,4 +207,60 @@ describe('against a live server', { timeout: 240000 }, () => {
       near(m.tcpWorld(), fk.json.tcp.position, JSON.stringify(c));
     }
   });
+});
+
+// A cloud of the given points [[x, y, z, r, g, b]] as ws_client.decodeCloud gives it (1 mm steps).
+function cloudOf(points, time) {
+  const positions = new Int16Array(3 * points.length), colours = new Uint8Array(3 * points.length);
+  points.forEach(([x, y, z, r, g, b], n) => {
+    positions.set([Math.round(x * 1000), Math.round(y * 1000), Math.round(z * 1000)], 3 * n);
+    colours.set([r, g, b], 3 * n);
+  });
+  return { count: points.length, time, scale: 0.001, origin: [0, 0, 0], positions, colours };
+}
+/// A solid block of points (2 cm apart) of one colour, from (x0, y0, z0) to (x1, y1, z1).
+function block([x0, y0, z0], [x1, y1, z1], rgb) {
+  const out = [];
+  for (let x = x0; x <= x1 + 1e-9; x += 0.02) for (let y = y0; y <= y1 + 1e-9; y += 0.02) for (let z = z0; z <= z1 + 1e-9; z += 0.02) out.push([x, y, z, ...rgb]);
+  return out;
+}
+const FILTERS = { green: { hue: [90, 160], saturation: [0.35, 1], lightness: [0.12, 0.85] },
+                  blue: { hue: [200, 260], saturation: [0.35, 1], lightness: [0.12, 0.85] } };
+
+test('WorldMemory keeps what was seen off the floor, labels it by colour, and forgets it after its ttl', () => {
+  const m = new WorldMemory({ ttl: 120 });
+  const cube = block([1, 0, 0.02], [1.04, 0.04, 0.04], [34, 170, 68]);
+  const table = block([0.2, 1, 0.02], [0.6, 1.3, 0.12], [34, 68, 204]);
+  const floor = block([0, -1, 0], [2, 1, 0], [140, 140, 133]);
+  m.add(cloudOf([...cube, ...floor], 0), 0);
+  assert.ok(m.size > 0 && m.size < 20, `the cube's voxels only, not the floor's: ${m.size}`);
+  // Seen later looking elsewhere: the cube is still remembered, beside the table.
+  m.add(cloudOf(table, 30), 30);
+  const labels = m.clusters(FILTERS, 30);
+  assert.deepEqual(labels.map((c) => c.name).sort(), ['blue', 'green']);
+  const green = labels.find((c) => c.name === 'green');
+  assert.ok(Math.hypot(green.centroid[0] - 1.02, green.centroid[1] - 0.02) < 0.03, JSON.stringify(green));
+  assert.equal(Math.round(green.age), 30);
+  // Drawn faded with its age: the cube (30 s old) darker than the table (just seen).
+  const { pos, col, count } = m.points(30);
+  assert.equal(count, m.size);
+  for (let n = 0; n < count; n += 1) {
+    if (pos[3 * n] > 0.9) assert.ok(col[3 * n + 1] < 0.9 * 170 / 255, `the cube fades: ${col[3 * n + 1]}`);
+    else assert.ok(Math.abs(col[3 * n + 2] - 204 / 255) < 1e-6, `the table as seen: ${col[3 * n + 2]}`);
+  }
+  // 121 s after the cube was last seen it is gone; the table, seen at 30 s, stays.
+  m.add(cloudOf([], 121), 121);
+  assert.deepEqual(m.clusters(FILTERS, 121).map((c) => c.name), ['blue']);
+  m.add(cloudOf([], 151), 151);
+  assert.equal(m.size, 0);
+});
+
+test('WorldMemory separates two things of one colour that do not touch, and caps its size, oldest first', () => {
+  const m = new WorldMemory({ cap: 40 });
+  m.add(cloudOf([...block([1, 0, 0.02], [1.04, 0.04, 0.04], [34, 170, 68]),
+                 ...block([1.5, 0, 0.02], [1.54, 0.04, 0.04], [34, 170, 68])], 0), 0);
+  assert.equal(m.clusters(FILTERS, 0).filter((c) => c.name === 'green').length, 2);
+  m.add(cloudOf(block([0, 2, 0.02], [0.3, 2.3, 0.1], [34, 68, 204]), 5), 5);
+  assert.equal(m.size, 40);
+  assert.deepEqual(m.clusters(FILTERS, 5).map((c) => c.name), ['blue'], 'the older green voxels went first');
 });

@@ -159,6 +159,37 @@ export function setupColours({ api, notify, store }) {
     } catch (e) { notify('Defaults: ' + e.message); }
   });
 
+  // Zoom (1×–8×) of the camera image, the camera's full resolution shown pixel for pixel when
+  // enlarged: the buttons keep the middle of what is shown, Ctrl + wheel zooms at the pointer;
+  // the box scrolls (drag the scroll bars, or swipe on a phone). Clicks still pick the pixel under
+  // the pointer.
+  const camBox = document.getElementById('camera-box');
+  const zoomBox = document.getElementById('camera-zoom');
+  const zoomLevel = document.getElementById('camera-zoom-level');
+  const ZOOMS = [1, 2, 4, 8];
+  let zoom = 1;
+  function setZoom(z, at = null) {
+    z = Math.min(8, Math.max(1, z));
+    if (z === zoom) return;
+    const r = camBox.getBoundingClientRect();
+    const ax = at ? at[0] - r.left : camBox.clientWidth / 2, ay = at ? at[1] - r.top : camBox.clientHeight / 2;
+    const fx = (camBox.scrollLeft + ax) / zoomBox.offsetWidth, fy = (camBox.scrollTop + ay) / zoomBox.offsetHeight;
+    zoom = z;
+    zoomBox.style.width = `${100 * z}%`;
+    camBox.classList.toggle('zoomed', z > 1);
+    camBox.dataset.zoom = z;
+    zoomLevel.textContent = `${z}×`;
+    camBox.scrollLeft = fx * zoomBox.offsetWidth - ax;
+    camBox.scrollTop = fy * zoomBox.offsetHeight - ay;
+  }
+  document.getElementById('camera-zoom-in').addEventListener('click', () => setZoom(ZOOMS.find((z) => z > zoom) ?? 8));
+  document.getElementById('camera-zoom-out').addEventListener('click', () => setZoom([...ZOOMS].reverse().find((z) => z < zoom) ?? 1));
+  camBox.addEventListener('wheel', (ev) => {
+    if (!ev.ctrlKey && !ev.metaKey) return;  // a plain wheel scrolls the page
+    ev.preventDefault();
+    setZoom(ev.deltaY < 0 ? zoom * 2 : zoom / 2, [ev.clientX, ev.clientY]);
+  }, { passive: false });
+
   // Click on the camera image: pixel (u, v) of the image under the pointer (object-fit: contain).
   // The size of the last frame that loaded: while the next one loads (a slow server) the
   // element may report none, and the click must still count.

@@ -2,11 +2,13 @@
 // task's clusters (cloud points passing its colour filters), its grasp candidates, chosen grasp
 // and placing pose as gripper outlines, the stand poses, the obstacle perceptions and planned
 // base path of the stream's `plan` messages, and the travelled base path; orbit/zoom;
-// follow-robot toggle.
+// follow-robot toggle. The remembered map (WorldMemory: what the clouds showed, fading with age)
+// with a label per calibrated colour seen in it; a click on a grasp candidate says what it is.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/OrbitControls.js';
 import { YouBotModel } from '../robot_model.js';
 import { hslPasses, rgbToHsl } from '../colour.js';
+import { WorldMemory } from './world_memory.js';
 
 THREE.ColorManagement.enabled = false;  // cloud colours are sRGB bytes: show them unchanged
 
@@ -27,6 +29,30 @@ function clearGroup(group) {
     group.remove(child);
     child.traverse?.((o) => { o.geometry?.dispose(); o.material?.dispose?.(); });
   }
+}
+
+/// A text label that keeps its size on screen (a sprite of a canvas), its colour swatch first.
+function textSprite(text, swatch) {
+  const canvas = document.createElement('canvas');
+  const ctx = canvas.getContext('2d');
+  const font = '600 28px system-ui, sans-serif';
+  ctx.font = font;
+  const w = Math.ceil(ctx.measureText(text).width) + 56, h = 40;
+  canvas.width = w; canvas.height = h;
+  ctx.font = font;
+  ctx.fillStyle = 'rgba(13, 17, 23, 0.78)';
+  ctx.fillRect(0, 0, w, h);
+  ctx.fillStyle = swatch;
+  ctx.fillRect(8, 8, 24, 24);
+  ctx.fillStyle = '#f0f6fc';
+  ctx.textBaseline = 'middle';
+  ctx.fillText(text, 42, h / 2 + 1);
+  const texture = new THREE.CanvasTexture(canvas);
+  const sprite = new THREE.Sprite(new THREE.SpriteMaterial({ map: texture, depthTest: false, sizeAttenuation: false }));
+  sprite.scale.set(0.045 * w / h, 0.045, 1);
+  sprite.center.set(0.5, 0);
+  sprite.renderOrder = 3;
+  return sprite;
 }
 
 /// A base stand pose: a ring the size of the chassis and an arrow along its heading.
@@ -62,7 +88,7 @@ export class View3d {
     this.scene = new THREE.Scene();
     // Layers the user can hide (the legend's checkboxes): each a group in the scene.
     this.layers = {};
-    for (const name of ['cloud', 'grasps', 'plan', 'obstacles', 'travel']) {
+    for (const name of ['cloud', 'memory', 'grasps', 'plan', 'obstacles', 'travel']) {
       this.layers[name] = new THREE.Group();
       this.layers[name].name = 'layer-' + name;
       this.scene.add(this.layers[name]);
@@ -96,6 +122,18 @@ export class View3d {
     this.layers.cloud.add(this.cluster);
     this.cloudCount = 0;
     this.cloudFrames = 0;
+    // The remembered map and its labels (rebuilt at most once a second of robot time).
+    this.memory = new WorldMemory();
+    this.memoryPoints = new THREE.Points(new THREE.BufferGeometry(),
+                                         new THREE.PointsMaterial({ size: 3, sizeAttenuation: false, vertexColors: true }));
+    this.memoryPoints.name = 'memory';
+    this.memoryPoints.frustumCulled = false;
+    this.labels = new THREE.Group();
+    this.labels.name = 'labels';
+    this.layers.memory.add(this.memoryPoints, this.labels);
+    this.labelData = [];   // [{text, name, position}] as drawn (tests, diagnostics)
+    this.labelsAt = -1e9;
+    this.colours = {};     // the calibrated filters by name (the labels' colours)
 
     this.grasp = gripperOutline(0x39d353);
     this.grasp.renderOrder = 1;  // over the candidate it was chosen from
@@ -131,6 +169,21 @@ export class View3d {
     this.layers.plan.add(this.plannedPath, this.baseGoal);
     this.layers.obstacles.add(this.obstacles, this.graspObstacles);
     this.plan = null;
+
+    // A click (not a drag) near a grasp outline: what that grasp is, in a box over the view.
+    this.info = document.createElement('div');
+    this.info.className = 'grasp-info';
+    this.info.id = 'grasp-info';
+    this.info.hidden = true;
+    this.info.setAttribute('role', 'status');
+    container.appendChild(this.info);
+    this.selected = null;
+    let down = null;
+    this.renderer.domElement.addEventListener('pointerdown', (ev) => { down = [ev.clientX, ev.clientY]; });
+    this.renderer.domElement.addEventListener('pointerup', (ev) => {
+      if (down && Math.hypot(ev.clientX - down[0], ev.clientY - down[1]) < 6) this.pick(ev.clientX, ev.clientY);
+      down = null;
+    });
 
     // Follow the robot by default (the view turns and zooms around it); untick to look elsewhere.
     this.follow = followCheckbox ? followCheckbox.checked : true;
@@ -192,7 +245,11 @@ export class View3d {
     if (!s || !s.base) return;
     this.dirty = true;
     const pose = s.base.pose;
-    if (this.lastTime !== undefined && s.time < this.lastTime) this.pathPoints = [];  // restart / reset
+    if (this.lastTime !== undefined && s.time < this.lastTime) {  // restart / reset: a new world
+      this.pathPoints = [];
+      this.memory.reset();
+      this.drawMemory(s.time);
+    }
     this.lastTime = s.time;
     this.robot.setBasePose(pose);
     this.robot.setJoints(s.arm.joints);
@@ -207,7 +264,7 @@ export class View3d {
     }
   }
 
-  /// Shows or hides a layer: 'cloud', 'grasps', 'plan', 'obstacles', 'travel'.
+  /// Shows or hides a layer: 'cloud', 'memory', 'grasps', 'plan', 'obstacles', 'travel'.
   setLayer(name, visible) {
     if (!this.layers[name]) return;
     this.layers[name].visible = visible;
@@ -249,6 +306,105 @@ export class View3d {
     this.cloudCount = c.count;
     this.cloudFrames += 1;
     this.updateClusters(c);
+    this.memory.add(c, c.time);
+    this.drawMemory(c.time);
+  }
+
+  /// The calibrated colours ({name: filter}): what the remembered map's labels are made of.
+  setColours(colours) {
+    this.colours = colours || {};
+    this.labelsAt = -1e9;
+    this.dirty = true;
+  }
+
+  /// The remembered map as of robot time `now`, and its labels (at most once a second).
+  drawMemory(now) {
+    const { pos, col, count } = this.memory.points(now);
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.BufferAttribute(pos, 3));
+    g.setAttribute('color', new THREE.BufferAttribute(col, 3));
+    this.memoryPoints.geometry.dispose();
+    this.memoryPoints.geometry = g;
+    this.memoryPoints.visible = count > 0;
+    this.container.dataset.memoryVoxels = count;
+    this.dirty = true;
+    if (now - this.labelsAt < 1 && now >= this.labelsAt) return;
+    this.labelsAt = now;
+    clearGroup(this.labels);
+    this.labelData = [];
+    const task = this.task && this.task.status === 'running' ? this.task : null;
+    const prefer = task ? [task.object_colour, task.release_colour] : [];
+    for (const c of this.memory.clusters(this.colours, now, 3, prefer).slice(0, 24)) {
+      const role = task && c.name === task.object_colour ? ' · object'
+                 : task && c.name === task.release_colour ? ' · release surface' : '';
+      const text = c.name + role;
+      const f = this.colours[c.name];
+      const h = f ? (f.hue[0] <= f.hue[1] ? (f.hue[0] + f.hue[1]) / 2 : ((f.hue[0] + f.hue[1] + 360) / 2) % 360) : 0;
+      const sprite = textSprite(text, `hsl(${h.toFixed(0)}, 70%, 50%)`);
+      const at = [c.centroid[0], c.centroid[1], c.top + 0.06];
+      sprite.position.set(...at);
+      sprite.userData = { text, name: c.name };
+      this.labels.add(sprite);
+      this.labelData.push({ text, name: c.name, position: at, voxels: c.voxels });
+    }
+    this.container.dataset.labels = this.labelData.map((l) => l.text).join(',');
+  }
+
+  /// Screen position (client px) of a point in W, or null when it is behind the camera.
+  toClient(p) {
+    const v = new THREE.Vector3(...p).project(this.camera);
+    if (v.z > 1) return null;
+    const r = this.renderer.domElement.getBoundingClientRect();
+    return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
+  }
+
+  /// The grasp outline nearest the click (within 14 px of its TCP or of its palm) → the info box.
+  pick(x, y) {
+    let best = null, bestD = 14;
+    const outlines = [...this.candidates.children, this.grasp].filter((o) => o.visible && o.userData.spec);
+    if (!this.layers.grasps.visible) outlines.length = 0;
+    for (const o of outlines) {
+      for (const local of [[0, 0, 0], [-0.045, 0, 0]]) {
+        const at = this.toClient(o.localToWorld(new THREE.Vector3(...local)).toArray());
+        const d = at ? Math.hypot(at[0] - x, at[1] - y) : Infinity;
+        if (d < bestD || (d === bestD && o === this.grasp)) { best = o; bestD = d; }
+      }
+    }
+    if (this.selected && this.selected !== this.grasp) this.selected.material.color.set(this.selected.userData.colour);
+    this.selected = best;
+    if (!best) { this.info.hidden = true; this.dirty = true; return; }
+    if (best !== this.grasp) best.material.color.set(0xffffff);
+    const g = best.userData.spec;
+    const a = g.approach || [0, 0, -1];
+    const down = Math.asin(Math.max(-1, Math.min(1, -a[2] / Math.hypot(...a)))) * 180 / Math.PI;
+    const from = down > 60 ? 'from above' : down > 15 ? 'inclined' : 'from the side';
+    const title = best === this.grasp ? 'Chosen grasp' : `Grasp candidate ${best.userData.index + 1} of ${this.candidates.children.length}`;
+    const rows = [
+      ['score', g.score !== undefined ? g.score.toFixed(1) : '—'],
+      ['opening', g.opening !== undefined ? `${(100 * g.opening).toFixed(1)} cm` : '—'],
+      ['approach', `${from}, ${down.toFixed(0)}° below horizontal`],
+      ['feasible', g.feasible === undefined ? 'yes (chosen)' : g.feasible ? 'yes' : 'no: the robot cannot reach it'],
+      ['at', g.position.map((v) => v.toFixed(3)).join(', ') + ' m'],
+    ];
+    this.info.replaceChildren();
+    const h = document.createElement('strong');
+    h.textContent = title;
+    const close = document.createElement('button');
+    close.type = 'button'; close.textContent = '×';
+    close.setAttribute('aria-label', 'Close');
+    close.addEventListener('click', () => this.pick(-1e6, -1e6));
+    const dl = document.createElement('dl');
+    for (const [k, v] of rows) {
+      const dt = document.createElement('dt'); dt.textContent = k;
+      const dd = document.createElement('dd'); dd.textContent = v; dd.dataset.key = k;
+      dl.append(dt, dd);
+    }
+    this.info.append(h, close, dl);
+    this.info.dataset.score = g.score ?? '';
+    this.info.dataset.opening = g.opening ?? '';
+    this.info.dataset.index = best === this.grasp ? 'chosen' : best.userData.index;
+    this.info.hidden = false;
+    this.dirty = true;
   }
 
   /// Points of the current task's object (green) and release surface (blue), from its filters.
@@ -277,12 +433,14 @@ export class View3d {
   /// The current task (Task schema) and the filters of its colours, or null.
   setTask(task, filters) {
     this.dirty = true;
+    this.task = task;
     // A task that is not running has no plan: whatever was drawn of it goes (the stream's
     // inactive plan may be lost in a restart).
     if (!task || task.status !== 'running') this.setPlan(null);
     this.filters = task && task.status === 'running' ? filters : null;
     const r = (task && task.result) || {};
     this.placeOutline(this.grasp, r.chosen_grasp && r.chosen_grasp.position, r.chosen_grasp);
+    this.grasp.userData.spec = r.chosen_grasp && r.chosen_grasp.position ? r.chosen_grasp : null;
     const tcp = r.placing_pose && r.placing_pose.tcp;
     this.placeOutline(this.place, tcp && tcp.position, tcp);
     clearGroup(this.goals);
@@ -295,11 +453,14 @@ export class View3d {
     if (key !== this.candidatesKey) {
       this.candidatesKey = key;
       clearGroup(this.candidates);
-      for (const g of list) {
-        const line = gripperOutline(g.feasible ? 0xd29922 : 0x6e7681);
+      if (this.selected && this.selected !== this.grasp) { this.selected = null; this.info.hidden = true; }
+      list.forEach((g, index) => {
+        const colour = g.feasible ? 0xd29922 : 0x6e7681;
+        const line = gripperOutline(colour);
         this.placeOutline(line, g.position, g);
+        line.userData = { spec: g, index, colour };
         this.candidates.add(line);
-      }
+      });
     }
   }
 
