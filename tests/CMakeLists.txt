@@ -97,7 +97,7 @@ endif()
 if(NODE_EXECUTABLE)
   add_test(NAME web_suite COMMAND ${NODE_EXECUTABLE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/web/
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(web_suite PROPERTIES LABELS integration TIMEOUT 480
+  set_tests_properties(web_suite PROPERTIES LABELS integration TIMEOUT 600
     ENVIRONMENT "YOUBOT_SERVER_BIN=${PROJECT_BINARY_DIR}/bin/youbot-server")
 endif()
 

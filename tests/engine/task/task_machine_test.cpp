@@ -1,7 +1,7 @@
 #include "youbot/engine/task/task_machine.hpp"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <functional>
 #include <optional>
 
@@ -553,6 +553,46 @@ TEST(TaskMachine, ApproachesTheSurfaceFromAnotherSideWhenThePlaceIsUnreachable) 
     }
   }
   EXPECT_TRUE(h.robot.state().gripper_holding);  // never let go off the surface
+}
+
+// Step 12, holding the object, on the way to a stand shifted for the pre-place: the base cannot
+// turn the last 0.67 rad in beside the support (the scenario suite's bar onto the high box, seeds
+// 1 and 2 in one ctest run: "the place (to_preplace_stand) motion did not complete in 30 s").
+// Blocked, it approaches the surface again from another side, holding on to the object.
+TEST(TaskMachine, ABaseBlockedShortOfThePrePlaceStandApproachesAgainFromAnotherSide) {
+  Harness h;
+  const Eigen::Vector3d p_WS(0.3, 1.4, 0.2);
+  h.answer = [&](PerceptionRequest, const TaskState&) -> TaskEvent { return Seen(p_WS); };
+  h.state.started = true;
+  h.state.step = TaskStep::kPlace;
+  PlaceState place;
+  place.phase = PlacePhase::kToPreplaceStand;
+  h.state.in_step = place;
+  h.robot.state().odometry = {0.552, 1.934, -1.083};
+  h.robot.state().gripper_holding = true;
+  h.state.pose = h.robot.state().odometry;
+  h.state.p_WNearest = p_WS;
+  h.state.place.base = {0.537, 1.926, -1.750};
+  h.state.place.preplace_base = h.state.place.base;
+  h.robot.stuck_ = true;
+  const double t0 = h.robot.state().time;
+  while (h.robot.state().time < t0 + h.config.base_stuck_time + 2.0 && h.state.step == TaskStep::kPlace &&
+         h.state.outcome == TaskOutcome::kRunning) {
+    h.robot.Step(0.02);
+    CycleMeasured c;
+    c.time = h.robot.state().time;
+    c.state = h.robot.state();
+    h.Feed(c);
+  }
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
+  EXPECT_EQ(h.state.step, TaskStep::kApproachReleaseSurface) << h.state.message;
+  EXPECT_EQ(h.state.place_attempt, 1);
+  const bool said = std::any_of(h.log.begin(), h.log.end(), [](const std::string& m) {
+    return m.find("pre-place stand: the base is blocked") != std::string::npos &&
+           m.find("from another side") != std::string::npos;
+  });
+  EXPECT_TRUE(said);
+  EXPECT_TRUE(h.robot.state().gripper_holding);
 }
 
 // After the release (step 12, backing away): the check must see the object on the surface.

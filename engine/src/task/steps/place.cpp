@@ -98,6 +98,15 @@ core::Expected<TaskTransition> Machine::Place(const CycleMeasured& e) {
     }
     case P::kToPreplaceStand: {
       if (!Arrived(pose, p.preplace_base, config_.base_tolerance, config_.base_yaw_tolerance)) {
+        // Blocked on the way (a chassis corner against the support while it turns in beside
+        // it): from another side rather than pushing until the phase times out.
+        if (BaseStuck(pose)) {
+          return RetryPlace("pre-place stand: the base is blocked " + Fmt(Distance(pose, p.preplace_base)) +
+                                " m and " +
+                                Fmt(std::abs(core::WrapAngle(pose.yaw - p.preplace_base.yaw))) +
+                                " rad short of it",
+                            false);
+        }
         DriveBase(pose, p.preplace_base);
         return Done();
       }
