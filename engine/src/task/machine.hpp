@@ -222,7 +222,7 @@ class Machine {
     } else {
       out_ = std::move(*r);
     }
-    MoveArm(config_.camera_clear_q);
+    MoveArm(config_.folded_q);
     EnterPhase(fold_phase);
     return Done();
   }

@@ -138,6 +138,11 @@ core::Expected<TaskTransition> Machine::operator()(const CycleMeasured& e) {
   // lets the base go on (the answer comes a few cycles later); any other step waits for it.
   const bool navigation = Navigates(s().step);
   if (s().awaiting || (s().look_pending && !navigation)) return Done();
+  // Folded at the rest pose (after a place, a grasp given up): then turned on joint 1 out of the
+  // camera's view, a swivel above the chassis. Phases waiting on the arm wait for this too.
+  if (s().q_target == config_.folded_q && ArmAt(config_.folded_q)) {
+    MoveArm(config_.camera_clear_q);
+  }
   const double in_phase = e.time - s().phase_start;
   if (!navigation && in_phase > config_.motion_timeout) {
     const std::string_view phase = PhaseName(s());

@@ -576,8 +576,8 @@ TEST(TaskMachine, ABaseBlockedShortOfThePrePlaceStandApproachesAgainFromAnotherS
   h.state.place.preplace_base = h.state.place.base;
   h.robot.stuck_ = true;
   const double t0 = h.robot.state().time;
-  while (h.robot.state().time < t0 + h.config.base_stuck_time + 2.0 && h.state.step == TaskStep::kPlace &&
-         h.state.outcome == TaskOutcome::kRunning) {
+  while (h.robot.state().time < t0 + h.config.base_stuck_time + 2.0 &&
+         h.state.step == TaskStep::kPlace && h.state.outcome == TaskOutcome::kRunning) {
     h.robot.Step(0.02);
     CycleMeasured c;
     c.time = h.robot.state().time;

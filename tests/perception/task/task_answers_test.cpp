@@ -361,7 +361,8 @@ core::Scene BarScene(const Eigen::Vector3d& bar, bool table) {
     objects += R"(, {"id": "table", "shape": "box", "size": [0.3, 0.8, 0.1],
         "position": [0.9, 0, 0.05], "colour": "#2244cc", "fixed": true})";
   }
-  auto scene = hw::ParseScene(R"({"robot": {"x": 0, "y": 0, "yaw": 0}, "objects": [)" + objects + "]}");
+  auto scene =
+      hw::ParseScene(R"({"robot": {"x": 0, "y": 0, "yaw": 0}, "objects": [)" + objects + "]}");
   EXPECT_TRUE(scene.has_value()) << (scene ? "" : scene.error().message);
   return scene ? *scene : core::Scene{};
 }
@@ -410,7 +411,9 @@ std::vector<PlacementVerified> VerifySlidBar(const std::vector<std::pair<double,
     };
     const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
     EXPECT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
-    if (e && std::holds_alternative<PlacementVerified>(*e)) out[k] = std::get<PlacementVerified>(*e);
+    if (e && std::holds_alternative<PlacementVerified>(*e)) {
+      out[k] = std::get<PlacementVerified>(*e);
+    }
   }
   return out;
 }

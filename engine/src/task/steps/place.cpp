@@ -101,9 +101,9 @@ core::Expected<TaskTransition> Machine::Place(const CycleMeasured& e) {
         // Blocked on the way (a chassis corner against the support while it turns in beside
         // it): from another side rather than pushing until the phase times out.
         if (BaseStuck(pose)) {
-          return RetryPlace("pre-place stand: the base is blocked " + Fmt(Distance(pose, p.preplace_base)) +
-                                " m and " +
-                                Fmt(std::abs(core::WrapAngle(pose.yaw - p.preplace_base.yaw))) +
+          const double yaw_off = std::abs(core::WrapAngle(pose.yaw - p.preplace_base.yaw));
+          return RetryPlace("pre-place stand: the base is blocked " +
+                                Fmt(Distance(pose, p.preplace_base)) + " m and " + Fmt(yaw_off) +
                                 " rad short of it",
                             false);
         }
@@ -174,7 +174,7 @@ core::Expected<TaskTransition> Machine::Place(const CycleMeasured& e) {
         out_ = std::move(*r);
       }
       if (p.X_WE_retreat) {  // backed out horizontally already
-        MoveArm(config_.camera_clear_q);
+        MoveArm(config_.folded_q);
         EnterPhase(P::kFold);
         return Done();
       }
@@ -194,7 +194,7 @@ core::Expected<TaskTransition> Machine::Place(const CycleMeasured& e) {
         return Done();
       }
       Emit(StopBase());
-      MoveArm(config_.camera_clear_q);
+      MoveArm(config_.folded_q);
       EnterPhase(P::kFold);
       return Done();
     case P::kFold:

@@ -88,6 +88,9 @@ struct TaskConfig {
   core::ArmVector camera_clear_q = (core::ArmVector() << 0.5, 0.02, -0.03, 0.04, 0.12).finished();
   ///< folded arm turned on joint 1 out of the camera's view (START; folded at q1 = 0.02 the
   ///< gripper hides the image's top-left corner) [rad]
+  core::ArmVector folded_q = (core::ArmVector() << 0.02, 0.02, -0.03, 0.04, 0.12).finished();
+  ///< the folded rest pose: the arm folds there first after a place or a grasp given up (the way
+  ///< the folds were tried on), then turns on joint 1 to camera_clear_q [rad]
   core::ArmVector carry_q = core::ArmVector::Zero();  ///< arm pose while carrying; Zero() →
                                                       ///< the candle pose (arm straight up)
   double search_yaw_rate = 0.6;     ///< steps 1, 7: turning speed [rad/s]
