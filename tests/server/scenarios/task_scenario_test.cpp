@@ -291,9 +291,10 @@ TEST(TaskScenario, NarrowPassageBetweenRobotAndObject) {
 // the gripper's full opening (4.3 cm), and the simulation let go only when told to open wider
 // than the fingers stood: it now lets go whenever told to open fully. Seeds 1-10 on e54c9b5: 8 of
 // 10 (seed 4 that failure, seed 5 unreachable @ 6); with the fix 9 of 10 (seed 2: no_grasp @ 4,
-// the U knocked over by a grasp that closed on nothing), and on the next build SWEEP3 (grasps that
-// close on nothing, unreachable @ 6, no_grasp @ 4: issue 23's). Judged as a rate, at least 1 of
-// seeds 1-3: the robot can still do case 5; its success rate is the script's figure.
+// the U knocked over by a grasp that closed on nothing); 6 of 10 on a later build, with the
+// folds then going straight to the camera-clear pose (seeds 4 unreachable @ 6, 6 and 10 no_grasp
+// @ 4, 9 grasp_failed @ 6: grasps that close on nothing, issue 23's). Judged as a rate, at least
+// 1 of seeds 1-3: the robot can still do case 5; its success rate is the script's figure.
 TEST(TaskScenario, SeedTestCase5ConcaveBigObjectOnAPedestal) {
   RunScenarioRate("seed_tc05_concave_big_object", 1, 3, 1);
 }
