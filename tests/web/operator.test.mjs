@@ -554,8 +554,9 @@ describe('operator dashboard (issue 18)', { timeout: 420000 }, () => {
   it('3-D view: a remembered map labelled by colour, grasp candidates that tell what they are when clicked, thinking time per step', async () => {
     await loadScene(calibrationScene(true));
     const labels = async () => (await page.getAttribute('#view3d', 'data-labels')) ?? '';
-    // Seen from the start: the green cube 1 m ahead, the yellow can and the red ball.
-    await waitFor(async () => /(^|,)green/.test(await labels()) && /yellow/.test(await labels()),
+    // Seen from the start: the green cube 1 m ahead (labelled "cube-green" once the calibration
+    // test above stored that filter, the first name that passes), the yellow can.
+    await waitFor(async () => /green/.test(await labels()) && /yellow/.test(await labels()),
                   { what: 'the cube and the can labelled' });
     // Turned away (the cube out of the camera's view), the cube is still on the map.
     await page.locator('body').click({ position: { x: 5, y: 300 } });
@@ -564,7 +565,7 @@ describe('operator dashboard (issue 18)', { timeout: 420000 }, () => {
     const cubeInView = async () => (await server.api('GET', '/camera/mask.json?' + new URLSearchParams({
       hue_lo: 90, hue_hi: 160, sat_lo: 0.35, sat_hi: 1, light_lo: 0.12, light_hi: 0.85 }))).json.pixels;
     assert.ok(await cubeInView() < 5, 'the cube left the camera image');
-    await waitFor(async () => /(^|,)green/.test(await labels()), { what: 'the cube remembered while out of view' });
+    await waitFor(async () => /green/.test(await labels()), { what: 'the cube remembered while out of view' });
     await shot(page, 'i18-18-view-remembered-map', { clip: await page.locator('.view3d').boundingBox() });
 
     // A task: once it has grasp candidates, a click on one shows its score, opening and approach.
