@@ -569,6 +569,8 @@ describe('operator dashboard (issue 18)', { timeout: 420000 }, () => {
     await shot(page, 'i18-18-view-remembered-map', { clip: await page.locator('.view3d').boundingBox() });
 
     // A task: once it has grasp candidates, a click on one shows its score, opening and approach.
+    // (The phone test's e-stop release above left the queue paused.)
+    if ((await server.api('GET', '/tasks')).json.queue === 'paused') await server.api('POST', '/tasks/resume');
     const r = await server.api('POST', '/tasks', { object_colour: 'green', release_colour: 'blue' });
     assert.equal(r.status, 202, JSON.stringify(r.json));
     const id = r.json.id;
