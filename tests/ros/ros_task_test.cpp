@@ -63,6 +63,55 @@ TEST(RosServer, PicksAndPlacesThroughTheDriversTopics) {
   EXPECT_TRUE(placed) << failures;
 }
 
+// A stock youBot has no laser: over ROS without a `scan` topic the navigator's only obstacle
+// input is the depth camera (the obstacle points every look keeps, remembered for map_ttl). The
+// obstacle scene, a wall 0.8 m wide and 0.2 m high between the robot and the cube: before the
+// camera's points fed the navigator, the approach drove into it (issue 23). Judged on the ground
+// truth as above, 1 of seeds 1-2.
+TEST(RosServer, WithoutALaserTheWallIsGoneRoundOnTheCamerasObstaclePoints) {
+  ASSERT_TRUE(Master().ok());
+  const std::string dir = Master().dir();
+  const std::string scene_file = std::string(YOUBOT_TEST_DATA_DIR) + "/scenes/task_obstacle.json";
+  std::string failures;
+  bool placed = false;
+  for (const char* seed : {"1", "2"}) {
+    Child sim;
+    ASSERT_TRUE(StartStandIn(sim,
+                             {"--scene", scene_file, "--seed", seed, "--speed", "1", "--no-laser",
+                              "--dump-scene", dir + "/no_laser_after.json"},
+                             "no_laser_task_sim"))
+        << ReadFile(dir + "/no_laser_task_sim.err");
+    Child server;
+    ASSERT_TRUE(
+        server.Start({ServerBin(), "--backend", "ros", "--port", "0", "--token", "operator-token",
+                      "--data-dir", MakeTempDir("youbot-ros-no-laser"), "--run-task", "green:blue"},
+                     dir + "/no_laser_server.out", dir + "/no_laser_server.err"));
+    const std::optional<int> rc = server.Wait(420);
+    ASSERT_TRUE(rc.has_value()) << "the task did not end within 420 s";
+    EXPECT_EQ(sim.Stop(), 0);
+    std::string out = ReadFile(dir + "/no_laser_server.out");
+    while (!out.empty() && out.back() == '\n') out.pop_back();
+    const nlohmann::json task =
+        nlohmann::json::parse(out.substr(out.rfind('\n') + 1), nullptr, false);
+    ASSERT_TRUE(task.is_object()) << out << ReadFile(dir + "/no_laser_server.err");
+    std::printf("task over ROS without a laser, seed %s: %s, %.1f s robot time, %.1f m driven\n",
+                seed, task.value("status", "?").c_str(), task["result"].value("duration", 0.0),
+                task["result"].value("base_travel", 0.0));
+    auto scene = hw::LoadSceneFile(dir + "/no_laser_after.json");
+    ASSERT_TRUE(scene) << scene.error().message;
+    const auto truth = RestsOnSurface(*scene, "cube", "table");
+    const bool succeeded = task.value("status", "") == "succeeded";
+    EXPECT_EQ(succeeded, static_cast<bool>(truth)) << DescribeTask(task) << truth.message();
+    if (succeeded && truth) {
+      placed = true;
+      break;
+    }
+    failures +=
+        std::string("seed ") + seed + ": " + DescribeTask(task) + " " + truth.message() + "\n";
+  }
+  EXPECT_TRUE(placed) << failures;
+}
+
 // The latencies are printed, not asserted (a loaded machine stretches them; the benchmarks
 // measure performance): what is asserted is that the zeros come and nothing moves after them.
 TEST(RosServer, TeleopExpiresAndTheEStopStopsTheDriver) {
