@@ -27,7 +27,7 @@ function gripperOutline(color) {
 function clearGroup(group) {
   for (const child of [...group.children]) {
     group.remove(child);
-    child.traverse?.((o) => { o.geometry?.dispose(); o.material?.dispose?.(); });
+    child.traverse?.((o) => { o.geometry?.dispose(); o.material?.map?.dispose(); o.material?.dispose?.(); });
   }
 }
 
