@@ -6,6 +6,7 @@ import assert from 'node:assert/strict';
 import { startServer, launchBrowser, watchConsole, shot, waitFor, artifacts } from './harness.mjs';
 import { join } from 'node:path';
 import { decodePng } from './png.mjs';
+import { filterParams } from '../../web/api_client.js';
 
 const VIEWER = 'viewer-token-issue18';
 let server, browser, page, errors;
@@ -41,6 +42,23 @@ async function loadScene(scene) {
   await waitFor(async () => (await server.api('GET', '/camera/info')).json.time > settled.time + 0.1,
                 { interval: 50, what: 'a camera frame of the scene' });
 }
+/// The cube's pixels in the calibration scene, from the depth image: nearer with the cube than
+/// without it. Leaves the scene with the cube loaded. @returns {cube (0/1 per pixel), n, u, v, W, H}
+async function cubePixels() {
+  await loadScene(calibrationScene(false));
+  const bare = await binary('/camera/depth.png');
+  await loadScene(calibrationScene(true));
+  const depth = await binary('/camera/depth.png');
+  const W = depth.width, H = depth.height, cube = new Uint8Array(W * H);
+  let n = 0, su = 0, sv = 0;
+  for (let i = 0; i < W * H; i += 1) {
+    if (depth.data[i] && (!bare.data[i] || bare.data[i] - depth.data[i] > 5)) { cube[i] = 1; n += 1; su += i % W; sv += Math.floor(i / W); }
+  }
+  return { cube, n, u: su / n, v: sv / n, W, H };
+}
+/// mask.json of a stored filter on the live image.
+const maskOf = async (name) => (await server.api('GET', '/camera/mask.json?' +
+  new URLSearchParams(filterParams((await server.api('GET', `/colours/${name}`)).json)))).json;
 /// Clicks pixel (u, v) of the camera image as shown (object-fit: contain).
 async function clickPixel(p, u, v) {
   await p.evaluate(() => document.getElementById('camera-rgb').scrollIntoView({ block: 'center' }));
@@ -183,18 +201,10 @@ describe('operator dashboard (issue 18)', { timeout: 420000 }, () => {
   });
 
   it('calibration: a click on a 10 px cube previews a mask of ≥ 80 % of it and < 1 % of the rest; Save, Cancel, Undo', async () => {
-    // The cube's pixels, from the depth image: nearer with the cube than without it.
-    await loadScene(calibrationScene(false));
-    const bare = await binary('/camera/depth.png');
-    await loadScene(calibrationScene(true));
-    const depth = await binary('/camera/depth.png');
-    const W = depth.width, H = depth.height, cube = new Uint8Array(W * H);
-    let n = 0, su = 0, sv = 0;
-    for (let i = 0; i < W * H; i += 1) {
-      if (depth.data[i] && (!bare.data[i] || bare.data[i] - depth.data[i] > 5)) { cube[i] = 1; n += 1; su += i % W; sv += Math.floor(i / W); }
-    }
+    const px = await cubePixels();
+    const { cube, n, W, H } = px;
     assert.ok(n > 60 && n < 200, `the cube covers ${n} px`);
-    const u = Math.round(su / n), v = Math.round(sv / n);
+    const u = Math.round(px.u), v = Math.round(px.v);
     const judge = async (params) => {
       const mask = await binary('/camera/mask.png?' + new URLSearchParams(JSON.parse(params)));
       let hit = 0, leak = 0;
@@ -239,8 +249,7 @@ describe('operator dashboard (issue 18)', { timeout: 420000 }, () => {
     await waitFor(async () => sameFilter((await server.api('GET', '/colours/cube-green')).json, saved), { what: 'undone' });
     // The page shows the stored filter's mask again (its count within a few pixels of the preview's:
     // the camera is noisy from frame to frame).
-    const savedParams = JSON.stringify({ hue_lo: saved.hue[0], hue_hi: saved.hue[1], sat_lo: saved.saturation[0],
-                                         sat_hi: saved.saturation[1], light_lo: saved.lightness[0], light_hi: saved.lightness[1] });
+    const savedParams = JSON.stringify(filterParams(saved));
     await waitFor(async () => (await page.getAttribute('#camera-mask', 'data-params')) === savedParams &&
                               Math.abs(Number(await page.getAttribute('#mask-pixels', 'data-pixels')) - Number(good.pixels)) <= 10,
                   { what: 'the good mask again' });
@@ -502,24 +511,11 @@ describe('operator dashboard (issue 18)', { timeout: 420000 }, () => {
   });
 
   it('camera: the arm leaves the whole image to the scene; the image zooms to 4× pixel for pixel and a click there still fits the cube', async () => {
-    await loadScene(calibrationScene(true));
+    const { n, u, v } = await cubePixels();
     // The yellow can at the image's top-left (hidden by the folded gripper before): the default
     // yellow filter finds it in the image as the robot starts.
-    const yellow = (await server.api('GET', '/colours/yellow')).json;
-    const q = new URLSearchParams({ hue_lo: yellow.hue[0], hue_hi: yellow.hue[1], sat_lo: yellow.saturation[0],
-                                    sat_hi: yellow.saturation[1], light_lo: yellow.lightness[0], light_hi: yellow.lightness[1] });
-    const can = (await server.api('GET', '/camera/mask.json?' + q)).json;
+    const can = await maskOf('yellow');
     assert.ok(can.pixels >= 20, `the yellow can in view at the start: ${JSON.stringify(can)}`);
-    // The cube's pixel (from the depth image), as in the calibration test.
-    const depth = await binary('/camera/depth.png');
-    await loadScene(calibrationScene(false));
-    const bare = await binary('/camera/depth.png');
-    await loadScene(calibrationScene(true));
-    let n = 0, su = 0, sv = 0;
-    for (let i = 0; i < depth.width * depth.height; i += 1) {
-      if (depth.data[i] && (!bare.data[i] || bare.data[i] - depth.data[i] > 5)) { n += 1; su += i % depth.width; sv += Math.floor(i / depth.width); }
-    }
-    const u = su / n, v = sv / n;
     await page.click('#camera-zoom-in');
     await page.click('#camera-zoom-in');
     await waitFor(async () => (await page.textContent('#camera-zoom-level')) === '4×', { what: 'zoomed to 4×' });
@@ -562,9 +558,7 @@ describe('operator dashboard (issue 18)', { timeout: 420000 }, () => {
     await page.locator('body').click({ position: { x: 5, y: 300 } });
     await holdKey(page, 'e', 2.5);
     await baseAtRest('turned away');
-    const cubeInView = async () => (await server.api('GET', '/camera/mask.json?' + new URLSearchParams({
-      hue_lo: 90, hue_hi: 160, sat_lo: 0.35, sat_hi: 1, light_lo: 0.12, light_hi: 0.85 }))).json.pixels;
-    assert.ok(await cubeInView() < 5, 'the cube left the camera image');
+    assert.ok((await maskOf('green')).pixels < 5, 'the cube left the camera image');
     await waitFor(async () => /green/.test(await labels()), { what: 'the cube remembered while out of view' });
     await shot(page, 'i18-18-view-remembered-map', { clip: await page.locator('.view3d').boundingBox() });
 

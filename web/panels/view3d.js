@@ -7,7 +7,7 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/OrbitControls.js';
 import { YouBotModel } from '../robot_model.js';
-import { hslPasses, rgbToHsl } from '../colour.js';
+import { filterSwatch, hslPasses, rgbToHsl } from '../colour.js';
 import { WorldMemory } from './world_memory.js';
 
 THREE.ColorManagement.enabled = false;  // cloud colours are sRGB bytes: show them unchanged
@@ -338,9 +338,7 @@ export class View3d {
       const role = task && c.name === task.object_colour ? ' · object'
                  : task && c.name === task.release_colour ? ' · release surface' : '';
       const text = c.name + role;
-      const f = this.colours[c.name];
-      const h = f ? (f.hue[0] <= f.hue[1] ? (f.hue[0] + f.hue[1]) / 2 : ((f.hue[0] + f.hue[1] + 360) / 2) % 360) : 0;
-      const sprite = textSprite(text, `hsl(${h.toFixed(0)}, 70%, 50%)`);
+      const sprite = textSprite(text, filterSwatch(this.colours[c.name]));
       const at = [c.centroid[0], c.centroid[1], c.top + 0.06];
       sprite.position.set(...at);
       sprite.userData = { text, name: c.name };

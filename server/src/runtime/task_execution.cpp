@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 #include "youbot/core/frames.hpp"
 #include "youbot/server/runtime/job_thread.hpp"
@@ -57,7 +58,7 @@ TaskResult TaskExecution::Result() const {
   result.duration = state_.time - start_time_;
   result.wall_seconds = std::chrono::duration<double>(Clock::now() - wall_start_).count();
   result.perception_wall_seconds = perception_wall_;
-  result.think_seconds = think_seconds_;
+  result.think_seconds = std::accumulate(step_think_.begin(), step_think_.end(), 0.0);
   result.base_travel = state_.base_travel;
   result.retries = state_.attempt;
   result.grasp_tracking_correction = state_.tracking_correction;
@@ -207,7 +208,6 @@ bool TaskExecution::Cycle(hw::RobotBackend& backend, const RobotSnapshot& snap, 
     Step(engine::Transition(state_, cycle, tc), backend);
     if (answer && !ended()) {
       // Pending, the machine has stayed in the step that asked.
-      think_seconds_ += snap.state.time - job_->robot_time;
       step_think_[static_cast<std::size_t>(state_.step)] += snap.state.time - job_->robot_time;
       job_.reset();
       // The worker is done with the workspace: publish what it found.

@@ -94,8 +94,8 @@ class TaskExecution {
   std::unique_ptr<Job> job_;
   engine::TaskFindings findings_;
   Eigen::Matrix3Xd plan_obstacles_ = Eigen::Matrix3Xd(3, 0);
-  double think_seconds_ = 0;    // robot time spent waiting for answers
-  std::array<double, engine::kNumTaskSteps> step_think_{};  // … per step that asked
+  std::array<double, engine::kNumTaskSteps> step_think_{};  // robot time waiting for answers,
+                                                            // per step that asked
   double perception_wall_ = 0;  // the workspace's wall time as of the last answer
   double start_time_ = 0;
   std::chrono::steady_clock::time_point wall_start_ = std::chrono::steady_clock::now();
