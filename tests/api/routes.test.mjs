@@ -261,3 +261,42 @@ test('POST /robot/base/velocity drives the base while commands come and it stops
     return Math.hypot(v.vx, v.vy) < 0.005;
   }, { timeoutMs: 60000 });
 });
+
+test('GET /robot: an ETag, 304 to If-None-Match while it holds, and an e-stop seen at once', async () => {
+  const first = await call(server, 'GET', '/api/v1/robot');
+  assert.equal(first.status, 200, first.text);
+  const tag = first.headers.get('etag');
+  assert.match(tag, /^"[0-9]+-[0-9]+"$/);
+  // The robot's state changes every cycle (50 Hz) while the simulation runs: polled back to
+  // back, some poll falls in the same cycle and answers 304 without a body; every other
+  // answer is a whole document under a new tag.
+  let current = tag, notModified;
+  await until('a 304', async () => {
+    const r = await call(server, 'GET', '/api/v1/robot', { headers: { 'if-none-match': current } });
+    if (r.status === 304) { notModified = r; return true; }
+    assert.equal(r.status, 200, r.text);
+    assert.notEqual(r.headers.get('etag'), current, 'a changed document has a new tag');
+    assert.ok(typeof r.json.time === 'number' && r.json.arm.joints.length === 5);
+    current = r.headers.get('etag');
+    return false;
+  }, { intervalMs: 0 });
+  assert.equal(notModified.text, '');
+  assert.equal(notModified.headers.get('etag'), current);
+  // A tag from elsewhere, weak or in a list, never matches; "*" always does.
+  assert.equal((await call(server, 'GET', '/api/v1/robot', { headers: { 'if-none-match': '"1-1", W/"2-2"' } })).status, 200);
+  let star;
+  await until('a 304 to *', async () => {
+    star = await call(server, 'GET', '/api/v1/robot', { headers: { 'if-none-match': '*' } });
+    return star.status === 304;
+  }, { intervalMs: 0 });
+  // An e-stop changes the document at once, between two cycles of the loop, not up to a cycle later.
+  assert.equal((await call(server, 'POST', '/api/v1/robot/estop')).status, 200);
+  try {
+    const after = await call(server, 'GET', '/api/v1/robot', { headers: { 'if-none-match': current } });
+    assert.equal(after.status, 200);
+    assert.equal(after.json.estop, true);
+  } finally {
+    assert.equal((await call(server, 'DELETE', '/api/v1/robot/estop')).status, 200);
+  }
+  assert.equal((await call(server, 'GET', '/api/v1/robot')).json.estop, false);
+});

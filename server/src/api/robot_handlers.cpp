@@ -1,4 +1,8 @@
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <memory>
+#include <mutex>
 
 #include "youbot/core/frames.hpp"
 #include "youbot/server/api/codec.hpp"
@@ -28,6 +32,101 @@ const std::map<std::string, core::ArmVector>& NamedArmPoses() {
 ApiResponse Accepted(json extra = json::object()) {
   extra["accepted"] = true;
   return codec::Ok(std::move(extra));
+}
+
+// GET /api/v1/robot's answer as bytes, made at most once per version of the control loop's
+// snapshot (and state of the queue) and then served to every request until either changes: at
+// thousands of polls a second the JSON is built ~50 times a second (one per cycle), not per
+// request. Its ETag names the bytes (a version with a per-process prefix, so that one from before
+// a restart never matches, kept while the bytes stay the same), and If-None-Match with it
+// answers 304.
+class RobotDocuments {
+ public:
+  struct Document {
+    std::uint64_t version = 0;
+    bool paused = false;
+    std::string etag;
+    std::string body;
+  };
+
+  explicit RobotDocuments(Services& sv)
+      : sv_(sv),
+        boot_(std::to_string(std::chrono::steady_clock::now().time_since_epoch().count() % 1000000007)) {}
+
+  /// The document now; the reference holds until this thread's next call. Each I/O thread
+  /// keeps its own reference to the current document, so that a poll touches no lock and no
+  /// reference count shared with the other threads (both cost more than the copy of the bytes).
+  const Document& Current() {
+    thread_local std::uint64_t owner = 0;  // id_ of the cache `mine` came from
+    thread_local std::shared_ptr<const Document> mine;
+    const std::uint64_t version = sv_.loop.SnapshotVersion();
+    const bool paused = sv_.queue_paused && sv_.queue_paused();
+    if (owner == id_ && mine && mine->version == version && mine->paused == paused) return *mine;
+    owner = id_;
+    mine = Latest(version, paused);
+    return *mine;
+  }
+
+ private:
+  std::shared_ptr<const Document> Latest(std::uint64_t version, bool paused) {
+    if (auto d = Cached(version, paused)) return d;
+    std::lock_guard<std::mutex> build(build_mutex_);  // one builder; the others then read its result
+    if (auto d = Cached(sv_.loop.SnapshotVersion(), paused)) return d;
+    const RobotSnapshot snap = sv_.loop.Snapshot();
+    json j = RobotToJson(snap, sv_.arm, sv_.backend_name);
+    if (sv_.queue_paused) j["queue"] = paused ? "paused" : "running";
+    const ControlLoopConfig& c = sv_.loop.config();
+    j["limits"] = {{"teleop_max_speed", c.teleop_max_speed}, {"teleop_max_yaw_rate", c.teleop_max_yaw_rate},
+                   {"teleop_ttl", c.teleop_ttl},
+                   {"teleop_max_ttl", c.teleop_max_ttl}, {"lease_ttl", c.lease_ttl},
+                   {"joint_min", codec::ToJson(Eigen::VectorXd(sv_.arm.q_min))},
+                   {"joint_max", codec::ToJson(Eigen::VectorXd(sv_.arm.q_max))}};
+    auto d = std::make_shared<Document>();
+    d->version = snap.version;
+    d->paused = paused;
+    d->body = j.dump(-1, ' ', false, json::error_handler_t::replace);
+    std::lock_guard<std::mutex> lock(mutex_);
+    // Same bytes as the last document (nothing a client sees changed): the same tag, so that a
+    // client's If-None-Match still answers 304.
+    d->etag = doc_ && doc_->body == d->body ? doc_->etag : "\"" + boot_ + "-" + std::to_string(snap.version) + "\"";
+    doc_ = d;
+    return d;
+  }
+
+  std::shared_ptr<const Document> Cached(std::uint64_t version, bool paused) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (doc_ && doc_->version == version && doc_->paused == paused) return doc_;
+    return nullptr;
+  }
+
+  static std::uint64_t NextId() {
+    static std::atomic<std::uint64_t> next{0};
+    return ++next;
+  }
+
+  Services& sv_;
+  const std::uint64_t id_ = NextId();  // unique in the process (an address may be reused)
+  const std::string boot_;
+  mutable std::mutex mutex_;
+  std::mutex build_mutex_;
+  std::shared_ptr<const Document> doc_;
+};
+
+// If-None-Match (RFC 9110 13.1.2): "*" or a list of entity tags, weak ones compared weakly.
+bool EtagMatches(const std::string& header, const std::string& etag) {
+  if (header.empty()) return false;
+  std::size_t at = 0;
+  while (at < header.size()) {
+    std::size_t end = header.find(',', at);
+    if (end == std::string::npos) end = header.size();
+    std::string item = header.substr(at, end - at);
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    if (item.rfind("W/", 0) == 0) item.erase(0, 2);
+    if (item == "*" || item == etag) return true;
+    at = end + 1;
+  }
+  return false;
 }
 
 }  // namespace
@@ -68,16 +167,19 @@ json RobotToJson(const RobotSnapshot& s, const engine::ArmModel& arm, const std:
 }
 
 void RegisterRobotRoutes(Router& router, Services& sv) {
-  router.Add(http::verb::get, "/api/v1/robot", Access::kViewer, [&sv](const ApiRequest&) {
-    json j = RobotToJson(sv.loop.Snapshot(), sv.arm, sv.backend_name);
-    if (sv.queue_paused) j["queue"] = sv.queue_paused() ? "paused" : "running";
-    const ControlLoopConfig& c = sv.loop.config();
-    j["limits"] = {{"teleop_max_speed", c.teleop_max_speed}, {"teleop_max_yaw_rate", c.teleop_max_yaw_rate},
-                   {"teleop_ttl", c.teleop_ttl},
-                   {"teleop_max_ttl", c.teleop_max_ttl}, {"lease_ttl", c.lease_ttl},
-                   {"joint_min", codec::ToJson(Eigen::VectorXd(sv.arm.q_min))},
-                   {"joint_max", codec::ToJson(Eigen::VectorXd(sv.arm.q_max))}};
-    return codec::Ok(j);
+  auto documents = std::make_shared<RobotDocuments>(sv);
+  router.Add(http::verb::get, "/api/v1/robot", Access::kViewer, [documents](const ApiRequest& r) {
+    const RobotDocuments::Document& d = documents->Current();
+    ApiResponse res;
+    res.headers = {{"ETag", d.etag}, {"Cache-Control", "private, no-cache"}};
+    if (EtagMatches(r.if_none_match, d.etag)) {
+      res.status = http::status::not_modified;
+      res.content_type = "application/json";  // no body: Beast sends none for a 304
+      return res;
+    }
+    res.content_type = "application/json";
+    res.raw = d.body;
+    return res;
   });
 
   router.Add(http::verb::post, "/api/v1/robot/base/velocity", Access::kOperator, [&sv](const ApiRequest& r) {

@@ -2,41 +2,51 @@
 
 #include <exception>
 #include <iostream>
-#include <sstream>
+#include <string_view>
 
 #include "youbot/server/api/error_response.hpp"
 
 namespace youbot::server {
 namespace {
 
-std::vector<std::string> Split(const std::string& path) {
-  std::vector<std::string> parts;
-  std::string part;
-  std::istringstream in(path);
-  while (std::getline(in, part, '/')) {
-    if (!part.empty()) parts.push_back(part);
+// The non-empty segments between slashes (views into `path`: no copies on the request's way).
+std::vector<std::string_view> Split(std::string_view path) {
+  std::vector<std::string_view> parts;
+  std::size_t at = 0;
+  while (at < path.size()) {
+    std::size_t end = path.find('/', at);
+    if (end == std::string_view::npos) end = path.size();
+    if (end > at) parts.push_back(path.substr(at, end - at));
+    at = end + 1;
   }
   return parts;
 }
 
-bool Match(const std::vector<std::string>& pattern, const std::vector<std::string>& path,
-           std::map<std::string, std::string>* captures) {
+bool IsCapture(const std::string& p) { return p.size() > 2 && p.front() == '{' && p.back() == '}'; }
+
+bool Match(const std::vector<std::string>& pattern, const std::vector<std::string_view>& path) {
   if (pattern.size() != path.size()) return false;
   for (size_t i = 0; i < pattern.size(); ++i) {
-    const std::string& p = pattern[i];
-    if (p.size() > 2 && p.front() == '{' && p.back() == '}') {
-      if (captures) (*captures)[p.substr(1, p.size() - 2)] = path[i];
-    } else if (p != path[i]) {
-      return false;
-    }
+    if (!IsCapture(pattern[i]) && pattern[i] != path[i]) return false;
   }
   return true;
+}
+
+std::map<std::string, std::string> Captures(const std::vector<std::string>& pattern,
+                                            const std::vector<std::string_view>& path) {
+  std::map<std::string, std::string> captures;
+  for (size_t i = 0; i < pattern.size(); ++i) {
+    if (IsCapture(pattern[i])) captures[pattern[i].substr(1, pattern[i].size() - 2)] = std::string(path[i]);
+  }
+  return captures;
 }
 
 }  // namespace
 
 void Router::Add(http::verb method, const std::string& pattern, Access access, Handler handler) {
-  routes_.push_back({method, Split(pattern), pattern, access, std::move(handler)});
+  std::vector<std::string> segments;
+  for (std::string_view part : Split(pattern)) segments.emplace_back(part);
+  routes_.push_back({method, std::move(segments), pattern, access, std::move(handler)});
 }
 
 std::vector<Router::RouteInfo> Router::Routes() const {
@@ -46,11 +56,10 @@ std::vector<Router::RouteInfo> Router::Routes() const {
 }
 
 ApiResponse Router::Dispatch(ApiRequest request) const {
-  const std::vector<std::string> segments = Split(request.path);
+  const std::vector<std::string_view> segments = Split(request.path);
   bool path_known = false;
   for (const Route& route : routes_) {
-    std::map<std::string, std::string> captures;
-    if (!Match(route.segments, segments, &captures)) continue;
+    if (!Match(route.segments, segments)) continue;
     path_known = true;
     if (route.method != request.method) continue;
     if (route.access != Access::kOpen && request.role == Role::kNone) {
@@ -63,7 +72,7 @@ ApiResponse Router::Dispatch(ApiRequest request) const {
       return ErrorResponse(http::status::forbidden, "forbidden",
                            "this operation needs the operator token; the viewer token is read-only");
     }
-    request.path_params = std::move(captures);
+    request.path_params = Captures(route.segments, segments);
     try {
       return route.handler(request);
     } catch (const std::exception& e) {

@@ -297,7 +297,7 @@ http::response<http::string_body> ToBeast(const ApiResponse& r, unsigned version
   res.set(http::field::server, "youbot-server");
   if (!r.content_type.empty()) {
     res.set(http::field::content_type, r.content_type);
-    res.body() = r.raw;
+    res.body() = r.shared ? *r.shared : r.raw;
   } else {
     res.set(http::field::content_type, "application/json");
     res.body() = r.body.is_null() ? std::string("{}")
@@ -484,7 +484,7 @@ http::response<http::string_body> HttpServer::Impl::ServeStatic(const http::requ
   }
   ApiResponse r;
   r.content_type = f->mime;
-  r.raw = *f->content;
+  r.shared = f->content;
   auto res = ToBeast(r, req.version(), req.keep_alive());
   res.set(http::field::cache_control, "no-cache");
   return res;
@@ -571,6 +571,9 @@ http::response<http::string_body> HttpServer::Impl::Handle(http::request<http::s
     api.client_id = q->second.substr(0, 64);
   }
 
+  if (const auto inm = req.find(http::field::if_none_match); inm != req.end()) {
+    api.if_none_match = std::string(inm->value()).substr(0, 1024);
+  }
   if (auto refused = CheckHost(req)) return answer(*refused);
   if (auto refused = CheckOrigin(req)) return answer(*refused);
   const bool is_api = api.path.rfind("/api/", 0) == 0 || api.path == "/metrics";

@@ -186,6 +186,7 @@ bool ControlLoop::EngageEStop(Clock::time_point received) {
     snapshot_.estop_latency.wall = std::chrono::duration<double>(applied - received).count();
     snapshot_.estop_latency.robot = std::max(0.0, robot_after - robot_before);
     snapshot_.estop = true;
+    TouchSnapshot();
   }
   return was;
 }
@@ -208,6 +209,11 @@ bool ControlLoop::ReleaseEStop() {
   gripper_target_.reset();
   clear_stop_ = true;
   estop_ = false;
+  // Shown at once (the next cycle fills in the rest): a client that released the e-stop and
+  // reads the robot must not see it still engaged.
+  snapshot_.estop = false;
+  if (snapshot_.mode == "estop") snapshot_.mode = "idle";
+  TouchSnapshot();
   return true;
 }
 
@@ -274,6 +280,7 @@ void ControlLoop::Watch() {
       snapshot_.stall = phase;
       snapshot_.mode = "fault";
       snapshot_.fault = "the control loop has not completed a cycle for " + std::to_string(age) + " s (in " + phase + ")";
+      TouchSnapshot();
       snap = snapshot_;
       observer = observer_;
     }
@@ -357,6 +364,7 @@ void ControlLoop::Cycle() {
       if (auto ok = guarded_.Send(cmd); !ok && !ok.error().Is(core::Condition::kEStop)) {
         std::lock_guard<std::mutex> lock(mutex_);
         snapshot_.fault = ok.error().message;
+        TouchSnapshot();
       }
     }
   }
@@ -402,6 +410,7 @@ void ControlLoop::Cycle() {
                      : teleop_live                             ? "teleop"
                      : lease_live                              ? "direct"
                                                                : "idle";
+    TouchSnapshot();
     snap = snapshot_;
     hook = hook_;
     if (Clock::now() - last_publish_ >= std::chrono::duration<double>(config_.state_publish_period)) {
@@ -418,6 +427,7 @@ void ControlLoop::Cycle() {
     if (!snapshot_.stall.empty()) {  // the watchdog reported this cycle: keep how long it took
       snapshot_.last_stall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
       snapshot_.stall.clear();
+      TouchSnapshot();
     }
     cycle_started_ns_ = 0;  // under the lock: the watchdog cannot report a cycle that just ended
   }

@@ -111,10 +111,7 @@ core::Expected<void> TaskRunner::Resume() {
   return {};
 }
 
-bool TaskRunner::paused() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return paused_;
-}
+bool TaskRunner::paused() const { return paused_; }
 
 void TaskRunner::Attach() {
   loop_.set_cycle_hook(

@@ -6,13 +6,22 @@
 namespace youbot::server {
 
 void Metrics::ObserveRequest(const std::string& method, unsigned status, double seconds) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  requests_[{method, status}]++;
-  for (int i = 0; i < 8; ++i) {
-    if (seconds <= kBuckets[i]) latency_buckets_[i]++;
+  thread_local const Metrics* owner = nullptr;
+  thread_local int index = 0;
+  if (owner != this) {
+    owner = this;
+    index = next_shard_.fetch_add(1, std::memory_order_relaxed) % kShards;
   }
-  latency_count_++;
-  latency_sum_ += seconds;
+  RequestShard& shard = shards_[index];
+  std::lock_guard<std::mutex> lock(shard.mutex);
+  const auto it = shard.requests.find({method, status});
+  if (it != shard.requests.end()) ++it->second;
+  else shard.requests[{method, status}] = 1;
+  for (int i = 0; i < 8; ++i) {
+    if (seconds <= kBuckets[i]) shard.latency_buckets[i]++;
+  }
+  shard.latency_count++;
+  shard.latency_sum += seconds;
 }
 
 void Metrics::CountTaskOutcome(const std::string& status) {
@@ -22,20 +31,31 @@ void Metrics::CountTaskOutcome(const std::string& status) {
 
 std::string Metrics::Render(const StreamHub::Stats& stream, const RobotSnapshot& robot, double loop_period) const {
   std::ostringstream out;
+  std::map<std::pair<std::string, unsigned>, std::uint64_t> requests;
+  std::uint64_t latency_buckets[8] = {};
+  std::uint64_t latency_count = 0;
+  double latency_sum = 0;
+  for (RequestShard& shard : shards_) {
+    std::lock_guard<std::mutex> shard_lock(shard.mutex);
+    for (const auto& [key, n] : shard.requests) requests[key] += n;
+    for (int i = 0; i < 8; ++i) latency_buckets[i] += shard.latency_buckets[i];
+    latency_count += shard.latency_count;
+    latency_sum += shard.latency_sum;
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   out << "# HELP youbot_http_requests_total HTTP requests answered, by method and status.\n"
          "# TYPE youbot_http_requests_total counter\n";
-  for (const auto& [key, n] : requests_) {
+  for (const auto& [key, n] : requests) {
     out << "youbot_http_requests_total{method=\"" << key.first << "\",status=\"" << key.second << "\"} " << n << "\n";
   }
   out << "# HELP youbot_http_request_duration_seconds Time to answer a request.\n"
          "# TYPE youbot_http_request_duration_seconds histogram\n";
   for (int i = 0; i < 8; ++i) {
-    out << "youbot_http_request_duration_seconds_bucket{le=\"" << kBuckets[i] << "\"} " << latency_buckets_[i] << "\n";
+    out << "youbot_http_request_duration_seconds_bucket{le=\"" << kBuckets[i] << "\"} " << latency_buckets[i] << "\n";
   }
-  out << "youbot_http_request_duration_seconds_bucket{le=\"+Inf\"} " << latency_count_ << "\n"
-      << "youbot_http_request_duration_seconds_sum " << latency_sum_ << "\n"
-      << "youbot_http_request_duration_seconds_count " << latency_count_ << "\n";
+  out << "youbot_http_request_duration_seconds_bucket{le=\"+Inf\"} " << latency_count << "\n"
+      << "youbot_http_request_duration_seconds_sum " << latency_sum << "\n"
+      << "youbot_http_request_duration_seconds_count " << latency_count << "\n";
   out << "# HELP youbot_ws_clients Connected WebSocket stream clients.\n# TYPE youbot_ws_clients gauge\n"
       << "youbot_ws_clients " << stream.clients << "\n";
   out << "# HELP youbot_ws_dropped_cloud_frames_total Cloud frames dropped for slow readers.\n"

@@ -2,6 +2,7 @@
 #include <chrono>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,7 @@ struct ApiRequest {
   std::string body;                                 ///< raw body (JSON parsed by the handler)
   Role role = Role::kNone;
   std::string client_id = "anonymous";              ///< X-Client-Id header (control lease owner)
+  std::string if_none_match;                        ///< If-None-Match header ("" = none)
   std::chrono::steady_clock::time_point received = std::chrono::steady_clock::now();  ///< request parsed
 };
 
@@ -33,6 +35,7 @@ struct ApiResponse {
   nlohmann::json body;        ///< sent as JSON unless content_type is set
   std::string content_type;   ///< non-empty: `raw` is sent with this type (images, clouds)
   std::string raw;
+  std::shared_ptr<const std::string> shared;  ///< if set, sent instead of `raw` (bytes kept elsewhere)
   std::vector<std::pair<std::string, std::string>> headers;
   bool close = false;         ///< close the connection after this answer
 };

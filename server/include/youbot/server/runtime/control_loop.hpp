@@ -58,6 +58,7 @@ struct RobotSnapshot {
   std::string mode = "starting";   ///< "idle" | "teleop" | "arm" | "task" | "estop" | "fault"
   std::string fault;               ///< last backend error message, "" if none
   std::uint64_t cycle = 0;
+  std::uint64_t version = 0;       ///< changes whenever any other field does (a cache's key)
   double cycle_wall_seconds = 0;   ///< duration of the last cycle [s]
   double gripper_min = 0, gripper_max = 0;  ///< opening range [m]
   std::string lease_holder;        ///< client id holding the control lease ("" = none)
@@ -92,6 +93,9 @@ class ControlLoop {
   void Stop();
 
   RobotSnapshot Snapshot() const;
+  /// The version of the snapshot now (RobotSnapshot::version), without copying it: a reader
+  /// that keeps something made from a snapshot knows from this whether it is still current.
+  std::uint64_t SnapshotVersion() const { return snapshot_version_.load(std::memory_order_acquire); }
   /// What the loop thread got: "SCHED_FIFO N", or "normal" (asked for none, or refused).
   std::string scheduling() const;
   void set_state_observer(StateObserver observer);
@@ -186,6 +190,8 @@ class ControlLoop {
   mutable std::mutex mutex_;  // guards everything below
   std::deque<std::function<void(hw::RobotBackend&)>> jobs_;
   RobotSnapshot snapshot_;
+  std::atomic<std::uint64_t> snapshot_version_{0};
+  void TouchSnapshot() { snapshot_.version = snapshot_version_.fetch_add(1, std::memory_order_acq_rel) + 1; }  // under mutex_
   StateObserver observer_;
   CycleHook hook_;
   // Operator set-points.

@@ -1,4 +1,5 @@
 #pragma once
+#include <atomic>
 #include <functional>
 #include <chrono>
 #include <condition_variable>
@@ -131,7 +132,7 @@ class TaskRunner {
   std::deque<long long> queue_;
   long long next_id_ = 1;
   long long running_id_ = 0;
-  bool paused_ = false;
+  std::atomic<bool> paused_{false};  // written under mutex_, read without it by paused()
   std::map<long long, bool> cancel_requested_;
 
   std::unique_ptr<Active> active_;  // loop thread only

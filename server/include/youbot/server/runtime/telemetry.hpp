@@ -20,12 +20,20 @@ class Metrics {
   std::string Render(const StreamHub::Stats& stream, const RobotSnapshot& robot, double loop_period) const;
 
  private:
-  mutable std::mutex mutex_;
-  std::map<std::pair<std::string, unsigned>, std::uint64_t> requests_;
   static constexpr double kBuckets[] = {0.001, 0.005, 0.01, 0.05, 0.1, 0.5, 1, 5};
-  std::uint64_t latency_buckets_[8] = {};
-  std::uint64_t latency_count_ = 0;
-  double latency_sum_ = 0;
+  // The request counters, in shards: each I/O thread counts into its own (a lock and a cache
+  // line no other thread touches on the hot path); Render sums them.
+  struct alignas(64) RequestShard {
+    std::mutex mutex;
+    std::map<std::pair<std::string, unsigned>, std::uint64_t> requests;
+    std::uint64_t latency_buckets[8] = {};
+    std::uint64_t latency_count = 0;
+    double latency_sum = 0;
+  };
+  static constexpr int kShards = 8;
+  mutable RequestShard shards_[kShards];
+  std::atomic<int> next_shard_{0};
+  mutable std::mutex mutex_;  // task_outcomes_
   std::map<std::string, std::uint64_t> task_outcomes_;
 };
 
