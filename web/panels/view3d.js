@@ -479,7 +479,7 @@ export class View3d {
     this.plannedPath.visible = path.length >= 2;
     if (p.base_goal) addStand(this.baseGoal, p.base_goal, 0x56d4dd);
     // The search: a dashed ring of the floor each full turn looked over (0.6–2.2 m), a dot at
-    // each vantage point, and a marker per remembered sighting (its opacity the confidence).
+    // each vantage point (a ring where one was given up), and a marker per remembered sighting (its opacity the confidence).
     for (const [x, y] of p.looked_from || []) {
       const ring = new THREE.Mesh(new THREE.RingGeometry(2.18, 2.2, 64),
                                   new THREE.MeshBasicMaterial({ color: 0x8b949e, side: THREE.DoubleSide, transparent: true, opacity: 0.5 }));
@@ -490,6 +490,12 @@ export class View3d {
       const dot = new THREE.Mesh(new THREE.CircleGeometry(0.05, 16), new THREE.MeshBasicMaterial({ color: 0xd29922 }));
       dot.position.set(x, y, 0.005);
       this.search.add(dot);
+    }
+    for (const [x, y] of p.given_up || []) {  // chosen and given up on: a hollow ring
+      const ring = new THREE.Mesh(new THREE.RingGeometry(0.035, 0.05, 16),
+                                  new THREE.MeshBasicMaterial({ color: 0xd29922, side: THREE.DoubleSide, transparent: true, opacity: 0.6 }));
+      ring.position.set(x, y, 0.005);
+      this.search.add(ring);
     }
     for (const m of p.memory || []) {
       const marker = new THREE.Mesh(new THREE.OctahedronGeometry(m.what === 'object' ? 0.04 : 0.08),

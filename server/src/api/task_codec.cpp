@@ -112,6 +112,8 @@ nlohmann::json PlanToJson(long long task_id, const engine::TaskState& s, double 
   json looked = json::array(), vantages = json::array(), seen = json::array();
   for (const core::Pose2d& p : s.search.looked_from) looked.push_back({Mm(p.x), Mm(p.y)});
   for (const core::Pose2d& p : s.search.vantages) vantages.push_back({Mm(p.x), Mm(p.y)});
+  json given_up = json::array();
+  for (const core::Pose2d& p : s.search.given_up) given_up.push_back({Mm(p.x), Mm(p.y)});
   const engine::TaskConfig decay;
   for (const engine::RememberedSighting& m : s.memory) {
     seen.push_back({{"what", m.surface ? "release_surface" : "object"},
@@ -120,6 +122,7 @@ nlohmann::json PlanToJson(long long task_id, const engine::TaskState& s, double 
   }
   plan["looked_from"] = std::move(looked);
   plan["vantages"] = std::move(vantages);
+  plan["given_up"] = std::move(given_up);
   plan["memory"] = std::move(seen);
   if (const auto* f = std::get_if<engine::SearchState>(&s.in_step)) {
     plan["search_phase"] = std::string(engine::PhaseName(f->phase));
@@ -155,6 +158,8 @@ nlohmann::json ToJson(const engine::SearchRecord& r,
   json looked = json::array(), vantages = json::array(), seen = json::array();
   for (const core::Pose2d& p : r.looked_from) looked.push_back(PoseJson(p));
   for (const core::Pose2d& p : r.vantages) vantages.push_back(PoseJson(p));
+  json given_up = json::array();
+  for (const core::Pose2d& p : r.given_up) given_up.push_back(PoseJson(p));
   for (const engine::RememberedSighting& m : memory) {
     seen.push_back({{"what", m.surface ? "release_surface" : "object"},
                     {"position", {m.p_WCentroid.x(), m.p_WCentroid.y(), m.p_WCentroid.z()}},
@@ -167,11 +172,13 @@ nlohmann::json ToJson(const engine::SearchRecord& r,
   }
   return {{"looked_from", std::move(looked)},
           {"vantages", std::move(vantages)},
+          {"given_up", std::move(given_up)},
           {"recalls", r.recalls},
           {"recalled_found", r.recalled_found},
           {"explore_distance", r.explore_distance},
           {"explore_seconds", r.explore_seconds},
           {"bounds", {{"vantages", r.max_vantages},
+                      {"given_up", 2 * r.max_vantages},
                       {"distance", r.max_distance},
                       {"seconds", r.max_seconds},
                       {"radius", r.max_radius}}},

@@ -204,6 +204,32 @@ TEST(TaskMachine, ExploresVantagePointsWithinItsBoundsBeforeObjectNotFound) {
   EXPECT_NE(h.state.message.find("vantage"), std::string::npos) << h.state.message;
 }
 
+// The first two vantage points cannot be reached (the base pushes against something and
+// stays put until each one's time is up): they are given up, not counted as visited, never
+// chosen again, and the robot still looks from as many vantage points as its bound allows.
+TEST(TaskMachine, VantagePointsGivenUpDoNotCountAsVisited) {
+  Harness h;
+  h.config.explore_seconds = 2000;  // the count of vantage points is the bound that acts
+  h.config.explore_distance = 200;
+  h.answer = [&h](PerceptionRequest, const TaskState& s) -> TaskEvent {
+    const auto* search = std::get_if<SearchState>(&s.in_step);
+    h.robot.stuck_ = search && search->phase == SearchPhase::kExplore && s.search.given_up.size() < 2;
+    return TargetSighted{};
+  };
+  h.RunUntil(2, 3000.0);
+  ASSERT_EQ(h.state.outcome, TaskOutcome::kFailed);
+  EXPECT_EQ(h.state.failure, ErrorCode::kObjectNotFound);
+  const SearchRecord& r = h.state.search;
+  EXPECT_EQ(r.given_up.size(), 2u);
+  EXPECT_EQ(static_cast<int>(r.vantages.size()), h.config.explore_vantages);
+  EXPECT_EQ(static_cast<int>(r.looked_from.size()), 1 + h.config.explore_vantages);  // a turn at each
+  for (const core::Pose2d& g : r.given_up) {
+    for (const core::Pose2d& v : r.vantages) EXPECT_GE(std::hypot(g.x - v.x, g.y - v.y), 0.7);
+  }
+  EXPECT_NE(h.state.message.find("every vantage point visited"), std::string::npos) << h.state.message;
+  EXPECT_NE(h.state.message.find("2 more given up"), std::string::npos) << h.state.message;
+}
+
 // An object the camera sees only from within 1.5 m (far beyond where the floor leaves the
 // view): found from a vantage point, then approached.
 TEST(TaskMachine, FindsAnObjectSeenOnlyFromAVantagePoint) {

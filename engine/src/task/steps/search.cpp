@@ -136,6 +136,7 @@ std::optional<Pose2d> Machine::NextVantage() {
       bool visited = false;
       for (const Pose2d& v : s().search.looked_from) visited = visited || (p - Eigen::Vector2d(v.x, v.y)).norm() < 0.7;
       for (const Pose2d& v : s().search.vantages) visited = visited || (p - Eigen::Vector2d(v.x, v.y)).norm() < 0.7;
+      for (const Pose2d& v : s().search.given_up) visited = visited || (p - Eigen::Vector2d(v.x, v.y)).norm() < 0.7;
       if (visited) continue;
       int gain = 0;
       for (const Eigen::Vector2d& c : unseen) {
@@ -169,7 +170,8 @@ core::Expected<TaskTransition> Machine::Search(const CycleMeasured& e, Perceptio
   auto give_up = [&](const std::string& why) {
     const SearchRecord& r = s().search;
     return Fail(reason, "not seen: " + std::to_string(r.looked_from.size()) + " full turns, " +
-                            std::to_string(r.vantages.size()) + " vantage points, " +
+                            std::to_string(r.vantages.size()) + " vantage points (" +
+                            std::to_string(r.given_up.size()) + " more given up), " +
                             Fmt(r.explore_distance) + " m explored in " + Fmt(r.explore_seconds) +
                             " s (" + why + ")");
   };
@@ -264,6 +266,9 @@ core::Expected<TaskTransition> Machine::Search(const CycleMeasured& e, Perceptio
         if (static_cast<int>(r.vantages.size()) >= config_.explore_vantages) {
           return give_up("every vantage point visited");
         }
+        if (static_cast<int>(r.given_up.size()) >= 2 * config_.explore_vantages) {
+          return give_up(std::to_string(r.given_up.size()) + " vantage points could not be reached");
+        }
         const std::optional<Pose2d> next = NextVantage();
         if (!next) {
           return give_up("the floor within " + Fmt(config_.explore_radius_max) + " m is looked over");
@@ -277,6 +282,11 @@ core::Expected<TaskTransition> Machine::Search(const CycleMeasured& e, Perceptio
       bool arrived = false;
       if (e.time - s().phase_start > config_.vantage_timeout || !drive(*st.goal, std::nullopt, &arrived)) {
         Say("vantage point not reached: the next one");
+        // Given up, not visited: it does not count against the bound of vantage points.
+        if (!s().search.vantages.empty()) {
+          s().search.given_up.push_back(s().search.vantages.back());
+          s().search.vantages.pop_back();
+        }
         st.goal.reset();
         Emit(StopBase());
         return Done();

@@ -176,7 +176,8 @@ struct TaskConfig {
   bool explore = true;              ///< after a full turn without a sighting, drive to new
                                     ///< vantage points and turn there (Machine::NextVantage:
                                     ///< the most floor not looked over yet per metre driven)
-  int explore_vantages = 6;         ///< at most this many vantage points …
+  int explore_vantages = 6;         ///< at most this many vantage points reached (and twice as
+                                    ///< many given up on) …
   double explore_distance = 18;     ///< … this much base travel while exploring [m] …
   double explore_seconds = 240;     ///< … and this much time exploring [s]
   double explore_radius_max = 3.6;  ///< vantage points within this of where the search began [m]
@@ -209,6 +210,9 @@ double Confidence(const RememberedSighting& m, double time, const TaskConfig& co
 struct SearchRecord {
   std::vector<core::Pose2d> looked_from;  ///< poses where a full turn was made (W)
   std::vector<core::Pose2d> vantages;     ///< vantage points driven to while exploring (W)
+  std::vector<core::Pose2d> given_up;     ///< vantage points chosen and given up on (no way
+                                          ///< there, not reached in time): not counted in the
+                                          ///< bound of vantages, never chosen again (W)
   int recalls = 0;                        ///< searches that went to a remembered sighting
   int recalled_found = 0;                 ///< … and saw it there
   double explore_distance = 0;            ///< base travel while exploring [m]
