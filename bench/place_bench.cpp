@@ -1,4 +1,8 @@
-// Placing (seed 6.4): aim < 5 ms. Run: build-nav/bin/youbot-bench --benchmark_filter=Place
+// Placing (seed 6.4): aim < 5 ms on every surface shape (box, L, round table). Run:
+//   build/bin/youbot-bench --benchmark_filter=Place
+#include <cmath>
+#include <vector>
+
 #include <benchmark/benchmark.h>
 
 #include "support/place_clouds.hpp"
@@ -41,6 +45,37 @@ void BM_PlaceCubeOnLShape(benchmark::State& st) {
   }
 }
 BENCHMARK(BM_PlaceCubeOnLShape)->Unit(benchmark::kMillisecond);
+
+// What a camera sees of an upright cylinder (radius r, height h, base centre c): its top disk
+// and its side, on a grid of about `spacing`.
+Eigen::Matrix3Xd SampleCylinder(const Eigen::Vector3d& c, double r, double h, double spacing) {
+  std::vector<Eigen::Vector3d> pts;
+  for (double x = -r; x <= r; x += spacing) {
+    for (double y = -r; y <= r; y += spacing) {
+      if (x * x + y * y <= r * r) pts.push_back(c + Eigen::Vector3d(x, y, h));
+    }
+  }
+  const int around = static_cast<int>(std::ceil(2 * M_PI * r / spacing));
+  for (int k = 0; k < around; ++k) {
+    const double a = 2 * M_PI * k / around;
+    for (double z = 0; z < h; z += spacing) pts.push_back(c + Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z));
+  }
+  return test::ToMatrix(pts);
+}
+
+// An upright can (r 2.5 cm, 8 cm high) held from above, onto a round table (r 0.2 m, 0.3 m high).
+void BM_PlaceCanOnRoundTable(benchmark::State& st) {
+  const Eigen::Matrix3Xd object = SampleCylinder({0.5, 0.0, 0.0}, 0.025, 0.08, 0.005);
+  const Eigen::Matrix3Xd support = SampleCylinder({1.5, 0.5, 0.0}, 0.2, 0.3, 0.01);
+  for (auto _ : st) {
+    auto pose = perception::SolvePlacingPose({}, object, TopDown({0.5, 0, 0.06}), support);
+    if (!pose) st.SkipWithError(pose.error().message.c_str());
+    benchmark::DoNotOptimize(pose);
+  }
+  st.counters["object_pts"] = static_cast<double>(object.cols());
+  st.counters["support_pts"] = static_cast<double>(support.cols());
+}
+BENCHMARK(BM_PlaceCanOnRoundTable)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace youbot
