@@ -195,12 +195,29 @@ paths:
       operationId: getRobot
       x-access: viewer
       summary: Base pose (ground truth in sim) and odometry, joints, gripper, e-stop, mode, time.
+      description: >-
+        Built at most once per change of the control loop's state (each cycle, 50 Hz, and at once
+        on an e-stop or its release) and served as the same bytes to every request until the next
+        change. `ETag` names those bytes; with `If-None-Match` set to it the answer is 304 and no
+        body while nothing changed.
+      parameters:
+        - name: If-None-Match
+          in: header
+          required: false
+          schema: {type: string}
+          description: An ETag of an earlier answer (or a list, or `*`).
       responses:
         '200':
           description: The robot now.
+          headers:
+            ETag: {schema: {type: string}, description: 'The document''s tag (quoted).'}
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Robot'}
+        '304':
+          description: Not modified since the answer that had the tag given in If-None-Match (no body).
+          headers:
+            ETag: {schema: {type: string}}
         '401': {$ref: '#/components/responses/Unauthorized'}
   /api/v1/robot/base/velocity:
     post:

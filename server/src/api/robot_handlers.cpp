@@ -171,7 +171,7 @@ void RegisterRobotRoutes(Router& router, Services& sv) {
   router.Add(http::verb::get, "/api/v1/robot", Access::kViewer, [documents](const ApiRequest& r) {
     const RobotDocuments::Document& d = documents->Current();
     ApiResponse res;
-    res.headers = {{"ETag", d.etag}, {"Cache-Control", "private, no-cache"}};
+    res.headers = {{"ETag", d.etag}};  // Cache-Control stays no-store: a client keeps the tag itself
     if (EtagMatches(r.if_none_match, d.etag)) {
       res.status = http::status::not_modified;
       res.content_type = "application/json";  // no body: Beast sends none for a 304
