@@ -18,6 +18,7 @@ struct PointIndex::Tree {
   pcl::KdTreeFLANN<pcl::PointXYZ> kdtree;
   mutable pcl::Indices indices;
   mutable std::vector<float> distances;
+  mutable std::vector<char> marks;  // FindWithin: one per point
 };
 
 PointIndex::PointIndex(const Eigen::Matrix3Xd& points, bool use_tree) : points_(points) {
@@ -43,10 +44,21 @@ std::vector<int> PointIndex::FindWithin(const Eigen::Vector3d& centre, double ra
     pcl::PointXYZ q;
     q.getVector3fMap() = centre.cast<float>();
     tree_->kdtree.radiusSearch(q, radius + kSlack, tree_->indices, tree_->distances);
-    for (int i : tree_->indices) {
-      if ((points_.col(i) - centre).squaredNorm() < r2) out.push_back(i);
+    const int n = size();
+    if (tree_->indices.size() * 8 < static_cast<std::size_t>(n)) {
+      for (int i : tree_->indices) {
+        if ((points_.col(i) - centre).squaredNorm() < r2) out.push_back(i);
+      }
+      std::sort(out.begin(), out.end());
+    } else {  // a good part of the cloud (grasp generation's spheres): a sweep beats the sort
+      tree_->marks.assign(n, 0);
+      for (int i : tree_->indices) {
+        if ((points_.col(i) - centre).squaredNorm() < r2) tree_->marks[i] = 1;
+      }
+      for (int i = 0; i < n; ++i) {
+        if (tree_->marks[i]) out.push_back(i);
+      }
     }
-    std::sort(out.begin(), out.end());
   } else {
     for (int i = 0; i < points_.cols(); ++i) {
       if ((points_.col(i) - centre).squaredNorm() < r2) out.push_back(i);
