@@ -900,13 +900,13 @@ TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& ca
     over_surface = outline.size() >= 3 && perception::IsInsidePolygon(c.head<2>(), outline);
   }
   e.on_surface = highest > top + 0.005 && over_surface;
-  // An object that stood upright (taller than 1.15 × its width where it was seen first), not
-  // laid on a side by the plan, must stand as tall again: seen at under 3/4 of its height it fell
-  // over (a standing can now lies).
-  const bool kept_upright = findings_.place_tilt.value_or(0.0) < 1.0;  // not laid on a side
+  // An object that stood upright (taller than 1.15 × its width where it was seen first) must
+  // stand as tall again: seen at under 3/4 of its height it fell over (a standing can now lies).
+  // Also when the plan laid it on a side: that happens only to one that fell before a grasp held
+  // it (and was modelled lying), and lying it is not where the user had it standing — the old
+  // batch's false success, seed 29, was such a can reported placed.
   const double expected = stood_upright_ ? stood_height_ : object_height_;
-  e.fell_over = e.on_surface && kept_upright && stood_upright_ &&
-                highest - top < 0.75 * expected;
+  e.fell_over = e.on_surface && stood_upright_ && highest - top < 0.75 * expected;
   // Seen lower than it stood, but reaching the view's upper edge (a high table seen from too far
   // back): it may stand taller above the view. Not known from here — not a fall.
   bool at_edge = false;
