@@ -162,6 +162,9 @@ int main(int argc, char** argv) {
 
   // Streaming and operations.
   loop.set_state_observer([&](const RobotSnapshot& snapshot) {
+    // Built on the loop thread at 20 Hz, once for every subscriber (the same bytes to each), and
+    // not at all while nobody subscribed.
+    if (!hub->WantsState()) return;
     nlohmann::json state = RobotToJson(snapshot, arm, services.backend_name);
     state["type"] = "state";
     state["queue"] = tasks.paused() ? "paused" : "running";

@@ -475,6 +475,14 @@ double StreamHub::WantedCloudHz() const {
   return hz;
 }
 
+bool StreamHub::WantsState() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& s : sessions_) {
+    if (s->wants_state()) return true;
+  }
+  return false;
+}
+
 ApiResponse StreamHub::HandleCommand(ApiRequest request) const {
   CommandHandler handler;
   {

@@ -56,6 +56,8 @@ class StreamHub : public std::enable_shared_from_this<StreamHub> {
   using CloudEncoder = std::function<std::shared_ptr<const std::string>(int stride)>;
   void PublishClouds(const CloudEncoder& encode);
 
+  /// Whether any client subscribed to "state" (none: the state message need not be built).
+  bool WantsState() const;
   /// Highest cloud_hz among cloud subscribers (0 = nobody wants clouds).
   double WantedCloudHz() const;
 
