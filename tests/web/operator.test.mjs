@@ -42,8 +42,7 @@ async function loadScene(scene) {
   await waitFor(async () => (await server.api('GET', '/camera/info')).json.time > settled.time + 0.1,
                 { interval: 50, what: 'a camera frame of the scene' });
 }
-/// The cube's pixels in the calibration scene, from the depth image: nearer with the cube than
-/// without it. Leaves the scene with the cube loaded. @returns {cube (0/1 per pixel), n, u, v, W, H}
+/// The cube's pixels in the calibration scene, from the depth images with and without it. Leaves the scene with the cube loaded. @returns {cube (0/1 per pixel), n, u, v, W, H}
 async function cubePixels() {
   await loadScene(calibrationScene(false));
   const bare = await binary('/camera/depth.png');
@@ -51,8 +50,15 @@ async function cubePixels() {
   const depth = await binary('/camera/depth.png');
   const W = depth.width, H = depth.height, cube = new Uint8Array(W * H);
   let n = 0, su = 0, sv = 0;
+  // Each frame draws its own noise. The two frames cancel it only when both are the same frame
+  // after their scene's load, which a loaded machine does not promise: two frames of one scene
+  // differ by more than 5 mm in a tenth of their pixels (beyond 2 m) and in their dropouts. The
+  // cube is 1.0–1.2 m from the camera, where the noise is a few millimetres: a cube pixel reads
+  // nearer than 1.4 m and 15 mm nearer than the floor behind it (two frames without the cube:
+  // 2 such pixels, against the cube's 97).
   for (let i = 0; i < W * H; i += 1) {
-    if (depth.data[i] && (!bare.data[i] || bare.data[i] - depth.data[i] > 5)) { cube[i] = 1; n += 1; su += i % W; sv += Math.floor(i / W); }
+    const d = depth.data[i];
+    if (d && d < 1400 && bare.data[i] && bare.data[i] - d > 15) { cube[i] = 1; n += 1; su += i % W; sv += Math.floor(i / W); }
   }
   return { cube, n, u: su / n, v: sv / n, W, H };
 }
