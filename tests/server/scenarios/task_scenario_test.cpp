@@ -422,7 +422,7 @@ TEST(TaskScenario, CancelBringsTheRobotToRest) {
 }
 
 // The e-stop while a task drives the base round the object (step 3): the task ends `estop`,
-// the base stops within a few centimetres of where it was when the stop was engaged (judged on
+// the base stops within a few centimetres of where it was when the stop took effect (judged on
 // the simulation's own poses, so a loaded machine cannot blur it), and after the release
 // nothing moves: the queue is paused, the ended task does not start again.
 TEST(TaskScenario, EStopWhileATaskDrivesStopsTheBaseAndEndsTheTask) {
@@ -437,8 +437,11 @@ TEST(TaskScenario, EStopWhileATaskDrivesStopsTheBaseAndEndsTheTask) {
     s = *world.sim->ReadState();
   }
   ASSERT_GE(speed(s), 0.1) << "the base never drove in step 3";
-  const core::RobotState engaged = *world.sim->ReadState();
+  // Where it was when the stop took effect: EngageEStop returns once the zero set-point is
+  // applied. (Read before the call, a loaded machine that suspends this thread in between lets
+  // the simulation, at speed 0, drive on for as long: 5.6 cm in one CI run.)
   world.loop->EngageEStop();
+  const core::RobotState engaged = *world.sim->ReadState();
   ASSERT_TRUE(world.runner->Pause());  // as POST /robot/estop does
   const auto task = world.Wait(id, std::chrono::minutes(2));
   EXPECT_EQ(task.value("status", ""), "failed");
@@ -455,7 +458,7 @@ TEST(TaskScenario, EStopWhileATaskDrivesStopsTheBaseAndEndsTheTask) {
   const core::RobotState stopped = after(2.0);
   const double coasted = std::hypot(stopped.ground_truth.x - engaged.ground_truth.x,
                                     stopped.ground_truth.y - engaged.ground_truth.y);
-  std::printf("e-stop at %.2f m/s: stopped %.3f m on, %.3f rad turned\n", speed(engaged), coasted,
+  std::printf("e-stop at %.2f m/s: stopped %.3f m on, %.3f rad turned\n", speed(s), coasted,
               std::abs(core::WrapAngle(stopped.ground_truth.yaw - engaged.ground_truth.yaw)));
   EXPECT_LT(coasted, 0.05);
   EXPECT_LT(speed(stopped), 0.005);
