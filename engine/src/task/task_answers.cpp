@@ -211,7 +211,7 @@ GraspSynthesis SeedGraspSynthesiser::Synthesise(const perception::OrientedCloud&
     }
   }
   sel.limit_clearance = overhead ? 0.15 : 0.0;
-  sel.support_lift_step = overhead ? 0.003 : 0.0;  // [m] steps, up to max_floor_lift
+  if (!overhead) sel.support_lift_step = 0;
   out.ranked = perception::SelectGrasps(arm_, out.admissible, model, obstacles, sel);
   return out;
 }

@@ -31,8 +31,8 @@ struct SelectionParams {
   double floor_lift_contact = 0.5;
   /// A gripper that meets P_obst at the grasp or the pre-grasp (the board or pedestal the object
   /// stands on) is raised in these steps, up to max_floor_lift, while the pads hold as above;
-  /// 0: not raised (the default; the task raises under a board, 3 mm steps) [m].
-  double support_lift_step = 0;
+  /// 0: not raised [m].
+  double support_lift_step = 0.003;
   int min_pad_points = 5;
   double obstacle_margin = 0.0;      ///< cuboids grown by this against P_obst [m]
   double link_width = 0.06;          ///< cross-section of the arm-link cuboids [m]
