@@ -18,18 +18,24 @@ Eigen::Isometry3d TopDown(const Eigen::Vector3d& p) {
   return X;
 }
 
-void BM_PlaceCubeOnBox(benchmark::State& st) {
-  const Eigen::Matrix3Xd object =
-      test::SampleBoxes({{{1.0, 0.0, 0.02}, {0.04, 0.04, 0.04}, 0.2}}, 0.005);
-  const Eigen::Matrix3Xd support =
-      test::SampleBoxes({{{2.0, 1.0, 0.06}, {0.30, 0.20, 0.12}, 0.3}}, 0.01);
+// Times SolvePlacingPose of `object` held top-down at p onto `support`.
+void TimePlacing(benchmark::State& st, const Eigen::Matrix3Xd& object, const Eigen::Vector3d& p,
+                 const Eigen::Matrix3Xd& support) {
   for (auto _ : st) {
-    auto pose = perception::SolvePlacingPose({}, object, TopDown({1, 0, 0.025}), support);
+    auto pose = perception::SolvePlacingPose({}, object, TopDown(p), support);
     if (!pose) st.SkipWithError(pose.error().message.c_str());
     benchmark::DoNotOptimize(pose);
   }
   st.counters["object_pts"] = static_cast<double>(object.cols());
   st.counters["support_pts"] = static_cast<double>(support.cols());
+}
+
+void BM_PlaceCubeOnBox(benchmark::State& st) {
+  const Eigen::Matrix3Xd object =
+      test::SampleBoxes({{{1.0, 0.0, 0.02}, {0.04, 0.04, 0.04}, 0.2}}, 0.005);
+  const Eigen::Matrix3Xd support =
+      test::SampleBoxes({{{2.0, 1.0, 0.06}, {0.30, 0.20, 0.12}, 0.3}}, 0.01);
+  TimePlacing(st, object, {1, 0, 0.025}, support);
 }
 BENCHMARK(BM_PlaceCubeOnBox)->Unit(benchmark::kMillisecond);
 
@@ -38,11 +44,7 @@ void BM_PlaceCubeOnLShape(benchmark::State& st) {
       test::SampleBoxes({{{-1.0, 0.0, 0.03}, {0.06, 0.06, 0.06}, 0.4}}, 0.005);
   const Eigen::Matrix3Xd support = test::SampleBoxes(
       {{{0.3, 0.1, 0.05}, {0.6, 0.2, 0.10}, 0.0}, {{0.1, 0.4, 0.05}, {0.2, 0.4, 0.10}, 0.0}}, 0.01);
-  for (auto _ : st) {
-    auto pose = perception::SolvePlacingPose({}, object, TopDown({-1, 0, 0.04}), support);
-    if (!pose) st.SkipWithError(pose.error().message.c_str());
-    benchmark::DoNotOptimize(pose);
-  }
+  TimePlacing(st, object, {-1, 0, 0.04}, support);
 }
 BENCHMARK(BM_PlaceCubeOnLShape)->Unit(benchmark::kMillisecond);
 
@@ -67,13 +69,7 @@ Eigen::Matrix3Xd SampleCylinder(const Eigen::Vector3d& c, double r, double h, do
 void BM_PlaceCanOnRoundTable(benchmark::State& st) {
   const Eigen::Matrix3Xd object = SampleCylinder({0.5, 0.0, 0.0}, 0.025, 0.08, 0.005);
   const Eigen::Matrix3Xd support = SampleCylinder({1.5, 0.5, 0.0}, 0.2, 0.3, 0.01);
-  for (auto _ : st) {
-    auto pose = perception::SolvePlacingPose({}, object, TopDown({0.5, 0, 0.06}), support);
-    if (!pose) st.SkipWithError(pose.error().message.c_str());
-    benchmark::DoNotOptimize(pose);
-  }
-  st.counters["object_pts"] = static_cast<double>(object.cols());
-  st.counters["support_pts"] = static_cast<double>(support.cols());
+  TimePlacing(st, object, {0.5, 0, 0.06}, support);
 }
 BENCHMARK(BM_PlaceCanOnRoundTable)->Unit(benchmark::kMillisecond);
 
