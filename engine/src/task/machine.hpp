@@ -180,6 +180,8 @@ class Machine {
   core::Expected<TaskTransition> Retry(const std::string& why);
   core::Expected<TaskTransition> RetryPlace(const std::string& why, bool arm_down);
   void ApproachAgain();
+  bool BackAwayBlocked(const CycleMeasured& e);  // steps/place.cpp
+  void StandRoundThePlacedObject();
 
   // ---- straight TCP segments of steps 6 and 12 (segment.cpp) ----
   // The segment and the stand progress of step 6 or 12.

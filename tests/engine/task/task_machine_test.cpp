@@ -9,6 +9,7 @@
 
 #include "youbot/core/frames.hpp"
 #include "youbot/engine/task/motion_planner.hpp"
+#include "support/nav_worlds.hpp"
 
 namespace youbot::engine {
 namespace {
@@ -661,6 +662,77 @@ TEST(TaskMachine, APlacedObjectNobodySeesIsNotASuccess) {
   EXPECT_NEAR(bearing(looked_from[1]), 0.0, 0.06);
   EXPECT_NEAR(bearing(looked_from[2]), h.config.verify_turn, 0.06);
   EXPECT_NEAR(bearing(looked_from[3]), -h.config.verify_turn, 0.06);
+}
+
+// Backing away to look, a wall's end stands behind the robot (the obstacle scene in CI: the
+// chassis pushed against it 0.5 m from the placed cube, inside the camera's near limit, and four
+// looks saw nothing). The rays or the lack of progress tell it is blocked; it looks from a stand
+// turned round the placed object instead, at the distance it meant to back off to, never
+// touching the wall.
+TEST(TaskMachine, ABackOffBlockedByAWallLooksFromBesideIt) {
+  const Eigen::Vector3d p_placed(1.0, 0.5, 0.13);
+  for (const double side : {1.0, -1.0}) {  // the wall's end behind the robot's left, then right
+    Harness h = AfterTheRelease(p_placed);
+    h.robot.state().odometry = {p_placed.x() - 0.4, p_placed.y(), 0.0};
+    h.state.pose = h.robot.state().odometry;
+    PlaceState& place = std::get<PlaceState>(h.state.in_step);
+    place.backoff_goal = {p_placed.x() - 0.7, p_placed.y(), 0.0};
+    // The wall: 0.2 m thick, from 0.05 m beside the robot's axis outwards, its face 0.1 m
+    // behind the chassis' rear.
+    const double rear = h.robot.state().odometry.x - 0.285;
+    const std::vector<test::Polygon> walls = {
+        test::MakeBox(rear - 0.2, p_placed.y() + side * 0.45, 0.2, 0.8)};
+    std::vector<core::Pose2d> looked_from;
+    h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+      EXPECT_EQ(r, PerceptionRequest::kVerifyPlacement);
+      looked_from.push_back(s.pose);
+      PlacementVerified v;
+      v.seen = v.on_surface = true;
+      return v;
+    };
+    double pushing = 0;  // time spent pressed against the wall [s]
+    while (h.state.outcome == TaskOutcome::kRunning && h.robot.state().time < 60.0) {
+      const core::Pose2d before = h.robot.state().odometry;
+      h.robot.Step(0.02);
+      // Against the wall the chassis stops, or slides along it (without turning) if it can.
+      core::Pose2d& now = h.robot.state().odometry;
+      const auto touches = [&](const core::Pose2d& p) {
+        return test::PolygonDistance(test::Footprint(p), walls[0]) <= 0.0;
+      };
+      if (touches(now)) {
+        pushing += 0.02;
+        core::Pose2d moved = before;
+        for (const core::Pose2d& p : {core::Pose2d{now.x, now.y, before.yaw},
+                                      core::Pose2d{before.x, now.y, before.yaw},
+                                      core::Pose2d{now.x, before.y, before.yaw}}) {
+          if (!touches(p)) {
+            moved = p;
+            break;
+          }
+        }
+        now = moved;
+      }
+      CycleMeasured c;
+      c.time = h.robot.state().time;
+      c.state = h.robot.state();
+      c.rays = test::SenseRays(test::RaySensorConfig{6, 1}, c.state.odometry, walls);
+      h.Feed(c);
+    }
+    EXPECT_EQ(h.state.outcome, TaskOutcome::kSucceeded) << h.state.message;
+    ASSERT_EQ(looked_from.size(), 1u);
+    const core::Pose2d& at = looked_from[0];
+    EXPECT_NEAR(std::hypot(at.x - p_placed.x(), at.y - p_placed.y()), 0.7, 0.05);
+    // Turned round the placed object away from the wall, facing it.
+    const double bearing = std::atan2(at.y - p_placed.y(), at.x - p_placed.x());
+    EXPECT_NEAR(core::WrapAngle(bearing - core::kPi), side * h.config.verify_restand_turn, 0.05);
+    EXPECT_NEAR(core::WrapAngle(at.yaw - (bearing + core::kPi)), 0.0, 0.06);
+    // Thin rays miss the wall's end right behind: it may touch it, but stops pushing soon.
+    EXPECT_LT(pushing, h.config.verify_progress_time + 0.5);
+    const bool said = std::any_of(h.log.begin(), h.log.end(), [](const std::string& m) {
+      return m.find("the way back is blocked") != std::string::npos;
+    });
+    EXPECT_TRUE(said);
+  }
 }
 
 TEST(TaskMachine, APlacedObjectSeenOnALaterLookIsASuccessAndOneSeenOffTheSurfaceIsNot) {

@@ -221,12 +221,87 @@ core::Expected<TaskTransition> Machine::Place(const CycleMeasured& e) {
     case P::kBackAway:
       if (in_phase < config_.verify_backoff_timeout &&
           !Arrived(pose, ps.backoff_goal, 0.03, 0.05)) {
-        DriveBase(pose, ps.backoff_goal);
-        return Done();
+        if (!BackAwayBlocked(e)) {
+          DriveBase(pose, ps.backoff_goal);
+          return Done();
+        }
+        Emit(StopBase());
+        if (ps.restands < config_.verify_restands) {
+          StandRoundThePlacedObject();
+          return Done();
+        }
+        Say("the way back is blocked: looking from here, " +
+            Fmt((Eigen::Vector2d(pose.x, pose.y) - p.X_WO.translation().head<2>()).norm()) +
+            " m from the placed object");
       }
       return Ask(PerceptionRequest::kVerifyPlacement);  // is it where it was put?
   }
   return Busy("invalid place phase");
+}
+
+// Backing off to look (kBackAway) with nothing watching behind ran the chassis into a wall's
+// end beside the table, short of the camera's near limit, and the check saw nothing in four
+// looks. Blocked: a proximity ray hits within verify_block_distance of the chassis one step
+// further on the way (the hits are kept for choosing another stand), or the base has come no
+// 1 cm nearer the stand for verify_progress_time (something the rays miss).
+bool Machine::BackAwayBlocked(const CycleMeasured& e) {
+  PlaceState& ps = In<PlaceState>();
+  const Pose2d& pose = e.state.odometry;
+  const Eigen::Vector2d here(pose.x, pose.y);
+  Eigen::Vector2d way(ps.backoff_goal.x - pose.x, ps.backoff_goal.y - pose.y);
+  const double to_go = way.norm();
+  if (to_go < 0.03) return false;  // there, turning to face it
+  if (ps.best_time <= s().phase_start || to_go < ps.best_to_go - 0.01) {  // a new stand, or nearer
+    ps.best_to_go = to_go;
+    ps.best_time = e.time;
+  } else if (e.time - ps.best_time > config_.verify_progress_time) {
+    return true;
+  }
+  way /= to_go;
+  const Pose2d ahead{pose.x + 0.05 * way.x(), pose.y + 0.05 * way.y(), pose.yaw};
+  bool blocked = false;
+  for (const RayPerception& r : e.rays) {
+    if (!r.hit) continue;
+    const Eigen::Vector2d h = r.p_WS + r.range * r.u_W;
+    if ((h - here).dot(way) <= 0) continue;  // beside or behind the way (the support it leaves)
+    if (r.range < 0.6 && ps.blockers.cols() < 32) {  // what stands that way, for the side
+      ps.blockers.conservativeResize(2, ps.blockers.cols() + 1);
+      ps.blockers.col(ps.blockers.cols() - 1) = h;
+    }
+    blocked = blocked || !IsFootprintClear(ahead, h, config_.verify_block_distance);
+  }
+  return blocked;
+}
+
+// A stand at the blocked one's distance from the placed object, turned round it by
+// verify_restand_turn: first to the side farther from what blocked it, then to the other.
+void Machine::StandRoundThePlacedObject() {
+  PlaceState& ps = In<PlaceState>();
+  const Eigen::Vector2d placed = s().place.X_WO.translation().head<2>();
+  const Eigen::Vector2d goal(ps.backoff_goal.x, ps.backoff_goal.y);
+  const double r = std::max((goal - placed).norm(), 0.3);
+  const auto stand = [&](double bearing) {
+    return Pose2d{placed.x() + r * std::cos(bearing), placed.y() + r * std::sin(bearing),
+                  core::WrapAngle(bearing + core::kPi)};
+  };
+  if (ps.restands == 0) {
+    ps.restand_bearing = std::atan2(goal.y() - placed.y(), goal.x() - placed.x());
+    const auto nearest = [&](const Pose2d& x) {
+      double d = std::numeric_limits<double>::infinity();
+      for (Eigen::Index i = 0; i < ps.blockers.cols(); ++i) {
+        d = std::min(d, (ps.blockers.col(i) - Eigen::Vector2d(x.x, x.y)).norm());
+      }
+      return d;
+    };
+    const double t = config_.verify_restand_turn;
+    ps.restand_sign = nearest(stand(ps.restand_bearing - t)) > nearest(stand(ps.restand_bearing + t)) ? -1.0 : 1.0;
+  }
+  const double sign = ps.restands == 0 ? ps.restand_sign : -ps.restand_sign;
+  ++ps.restands;
+  ps.backoff_goal = stand(ps.restand_bearing + sign * config_.verify_restand_turn);
+  Say("the way back is blocked: looking from " + Fmt(sign * config_.verify_restand_turn) +
+      " rad round the placed object instead");
+  EnterPhase(PlacePhase::kBackAway);
 }
 
 core::Expected<TaskTransition> Machine::operator()(const PlacementVerified& e) {
@@ -266,6 +341,7 @@ core::Expected<TaskTransition> Machine::operator()(const PlacementVerified& e) {
                                               : 0.0;
     const Eigen::Vector2d stand = placed + distance * away;
     ps.backoff_goal = {stand.x(), stand.y(), core::WrapAngle(std::atan2(-away.y(), -away.x()) + turn)};
+    ps.restands = 0;
     Say(std::string(e.cut_off ? e.message + ": looking again from nearer ("
                               : "the placed object is not in view: looking again (") +
         std::to_string(ps.verify_look + 1) + " of " + std::to_string(config_.verify_looks) + ")");

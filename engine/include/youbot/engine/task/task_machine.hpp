@@ -144,6 +144,14 @@ struct TaskConfig {
                                     ///< there, from verify_backoff farther back, then turned by
   double verify_turn = 0.5;         ///< ± this each way (it rolled or fell out of view) [rad];
                                     ///< not seen in any is grasp_failed, never a success
+  int verify_restands = 2;          ///< step 12: a back-off found blocked (a ray hit ahead on the
+                                    ///< way, or no progress) is tried again from this many stands
+  double verify_restand_turn = 0.6; ///< … moved round the placed object by ± this [rad], the side
+                                    ///< away from what blocked it first
+  double verify_block_distance = 0.06;  ///< a ray hit this close to the chassis a step ahead
+                                        ///< on the way back blocks it [m]
+  double verify_progress_time = 1.5;    ///< no 1 cm nearer the back-off stand for this long
+                                        ///< blocks it too (pushing against what the rays miss) [s]
   double verify_near = 0.7;         ///< a look from nearer (the object cut off by the view's
                                     ///< upper edge) stands at least this far from it: the depth
                                     ///< camera's 0.5 m near limit ahead of the base centre [m]
@@ -346,6 +354,13 @@ struct PlaceState {
   core::ArmVector q_preplace = core::ArmVector::Zero();  ///< the pre-place's arm set-point
   core::Pose2d backoff_goal;  ///< kBackAway: where the base backs off to before the check
   int verify_look = 0;        ///< looks for the placed object taken that saw nothing
+  int restands = 0;           ///< kBackAway: stands moved round the placed object in this look
+  double restand_bearing = 0; ///< … from this bearing (placed object → the blocked stand) [rad]
+  double restand_sign = 1;    ///< … first to this side (+1: counter-clockwise)
+  double best_to_go = 1e9;    ///< kBackAway: least distance to the stand so far [m] …
+  double best_time = 0;       ///< … since this time [s]
+  Eigen::Matrix2Xd blockers = Eigen::Matrix2Xd(2, 0);  ///< ray hits within 0.6 m on the way of a
+                                                       ///< back-off (W), at most 32 [m]
   int stand_replans = 0;      ///< kToPreplaceStand: stands re-solved from where it stopped
   core::Pose2d slide_goal;    ///< kSlideOut: where the base slides the fingers out to
 };
