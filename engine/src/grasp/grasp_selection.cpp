@@ -168,7 +168,7 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
 
   std::vector<ScoredGrasp> out;
   int gripper_blocked = 0, out_of_reach = 0, robot_blocked = 0;  // why candidates were dropped
-  int raised = 0;
+  int raised = 0;  // feasible or not, raised off the floor or the support first
   for (GraspCandidate c : candidates) {
     Isometry3d X_WE = MakeGraspFrame(c.position, c.approach, c.closing);
     // Generation puts the pads' centre at the generating point; on an object lower than the
@@ -176,32 +176,59 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
     // floor. Such a grasp is raised until they clear it, when both pads still hold at least
     // floor_lift_contact of the object points they held.
     const double lowest = gripper_lowest(X_WE, c.opening);
-    if (lowest < params.floor_clearance) {
-      const double lift = params.floor_clearance + params.floor_lift_clearance - lowest;
-      if (lift <= params.max_floor_lift) {
-        const Isometry3d X_up = Eigen::Translation3d(lift * Vector3d::UnitZ()) * X_WE;
-        const std::array<int, 2> before = pad_contacts(X_WE, c.opening);
-        const std::array<int, 2> after = pad_contacts(X_up, c.opening);
-        bool holds = true;
-        for (int k = 0; k < 2; ++k) {
-          holds = holds && after[k] >= params.min_pad_points &&
-                  after[k] >= params.floor_lift_contact * before[k];
-        }
-        if (holds) {
-          X_WE = X_up;
-          c.position = X_up.translation();
-          ++raised;
+    const std::array<int, 2> before = pad_contacts(X_WE, c.opening);
+    // Both pads still hold floor_lift_contact of what they held, and min_pad_points.
+    auto holds = [&](const Isometry3d& X_up) {
+      const std::array<int, 2> after = pad_contacts(X_up, c.opening);
+      for (int k = 0; k < 2; ++k) {
+        if (after[k] < params.min_pad_points || after[k] < params.floor_lift_contact * before[k]) {
+          return false;
         }
       }
+      return true;
+    };
+    auto pre = [&](const Isometry3d& X) {
+      return Isometry3d(Eigen::Translation3d(-params.pregrasp_distance * c.approach) * X);
+    };
+    auto gripper_free = [&](const Isometry3d& X) {
+      return checker.GripperFree(MakeGripperCuboids(g, X, c.opening)) &&
+             checker.GripperFree(MakeGripperCuboids(g, pre(X), c.opening));
+    };
+    double lift = 0;
+    if (lowest < params.floor_clearance) {
+      const double needed = params.floor_clearance + params.floor_lift_clearance - lowest;
+      if (needed <= params.max_floor_lift &&
+          holds(Eigen::Translation3d(needed * Vector3d::UnitZ()) * X_WE)) {
+        lift = needed;
+      }
     }
-    const Isometry3d X_WE_pre =
-        Eigen::Translation3d(-params.pregrasp_distance * c.approach) * X_WE;
-    // The gripper alone first: cheapest, and independent of the arm's configuration.
-    if (!checker.GripperFree(MakeGripperCuboids(g, X_WE, c.opening)) ||
-        !checker.GripperFree(MakeGripperCuboids(g, X_WE_pre, c.opening))) {
+    bool free = gripper_free(Eigen::Translation3d(lift * Vector3d::UnitZ()) * X_WE);
+    // What the object stands on when it is not the floor (a shelf's board, a pedestal's top)
+    // is in P_obst: a gripper that reaches into it is raised the same way, in steps, while the
+    // pads hold (a lateral grasp of a cube on a board: the palm behind the fingers reaches
+    // below the cube's bottom).
+    // (Not a grasp the floor alone blocks and that could not be raised off it: as before.)
+    const bool floor_refused = lowest < params.floor_clearance && lift == 0;
+    for (double up = lift + params.support_lift_step;
+         params.support_lift_step > 0 && !free && !floor_refused && up <= params.max_floor_lift + 1e-9;
+         up += params.support_lift_step) {
+      const Isometry3d X_up = Eigen::Translation3d(up * Vector3d::UnitZ()) * X_WE;
+      if (!holds(X_up)) break;
+      if (gripper_free(X_up)) {
+        free = true;
+        lift = up;
+      }
+    }
+    if (!free) {
       ++gripper_blocked;
       continue;
     }
+    if (lift > 0) {
+      X_WE = Eigen::Translation3d(lift * Vector3d::UnitZ()) * X_WE;
+      c.position = X_WE.translation();
+      ++raised;
+    }
+    const Isometry3d X_WE_pre = pre(X_WE);
     engine::Redundancy redundancy;
     redundancy.rho1 = 0;
     redundancy.rho3 = 1;
@@ -215,8 +242,13 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
       ++out_of_reach;
       continue;
     }
+    // The first collision-free ρ2 (mid-range first) whose joints keep limit_clearance off
+    // their limits, else the collision-free one that keeps the most: a base that stops a cm
+    // off its stand, or an arm that sags, asks a few hundredths of a radian more of a joint
+    // at its limit than the plan did.
     bool feasible = false, solved = false;
     engine::WholeBodyConfiguration config;
+    double best_clearance = -1, best_rho2 = 0;
     for (double rho2 : Rho2Samples(*range, params.rho2_samples, 0.01)) {
       redundancy.rho2 = rho2;
       const auto solution = engine::SolveWholeBodyIk(model, X_WE, redundancy, ik);
@@ -226,10 +258,17 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
               CalcRobotCuboids(model, *solution, g, c.opening, params.link_width))) {
         continue;
       }
-      config = *solution;
-      feasible = true;
-      break;
+      const double clearance = std::min((solution->q - model.q_min).minCoeff(),
+                                        (model.q_max - solution->q).minCoeff());
+      if (clearance > best_clearance) {
+        best_clearance = clearance;
+        best_rho2 = rho2;
+        config = *solution;
+        feasible = true;
+      }
+      if (clearance >= params.limit_clearance) break;
     }
+    if (feasible) redundancy.rho2 = best_rho2;
     if (!feasible) {
       ++(solved ? robot_blocked : out_of_reach);
       continue;
@@ -259,11 +298,11 @@ core::Expected<std::vector<ScoredGrasp>> SelectGrasps(const engine::ArmModel& mo
                            std::to_string(candidates.size()) +
                                " grasp candidates, none reachable without collision (" +
                                std::to_string(gripper_blocked) +
-                               " with the gripper on the floor or an obstacle (" +
-                               std::to_string(raised) + " raised off the floor first), " +
+                               " with the gripper on the floor or an obstacle, " +
                                std::to_string(out_of_reach) + " out of the arm's reach, " +
                                std::to_string(robot_blocked) +
-                               " with the arm or chassis on the floor, an obstacle or the object)",
+                               " with the arm or chassis on the floor, an obstacle or the object; " +
+                               std::to_string(raised) + " of them raised off the floor or their support first)",
                            "infeasible");
   }
   std::stable_sort(out.begin(), out.end(),

@@ -4,6 +4,7 @@
 #include <string>
 
 #include <pcl/features/normal_3d.h>
+#include <pcl/filters/radius_outlier_removal.h>
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -39,6 +40,17 @@ std::vector<int> CalcDensityFilter(const Eigen::Matrix3Xd& points, int k, double
   sor.setStddevMulThresh(std_mul);
   pcl::Indices kept;
   sor.filter(kept);
+  return std::vector<int>(kept.begin(), kept.end());
+}
+
+std::vector<int> CalcRadiusFilter(const Eigen::Matrix3Xd& points, double radius, int min_neighbours) {
+  if (points.cols() == 0) return {};
+  pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;
+  ror.setInputCloud(ToPcl(points));
+  ror.setRadiusSearch(radius);
+  ror.setMinNeighborsInRadius(min_neighbours);
+  pcl::Indices kept;
+  ror.filter(kept);
   return std::vector<int>(kept.begin(), kept.end());
 }
 

@@ -1,11 +1,13 @@
 #include "youbot/engine/task/task_answers.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <map>
 #include <numeric>
+#include <set>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -91,6 +93,90 @@ bool CanReleaseAt(const TaskConfig& tc, const core::Pose2d& pose, const Eigen::I
 // ---------------------------------------------------------------------------------------------
 // Grasp synthesis (seed ch. 5).
 
+GraspClearance CalcGraspClearance(const Eigen::Matrix3Xd& obstacles, const Eigen::Isometry3d& X_WE,
+                                  const core::Pose2d& X_WB, double corridor_half_width,
+                                  double reach, double band, double margin, double min_height) {
+  GraspClearance c;
+  const Eigen::Vector3d p = X_WE.translation();
+  Eigen::Vector2d out = -X_WE.linear().col(2).head<2>();
+  if (out.norm() < 0.2) out = Eigen::Vector2d(X_WB.x - p.x(), X_WB.y - p.y());
+  if (out.norm() < 1e-6) return c;
+  out.normalize();
+  c.out = out;
+  const Eigen::Vector2d side(-out.y(), out.x());
+  // Cells of 3 cm along × across the corridor: a cell with a point in the gripper's band holds
+  // a wall (or what the object stands on, below the band), not an overhang.
+  constexpr double kCell = 0.03;
+  auto key = [&](double along, double across) {
+    return std::pair<long, long>(std::lround(std::floor(along / kCell)),
+                                 std::lround(std::floor(across / kCell)));
+  };
+  std::set<std::pair<long, long>> walls;
+  std::vector<std::array<double, 3>> overhead;  // along, across, height above the TCP
+  for (Eigen::Index i = 0; i < obstacles.cols(); ++i) {
+    const Eigen::Vector2d d = obstacles.col(i).head<2>() - p.head<2>();
+    const double along = d.dot(out), across = d.dot(side);
+    if (along < -0.06 || along > reach || std::abs(across) > corridor_half_width) continue;
+    const double dz = obstacles(2, i) - p.z();
+    if (dz > -0.01 && dz <= band) {
+      walls.insert(key(along, across));
+    } else if (dz > band && dz <= reach && obstacles(2, i) > min_height) {
+      overhead.push_back({along, across, dz});
+    }
+  }
+  double last = -1;
+  for (const auto& [along, across, dz] : overhead) {
+    if (walls.count(key(along, across)) != 0) continue;
+    if (along < 0.06) c.headroom = std::min(c.headroom, dz - band);
+    last = std::max(last, along);
+  }
+  if (last >= 0) c.withdraw = last + margin;
+  return c;
+}
+
+Eigen::Matrix3Xd HypothesiseRoof(const std::vector<Eigen::Vector3d>& cut_off,
+                                 const Eigen::Vector3d& p_WO, double object_top, double spacing) {
+  if (cut_off.size() < 6) return Eigen::Matrix3Xd(3, 0);
+  // Round the object: the widest gap between the bearings of the cut-off points under 240°.
+  std::vector<double> bearing;
+  for (const Eigen::Vector3d& p : cut_off) bearing.push_back(std::atan2(p.y() - p_WO.y(), p.x() - p_WO.x()));
+  std::sort(bearing.begin(), bearing.end());
+  double gap = bearing.front() + 2 * M_PI - bearing.back();
+  for (std::size_t i = 1; i < bearing.size(); ++i) gap = std::max(gap, bearing[i] - bearing[i - 1]);
+  if (gap > 4 * M_PI / 3) return Eigen::Matrix3Xd(3, 0);
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  double high = 0;
+  for (const Eigen::Vector3d& p : cut_off) {
+    mean += p.head<2>();
+    high = std::max(high, p.z());
+  }
+  mean /= static_cast<double>(cut_off.size());
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  for (const Eigen::Vector3d& p : cut_off) cov += (p.head<2>() - mean) * (p.head<2>() - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> pca(cov);
+  const Eigen::Matrix2d axes = pca.eigenvectors();
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  for (const Eigen::Vector3d& p : cut_off) {
+    const Eigen::Vector2d q = axes.transpose() * (p.head<2>() - mean);
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  lo.array() -= 0.02;
+  hi.array() += 0.02;
+  const double z = std::max(high, object_top + 0.04);
+  const auto nu = static_cast<Eigen::Index>(std::ceil((hi.x() - lo.x()) / spacing)) + 1;
+  const auto nv = static_cast<Eigen::Index>(std::ceil((hi.y() - lo.y()) / spacing)) + 1;
+  Eigen::Matrix3Xd roof(3, nu * nv);
+  for (Eigen::Index i = 0; i < nu; ++i) {
+    for (Eigen::Index j = 0; j < nv; ++j) {
+      const Eigen::Vector2d q(std::min(hi.x(), lo.x() + spacing * i), std::min(hi.y(), lo.y() + spacing * j));
+      roof.col(i * nv + j) << mean + axes * q, z;
+    }
+  }
+  return roof;
+}
+
 SeedGraspSynthesiser::SeedGraspSynthesiser(const TaskConfig& task, bool align_rho4)
     : arm_(task.arm), align_rho4_(align_rho4) {
   generation_.gripper.finger_offset = task.gripper_min;
@@ -108,6 +194,24 @@ GraspSynthesis SeedGraspSynthesiser::Synthesise(const perception::OrientedCloud&
   sel.X_WB_now = state.pose;
   sel.q_now = state.q;
   sel.align_rho4 = align_rho4_;
+  // Under something (obstacle points 10–60 cm above the object's top, over it): the arm
+  // reaches in at full stretch, where a base a cm off its stand asks a few hundredths of a
+  // radian more of a joint at its limit than the plan did; keep the joints off their limits.
+  // Raising a gripper off the board it meets (the support lift) too, only there.
+  bool overhead = false;
+  if (!model.empty()) {
+    const Eigen::Vector3d c = perception::CalcCentroid(model.points);
+    const double top = model.points.row(2).maxCoeff();
+    for (Eigen::Index i = 0; i < obstacles.cols(); ++i) {
+      const Eigen::Vector3d p = obstacles.col(i);
+      if ((p - c).head<2>().norm() < 0.15 && p.z() > top + 0.1 && p.z() < top + 0.6) {
+        overhead = true;
+        break;
+      }
+    }
+  }
+  sel.limit_clearance = overhead ? 0.15 : 0.0;
+  if (!overhead) sel.support_lift_step = 0;
   out.ranked = perception::SelectGrasps(arm_, out.admissible, model, obstacles, sel);
   return out;
 }
@@ -125,6 +229,24 @@ struct TaskAnswers::Look {
   bool AtTopEdge(const Eigen::Vector3d& p_W) const {
     const Eigen::Vector3d p_C = X_WC.inverse() * p_W;
     return p_C.z() > 0 && intrinsics.fy * p_C.y() / p_C.z() + intrinsics.cy < 0.03 * intrinsics.height;
+  }
+  std::vector<float> depth;  // of the frame [m], 0 where it gave no reading
+  // Whether what stands 3 cm above p_W (W) went unseen from here: above the frame's top edge,
+  // where the frame has no reading (nearer than the camera's nearest reading, say), or behind
+  // something nearer. Beside the frame is not evidence either way (false).
+  bool SeenUpToItsLimit(const Eigen::Vector3d& p_W) const {
+    const Eigen::Vector3d above = X_WC.inverse() * (p_W + Eigen::Vector3d(0, 0, 0.03));
+    if (above.z() <= 0) return true;
+    const double u = intrinsics.fx * above.x() / above.z() + intrinsics.cx;
+    const double v = intrinsics.fy * above.y() / above.z() + intrinsics.cy;
+    if (v < 0) return true;
+    const auto iu = static_cast<long>(std::lround(u)), iv = static_cast<long>(std::lround(v));
+    if (iu < 0 || iu >= intrinsics.width || iv >= intrinsics.height) return false;
+    const std::size_t k = static_cast<std::size_t>(iv) * static_cast<std::size_t>(intrinsics.width) +
+                          static_cast<std::size_t>(iu);
+    if (k >= depth.size()) return false;
+    const float d = depth[k];
+    return !(d > 0) || d < above.z() - 0.03;
   }
 };
 
@@ -151,6 +273,7 @@ TaskAnswers::Look TaskAnswers::LookAt(const perception::ColourFilter& filter,
   out.ok = true;
   out.intrinsics = frame->intrinsics;
   out.X_WC = frame->X_WC;
+  out.depth = std::move(frame->depth);
   out.clouds = std::move(*clouds);
   return out;
 }
@@ -276,14 +399,35 @@ TaskEvent TaskAnswers::AddObjectView(const TaskState& s, const FrameSource& came
   if (ViewsTaken(s) == 0) {  // a new round of views (a retry starts over)
     object_views_.clear();
     obstacles_.resize(3, 0);
+    denoised_.resize(3, 0);
+    cut_off_.clear();
+    object_top_ = 0;
   }
   const Look l = LookAt(object_filter_, camera);
   TargetSighted e = Sighting(s, l, &release_filter_);
   if (!e.found) return e;
   object_views_.push_back(l.clouds.target);
-  const Eigen::Matrix3Xd kept = Around(s, l.clouds.obstacles, e.p_WCentroid, config_.obstacle_radius, -1e9);
-  obstacles_.conservativeResize(3, obstacles_.cols() + kept.cols());
-  obstacles_.rightCols(kept.cols()) = kept;
+  const Eigen::Matrix3Xd around = Around(s, l.clouds.obstacles, e.p_WCentroid, config_.obstacle_radius, -1e9);
+  // Lone points (depth noise on the floor a few cm up) would block the chassis or a finger as
+  // a wall would: a surface has neighbours.
+  const Eigen::Matrix3Xd kept = around(
+      Eigen::all, perception::CalcRadiusFilter(around, config_.obstacle_noise_radius,
+                                               config_.obstacle_noise_neighbours));
+  obstacles_.conservativeResize(3, obstacles_.cols() + around.cols());
+  obstacles_.rightCols(around.cols()) = around;
+  denoised_.conservativeResize(3, denoised_.cols() + kept.cols());
+  denoised_.rightCols(kept.cols()) = kept;
+  object_top_ = std::max(object_top_, e.top);
+  for (Eigen::Index i = 0; i < kept.cols(); ++i) {
+    const Eigen::Vector3d p = kept.col(i);
+    // Taller than what stands about on the floor (a distractor, a pedestal), and seen up to
+    // the limit of the view: structure that may go on above it.
+    if ((p - e.p_WCentroid).head<2>().norm() < config_.roof_radius &&
+        p.z() > std::max(object_top_ + 0.02, config_.roof_min_height) &&
+        l.SeenUpToItsLimit(p)) {
+      cut_off_.push_back(p);
+    }
+  }
   // What stands around it (not the robot, not floor noise), for choosing view poses.
   const Eigen::Matrix3Xd near = Around(s, l.clouds.obstacles, e.p_WCentroid, 1.5, 0.03);
   e.obstacles = ThinXy(near, near.cols() / 3000 + 1);
@@ -431,7 +575,15 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
     e.message = "pre-processing: " + oriented.error().message;
     return e;
   }
-  GraspSynthesis synthesis = synthesiser_->Synthesise(*oriented, obstacles_, s);
+  // What the views may have cut off above the object counts as an obstacle (HypothesiseRoof).
+  const Eigen::Vector3d p_WO = perception::CalcCentroid(object_model_.points);
+  const Eigen::Matrix3Xd roof = HypothesiseRoof(cut_off_, p_WO, object_top_);
+  // Under a roof the stands are few and lone noise points must not block them; elsewhere the
+  // obstacles are as they were seen (what the project's own batch was measured on).
+  const Eigen::Matrix3Xd& seen = roof.cols() > 0 ? denoised_ : obstacles_;
+  Eigen::Matrix3Xd obstacles(3, seen.cols() + roof.cols());
+  obstacles << seen, roof;
+  GraspSynthesis synthesis = synthesiser_->Synthesise(*oriented, obstacles, s);
   const std::string release_note = PreferReleasable(s, &synthesis);
   const std::vector<perception::GraspCandidate>& candidates = synthesis.admissible;
   findings_.admissible_grasps = static_cast<int>(candidates.size());
@@ -459,6 +611,13 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
   const perception::ScoredGrasp& best = synthesis.ranked->front();
   e.ok = true;
   e.message = release_note;
+  if (roof.cols() > 0) {
+    char board[128];
+    std::snprintf(board, sizeof board,
+                  "a board assumed %.3f m high over the object (what stands beside it went on above the views)",
+                  roof(2, 0));
+    e.message += (e.message.empty() ? "" : "; ") + std::string(board);
+  }
   e.plan.X_WE = best.X_WE;
   e.plan.X_WE_pregrasp = best.X_WE_pregrasp;
   e.plan.base = best.configuration.base;
@@ -468,7 +627,11 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
   e.plan.feasible = static_cast<int>(synthesis.ranked->size());
   e.plan.score = best.score;
   // What the chassis keeps off when lifting moves the base (whole-robot segment).
-  e.plan.keepout = ThinXy(obstacles_, std::max<Eigen::Index>(1, obstacles_.cols() / 3000));
+  e.plan.keepout = ThinXy(obstacles, std::max<Eigen::Index>(1, obstacles.cols() / 3000));
+  const GraspClearance clearance = CalcGraspClearance(obstacles, best.X_WE, best.configuration.base);
+  e.plan.headroom = clearance.headroom;
+  e.plan.withdraw = clearance.withdraw;
+  e.plan.out = clearance.out;
   findings_.feasible_grasps = static_cast<int>(synthesis.ranked->size());
   findings_.chosen_grasp = ChosenGrasp{best.grasp, best.score, best.configuration.base,
                                        best.redundancy.rho2};

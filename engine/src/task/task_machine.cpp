@@ -49,9 +49,12 @@ std::string_view PhaseName(GraspPhase phase) {
   switch (phase) {
     case GraspPhase::kToStand: return "to_stand";
     case GraspPhase::kToPregrasp: return "to_pregrasp";
+    case GraspPhase::kBaseIn: return "base_in";
     case GraspPhase::kCloseIn: return "close_in";
+    case GraspPhase::kReachIn: return "reach_in";
     case GraspPhase::kClosing: return "closing";
     case GraspPhase::kLift: return "lift";
+    case GraspPhase::kWithdraw: return "withdraw";
     case GraspPhase::kToCarry: return "to_carry";
     case GraspPhase::kCarryWithdraw: return "carry_withdraw";
     case GraspPhase::kBackOff: return "back_off";

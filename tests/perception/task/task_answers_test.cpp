@@ -3,6 +3,8 @@
 #include "youbot/engine/task/task_answers.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <string>
 #include <variant>
 
 #include <gtest/gtest.h>
@@ -15,7 +17,8 @@ namespace {
 
 struct Views {
   Views() = default;
-  explicit Views(core::Scene s) : scene(std::move(s)) {}
+  explicit Views(core::Scene s, const std::string& object = "target")
+      : scene(std::move(s)), p_WO(test::FindObject(scene, object).X_WO.translation()) {}
 
   core::Scene scene = test::LoadTestScene("grasp_small_cube");
   Eigen::Vector3d p_WO = test::FindObject(scene, "target").X_WO.translation();
@@ -41,8 +44,10 @@ struct Views {
     c.gripper_max = scene.gripper_offset + 0.023;
     return c;
   }
-  // Asks for the four views of step 3, as the machine does (view = views taken so far).
-  void Take(TaskAnswers& answers, TaskState& s) {
+  // Asks for the four views of step 3, as the machine does (view = views taken so far); each
+  // must see the object, or (every = false) at least two.
+  void Take(TaskAnswers& answers, TaskState& s, bool every = true) {
+    int seen = 0;
     for (std::size_t k = 0; k < poses.size(); ++k) {
       CircleState circle;
       circle.view = static_cast<int>(k);
@@ -53,8 +58,10 @@ struct Views {
       };
       const auto e = answers.Answer(s, PerceptionRequest::kAddObjectView, frame);
       ASSERT_TRUE(e && std::holds_alternative<TargetSighted>(*e));
-      EXPECT_TRUE(std::get<TargetSighted>(*e).found) << "view " << k;
+      if (every) EXPECT_TRUE(std::get<TargetSighted>(*e).found) << "view " << k;
+      seen += std::get<TargetSighted>(*e).found ? 1 : 0;
     }
+    EXPECT_GE(seen, 2);
     s.pose = poses.front();  // back where the first view was taken, facing the object
   }
 };
@@ -301,6 +308,87 @@ TEST(TaskAnswers, WithAHighReleaseTableRememberedTheGraspChosenCanLetGoOnIt) {
   const double bottom = 0.0;
   EXPECT_TRUE(CanReleaseAt(config, s.pose, g.plan.X_WE, bottom, 0.26));
   EXPECT_GT(g.plan.X_WE.linear().col(2).head<2>().norm(), 0.3) << "not from above";
+}
+
+// A board over a grasp from the side (a bench's, 0.35 m above a TCP 3 cm high, reaching 0.2 m
+// back towards the base) is overhead: the gripper rises within the headroom and backs out past
+// the board's edge. A wall behind the object is not (its points reach down into the gripper's
+// band), and the open floor has nothing overhead.
+TEST(TaskAnswers, ABoardOverAGraspIsOverheadAWallIsNot) {
+  const Eigen::Isometry3d side = ToolPose({1, 0, 0}, 0.03);  // TCP at (0.6, 0, 0.03), from −x
+  const core::Pose2d base{0.2, 0, 0};
+  std::vector<Eigen::Vector3d> board, wall;
+  for (double x = 0.4; x <= 0.8; x += 0.01) {
+    for (double y = -0.3; y <= 0.3; y += 0.01) board.emplace_back(x, y, 0.38);
+  }
+  for (double y = -0.3; y <= 0.3; y += 0.01) {
+    for (double z = 0; z <= 0.4; z += 0.01) wall.emplace_back(0.45, y, z);
+  }
+  auto matrix = [](const std::vector<Eigen::Vector3d>& p) {
+    Eigen::Matrix3Xd m(3, p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) m.col(static_cast<Eigen::Index>(i)) = p[i];
+    return m;
+  };
+  const GraspClearance under = CalcGraspClearance(matrix(board), side, base);
+  EXPECT_NEAR(under.withdraw, 0.2 + 0.07, 0.011);  // its edge 0.2 m back, plus the margin
+  EXPECT_NEAR(under.headroom, 0.38 - 0.03 - 0.035, 1e-6);
+  EXPECT_TRUE(under.out.isApprox(Eigen::Vector2d(-1, 0)));
+  const GraspClearance behind_a_wall = CalcGraspClearance(matrix(wall), side, base);
+  EXPECT_EQ(behind_a_wall.withdraw, 0);
+  const GraspClearance open = CalcGraspClearance(Eigen::Matrix3Xd(3, 0), side, base);
+  EXPECT_EQ(open.withdraw, 0);
+  EXPECT_TRUE(std::isinf(open.headroom));
+}
+
+// Structure cut off on both sides of an object (a bench's two legs, 0.3 m apart, seen up to
+// 0.33 m) holds a roof over their extent at their highest point; one wall beside it does not.
+TEST(TaskAnswers, CutOffStructureOnBothSidesOfTheObjectHoldsARoofOneWallDoesNot) {
+  const Eigen::Vector3d object(1, 0, 0.015);
+  std::vector<Eigen::Vector3d> legs, wall;
+  for (double x = 0.85; x <= 1.15; x += 0.03) {
+    for (const double y : {-0.3, 0.3}) legs.emplace_back(x, y, y > 0 ? 0.33 : 0.31);
+    wall.emplace_back(x, 0.3, 0.33);
+  }
+  const Eigen::Matrix3Xd roof = HypothesiseRoof(legs, object, 0.03);
+  ASSERT_GT(roof.cols(), 100);
+  EXPECT_NEAR(roof.row(2).minCoeff(), 0.33, 1e-9);  // the highest the legs were seen
+  EXPECT_NEAR(roof.row(2).maxCoeff(), 0.33, 1e-9);
+  EXPECT_NEAR(roof.row(0).minCoeff(), 0.85 - 0.02, 0.011);
+  EXPECT_NEAR(roof.row(1).maxCoeff(), 0.3 + 0.02, 0.011);
+  EXPECT_EQ(HypothesiseRoof(wall, object, 0.03).cols(), 0);
+  // Never lower than just over the object.
+  EXPECT_NEAR(HypothesiseRoof(legs, object, 0.31).row(2).minCoeff(), 0.35, 1e-9);
+}
+
+// The seed's test case 10: a 3 cm cube on a shelf's lower board (top 0.15 m), the upper board's
+// underside 0.41 m. No grasp from above fits under the upper board; from the side the palm,
+// behind the fingers, meets the lower board unless the grasp is raised off it. The grasp chosen
+// comes in from an open side, clear of the board it stands on, rises no higher than under the
+// upper board and backs out past that board's edge (0.15 m from the cube) before the arm folds.
+TEST(TaskAnswers, ACubeOnAShelfIsGraspedFromTheSideAndBackedOutFromUnderTheUpperBoard) {
+  Views v(test::LoadTestScene("seed_tc10_cube_on_a_shelf"), "object");
+  TaskAnswers answers(v.Config(), AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  v.Take(answers, s, false);  // the shelf's side panels hide it from two of the four views
+  const auto e = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+  ASSERT_TRUE(e && std::holds_alternative<GraspsSynthesised>(*e));
+  const auto& g = std::get<GraspsSynthesised>(*e);
+  ASSERT_TRUE(g.ok) << g.message;
+  const Eigen::Isometry3d& X = g.plan.X_WE;
+  EXPECT_LT((X.translation() - v.p_WO).norm(), 0.02);
+  EXPECT_GT(X.linear().col(2).head<2>().norm(), 0.6) << "not from above";
+  perception::GripperParams gripper;
+  gripper.finger_offset = v.scene.gripper_offset;
+  const perception::GripperCuboids c = perception::MakeGripperCuboids(gripper, X, g.plan.opening);
+  for (const perception::Cuboid* k : {&c.finger_pos, &c.finger_neg, &c.palm}) {
+    const Eigen::Matrix3d& R = k->X_WK.linear();
+    const double lowest = k->X_WK.translation().z() - R.row(2).cwiseAbs().dot(k->half);
+    EXPECT_GT(lowest, 0.15) << "into the board it stands on";
+  }
+  EXPECT_GT(g.plan.withdraw, 0.15) << g.message << "; " << answers.cut_off().size() << " cut off";
+  EXPECT_LT(g.plan.withdraw, 0.35);
+  EXPECT_GT(g.plan.headroom, 0.1);
+  EXPECT_LT(X.translation().z() + g.plan.headroom, 0.41);
 }
 
 }  // namespace

@@ -306,11 +306,14 @@ TEST(TaskScenario, DISABLED_SeedTestCase8CubeBetweenObstacles) {
 }
 // Not yet: the cube under a 0.39 m bench fails on seed 1 (build of 1a6ac16; tc09 again on 3bc5ad2) either with no feasible
 // grasp (unreachable @ 4: the arm's links meet the board) or with the carry pose blocked by
-// the board before the back-out (unreachable @ 6). Lateral grasps under the board are the
-// missing piece (docs/autonomy.md).
+// the board before the back-out (unreachable @ 6). Since ffd2467 the grasp comes in from under
+// the board and backs out (docs/autonomy.md, "Grasps under boards"), but step 3 sees the cube
+// from two of its four views and a run differs from the next: not yet a pass to count on.
 TEST(TaskScenario, DISABLED_SeedTestCase9CubeUnderABench) { RunScenario("seed_tc09_cube_under_a_bench", 1); }
 // Not yet: on a shelf (lower board 0.15 m, upper 0.43 m) 432 of 457 candidates meet the upper
-// board or the shelf (unreachable @ 4, seed 1, 1a6ac16).
+// board or the shelf (unreachable @ 4, seed 1, 1a6ac16). Since ffd2467 the grasp synthesis of
+// this case passes offline (TaskAnswers.ACubeOnAShelfIsGraspedFromTheSideAndBackedOutFromUnder…);
+// the whole task succeeds on some runs and not others (joint limits at full stretch).
 TEST(TaskScenario, DISABLED_SeedTestCase10CubeOnAShelf) { RunScenario("seed_tc10_cube_on_a_shelf", 1); }
 // Not yet: no admissible grasp of the prism on the shelf (no_grasp @ 4, seed 1, 1a6ac16): its
 // far end face is hidden from every view the shelf's panels allow.

@@ -29,6 +29,15 @@ core::Expected<TaskTransition> Machine::Retry(const std::string& why) {
                 why + " (" + std::to_string(s().attempt) + " attempts)");
   }
   Say(why + ": retrying (attempt " + std::to_string(s().attempt + 1) + ")");
+  const GraspPlan& g = s().grasp;
+  GraspState& gs = In<GraspState>();
+  if (g.withdraw > 0 && (gs.phase == GraspPhase::kClosing || gs.phase == GraspPhase::kLift)) {
+    // Still under an overhang: out from under it with the base before the arm folds.
+    gs.empty = true;
+    gs.withdraw_goal = {s().pose.x + g.withdraw * g.out.x(), s().pose.y + g.withdraw * g.out.y(), s().pose.yaw};
+    EnterPhase(GraspPhase::kWithdraw);
+    return Done();
+  }
   Eigen::Isometry3d X_WE = CalcTcpPose(config_.arm, s().pose, s().q);
   Eigen::Isometry3d up = X_WE;
   up.translation().z() += config_.lift_height;
@@ -45,10 +54,14 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
   GraspState& gs = In<GraspState>();
   switch (gs.phase) {
     case P::kToStand: {
-      const bool arrived = Arrived(pose, g.base, config_.base_tolerance, config_.base_yaw_tolerance);
+      // Under an overhang the base first stands `withdraw` out from under it, the arm as at
+      // the grasp: the base carries the gripper in along the approach.
+      const Pose2d stand{g.base.x + g.withdraw * g.out.x(), g.base.y + g.withdraw * g.out.y(),
+                         g.base.yaw};
+      const bool arrived = Arrived(pose, stand, config_.base_tolerance, config_.base_yaw_tolerance);
       const bool stuck = !arrived && BaseStuck(pose);
       if (!arrived && !stuck) {
-        DriveBase(pose, WayToGraspStand(pose, g.base));
+        DriveBase(pose, WayToGraspStand(pose, stand));
         return Done();
       }
       Emit(StopBase());
@@ -62,6 +75,18 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
         }
         Say("the base is blocked " + off + " off the grasp stand: grasping from there");
       }
+      if (g.withdraw > 0) {
+        // The plan's pre-grasp (back along the approach) carried out from under it, and up to
+        // carry_in_rise higher within the headroom: an arm stretched out sags, and the gripper
+        // must pass over the edge of what the object stands on.
+        Eigen::Isometry3d X_out = g.X_WE_pregrasp;
+        X_out.translation().head<2>() += g.withdraw * g.out;
+        const double above = g.X_WE_pregrasp.translation().z() - g.X_WE.translation().z();
+        X_out.translation().z() += std::clamp(g.headroom - above - 0.01, 0.0, config_.carry_in_rise);
+        s().grasp.X_WE_pregrasp = X_out;
+        Say("something is above the object: the base carries the gripper " + Fmt(g.withdraw) +
+            " m in under it");
+      }
       // The pre-grasp of synthesis was checked with the whole robot; with the base standing
       // at the grasp it may be out of the arm's reach: come in along a shorter segment then.
       auto q = SolveApproachSetpoint(pose, g.X_WE, &s().grasp.X_WE_pregrasp);
@@ -73,10 +98,47 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
     }
     case P::kToPregrasp:
       Emit(StopBase());
-      if (ArmAt(s().q_target) && in_phase > 0.5) StartLine(g.X_WE_pregrasp, g.X_WE, P::kCloseIn);
+      if (ArmAt(s().q_target) && in_phase > 0.5) {
+        if (g.withdraw > 0) {
+          // The base carries the arm in to the plan's stand (not by the pre-grasp's offset
+          // from where the base stopped: that would add the stop's error to the grasp's).
+          gs.withdraw_goal = g.base;
+          Progress() = StandProgress{pose, s().time};
+          EnterPhase(P::kBaseIn);
+        } else {
+          StartLine(g.X_WE_pregrasp, g.X_WE, P::kCloseIn);
+        }
+      }
+      return Done();
+    case P::kBaseIn:
+      if (Arrived(pose, gs.withdraw_goal, config_.base_tolerance, config_.base_yaw_tolerance) ||
+          BaseStuck(pose) || in_phase > config_.carry_move_time) {
+        Emit(StopBase());
+        // The arm mends what the base missed.
+        StartLine(CalcTcpPose(config_.arm, pose, s().q), g.X_WE, P::kCloseIn);
+      } else {
+        DriveBase(pose, gs.withdraw_goal);
+      }
       return Done();
     case P::kCloseIn: {
       auto r = Line(e, &done);
+      if (!r && g.withdraw > 0) {
+        // Carried in by the base, a few cm off the stand: the grasp at full stretch may be
+        // just out of the arm's reach. The TCP up to 1.5 cm nearer the base still has the
+        // object between the pads (4.5 cm long); the arm goes there directly, a short move.
+        for (const double pull : {0.005, 0.01, 0.015}) {
+          Eigen::Isometry3d X_near = g.X_WE;
+          X_near.translation().head<2>() += pull * g.out;
+          if (auto q = SolveArmSetpoint(config_.arm, pose, X_near, config_.segment_limit_margin)) {
+            Say("the grasp is just out of reach from where the base stopped: " + Fmt(pull) +
+                " m nearer the base");
+            s().grasp.X_WE = X_near;
+            MoveArm(*q);
+            EnterPhase(P::kReachIn);
+            return Done();
+          }
+        }
+      }
       if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
       if (!done) return r;
       out_ = std::move(*r);
@@ -84,6 +146,15 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       EnterPhase(P::kClosing);
       return Done();
     }
+    case P::kReachIn:
+      Emit(StopBase());
+      if (ArmAt(s().q_target) && in_phase > 0.3) {
+        Emit(GripperCommand(config_.gripper_min));
+        EnterPhase(P::kClosing);
+      } else if (in_phase > config_.carry_move_time) {
+        return Fail(ErrorCode::kUnreachable, "the arm did not reach the grasp from where the base stopped");
+      }
+      return Done();
     case P::kClosing: {
       Emit(StopBase());
       if (in_phase < config_.gripper_settle) return Done();
@@ -94,15 +165,51 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
                      " m)");
       }
       Say("grasp verified: holding at opening " + Fmt(e.state.gripper_opening) + " m");
-      StartLine(g.X_WE, Rise(g.X_WE, config_.lift_height, s().grasp.keepout), P::kLift);
+      // Under an overhang only off what it stands on: the base backs it out from under first.
+      const double rise = std::clamp(g.headroom, 0.0, g.withdraw > 0 ? config_.overhang_lift : config_.lift_height);
+      if (rise < config_.lift_height && g.withdraw <= 0) {
+        Say("lifting " + Fmt(rise) + " m: something is " + Fmt(g.headroom) + " m above the gripper");
+      }
+      StartLine(g.X_WE, Rise(g.X_WE, rise, s().grasp.keepout), P::kLift);
       return Done();
     }
     case P::kLift: {
       auto r = Line(e, &done);
+      if (!r && g.withdraw > 0) {
+        Say("lift stopped (" + r.error().message + "): backing out from here");
+        r = Done();
+        done = true;
+      }
       if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
       if (!done) return r;
       out_ = std::move(*r);
       if (!e.state.gripper_holding) return Retry("the object slipped out while lifting");
+      if (g.withdraw > 0) {
+        gs.withdraw_goal = {pose.x + g.withdraw * g.out.x(), pose.y + g.withdraw * g.out.y(), pose.yaw};
+        Say("backing out " + Fmt(g.withdraw) + " m from under what is above the object");
+        EnterPhase(P::kWithdraw);
+        return Done();
+      }
+      gs.q_lifted = s().q_target;
+      MoveArm(CarryPose(config_));
+      EnterPhase(P::kToCarry);
+      return Done();
+    }
+    case P::kWithdraw: {
+      // The arm held where the lift left it; the base backs out.
+      const bool arrived = Arrived(pose, gs.withdraw_goal, config_.base_tolerance, config_.base_yaw_tolerance);
+      if (!arrived && !BaseStuck(pose) && in_phase <= config_.carry_move_time) {
+        DriveBase(pose, gs.withdraw_goal);
+        return Done();
+      }
+      Emit(StopBase());
+      if (gs.empty) {  // a retry: nothing held, fold and approach again
+        MoveArm(config_.camera_clear_q);
+        EnterPhase(P::kRefold);
+        return Done();
+      }
+      if (!arrived) Say("backing out stopped " + Fmt(Distance(pose, gs.withdraw_goal)) + " m short: carrying from here");
+      if (!e.state.gripper_holding) return Retry("the object was lost while backing out");
       gs.q_lifted = s().q_target;
       MoveArm(CarryPose(config_));
       EnterPhase(P::kToCarry);

@@ -5,6 +5,7 @@
 // the placement seen. Pure: the caller supplies the camera frames and decides where and when an
 // answer is computed (the server: on a worker thread, delivered on a later cycle).
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <utility>
@@ -28,6 +29,10 @@ struct AnswerConfig {
   int camera_stride = 1;            ///< pixels used per look (every stride-th in u and v)
   double obstacle_radius = 1.0;     ///< obstacle points farther than this from the object are
                                     ///< ignored by grasp selection [m]
+  double roof_radius = 0.45;         ///< structure this near the object (xy) and higher than
+  double roof_min_height = 0.17;     ///< this (and 2 cm above the object) may hold a roof [m]
+  double obstacle_noise_radius = 0.03;  ///< … and those with fewer than obstacle_noise_neighbours
+  int obstacle_noise_neighbours = 3;    ///< others this close (depth noise) [m]
   double own_body_radius = 0.5;     ///< obstacle points this close to the capturing base centre
                                     ///< are the robot itself [m]
   int min_target_points = 20;       ///< a look sees its colour with at least this many pixels
@@ -60,6 +65,42 @@ struct GraspSynthesis {
 /// by the arm alone. A grasp from above reaches a high table's top only with a short object.
 bool CanReleaseAt(const TaskConfig& task, const core::Pose2d& X_WB, const Eigen::Isometry3d& X_WE,
                   double bottom, double top);
+
+/// What is above a grasp (a bench's board, a shelf's upper board), from the obstacle points.
+struct GraspClearance {
+  /// How far the gripper rises from the grasp before it meets an obstacle point above it [m].
+  double headroom = std::numeric_limits<double>::infinity();
+  /// How far the TCP backs out along `out` before nothing is above the gripper's way out; 0:
+  /// nothing is overhead [m].
+  double withdraw = 0;
+  Eigen::Vector2d out = Eigen::Vector2d::Zero();  ///< unit, horizontal, from the object towards
+                                                  ///< the base (back along the approach)
+};
+
+/// The clearance of a grasp with the TCP at X_WE and the base at X_WB (W), among `obstacles`
+/// (3×N, W): the points over a corridor `corridor_half_width` wide running from the gripper
+/// back along the approach's horizontal (towards the base for a vertical one) for `reach` [m],
+/// higher than the gripper's own band (up to `band` above the TCP) and than `min_height` (what
+/// stands about on the floor, a ball's top seen over its hidden underside) and with nothing in
+/// that band under them (a board, not a wall) are overhead. withdraw takes the TCP `margin` past
+/// the last of them.
+GraspClearance CalcGraspClearance(const Eigen::Matrix3Xd& obstacles, const Eigen::Isometry3d& X_WE,
+                                  const core::Pose2d& X_WB, double corridor_half_width = 0.07,
+                                  double reach = 0.6, double band = 0.035, double margin = 0.07,
+                                  double min_height = 0.17);
+
+/// A roof hypothesised over an object from structure the views cut off (3×N points, W): when
+/// obstacle points beside the object at p_WO that were seen up to the limit of a view
+/// (TaskAnswers: AnswerConfig::roof_radius, roof_min_height) stand round it — on sides more
+/// than 120° apart as seen from the object — a board may span them above what any view saw (a
+/// bench's board, a shelf's upper board: the camera, 0.5 m high and pitched down, sees nothing
+/// higher than 0.5 m − 0.22 m per metre ahead, and nothing nearer than 0.5 m). The roof fills
+/// their extent (along their principal axes, grown by 2 cm) on a `spacing` grid at the height
+/// of the highest of them (the lowest a board over them can be), and no lower than
+/// `object_top` + 4 cm. Empty when they do not stand round it.
+Eigen::Matrix3Xd HypothesiseRoof(const std::vector<Eigen::Vector3d>& cut_off,
+                                 const Eigen::Vector3d& p_WO, double object_top,
+                                 double spacing = 0.02);
 
 /// A grasp synthesis algorithm: the object's oriented model and the obstacles around it → grasps.
 /// The default is the seed's (SeedGraspSynthesiser); another algorithm is one class.
@@ -155,6 +196,8 @@ class TaskAnswers {
   const TaskFindings& findings() const { return findings_; }
   /// The obstacle cloud of grasp selection (W).
   const Eigen::Matrix3Xd& obstacles() const { return obstacles_; }
+  /// Step 3's obstacle points beside the object seen up to the limit of a view (W).
+  const std::vector<Eigen::Vector3d>& cut_off() const { return cut_off_; }
   /// The merged object model (W), as tracked.
   const perception::PointCloud& object_model() const { return object_model_; }
 
@@ -181,6 +224,11 @@ class TaskAnswers {
   std::vector<perception::PointCloud> object_views_, surface_views_;
   perception::PointCloud object_model_;
   Eigen::Matrix3Xd obstacles_ = Eigen::Matrix3Xd(3, 0);
+  // Step 3's obstacle points beside the object seen up to the limit of a view (structure that
+  // may go on above what was seen), and the object's top in those views [m].
+  std::vector<Eigen::Vector3d> cut_off_;
+  Eigen::Matrix3Xd denoised_ = Eigen::Matrix3Xd(3, 0);  // obstacles_ without lone points
+  double object_top_ = 0;
   Eigen::Matrix3Xd support_ = Eigen::Matrix3Xd(3, 0);
   std::optional<perception::PlacingPose> placing_;  // step 10's, with the object it placed
   Eigen::Matrix3Xd placed_object_ = Eigen::Matrix3Xd(3, 0);

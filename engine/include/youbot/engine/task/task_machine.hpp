@@ -1,5 +1,6 @@
 #pragma once
 #include <array>
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -167,6 +168,13 @@ struct TaskConfig {
                                     ///< object when straight it would pass nearer than this [m]
   double circle_min_pass = 0.45;    ///< … or straight to the view pose when that way passes
                                     ///< the object this far off (chassis half-width + 0.27) [m]
+  double carry_in_rise = 0.025;     ///< step 6: the base carries the gripper in this much above
+                                    ///< the pre-grasp when the headroom allows (the arm then
+                                    ///< lowers it) [m]
+  double overhang_lift = 0.02;      ///< step 6: under an overhang the grasp rises this much
+                                    ///< (within the headroom) before the base backs it out [m]
+  double carry_move_time = 10;      ///< step 6: the base carrying the arm in or out from under an
+                                    ///< overhang stops after this long [s]
   double carry_block_time = 4;      ///< step 6: the arm not at the carry pose after this long is
   double carry_withdraw = 0.35;     ///< blocked (a board above): the base backs out this far [m]
   double view_timeout = 15;         ///< step 3: a view pose not reached in this long is skipped
@@ -242,6 +250,14 @@ struct GraspPlan {
   int admissible = 0;                ///< admissible grasps generated
   int feasible = 0;                  ///< feasible after selection
   double score = 0;
+  /// Under an overhang (a bench's board, a shelf's upper board over the object): the gripper
+  /// rises no more than `headroom` after closing [m], and the base carries the TCP `withdraw`
+  /// along `out` (unit, horizontal, W: from the object towards where the robot stands) in and
+  /// out from under it with the arm held still, before and after the arm moves alone [m].
+  /// withdraw 0: nothing is overhead.
+  double headroom = std::numeric_limits<double>::infinity();
+  double withdraw = 0;
+  Eigen::Vector2d out = Eigen::Vector2d::Zero();
 };
 
 /// Placing motion (steps 10–11).
@@ -265,10 +281,15 @@ struct PlacePlan {
 enum class CirclePhase { kDrive, kLook };
 /// Step 6: to the grasp stand, the pre-grasp, in along the approach, close, (check), lift, to
 /// the carry pose; after an empty grasp: back off upwards, fold, approach again.
-/// A carry pose the arm does not reach (raised into a bench's board over the grasp) backs the
-/// base out first (kCarryWithdraw) and raises it again.
+/// Under an overhang (GraspPlan::withdraw) the stand and the pre-grasp lie `withdraw` out from
+/// under it: the base carries the arm, held as at the grasp, in (kBaseIn; the arm then mends
+/// what the base missed, kCloseIn, or goes straight to the grasp when that line is just out of
+/// reach, kReachIn) and, after a lift within the headroom, out again (kWithdraw). A carry pose
+/// the arm does not reach (raised into a board over the grasp all the same) backs the base out
+/// first (kCarryWithdraw) and raises it again.
 enum class GraspPhase {
-  kToStand, kToPregrasp, kCloseIn, kClosing, kLift, kToCarry, kCarryWithdraw, kBackOff, kRefold
+  kToStand, kToPregrasp, kBaseIn, kCloseIn, kReachIn, kClosing, kLift, kWithdraw, kToCarry,
+  kCarryWithdraw, kBackOff, kRefold
 };
 /// Step 12: to the place stand (or, when the arm alone misses the pre-place, a stand from which
 /// the whole robot comes down), the pre-place, lower, open, retreat, fold, back away and check;
@@ -343,8 +364,9 @@ struct GraspState {
   Segment segment;
   StandProgress progress;
   core::ArmVector q_lifted = core::ArmVector::Zero();  ///< the arm's set-point after the lift
-  core::Pose2d withdraw_goal;   ///< kCarryWithdraw: where the base backs out to
+  core::Pose2d withdraw_goal;   ///< kBaseIn, kWithdraw, kCarryWithdraw: where the base drives to
   bool withdrew = false;        ///< … done once
+  bool empty = false;           ///< kWithdraw after an empty grasp: fold, then approach again
 };
 /// Step 12.
 struct PlaceState {

@@ -17,6 +17,11 @@ struct PreprocessParams {
 /// Density filter (5.4 corrected, PCL StatisticalOutlierRemoval): indices of the points kept.
 std::vector<int> CalcDensityFilter(const Eigen::Matrix3Xd& points, int k, double std_mul);
 
+/// Radius filter (PCL RadiusOutlierRemoval): indices of the points with at least
+/// `min_neighbours` others within `radius` [m]. Obstacle points: a lone floor pixel that depth
+/// noise lifted above the floor fit's threshold goes, surfaces stay.
+std::vector<int> CalcRadiusFilter(const Eigen::Matrix3Xd& points, double radius, int min_neighbours);
+
 /// Uniformity filter (5.5 corrected): a greedy Poisson-disk subset in which no two points are
 /// closer than min_spacing, visiting points in index order (k-d tree radius queries).
 std::vector<int> CalcUniformityFilter(const Eigen::Matrix3Xd& points, double min_spacing);

@@ -19,6 +19,9 @@ struct SelectionParams {
   double pregrasp_distance = 0.08;   ///< pre-grasp TCP this far back along −a_G [m]
   double limit_margin = 0.02;        ///< joint-limit safety margin [rad]
   int rho2_samples = 9;              ///< coarse ρ2 scan over the admissible range
+  double limit_clearance = 0;        ///< the scan stops at a ρ2 whose joints keep this off their
+                                     ///< limits (else takes the one that keeps the most) [rad];
+                                     ///< 0: the first collision-free one
   double floor_clearance = 0.002;    ///< gripper and links stay this far above z = 0 [m]
   /// A grasp whose gripper would reach below floor_clearance is raised (along z) to
   /// floor_clearance + floor_lift_clearance, by at most max_floor_lift, when each pad then
@@ -26,6 +29,10 @@ struct SelectionParams {
   double floor_lift_clearance = 0.004;
   double max_floor_lift = 0.03;
   double floor_lift_contact = 0.5;
+  /// A gripper that meets P_obst at the grasp or the pre-grasp (the board or pedestal the object
+  /// stands on) is raised in these steps, up to max_floor_lift, while the pads hold as above;
+  /// 0: not raised [m].
+  double support_lift_step = 0.003;
   int min_pad_points = 5;
   double obstacle_margin = 0.0;      ///< cuboids grown by this against P_obst [m]
   double link_width = 0.06;          ///< cross-section of the arm-link cuboids [m]
