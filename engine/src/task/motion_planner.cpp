@@ -66,6 +66,12 @@ bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Ma
   return clear;
 }
 
+double CalcFootprintGap(const core::Pose2d& X_WB, const Eigen::Vector2d& p_W) {
+  const double c = std::cos(X_WB.yaw), s = std::sin(X_WB.yaw);
+  const double dx = p_W.x() - X_WB.x, dy = p_W.y() - X_WB.y;
+  return std::max(std::abs(c * dx + s * dy) - 0.285, std::abs(-s * dx + c * dy) - 0.1785);
+}
+
 int CountFootprintPoints(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
                          double clearance) {
   int n = 0;

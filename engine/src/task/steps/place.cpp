@@ -242,8 +242,8 @@ core::Expected<TaskTransition> Machine::Place(const CycleMeasured& e) {
 // Backing off to look (kBackAway) with nothing watching behind ran the chassis into a wall's
 // end beside the table, short of the camera's near limit, and the check saw nothing in four
 // looks. Blocked: a proximity ray hits within verify_block_distance of the chassis one step
-// further on the way (the hits are kept for choosing another stand), or the base has come no
-// 1 cm nearer the stand for verify_progress_time (something the rays miss).
+// further on the way, and nearer it than now (the hits are kept for choosing another stand), or
+// the base has come no 1 cm nearer the stand for verify_progress_time (something the rays miss).
 bool Machine::BackAwayBlocked(const CycleMeasured& e) {
   PlaceState& ps = In<PlaceState>();
   const Pose2d& pose = e.state.odometry;
@@ -268,7 +268,9 @@ bool Machine::BackAwayBlocked(const CycleMeasured& e) {
       ps.blockers.conservativeResize(2, ps.blockers.cols() + 1);
       ps.blockers.col(ps.blockers.cols() - 1) = h;
     }
-    blocked = blocked || !IsFootprintClear(ahead, h, config_.verify_block_distance);
+    // Nearer one step on, and near: pressed against it already, a way that leaves it is free.
+    const double gap = CalcFootprintGap(ahead, h);
+    blocked = blocked || (gap < config_.verify_block_distance && gap < CalcFootprintGap(pose, h) - 0.001);
   }
   return blocked;
 }

@@ -31,6 +31,10 @@ core::BaseTwist CalcBaseApproachTwist(const core::Pose2d& X_WB, const core::Pose
 /// X_WB contains none of the points p_W (2×N, in W).
 bool IsFootprintClear(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
                       double clearance);
+/// How far the point p_W lies outside the chassis footprint of a base at X_WB, in the sense of
+/// the grown footprints above (it is inside the one grown by c when the gap is below c; negative
+/// inside the chassis) [m].
+double CalcFootprintGap(const core::Pose2d& X_WB, const Eigen::Vector2d& p_W);
 /// How many of the points p_W (2×N, in W) that footprint contains.
 int CountFootprintPoints(const core::Pose2d& X_WB, const Eigen::Ref<const Eigen::Matrix2Xd>& p_W,
                          double clearance);

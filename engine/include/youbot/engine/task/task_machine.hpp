@@ -150,7 +150,7 @@ struct TaskConfig {
   double verify_restand_turn = 0.6; ///< … moved round the placed object by ± this [rad], the side
                                     ///< away from what blocked it first
   double verify_block_distance = 0.06;  ///< a ray hit this close to the chassis a step ahead
-                                        ///< on the way back blocks it [m]
+                                        ///< on the way back, and nearer than now, blocks it [m]
   double verify_progress_time = 1.5;    ///< no 1 cm nearer the back-off stand for this long
                                         ///< blocks it too (pushing against what the rays miss) [s]
   double verify_near = 0.7;         ///< a look from nearer (the object cut off by the view's
