@@ -1,5 +1,6 @@
 #include "youbot/perception/cloud/preprocessing.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -11,6 +12,7 @@
 #include <pcl/search/kdtree.h>
 
 #include "youbot/perception/cloud/point_index.hpp"
+#include "youbot/perception/place/place_planner.hpp"
 
 #include "pcl_conversions.hpp"
 
@@ -26,6 +28,53 @@ Eigen::Matrix3Xd Columns(const Eigen::Matrix3Xd& m, const std::vector<int>& idx)
 }
 
 }  // namespace
+
+PointCloud CompleteByHalfTurn(const PointCloud& cloud, double top_band, int min_top) {
+  const Eigen::Index n = cloud.points.cols();
+  if (n < 20 || cloud.viewpoints.empty() || cloud.view.size() != static_cast<std::size_t>(n)) {
+    return cloud;
+  }
+  std::vector<double> z(cloud.points.row(2).begin(), cloud.points.row(2).end());
+  const auto k = static_cast<std::ptrdiff_t>(z.size() - 1 - z.size() / 50);
+  std::nth_element(z.begin(), z.begin() + k, z.end());
+  const double top = z[static_cast<std::size_t>(k)];
+  std::vector<Eigen::Index> band;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (cloud.points(2, i) >= top - top_band) band.push_back(i);
+  }
+  if (static_cast<int>(band.size()) < min_top) return cloud;
+  // The area centroid of the band's convex hull (PCL): the top rows of the seen sides, also in
+  // the band, lie on its outline and do not pull it their way as they would a mean.
+  const std::vector<Eigen::Vector2d> hull = CalcHull2d(cloud.points(Eigen::all, band), false, 0.0);
+  if (hull.size() < 3) return cloud;
+  double area = 0;
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  for (std::size_t i = 0; i < hull.size(); ++i) {
+    const Eigen::Vector2d& a = hull[i];
+    const Eigen::Vector2d& b = hull[(i + 1) % hull.size()];
+    const double cross = a.x() * b.y() - b.x() * a.y();
+    area += cross;
+    c += cross * (a + b);
+  }
+  if (std::abs(area) < 1e-8) return cloud;
+  c /= 3.0 * area;
+  const auto turn = [&](const Eigen::Vector3d& p) {
+    return Eigen::Vector3d(2 * c.x() - p.x(), 2 * c.y() - p.y(), p.z());
+  };
+  PointCloud out = cloud;
+  const int views = static_cast<int>(cloud.viewpoints.size());
+  for (const Eigen::Vector3d& v : cloud.viewpoints) out.viewpoints.push_back(turn(v));
+  out.points.conservativeResize(3, 2 * n);
+  out.view.resize(static_cast<std::size_t>(2 * n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    out.points.col(n + i) = turn(cloud.points.col(i));
+    out.view[static_cast<std::size_t>(n + i)] = cloud.view[static_cast<std::size_t>(i)] + views;
+  }
+  if (cloud.rgb.size() == static_cast<std::size_t>(n)) {
+    out.rgb.insert(out.rgb.end(), cloud.rgb.begin(), cloud.rgb.end());
+  }
+  return out;
+}
 
 std::vector<int> CalcDensityFilter(const Eigen::Matrix3Xd& points, int k, double std_mul) {
   if (points.cols() <= k) {

@@ -584,7 +584,28 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
   Eigen::Matrix3Xd obstacles(3, seen.cols() + roof.cols());
   obstacles << seen, roof;
   GraspSynthesis synthesis = synthesiser_->Synthesise(*oriented, obstacles, s);
-  const std::string release_note = PreferReleasable(s, &synthesis);
+  std::string completion_note;
+  if (!synthesis.ranked || synthesis.ranked->empty()) {
+    // No feasible grasp on two faces that were seen (views blocked, a box square to the views:
+    // few pairs, or none): the sides never seen are hypothesised, the cloud turned half a turn
+    // about its top's centre. The grasp then closes on one of them; step 6's holding check
+    // confirms it.
+    const perception::PointCloud completed = perception::CompleteByHalfTurn(object_model_);
+    if (completed.size() > object_model_.size()) {
+      if (auto whole = perception::PreprocessCloud(completed)) {
+        GraspSynthesis hypothesised = synthesiser_->Synthesise(*whole, obstacles, s);
+        if (hypothesised.ranked && !hypothesised.ranked->empty()) {
+          synthesis = std::move(hypothesised);
+          completion_note = "no feasible grasp on the faces seen: the sides not seen are "
+                            "assumed to mirror the seen ones";
+        }
+      }
+    }
+  }
+  std::string release_note = PreferReleasable(s, &synthesis);
+  if (!completion_note.empty()) {
+    release_note = completion_note + (release_note.empty() ? "" : "; " + release_note);
+  }
   const std::vector<perception::GraspCandidate>& candidates = synthesis.admissible;
   findings_.admissible_grasps = static_cast<int>(candidates.size());
   std::vector<ListedGrasp> listed;  // what the dashboard draws: the best feasible, else admissible

@@ -92,6 +92,33 @@ TEST(TaskAnswers, FourViewsOfACubeOnTheFloorGiveAFeasibleGraspOnTheCube) {
   EXPECT_GT(answers.object_model().size(), 100);
 }
 
+// Two views a quarter turn apart, each square to one face of the cube (views 3 and 4 blocked,
+// the wide batch's scene 4058): no face is seen opposite another, and the seen points alone
+// give no grasp. The faces never seen are assumed to mirror the seen ones: the grasp closes on
+// a seen face and its opposite, opening for the cube's true width.
+TEST(TaskAnswers, ACubeSeenOnTwoAdjacentFacesOnlyIsGraspedAcrossAFaceAssumedOpposite) {
+  core::Scene scene = test::LoadTestScene("grasp_small_cube");
+  core::SceneObject& cube = scene.objects.front();
+  cube.X_WO.linear() = Eigen::Matrix3d::Identity();  // faces along x and y
+  Views v(scene);
+  v.poses = {{v.p_WO.x() - 0.65, v.p_WO.y(), 0.0}, {v.p_WO.x(), v.p_WO.y() + 0.65, -M_PI / 2}};
+  TaskAnswers answers(v.Config(), AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  v.Take(answers, s);
+  const auto e = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+  ASSERT_TRUE(e && std::holds_alternative<GraspsSynthesised>(*e));
+  const auto& g = std::get<GraspsSynthesised>(*e);
+  ASSERT_TRUE(g.ok) << g.message;
+  EXPECT_NE(g.message.find("assumed to mirror the seen ones"), std::string::npos) << g.message;
+  // Across two faces: the closing axis along x or y, the TCP over the cube's centre, and the
+  // opening the cube's 3 cm plus the clearance the pads keep (not a pinch on a phantom face).
+  const Eigen::Vector3d closing = g.plan.X_WE.linear().col(1);
+  EXPECT_GT(std::max(std::abs(closing.x()), std::abs(closing.y())), 0.97);
+  EXPECT_LT((g.plan.X_WE.translation() - v.p_WO).head<2>().norm(), 0.008);
+  EXPECT_GT(g.plan.opening, 0.03);
+  EXPECT_LT(g.plan.opening, 0.03 + 0.012);
+}
+
 TEST(TaskAnswers, NoViewOfTheObjectIsObjectNotFoundNotACrash) {
   TaskAnswers answers(TaskConfig{}, AnswerConfig{}, Filter("green"), Filter("blue"));
   TaskState s;
@@ -139,8 +166,10 @@ TEST(TaskAnswers, APluggedGraspAlgorithmDecidesTheGraspAndItsFailureIsReported) 
   const auto e = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
   ASSERT_TRUE(e && std::holds_alternative<GraspsSynthesised>(*e));
   const auto& g = std::get<GraspsSynthesised>(*e);
-  EXPECT_EQ(side->calls, 1);
-  EXPECT_GT(side->points, 100);  // it was given the merged model
+  // Given the merged model, and when that gave no feasible grasp, the model completed by
+  // symmetry (more points).
+  EXPECT_EQ(side->calls, 2);
+  EXPECT_GT(side->points, 100);
   EXPECT_FALSE(g.ok);
   EXPECT_NE(g.message.find("no side grasp reachable"), std::string::npos) << g.message;
   ASSERT_TRUE(answers.findings().feasible_grasps);

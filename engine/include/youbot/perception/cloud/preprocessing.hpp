@@ -36,6 +36,17 @@ Eigen::Matrix3Xd CalcNormals(const Eigen::Matrix3Xd& points, const Eigen::Matrix
 Eigen::Matrix3Xd SmoothNormals(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                                int k);
 
+/// Symmetric completion of an object seen from few sides (after Bohg et al., "Mind the gap",
+/// ICRA 2011, who mirror the cloud about a vertical plane through the object's centre): the
+/// cloud turned half a turn about the vertical axis through the centre of its top: the area
+/// centroid of the convex hull of the points within top_band of its 98th-percentile z (the
+/// centre of a box's, a can's or a lying block's top, seen whole from above). The copy is appended, each point with its
+/// view's viewpoint turned likewise, so that its normals face outwards. A box seen on two
+/// adjacent faces gets the two opposite ones; a ball, a can, a lying block the side never seen.
+/// @returns the cloud unchanged when it has fewer than 20 points, no viewpoints, or fewer than
+///          min_top points in the top band.
+PointCloud CompleteByHalfTurn(const PointCloud& cloud, double top_band = 0.003, int min_top = 10);
+
 /// The whole stage: density filter → uniformity filter → normals (estimated on the
 /// density-filtered cloud, so spacing does not degrade them) → optional smoothing.
 /// @returns kInvalidArgument when the cloud has no viewpoints for its points; kNotFound when
