@@ -47,7 +47,7 @@ struct GenerationParams {
   /// contact test's points facing that pad) must be at least L_min + min_squeeze apart: a part
   /// thinner than the fully closed gripper, or hardly thicker, is not held (the task calls a
   /// grasp that closes to within its empty margin of L_min empty; the runner passes that) [m].
-  double min_squeeze = 0.0025;
+  double min_squeeze = 0.004;
   double friction_angle = 0.44;     ///< ≈ 25°, friction coefficient ≈ 0.47
   double vertical_snap = 0.1745;    ///< approaches within this of straight down are snapped
                                     ///< to exactly vertical (W of 5.20 needs a_G ∥ z) [rad]
