@@ -566,6 +566,7 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
       if (object_upright_ && !stood_upright_) {
         stood_upright_ = true;
         stood_height_ = object_height_;
+        stood_width_ = width;
       }
     }
   }
@@ -922,12 +923,16 @@ TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& ca
   }
   e.on_surface = highest > top + 0.005 && over_surface;
   // An object that stood upright (taller than 1.15 × its width where it was seen first) must
-  // stand as tall again: seen at under 3/4 of its height it fell over (a standing can now lies).
+  // stand as tall again: seen nearer its height lying than standing, it fell over (below).
   // Also when the plan laid it on a side: that happens only to one that fell before a grasp held
   // it (and was modelled lying), and lying it is not where the user had it standing — the old
   // batch's false success, seed 29, was such a can reported placed.
+  // Nearer its height lying than standing: below the middle between how tall it stood and its
+  // widest extent then (a 5.6 cm block fallen on its 3.8 cm side is 0.67 of its height, and
+  // "under 3/4" was once read a false success; held-out scene 6098).
   const double expected = stood_upright_ ? stood_height_ : object_height_;
-  e.fell_over = e.on_surface && stood_upright_ && highest - top < 0.75 * expected;
+  const double fell_below = stood_width_ > 0 ? 0.5 * (stood_height_ + stood_width_) : 0.75 * expected;
+  e.fell_over = e.on_surface && stood_upright_ && highest - top < fell_below;
   // Seen lower than it stood, but reaching the view's upper edge (a high table seen from too far
   // back): it may stand taller above the view. Not known from here — not a fall.
   bool at_edge = false;

@@ -275,6 +275,46 @@ TEST(TaskAnswers, ACanThatStoodWhenFirstSeenAndIsPlacedLyingFellOver) {
   EXPECT_NE(e.message.find("grasped lying"), std::string::npos) << e.message;
 }
 
+// A block 5.5 cm tall and 4.5 cm wide, seen standing, then lying on the table on its 4.5 cm
+// side: 0.82 of its height, above the old "under 3/4" line (held-out scene 6098's false
+// success was such a block, 0.67 with noise), nearer its width than its height: it fell over.
+TEST(TaskAnswers, ABlockThatStoodAndLiesOnASideNearlyAsTallFellOver) {
+  const auto block = [](bool lying, double table) {
+    const std::string z = std::to_string(table + (lying ? 0.0225 : 0.0275));
+    std::string objects = R"({"id": "target", "shape": "box", "size": [0.03, 0.045, 0.055],
+        "position": [0.9, 0, )" + z + R"(], "rpy": [)" + (lying ? "1.5708" : "0") +
+                          R"(, 0, 0.3], "colour": "#22aa44", "mass": 0.05})";
+    if (table > 0) {
+      objects += R"(, {"id": "table", "shape": "box", "size": [0.4, 0.4, )" + std::to_string(table) +
+                 R"(], "position": [0.9, 0, )" + std::to_string(table / 2) +
+                 R"(], "colour": "#2244cc", "fixed": true})";
+    }
+    auto scene = hw::ParseScene(R"({"robot": {"x": 0, "y": 0, "yaw": 0}, "objects": [)" + objects + "]}");
+    EXPECT_TRUE(scene.has_value()) << (scene ? "" : scene.error().message);
+    return scene ? *scene : core::Scene{};
+  };
+  TaskAnswers answers(TaskConfig{}, AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  Views v(block(false, 0));
+  v.Take(answers, s);
+  answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+  for (const bool lying : {true, false}) {
+    const core::Scene placed = block(lying, 0.1);
+    hw::RaycastCamera camera{placed, hw::RaycastCameraConfig{}};
+    s.place.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.9, 0, 0.1));
+    s.pose = {0.2, 0, 0};  // backed off, facing it
+    const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
+      return camera.Render(hw::CalcCameraPose(s.pose));
+    };
+    const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
+    ASSERT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
+    const PlacementVerified& r = std::get<PlacementVerified>(*e);
+    ASSERT_TRUE(r.seen) << r.message;
+    EXPECT_TRUE(r.on_surface) << r.message;
+    EXPECT_EQ(r.fell_over, lying) << r.message;  // standing again, it did not
+  }
+}
+
 TEST(TaskAnswers, ACanLyingFromTheStartIsPlacedAsItLay) {
   const PlacementVerified e = VerifyLyingCan(false);
   ASSERT_TRUE(e.seen) << e.message;

@@ -235,7 +235,8 @@ class TaskAnswers {
   double object_height_ = 0;     ///< the merged model's height as it stood [m] …
   bool object_upright_ = false;  ///< … taller than 1.15 × its width: kept upright
   bool stood_upright_ = false;   ///< some model of this task's object was upright …
-  double stood_height_ = 0;      ///< … the first such model's height: how it stood [m]
+  double stood_height_ = 0;      ///< … the first such model's height: how it stood [m] …
+  double stood_width_ = 0;       ///< … and its widest horizontal extent [m]
   TaskFindings findings_;
 };
 
