@@ -223,12 +223,8 @@ namespace {
 
 // A green can 0.9 m ahead, standing (rpy 0) or lying (axis along y), on the floor or on a
 // 0.1 m blue table.
-core::Scene CanScene(bool lying, double table) {
-  const double r = 0.015, l = 0.06;
-  const double z = table + (lying ? r : l / 2);
-  std::string objects = R"({"id": "target", "shape": "cylinder", "radius": 0.015, "length": 0.06,
-      "position": [0.9, 0, )" + std::to_string(z) + R"(], "rpy": [)" + (lying ? "1.5708" : "0") +
-                        R"(, 0, 0], "colour": "#22aa44", "mass": 0.05})";
+// The object (its scene JSON) at (0.9, 0), on a 0.4 m blue table `table` high (none at 0).
+core::Scene SceneOnTable(std::string objects, double table) {
   if (table > 0) {
     objects += R"(, {"id": "table", "shape": "box", "size": [0.4, 0.4, )" + std::to_string(table) +
                R"(], "position": [0.9, 0, )" + std::to_string(table / 2) +
@@ -237,6 +233,15 @@ core::Scene CanScene(bool lying, double table) {
   auto scene = hw::ParseScene(R"({"robot": {"x": 0, "y": 0, "yaw": 0}, "objects": [)" + objects + "]}");
   EXPECT_TRUE(scene.has_value()) << (scene ? "" : scene.error().message);
   return scene ? *scene : core::Scene{};
+}
+
+core::Scene CanScene(bool lying, double table) {
+  const double r = 0.015, l = 0.06;
+  const double z = table + (lying ? r : l / 2);
+  return SceneOnTable(R"({"id": "target", "shape": "cylinder", "radius": 0.015, "length": 0.06,
+      "position": [0.9, 0, )" + std::to_string(z) + R"(], "rpy": [)" + (lying ? "1.5708" : "0") +
+                          R"(, 0, 0], "colour": "#22aa44", "mass": 0.05})",
+                      table);
 }
 
 // Step 12's look at a can lying on the table where it was placed, after the task modelled it
@@ -281,17 +286,10 @@ TEST(TaskAnswers, ACanThatStoodWhenFirstSeenAndIsPlacedLyingFellOver) {
 TEST(TaskAnswers, ABlockThatStoodAndLiesOnASideNearlyAsTallFellOver) {
   const auto block = [](bool lying, double table) {
     const std::string z = std::to_string(table + (lying ? 0.0225 : 0.0275));
-    std::string objects = R"({"id": "target", "shape": "box", "size": [0.03, 0.045, 0.055],
+    return SceneOnTable(R"({"id": "target", "shape": "box", "size": [0.03, 0.045, 0.055],
         "position": [0.9, 0, )" + z + R"(], "rpy": [)" + (lying ? "1.5708" : "0") +
-                          R"(, 0, 0.3], "colour": "#22aa44", "mass": 0.05})";
-    if (table > 0) {
-      objects += R"(, {"id": "table", "shape": "box", "size": [0.4, 0.4, )" + std::to_string(table) +
-                 R"(], "position": [0.9, 0, )" + std::to_string(table / 2) +
-                 R"(], "colour": "#2244cc", "fixed": true})";
-    }
-    auto scene = hw::ParseScene(R"({"robot": {"x": 0, "y": 0, "yaw": 0}, "objects": [)" + objects + "]}");
-    EXPECT_TRUE(scene.has_value()) << (scene ? "" : scene.error().message);
-    return scene ? *scene : core::Scene{};
+                            R"(, 0, 0.3], "colour": "#22aa44", "mass": 0.05})",
+                        table);
   };
   TaskAnswers answers(TaskConfig{}, AnswerConfig{}, Filter("green"), Filter("blue"));
   TaskState s;
