@@ -70,6 +70,7 @@ class Tester {
     const double z_lo = approx ? z_back : std::min(z_back, root);
     const bool swept = approx ? p_.approach_clearance > 0 : true;
     const double c = std::cos(p_.friction_angle);
+    const int min_hits = std::max(1, p_.finger_min_points);
     const int n_open = static_cast<int>(openings.size());
     state_.assign(n_open, Opening());
     alive_.clear();
@@ -108,12 +109,14 @@ class Tester {
         for (int side = 0; side < 2; ++side) {
           if (!(sides & (side == 0 ? kPos : kNeg))) continue;
           const double ys = side == 0 ? y : -y;  // mirrored: the finger at +hl
+          bool hit = false;
           if (near_pad) {  // CheckLocalPlane on the pad, no tolerance: (q − pad)·(±s) ≥ 0 fails
             const double dy = ys - hl;
-            if (xx + dy * dy + dzz_pad < r_pad2 && dy >= 0) blocked = true;
+            if (xx + dy * dy + dzz_pad < r_pad2 && dy >= 0) hit = true;
           }
           // Finger cuboid swept back along −a (the exact algorithm's C1/C2 is part of it).
-          if (in_finger && ys > hl && ys < hl + L4) blocked = true;
+          if (in_finger && ys > hl && ys < hl + L4) hit = true;
+          if (hit && ++o.hits[side] >= min_hits) blocked = true;
           if (in_band && InContactBand(x, ys, z, hl)) o.contact[side] += q.n;
         }
         if (in_palm && (approx ? xx + y * y + dzz_palm < r_palm2 : std::abs(y) < hl + L4)) {
@@ -182,6 +185,7 @@ class Tester {
     Vector3d contact[2] = {Vector3d::Zero(), Vector3d::Zero()};  // [+y pad, −y pad]
     double sum[2] = {0, 0};
     int count[2] = {0, 0};
+    int hits[2] = {0, 0};  // points in each finger's regions so far
   };
 
   const GenerationParams& p_;

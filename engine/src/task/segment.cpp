@@ -112,6 +112,25 @@ core::Expected<TaskTransition> Machine::Line(const CycleMeasured& e, bool* done)
     q = SolveArmSetpoint(config_.arm, pose, X_near, config_.segment_limit_margin);
   }
   if (!q) {
+    // Still out: a joint a little past its range (joint 4 by 3 mrad, joint 2 by 7 mrad at full
+    // stretch under a board, the base stopped a few mm off its stand) is held at its limit when
+    // the TCP then stays within segment_limit_slack of the segment (the pads are 2 cm wide).
+    if (auto beyond = SolveArmSetpoint(config_.arm, pose, X_WE, -0.05)) {
+      const double m = config_.segment_limit_margin;
+      const ArmVector held = beyond->cwiseMax(config_.arm.q_min + ArmVector::Constant(m))
+                                 .cwiseMin(config_.arm.q_max - ArmVector::Constant(m));
+      const double off = (CalcTcpPose(config_.arm, pose, held).translation() - X_WE.translation()).norm();
+      if (off <= config_.segment_limit_slack) {
+        if (!seg.held_at_limit) {
+          Say("a joint is held at its limit along the segment (" + q.error().message + "): the TCP " +
+              Fmt(off) + " m off it");
+        }
+        seg.held_at_limit = true;
+        q = held;
+      }
+    }
+  }
+  if (!q) {
     if (whole && seg.paused + dt <= config_.line_hold_timeout) {
       seg.paused += dt;  // the base lags its share of the segment: wait for it
       return Done();

@@ -213,7 +213,23 @@ GraspSynthesis SeedGraspSynthesiser::Synthesise(const perception::OrientedCloud&
   sel.limit_clearance = overhead ? 0.15 : 0.0;
   if (!overhead) sel.support_lift_step = 0;
   out.ranked = perception::SelectGrasps(arm_, out.admissible, model, obstacles, sel);
-  return out;
+  if (out.ranked && !out.ranked->empty()) return out;
+  // None: an object nearly as wide as the open gripper (a 3.6–4 cm face in its 4.3 cm) is seen
+  // with a few points mm outside its faces (depth noise, pixels mixed at its silhouette), and one
+  // such point in a finger's way vetoes every grasp across it. Then the seed's exact algorithm
+  // (the fingers' cuboids, not the spheres of CheckLocalPlane), with up to two stray points in a
+  // finger's regions tolerated: a face gives far more. Step 6's holding check confirms it.
+  perception::GenerationParams tolerant = generation_;
+  tolerant.algorithm = perception::GraspAlgorithm::kExact;
+  tolerant.finger_min_points = 3;
+  GraspSynthesis second;
+  second.admissible = perception::GenerateGrasps(model, tolerant);
+  if (second.admissible.empty()) return out;
+  second.ranked = perception::SelectGrasps(arm_, second.admissible, model, obstacles, sel);
+  if (!second.ranked || second.ranked->empty()) return out;
+  second.note = "none with every point clear of the fingers: the exact algorithm, two stray points "
+                "tolerated per finger";
+  return second;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -375,10 +391,23 @@ std::optional<TaskEvent> TaskAnswers::Answer(const TaskState& s, PerceptionReque
     case PerceptionRequest::kAddObjectView:
       return AddObjectView(s, camera);
     case PerceptionRequest::kAddSurfaceView: {
-      if (ViewsTaken(s) == 0) surface_views_.clear();  // a new round of views
+      if (ViewsTaken(s) == 0) {  // a new round of views
+        surface_views_.clear();
+        surface_obstacles_.resize(2, 0);
+      }
       const Look l = LookAt(release_filter_, camera);
       const TargetSighted e = Sighting(s, l, &object_filter_);
-      if (e.found) surface_views_.push_back(l.clouds.target);
+      if (e.found) {
+        surface_views_.push_back(l.clouds.target);
+        // What stands round it, 2 cm up or more, for a spot of floor to set the object down on.
+        const Eigen::Matrix3Xd around = Around(s, l.clouds.obstacles, e.p_WCentroid, 2.0, 0.02);
+        const Eigen::Matrix3Xd kept = around(
+            Eigen::all, perception::CalcRadiusFilter(around, config_.obstacle_noise_radius,
+                                                     config_.obstacle_noise_neighbours));
+        const Eigen::Matrix2Xd thin = ThinXy(kept, kept.cols() / 2000 + 1);
+        surface_obstacles_.conservativeResize(2, surface_obstacles_.cols() + thin.cols());
+        surface_obstacles_.rightCols(thin.cols()) = thin;
+      }
       return e;
     }
     case PerceptionRequest::kSynthesiseGrasps:
@@ -604,6 +633,9 @@ TaskEvent TaskAnswers::SynthesiseGrasps(const TaskState& s) {
     }
   }
   std::string release_note = PreferReleasable(s, &synthesis);
+  if (!synthesis.note.empty()) {
+    completion_note = synthesis.note + (completion_note.empty() ? "" : "; " + completion_note);
+  }
   if (!completion_note.empty()) {
     release_note = completion_note + (release_note.empty() ? "" : "; " + release_note);
   }
@@ -699,6 +731,8 @@ TaskEvent TaskAnswers::SolvePlacing(const TaskState& s) {
   // below or beside it would set the release height or veto a fit.
   const Eigen::Matrix3Xd object =
       object_model_.points(Eigen::all, perception::CalcDensityFilter(object_model_.points, 10, 3.0));
+  if (s.setting_down) return SolveSetDown(s, object, e);
+  setdown_keepout_.resize(2, 0);
   // Only the band of the surface the arm reaches from its near side (a vertical tool reaches
   // about 0.15 m past the chassis front): points within place_band of the nearest, widened for
   // an object longer than that (a 15 cm bar fits no 12 cm strip).
@@ -742,6 +776,81 @@ TaskEvent TaskAnswers::SolvePlacing(const TaskState& s) {
   placed_object_ = object;
   findings_.placing_pose = PlacingFound{placing->X_WO, placing->X_WE, placing->surface_height,
                                         placing->clearance, placing->concave};
+  return e;
+}
+
+// The object set down on the floor near the release surface, to be grasped again (no place of
+// its grasp lets go on the surface: RetryPlace). A spot of floor 0.5–0.9 m out from the
+// surface's nearest point towards the robot, or turned round that point, clear of the surface
+// and of what stood round it in step 9's views by the object's half extent and 6 cm, that the whole robot reaches
+// from above and rises from with the joint margin of a first place attempt. That spot (a disc of
+// floor points) is the surface of steps 11 and 12; the chassis keeps out of it, the surface and
+// what stands round it.
+TaskEvent TaskAnswers::SolveSetDown(const TaskState& s, const Eigen::Matrix3Xd& object, PlacingSolved e) {
+  const Eigen::Vector2d here(s.pose.x, s.pose.y), ahead(std::cos(s.pose.yaw), std::sin(s.pose.yaw));
+  Eigen::Vector2d nearest = here + 0.6 * ahead;  // no surface in view: as if just ahead
+  double best = std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < support_.cols(); ++i) {
+    const double d = (support_.col(i).head<2>() - here).norm();
+    if (d < best) {
+      best = d;
+      nearest = support_.col(i).head<2>();
+    }
+  }
+  Eigen::Vector2d out = here - nearest;
+  out = out.norm() > 1e-6 ? out.normalized() : Eigen::Vector2d(-ahead);
+  const double extent = object.cols() ? (object.topRows<2>().rowwise().maxCoeff() -
+                                         object.topRows<2>().rowwise().minCoeff()).norm()
+                                      : 0.05;
+  const double radius = std::max(0.08, 0.5 * extent + 0.03);
+  const Eigen::Matrix2Xd surface = ThinXy(support_, std::max<Eigen::Index>(1, support_.cols() / 3000));
+  Eigen::Matrix2Xd keepout(2, surface.cols() + surface_obstacles_.cols());
+  keepout << surface, surface_obstacles_;
+  constexpr double kCell = 0.01;
+  const int n = static_cast<int>(std::floor(radius / kCell));
+  // Far enough from the surface that most view poses round the object (0.6–0.7 m out) stay
+  // clear of it when it is grasped again, nearer when that has no room.
+  for (const double d : {0.75, 0.9, 0.6, 0.5}) {
+    for (const double turn : {0.0, 0.6, -0.6, 1.1, -1.1}) {
+      const Eigen::Vector2d p = nearest + d * (Eigen::Rotation2Dd(turn) * out);
+      bool clear = true;
+      for (Eigen::Index i = 0; i < keepout.cols() && clear; ++i) {
+        clear = (keepout.col(i) - p).norm() >= radius + 0.06;
+      }
+      if (!clear) continue;
+      std::vector<Eigen::Vector3d> disc;
+      for (int i = -n; i <= n; ++i) {
+        for (int j = -n; j <= n; ++j) {
+          if (std::hypot(i, j) * kCell <= radius) disc.emplace_back(p.x() + i * kCell, p.y() + j * kCell, 0.0);
+        }
+      }
+      Eigen::Matrix3Xd floor(3, static_cast<Eigen::Index>(disc.size()));
+      for (std::size_t k = 0; k < disc.size(); ++k) floor.col(static_cast<Eigen::Index>(k)) = disc[k];
+      auto placing = perception::SolvePlacingPose(perception::PlaceParams{}, object, s.grasp.X_WE, floor);
+      if (!placing) continue;
+      Eigen::Isometry3d pre = placing->X_WE, up = placing->X_WE;
+      pre.translation().z() += task_.preplace_height;
+      up.translation().z() += task_.retreat_height;
+      Eigen::Matrix2Xd all(2, keepout.cols() + floor.cols());
+      all << keepout, floor.topRows<2>();
+      if (!SolveSupportConfiguration(task_.arm, placing->X_WE, s.pose, all, config_.chassis_clearance,
+                                     0.05, {pre, up}, config_.align_rho4)) {
+        continue;
+      }
+      support_ = floor;
+      setdown_keepout_ = keepout;
+      e.ok = true;
+      e.X_WE = placing->X_WE;
+      e.X_WO = placing->X_WO;
+      placing_ = *placing;
+      placed_object_ = object;
+      findings_.placing_pose = PlacingFound{placing->X_WO, placing->X_WE, placing->surface_height,
+                                            placing->clearance, placing->concave};
+      return e;
+    }
+  }
+  e.reason = ErrorCode::kUnreachable;
+  e.message = "no spot of floor near the surface, clear of it and of what stands round it, is within reach";
   return e;
 }
 
@@ -845,7 +954,9 @@ std::vector<PlaceAttempt> ListPlaceAttempts(const TaskConfig& tc, const TaskStat
 
 TaskEvent TaskAnswers::PlanPlace(const TaskState& s) {
   PlaceMotionPlanned e;
-  const Eigen::Matrix2Xd keepout = ThinXy(support_, std::max<Eigen::Index>(1, support_.cols() / 3000));
+  const Eigen::Matrix2Xd surface = ThinXy(support_, std::max<Eigen::Index>(1, support_.cols() / 3000));
+  Eigen::Matrix2Xd keepout(2, surface.cols() + setdown_keepout_.cols());
+  keepout << surface, setdown_keepout_;
   const std::vector<PlaceAttempt> attempts = ListPlaceAttempts(task_, s, placing_, placed_object_, object_upright_);
   core::Expected<WholeBodyConfiguration> config =
       core::MakeError(core::ErrorCode::kUnreachable, "not planned");
@@ -913,6 +1024,7 @@ TaskEvent TaskAnswers::VerifyPlacement(const TaskState& s, const FrameSource& ca
   const double highest = p.row(2).maxCoeff();
   const double off = (c - s.place.X_WO.translation()).head<2>().norm();
   e.seen = true;
+  e.p_WCentroid = c;
   // Above the surface's top, and either near the placing pose or with its centroid over the
   // outline of what was seen of the surface (a long bar that slid 15 cm along a box still lies
   // on it; the ground truth judges by the centre as well).

@@ -539,9 +539,10 @@ TEST(TaskMachine, GraspsFromWhereTheBaseIsBlockedWhenTheArmReaches) {
 
 // Step 11's plan finds no stand (or step 12 cannot come down): holding the object, the robot
 // approaches the surface again from another side, views and plans there; after
-// max_place_attempts it fails with unreachable.
+// max_place_attempts it fails with unreachable (here with no set-down, below).
 TEST(TaskMachine, ApproachesTheSurfaceFromAnotherSideWhenThePlaceIsUnreachable) {
   Harness h;
+  h.config.max_setdowns = 0;
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.033), p_WS(0.0, 1.6, 0.12);
   std::vector<core::Pose2d> planned_from;
   h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
@@ -580,6 +581,145 @@ TEST(TaskMachine, ApproachesTheSurfaceFromAnotherSideWhenThePlaceIsUnreachable) 
     }
   }
   EXPECT_TRUE(h.robot.state().gripper_holding);  // never let go off the surface
+}
+
+// No side of the surface lets go of the object with the grasp it holds (a grasp from above of a
+// tall object, a 27 cm table): after max_place_attempts the object is set down on the floor
+// (steps 10–12 with the floor as the surface), grasped again there (steps 2–6, attempts counted
+// afresh) and placed on the surface with that grasp — once: a second grasp that cannot let go
+// either fails the task, holding on to the object.
+TEST(TaskMachine, AnObjectNoPlaceLetsGoOfIsSetDownOnTheFloorAndGraspedAgain) {
+  for (const bool second_fits : {true, false}) {
+    Harness h;
+    const Eigen::Vector3d p_WO(1.0, 0.0, 0.033), p_WS(0.0, 1.6, 0.12);
+    Eigen::Vector3d object_at = p_WO;  // where the object is seen
+    std::vector<Eigen::Vector3d> grasped_at;
+    int setdown_plans = 0;
+    // A place reachable from a base behind it, the object 2 cm above the TCP's release height.
+    const auto plan_at = [&h](const Eigen::Vector3d& p_WE) {
+      const GraspPlan g = VerticalGraspAt(h.config, p_WE);
+      PlaceMotionPlanned m;
+      m.ok = true;
+      m.plan.X_WE = g.X_WE;
+      m.plan.X_WE_preplace = g.X_WE_pregrasp;
+      m.plan.base = g.base;
+      m.plan.preplace_base = g.base;
+      return m;
+    };
+    h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
+      switch (r) {
+        case PerceptionRequest::kSynthesiseGrasps:
+          grasped_at.push_back(object_at);
+          return GraspFound(h.config, object_at);
+        case PerceptionRequest::kTrackObject: return ObjectTracked{};
+        case PerceptionRequest::kLookForSurface:
+        case PerceptionRequest::kAddSurfaceView: return Seen(p_WS);
+        case PerceptionRequest::kSolvePlacing: {
+          // The floor 0.6 m out from the surface towards the robot, or the surface.
+          const Eigen::Vector2d out = (Eigen::Vector2d(s.pose.x, s.pose.y) - p_WS.head<2>()).normalized();
+          const Eigen::Vector3d at = s.setting_down ? Eigen::Vector3d(p_WS.x() + 0.6 * out.x(), p_WS.y() + 0.6 * out.y(), 0.0)
+                                                    : p_WS;
+          PlacingSolved p;
+          p.ok = true;
+          p.X_WE.translation() = at + Eigen::Vector3d(0, 0, 0.033);
+          p.X_WO.translation() = at + Eigen::Vector3d(0, 0, 0.02);
+          return p;
+        }
+        case PerceptionRequest::kPlanPlace:
+          if (s.setting_down) {
+            ++setdown_plans;
+            return plan_at(s.place.X_WE.translation());
+          }
+          if (s.setdowns > 0 && second_fits) return plan_at(s.place.X_WE.translation());
+          {
+            PlaceMotionPlanned m;
+            m.message = "no whole-robot configuration reaches the TCP pose";
+            return m;
+          }
+        case PerceptionRequest::kVerifyPlacement: {
+          PlacementVerified v;
+          v.seen = v.on_surface = true;
+          v.p_WCentroid = s.place.X_WO.translation();
+          v.message = "seen";
+          if (s.setting_down) object_at = Eigen::Vector3d(v.p_WCentroid.x(), v.p_WCentroid.y(), 0.033);
+          return v;
+        }
+        default: return Seen(object_at);
+      }
+    };
+    h.RunUntil(13, 1500.0);
+    EXPECT_EQ(h.state.setdowns, 1);
+    EXPECT_EQ(setdown_plans, 1);
+    ASSERT_EQ(grasped_at.size(), 2u) << h.state.message;  // the object synthesised again where it was set down
+    EXPECT_GT((grasped_at[1] - grasped_at[0]).head<2>().norm(), 0.5);
+    EXPECT_NEAR((grasped_at[1].head<2>() - p_WS.head<2>()).norm(), 0.6, 1e-6);
+    const bool said = std::any_of(h.log.begin(), h.log.end(), [](const std::string& m) {
+      return m.find("setting the object down on the floor") != std::string::npos;
+    });
+    EXPECT_TRUE(said);
+    if (second_fits) {
+      EXPECT_EQ(h.state.outcome, TaskOutcome::kSucceeded) << h.state.message;
+      EXPECT_FALSE(h.robot.state().gripper_holding);
+    } else {
+      EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
+      EXPECT_EQ(h.state.failure, ErrorCode::kUnreachable) << h.state.message;
+      EXPECT_TRUE(h.robot.state().gripper_holding);  // the second time it is not let go off the surface
+      EXPECT_EQ(h.state.place_attempt, h.config.max_place_attempts);
+    }
+  }
+}
+
+// In along the approach at full stretch, where the base stopped a few mm off its stand: the last
+// poses of the segment ask joint 4 for 4 mrad past its range (held-out scenes 6053, 6093 under a
+// board: "arm IK on the segment: joint 4 would be at q = 3.4305 rad, outside [0.0241, 3.4272]").
+// The joint is held at its limit, the TCP within segment_limit_slack of the segment, and the
+// gripper closes; 0.05 rad past, a whole cm off, it is not.
+TEST(TaskMachine, AJointAFewMradPastItsLimitAlongTheSegmentIsHeldThere) {
+  for (const double past : {0.004, 0.05}) {
+    Harness h;
+    const TaskConfig& c = h.config;
+    core::ArmVector q_beyond;
+    q_beyond << 2.9, 1.2, -2.0, 0.0, 2.9;
+    q_beyond[3] = c.arm.q_max[3] + past;
+    const core::Pose2d base{0, 0, 0};
+    const Eigen::Isometry3d X_WE = CalcTcpPose(c.arm, base, q_beyond);
+    ASSERT_FALSE(SolveArmSetpoint(c.arm, base, X_WE, c.segment_limit_margin)) << "reachable within the limits";
+    h.state.started = true;
+    h.state.step = TaskStep::kGrasp;
+    GraspState g;
+    g.phase = GraspPhase::kToPregrasp;
+    h.state.in_step = g;
+    h.state.grasp.base = base;
+    h.state.grasp.X_WE = X_WE;
+    core::ArmVector q_within = q_beyond;  // the segment starts where joint 4 is well inside
+    q_within[3] = c.arm.q_max[3] - 0.05;
+    h.state.grasp.X_WE_pregrasp = CalcTcpPose(c.arm, base, q_within);
+    auto q_pre = SolveArmSetpoint(c.arm, base, h.state.grasp.X_WE_pregrasp, c.segment_limit_margin);
+    ASSERT_TRUE(q_pre) << q_pre.error().message;
+    h.robot.state().odometry = base;
+    h.robot.state().q = *q_pre;
+    h.state.q = h.state.q_target = *q_pre;
+    h.state.pose = base;
+    const auto phase = [&h] {
+      const auto* s = std::get_if<GraspState>(&h.state.in_step);
+      return s ? s->phase : GraspPhase::kToStand;
+    };
+    while (h.state.outcome == TaskOutcome::kRunning && h.state.step == TaskStep::kGrasp &&
+           (phase() == GraspPhase::kToPregrasp || phase() == GraspPhase::kCloseIn) &&
+           h.robot.state().time < 20) {
+      h.RunUntil(7, 0.02);
+    }
+    if (past < 0.01) {
+      EXPECT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
+      EXPECT_EQ(phase(), GraspPhase::kClosing);
+      EXPECT_NEAR(h.robot.state().q[3], c.arm.q_max[3] - c.segment_limit_margin, 1e-9);
+      EXPECT_LE((CalcTcpPose(c.arm, base, h.robot.state().q).translation() - X_WE.translation()).norm(),
+                c.segment_limit_slack);
+    } else {
+      EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
+      EXPECT_EQ(h.state.failure, ErrorCode::kUnreachable) << h.state.message;
+    }
+  }
 }
 
 // Step 12, holding the object, on the way to a stand shifted for the pre-place: the base cannot

@@ -126,5 +126,67 @@ TEST(GenerateGrasps, NoCandidateClosesPastAPartThinnerThanTheClosedGripper) {
   }
 }
 
+
+// A 3.8 cm wide block in a gripper that opens to 4.3 cm: 2.5 mm a side. Points 3 mm outside
+// one long face, one every 1.2 cm along it and past its ends (depth noise, mixed pixels at a silhouette), veto
+// every grasp across the width when any point in a finger's way blocks it (both algorithms);
+// tolerating two per finger (finger_min_points = 3, the exact algorithm) finds them again, and a face's worth of points (a wall every
+// 2 mm there) still blocks. Counted: grasps from above across the width.
+TEST(GenerateGrasps, AFewStrayPointsBlockAFingerOnlyWhenAskedToBeStrict) {
+  const double wx = 0.06, wy = 0.038, h = 0.03, step = 0.003;
+  std::vector<Eigen::Vector3d> p, n;
+  for (double x = -wx / 2; x <= wx / 2 + 1e-9; x += step) {
+    for (double y = -wy / 2; y <= wy / 2 + 1e-9; y += step) {
+      p.emplace_back(x, y, h);
+      n.emplace_back(0, 0, 1);
+    }
+    for (double z = step; z < h; z += step) {
+      for (const double sy : {-1.0, 1.0}) {
+        p.emplace_back(x, sy * wy / 2, z);
+        n.emplace_back(0, sy, 0);
+      }
+    }
+  }
+  for (double y = -wy / 2; y <= wy / 2 + 1e-9; y += step) {
+    for (double z = step; z < h; z += step) {
+      for (const double sx : {-1.0, 1.0}) {
+        p.emplace_back(sx * wx / 2, y, z);
+        n.emplace_back(sx, 0, 0);
+      }
+    }
+  }
+  const auto cloud_with = [&](double spacing) {
+    std::vector<Eigen::Vector3d> q = p, m = n;
+    for (double x = -0.036; x <= 0.036 + 1e-9; x += spacing) {
+      q.emplace_back(x, wy / 2 + 0.003, 0.6 * h);
+      m.emplace_back(0, 1, 0);
+    }
+    OrientedCloud c;
+    c.points.resize(3, static_cast<Eigen::Index>(q.size()));
+    c.normals.resize(3, static_cast<Eigen::Index>(q.size()));
+    for (std::size_t i = 0; i < q.size(); ++i) {
+      c.points.col(static_cast<Eigen::Index>(i)) = q[i] + Eigen::Vector3d(1, 0, 0);
+      c.normals.col(static_cast<Eigen::Index>(i)) = m[i];
+    }
+    return c;
+  };
+  const auto across = [](const std::vector<GraspCandidate>& grasps) {
+    return std::count_if(grasps.begin(), grasps.end(),
+                         [](const GraspCandidate& c) { return std::abs(c.closing.y()) > 0.9 && c.approach.z() < -0.9; });
+  };
+  for (GraspAlgorithm algorithm : {GraspAlgorithm::kApproximated, GraspAlgorithm::kExact}) {
+    GenerationParams params;
+    params.algorithm = algorithm;
+    EXPECT_GT(across(GenerateGrasps(cloud_with(1.0), params)), 0) << "the clean block is graspable";
+    EXPECT_EQ(across(GenerateGrasps(cloud_with(0.012), params)), 0);
+  }
+  // The task's fallback (SeedGraspSynthesiser): the exact algorithm, two stray points tolerated.
+  GenerationParams tolerant;
+  tolerant.algorithm = GraspAlgorithm::kExact;
+  tolerant.finger_min_points = 3;
+  EXPECT_GT(across(GenerateGrasps(cloud_with(0.012), tolerant)), 0);
+  EXPECT_EQ(across(GenerateGrasps(cloud_with(0.002), tolerant)), 0);
+}
+
 }  // namespace
 }  // namespace youbot::perception

@@ -1,6 +1,7 @@
 // The task's perception and planning answers without a server: camera frames rendered by the
 // ray-cast camera, requests asked as the machine asks them, answers checked against the scene.
 #include "youbot/engine/task/task_answers.hpp"
+#include "youbot/engine/task/motion_planner.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -585,6 +586,94 @@ TEST(TaskAnswers, ABarThatSlidAlongTheTableIsOnItOneFallenInFrontOfItIsNot) {
   const PlacementVerified& fallen = e[1];
   ASSERT_TRUE(fallen.seen) << fallen.message;
   EXPECT_FALSE(fallen.on_surface) << fallen.message;
+}
+
+}  // namespace
+}  // namespace youbot::engine
+
+namespace youbot::engine {
+namespace {
+
+// A standing block held with a grasp from above that lets go on no side of a 27 cm table
+// (RetryPlace sets it down): the set-down spot is on the floor, 0.5–0.9 m out from the table's
+// nearest point, clear of the table and of what stands round it in the surface view (a grey box
+// just where the first spot would be), and the whole robot reaches it from a stand whose chassis
+// keeps off it; the look after the release sees it standing there, not fallen.
+TEST(TaskAnswers, AnObjectIsSetDownOnFloorClearOfTheSurfaceAndOfWhatStandsRoundIt) {
+  for (const bool box : {false, true}) {
+    TaskConfig config;
+    TaskAnswers answers(config, AnswerConfig{}, Filter("green"), Filter("blue"));
+    TaskState s;
+    const std::string block = R"({"id": "target", "shape": "box", "size": [0.03, 0.03, 0.07],
+        "position": [0.9, 0, 0.035], "colour": "#22aa44", "mass": 0.05})";
+    Views v(SceneOnTable(block, 0));
+    v.Take(answers, s);
+    const auto g = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+    ASSERT_TRUE(g && std::holds_alternative<GraspsSynthesised>(*g) && std::get<GraspsSynthesised>(*g).ok);
+    s.grasp.X_WE = std::get<GraspsSynthesised>(*g).plan.X_WE;
+    // Held (out of view); the table's near edge at x = 0.7, 1.3 m ahead of the robot, and the
+    // grey box 0.75 m out from that edge towards it.
+    auto table_at = [&](const std::string& objects) {
+      auto scene = hw::ParseScene(R"({"robot": {"x": -0.6, "y": 0, "yaw": 0}, "objects": [)" + objects +
+                                  R"({"id": "table", "shape": "box", "size": [0.4, 0.4, 0.27],
+          "position": [0.9, 0, 0.135], "colour": "#2244cc", "fixed": true}]})");
+      EXPECT_TRUE(scene.has_value()) << (scene ? "" : scene.error().message);
+      return scene ? *scene : core::Scene{};
+    };
+    const std::string grey = R"({"id": "box", "shape": "box", "size": [0.12, 0.12, 0.12],
+        "position": [-0.05, 0, 0.06], "colour": "#808080", "fixed": true}, )";
+    const core::Scene table = table_at(box ? grey : "");
+    s.pose = {-0.6, 0, 0};
+    s.in_step = CircleState{};
+    hw::RaycastCamera table_camera{table, hw::RaycastCameraConfig{}};
+    const FrameSource table_frame = [&]() -> core::Expected<core::RgbdFrame> {
+      return table_camera.Render(hw::CalcCameraPose(s.pose));
+    };
+    const auto seen = answers.Answer(s, PerceptionRequest::kAddSurfaceView, table_frame);
+    ASSERT_TRUE(seen && std::get<TargetSighted>(*seen).found);
+    s.setting_down = true;
+    const auto placing = answers.Answer(s, PerceptionRequest::kSolvePlacing, nullptr);
+    ASSERT_TRUE(placing && std::holds_alternative<PlacingSolved>(*placing));
+    const auto& p = std::get<PlacingSolved>(*placing);
+    ASSERT_TRUE(p.ok) << p.message;
+    const Eigen::Vector3d spot = p.X_WO.translation();
+    // Let go just above the floor (it was grasped standing on it).
+    const double above = p.X_WE.translation().z() - s.grasp.X_WE.translation().z();
+    EXPECT_GT(above, 0.0);
+    EXPECT_LT(above, 0.012);
+    const double from_table = std::max({0.7 - spot.x(), std::abs(spot.y()) - 0.2, spot.x() - 1.1});
+    EXPECT_GT(from_table, 0.45) << spot.transpose();
+    EXPECT_LT((spot.head<2>() - Eigen::Vector2d(0.7, 0)).norm(), 0.95) << spot.transpose();
+    if (box) {
+      EXPECT_GT((spot.head<2>() - Eigen::Vector2d(-0.05, 0)).norm(), 0.06 + 0.06 + 0.08) << spot.transpose();
+    } else {
+      EXPECT_LT((spot.head<2>() - Eigen::Vector2d(-0.05, 0)).norm(), 0.06) << spot.transpose();  // the first spot
+    }
+    s.place.X_WE = p.X_WE;
+    s.place.X_WO = p.X_WO;
+    const auto planned = answers.Answer(s, PerceptionRequest::kPlanPlace, nullptr);
+    ASSERT_TRUE(planned && std::holds_alternative<PlaceMotionPlanned>(*planned));
+    const auto& m = std::get<PlaceMotionPlanned>(*planned);
+    ASSERT_TRUE(m.ok) << m.message;
+    EXPECT_GT(std::hypot(m.plan.base.x - spot.x(), m.plan.base.y - spot.y()), 0.3);  // the chassis off the spot
+    EXPECT_TRUE(IsFootprintClear(m.plan.base, m.plan.keepout, 0.0));
+    // Let go there, standing: seen on the floor where it was put, not fallen.
+    const std::string put = R"({"id": "target", "shape": "box", "size": [0.03, 0.03, 0.07], "position": [)" +
+                            std::to_string(spot.x()) + ", " + std::to_string(spot.y()) +
+                            R"(, 0.035], "colour": "#22aa44", "mass": 0.05}, )";
+    const core::Scene after = table_at(put + (box ? grey : ""));
+    hw::RaycastCamera camera{after, hw::RaycastCameraConfig{}};
+    s.pose = {spot.x() - 0.75 * std::cos(0.3), spot.y() - 0.75 * std::sin(0.3), 0.3};
+    const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
+      return camera.Render(hw::CalcCameraPose(s.pose));
+    };
+    const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
+    ASSERT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
+    const auto& verified = std::get<PlacementVerified>(*e);
+    EXPECT_TRUE(verified.seen && verified.on_surface) << verified.message;
+    EXPECT_FALSE(verified.fell_over) << verified.message;
+    EXPECT_LT((verified.p_WCentroid - spot).head<2>().norm(), 0.02);
+  }
 }
 
 }  // namespace

@@ -8,14 +8,28 @@ namespace youbot::engine::machine {
 // turned round it (+0.8 rad, then −0.8), and view, solve and plan from there — up to
 // max_place_attempts in all. `arm_down`: the arm is on its way down to the release; it backs
 // up to the pre-place set-point first.
+// When no side lets go of it, the grasp is the wrong one for this surface (a grasp from above
+// holds a tall object no higher than about 0.23 m: it cannot let go on a high table): the object
+// is set down on the floor near the surface (steps 10–12 with the floor as the surface) and
+// grasped again, the surface now known, so that step 4 prefers the grasps that let go on it —
+// max_setdowns times; a set-down that fails ends the task.
 core::Expected<TaskTransition> Machine::RetryPlace(const std::string& why, bool arm_down) {
   ++s().place_attempt;
-  if (s().place_attempt >= config_.max_place_attempts) {
-    return Fail(ErrorCode::kUnreachable,
-                why + " (" + std::to_string(s().place_attempt) + " place attempts)");
+  if (s().setting_down) {
+    return Fail(ErrorCode::kUnreachable, s().setdown_reason + "; setting it down on the floor failed too: " + why);
   }
-  Say(why + ": approaching the surface from another side (place attempt " +
-      std::to_string(s().place_attempt + 1) + ")");
+  if (s().place_attempt >= config_.max_place_attempts) {
+    const std::string reason = why + " (" + std::to_string(s().place_attempt) + " place attempts)";
+    if (s().setdowns >= config_.max_setdowns) return Fail(ErrorCode::kUnreachable, reason);
+    ++s().setdowns;
+    s().setting_down = true;
+    s().setdown_reason = reason;
+    Say(reason + ": setting the object down on the floor, to grasp it again in a way that lets go "
+                 "on the surface");
+  } else {
+    Say(why + ": approaching the surface from another side (place attempt " +
+        std::to_string(s().place_attempt + 1) + ")");
+  }
   Emit(StopBase());
   if (arm_down) {
     MoveArm(In<PlaceState>().q_preplace);
@@ -32,6 +46,10 @@ core::Expected<TaskTransition> Machine::RetryPlace(const std::string& why, bool 
 }
 
 void Machine::ApproachAgain() {
+  if (s().setting_down) {  // from where it stands: step 10 picks a spot of floor near it
+    EnterStep(TaskStep::kPlacing);
+    return;
+  }
   if (s().place_attempt == 1) {  // the turns are counted from the first side
     const Eigen::Vector2d d(s().pose.x - s().p_WNearest.x(), s().pose.y - s().p_WNearest.y());
     s().place_side = std::atan2(d.y(), d.x());
@@ -309,6 +327,24 @@ void Machine::StandRoundThePlacedObject() {
 core::Expected<TaskTransition> Machine::operator()(const PlacementVerified& e) {
   if (!s().awaiting || s().step != TaskStep::kPlace) return Busy("no placement check was requested");
   s().awaiting = false;
+  if (e.seen && s().setting_down) {
+    // Set down (a ball may have rolled on: wherever it is seen): grasp it again from where it
+    // is now; the surface is remembered, so step 4 prefers grasps that let go on it.
+    if (e.fell_over) {
+      return Fail(ErrorCode::kGraspFailed, s().setdown_reason + "; set down on the floor to grasp it "
+                                           "again, it fell over: " + e.message);
+    }
+    s().setting_down = false;
+    s().place_attempt = 0;
+    s().attempt = 0;
+    s().target_known = true;
+    s().p_WTarget = e.p_WCentroid;
+    s().p_WNearest = e.p_WCentroid;
+    Say("set down on the floor at (" + Fmt(e.p_WCentroid.x()) + ", " + Fmt(e.p_WCentroid.y()) +
+        ") m (" + e.message + "): grasping it again");
+    EnterStep(TaskStep::kApproachObject);
+    return Done();
+  }
   if (e.seen && !e.on_surface) {
     return Fail(ErrorCode::kGraspFailed, "released, but the object is not on the release "
                                              "surface: " + e.message);

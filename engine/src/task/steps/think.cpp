@@ -67,10 +67,14 @@ core::Expected<TaskTransition> Machine::operator()(const ObjectTracked& e) {
 core::Expected<TaskTransition> Machine::operator()(const PlacingSolved& e) {
   if (!s().awaiting || s().step != TaskStep::kPlacing) return Busy("no placing was requested");
   s().awaiting = false;
+  if (!e.ok && s().setting_down) {
+    return Fail(ErrorCode::kUnreachable, s().setdown_reason + "; no spot of floor to set it down on: " + e.message);
+  }
   if (!e.ok) return Fail(e.reason, e.message);
   s().place.X_WE = e.X_WE;
   s().place.X_WO = e.X_WO;
-  Say("placing pose at (" + Fmt(e.X_WO.translation().x()) + ", " +
+  Say(std::string(s().setting_down ? "setting down on the floor at (" : "placing pose at (") +
+      Fmt(e.X_WO.translation().x()) + ", " +
       Fmt(e.X_WO.translation().y()) + ", " + Fmt(e.X_WO.translation().z()) + ") m");
   EnterStep(TaskStep::kPlanPlace);
   return Done();

@@ -55,6 +55,7 @@ struct GraspSynthesis {
   std::vector<perception::GraspCandidate> admissible;
   core::Expected<std::vector<perception::ScoredGrasp>> ranked =
       core::MakeError(core::ErrorCode::kNoGraspFound, "not synthesised");
+  std::string note;  ///< how they were found, when not the usual way (for the task's events)
 };
 
 /// Whether the arm can let go of an object grasped with the TCP at X_WE (W), the object's lowest
@@ -214,6 +215,7 @@ class TaskAnswers {
   std::string PreferReleasable(const TaskState& s, GraspSynthesis* synthesis) const;
   TaskEvent TrackObject(const FrameSource& camera);
   TaskEvent SolvePlacing(const TaskState& s);
+  TaskEvent SolveSetDown(const TaskState& s, const Eigen::Matrix3Xd& object, PlacingSolved e);
   TaskEvent PlanPlace(const TaskState& s);
   TaskEvent VerifyPlacement(const TaskState& s, const FrameSource& camera);
 
@@ -230,6 +232,10 @@ class TaskAnswers {
   Eigen::Matrix3Xd denoised_ = Eigen::Matrix3Xd(3, 0);  // obstacles_ without lone points
   double object_top_ = 0;
   Eigen::Matrix3Xd support_ = Eigen::Matrix3Xd(3, 0);
+  // Step 9's other points round the release surface (W), and, while the object is set down on
+  // the floor, what the chassis keeps out of besides that spot of floor: the surface and those.
+  Eigen::Matrix2Xd surface_obstacles_ = Eigen::Matrix2Xd(2, 0);
+  Eigen::Matrix2Xd setdown_keepout_ = Eigen::Matrix2Xd(2, 0);
   std::optional<perception::PlacingPose> placing_;  // step 10's, with the object it placed
   Eigen::Matrix3Xd placed_object_ = Eigen::Matrix3Xd(3, 0);
   double object_height_ = 0;     ///< the merged model's height as it stood [m] …

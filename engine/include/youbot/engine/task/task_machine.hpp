@@ -118,6 +118,8 @@ struct TaskConfig {
                                     ///< tool reaches less far the higher it is)
   double retreat_height = 0.05;     ///< after release [m]
   double segment_limit_margin = 0.002;  ///< joint margin while driving a Cartesian segment
+  double segment_limit_slack = 0.006;   ///< … a joint past it is held at it when the TCP then
+                                        ///< stays within this of the segment [m]
                                         ///< (the plans keep 0.02–0.05 rad, which covers where
                                         ///< the base actually stopped; this only keeps the arm
                                         ///< off its hard stops) [rad]
@@ -130,7 +132,9 @@ struct TaskConfig {
                                     ///< object's walls grasps that slipped: a CI run failed it)
   int max_grasp_attempts = 3;       ///< grasps tried (re-synthesised) before grasp_failed
   int max_place_attempts = 3;       ///< places tried (the surface approached again from
-                                    ///< another side) before unreachable
+                                    ///< another side) before the object is set down …
+  int max_setdowns = 1;             ///< … on the floor to be grasped again with a grasp that
+                                    ///< lets go on the surface, this many times; then unreachable
   double navigation_timeout = 90;   ///< steps 2, 8 [s]
   double motion_timeout = 30;       ///< any other phase [s]
   double segment_plan_margin = 0.03;  ///< joint margin a segment is planned with: where the
@@ -315,6 +319,7 @@ struct Segment {
   double paused = 0;  ///< time the segment waited for the base [s]
   int replans = 0;    ///< re-plans from where it got stuck
   double last = 0;    ///< time of the segment's previous cycle [s]
+  bool held_at_limit = false;  ///< some pose of it was followed with a joint held at its limit
 };
 /// Where the base last moved on its way to a stand, and when (steps 6, 12: BaseStuck).
 struct StandProgress {
@@ -413,6 +418,10 @@ struct TaskState {
   PlacePlan place;
   int attempt = 0;                  ///< grasp attempts made
   int place_attempt = 0;            ///< place attempts given up (steps 11, 12)
+  int setdowns = 0;                 ///< times the object was set down on the floor to be
+                                    ///< grasped again (no place of its grasp could let go)
+  bool setting_down = false;        ///< steps 10–12 set the held object down on the floor
+  std::string setdown_reason;       ///< why: the last place attempt's error
   double place_side = 0;            ///< bearing surface → robot at the first one [rad]
   core::Pose2d pose;                ///< last measured base pose (odometry)
   core::ArmVector q = core::ArmVector::Zero();  ///< last measured arm joints
@@ -494,6 +503,7 @@ struct PlacementVerified {
   bool cut_off = false;     ///< seen lower than it stood, but the view's upper edge cut it: its
                             ///< height is not known from here (not seen; look again from nearer)
   std::string message;      ///< what was seen (heights, distance)
+  Eigen::Vector3d p_WCentroid = Eigen::Vector3d::Zero();  ///< of the points seen (W) [m]
 };
 struct CancelRequested {};
 struct EStopLatched {};

@@ -48,6 +48,10 @@ struct GenerationParams {
   /// thinner than the fully closed gripper, or hardly thicker, is not held (the task calls a
   /// grasp that closes to within its empty margin of L_min empty; the runner passes that) [m].
   double min_squeeze = 0.004;
+  /// A finger is blocked by this many object points in its regions (the pad's CheckLocalPlane
+  /// sphere, its cuboid swept back); 1: any point, as the seed. More tolerates stray points
+  /// (depth noise, mixed pixels at a silhouette) a few mm outside a face.
+  int finger_min_points = 1;
   double friction_angle = 0.44;     ///< ≈ 25°, friction coefficient ≈ 0.47
   double vertical_snap = 0.1745;    ///< approaches within this of straight down are snapped
                                     ///< to exactly vertical (W of 5.20 needs a_G ∥ z) [rad]
