@@ -124,9 +124,10 @@ struct TaskConfig {
                                         ///< the base actually stopped; this only keeps the arm
                                         ///< off its hard stops) [rad]
   double gripper_settle = 1.6;      ///< closing / opening takes at most this [s]
-  double empty_margin = 0.001;      ///< closed within this of gripper_min = closed on nothing [m]
+  double empty_margin = 0.0005;     ///< closed within this of gripper_min = closed on nothing [m]
                                     ///< (the pads give about 0.5 mm each under the squeeze: an
-                                    ///< object w wide reads w − 1 mm, nothing reads gripper_min)
+                                    ///< object w wide reads w − 1 mm, nothing reads gripper_min;
+                                    ///< with 1 mm a 2.2 cm can held read 2.1 cm, "empty")
   double min_squeeze = 0.004;       ///< a grasp needs the faces under its pads this much
                                     ///< wider than gripper_min [m] (2.5 mm gave the concave
                                     ///< object's walls grasps that slipped: a CI run failed it)
