@@ -177,6 +177,8 @@ class Machine {
   Pose2d ViewPose(const CircleState& circle, int k, int views, double arc) const;
   // Grasp and place retries (steps/grasp.cpp, steps/place.cpp).
   Pose2d WayToGraspStand(const Pose2d& pose, const Pose2d& stand);
+  std::optional<Pose2d> GraspLookout(const Pose2d& pose, const Pose2d& stand) const;
+  void CorrectGrasp(const Eigen::Isometry3d& X_motion);
   core::Expected<TaskTransition> Retry(const std::string& why);
   core::Expected<TaskTransition> RetryPlace(const std::string& why, bool arm_down);
   void ApproachAgain();

@@ -703,7 +703,11 @@ TaskEvent TaskAnswers::TrackObject(const FrameSource& camera) {
                                         Eigen::Isometry3d::Identity(), params);
   if (!reg) return e;
   const Eigen::Isometry3d motion = reg->T.inverse();
-  if (motion.translation().norm() >= 0.1) return e;
+  // How far the object moved (the motion is about W's origin: a turn of 0.03 rad there moves a
+  // point 3 m off by 9 cm of translation, the object not at all), and how much it turned.
+  const Eigen::Vector3d c = perception::CalcCentroid(object_model_.points);
+  const double turned = Eigen::AngleAxisd(motion.linear()).angle();
+  if ((motion * c - c).norm() >= 0.1 || turned > 0.3) return e;
   e.ok = true;
   e.X_motion = motion;
   object_model_.points = motion * object_model_.points;

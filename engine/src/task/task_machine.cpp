@@ -59,6 +59,8 @@ std::string_view PhaseName(GraspPhase phase) {
     case GraspPhase::kCarryWithdraw: return "carry_withdraw";
     case GraspPhase::kBackOff: return "back_off";
     case GraspPhase::kRefold: return "refold";
+    case GraspPhase::kToLookout: return "to_lookout";
+    case GraspPhase::kLookout: return "lookout";
   }
   return "unknown";
 }

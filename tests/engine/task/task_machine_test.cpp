@@ -453,12 +453,14 @@ TEST(TaskMachine, FoldsFromWhereABackOffStopsAndRetriesTheGrasp) {
 TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   Harness h;
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
-  h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
+  std::vector<TaskStep> tracked_in;
+  h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
     if (r == PerceptionRequest::kSynthesiseGrasps) return GraspFound(h.config, p_WO);
     if (r == PerceptionRequest::kTrackObject) {
+      tracked_in.push_back(s.step);
       ObjectTracked t;
-      t.ok = true;
-      t.X_motion.translation() = Eigen::Vector3d(0.01, 0, 0);  // the object moved 1 cm
+      t.ok = true;  // the object moved 1 cm (step 5), then the odometry drifted 5 mm (lookout)
+      t.X_motion.translation() = Eigen::Vector3d(tracked_in.size() == 1 ? 0.01 : 0.005, 0, 0);
       return t;
     }
     return Seen(p_WO);
@@ -467,7 +469,10 @@ TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   ASSERT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
   EXPECT_EQ(h.state.step, TaskStep::kFindReleaseSurface);
   EXPECT_EQ(h.state.attempt, 0);
-  EXPECT_NEAR(h.state.grasp.X_WE.translation().x(), 1.01, 1e-9);  // tracked
+  // Tracked in step 5, and again in step 6 from a lookout short of the stand (the base drove
+  // there from the view pose): both corrections.
+  EXPECT_EQ(tracked_in, (std::vector<TaskStep>{TaskStep::kPlanGrasp, TaskStep::kGrasp}));
+  EXPECT_NEAR(h.state.grasp.X_WE.translation().x(), 1.015, 1e-9);
   EXPECT_TRUE(h.robot.state().gripper_holding);
   EXPECT_GT(h.state.base_travel, 0.3);
 }

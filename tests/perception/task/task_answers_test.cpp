@@ -678,3 +678,41 @@ TEST(TaskAnswers, AnObjectIsSetDownOnFloorClearOfTheSurfaceAndOfWhatStandsRoundI
 
 }  // namespace
 }  // namespace youbot::engine
+
+namespace youbot::engine {
+namespace {
+
+// Step 5 / the lookout of step 6 track the object 3.2 m from the task's origin, which now looks
+// turned 0.05 rad about its own centre (the odometry's yaw drifted): the motion found turns about
+// W's origin, so its translation is 16 cm while the object's centre moved by nothing. That is
+// a good tracking, not a mismatch (it was refused for a translation over 10 cm).
+TEST(TaskAnswers, TrackingAnObjectFarFromTheOriginThatTurnedInPlaceIsAccepted) {
+  auto scene = hw::ParseScene(R"({"robot": {"x": 2.3, "y": 0.6, "yaw": 0}, "objects": [
+      {"id": "target", "shape": "box", "size": [0.03, 0.055, 0.04], "position": [3.0, 1.0, 0.02],
+       "rpy": [0, 0, 0.4], "colour": "#22aa44", "mass": 0.05}]})");
+  ASSERT_TRUE(scene.has_value()) << scene.error().message;
+  Views v(*scene);
+  TaskAnswers answers(v.Config(), AnswerConfig{}, Filter("green"), Filter("blue"));
+  TaskState s;
+  v.Take(answers, s);
+  const auto g = answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
+  ASSERT_TRUE(g && std::holds_alternative<GraspsSynthesised>(*g));
+  const Eigen::Vector3d c = perception::CalcCentroid(answers.object_model().points);
+  const Eigen::Isometry3d turn = Eigen::Translation3d(c) * Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ()) *
+                                 Eigen::Translation3d(-c);
+  const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
+    core::RgbdFrame f = v.camera.Render(hw::CalcCameraPose(s.pose));
+    f.X_WC = turn * f.X_WC;  // where the drifted odometry believes the camera is
+    return f;
+  };
+  const auto e = answers.Answer(s, PerceptionRequest::kTrackObject, frame);
+  ASSERT_TRUE(e && std::holds_alternative<ObjectTracked>(*e));
+  const auto& t = std::get<ObjectTracked>(*e);
+  ASSERT_TRUE(t.ok);
+  EXPECT_GT(t.X_motion.translation().norm(), 0.1);
+  EXPECT_LT((t.X_motion * c - c).norm(), 0.01);
+  EXPECT_NEAR(Eigen::AngleAxisd(t.X_motion.linear()).angle(), 0.05, 0.02);
+}
+
+}  // namespace
+}  // namespace youbot::engine

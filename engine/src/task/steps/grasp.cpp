@@ -21,6 +21,24 @@ Pose2d Machine::WayToGraspStand(const Pose2d& pose, const Pose2d& stand) {
       .value_or(stand);
 }
 
+// Where step 6 stops to look again on its way to a far stand (the base drives more than
+// grasp_lookout_drive there, or turns more than ten times that in rad): on the line from the object
+// through the stand, grasp_lookout from the object (at least 0.2 m farther than the stand), facing
+// it, so that the object is in the camera's view; none when the stand is near.
+std::optional<Pose2d> Machine::GraspLookout(const Pose2d& pose, const Pose2d& stand) const {
+  if (config_.grasp_lookout <= 0) return std::nullopt;
+  if (Distance(pose, stand) <= config_.grasp_lookout_drive &&
+      std::abs(core::WrapAngle(pose.yaw - stand.yaw)) <= 10 * config_.grasp_lookout_drive) {
+    return std::nullopt;
+  }
+  const Eigen::Vector2d c = out_.next.p_WTarget.head<2>();
+  Eigen::Vector2d out(stand.x - c.x(), stand.y - c.y());
+  if (out.norm() < 1e-6) return std::nullopt;
+  const double r = std::max(config_.grasp_lookout, out.norm() + 0.2);
+  out.normalize();
+  return Pose2d{c.x() + r * out.x(), c.y() + r * out.y(), std::atan2(-out.y(), -out.x())};
+}
+
 core::Expected<TaskTransition> Machine::Retry(const std::string& why) {
   ++s().attempt;
   Emit(GripperCommand(config_.gripper_max));
@@ -58,8 +76,19 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       // the grasp: the base carries the gripper in along the approach.
       const Pose2d stand{g.base.x + g.withdraw * g.out.x(), g.base.y + g.withdraw * g.out.y(),
                          g.base.yaw};
+      if (!gs.lookout_decided) {
+        // Far from here the odometry drifts (1 % of a turn: 2 cm at the object after 2 rad),
+        // and a finger meets a standing object's side instead of passing it: look again first.
+        gs.lookout_decided = true;
+        if (auto lookout = GraspLookout(pose, stand)) {
+          gs.lookout = *lookout;
+          Progress() = StandProgress{pose, s().time};
+          EnterPhase(P::kToLookout);
+          return Done();
+        }
+      }
       const bool arrived = Arrived(pose, stand, config_.base_tolerance, config_.base_yaw_tolerance);
-      const bool stuck = !arrived && BaseStuck(pose);
+      const bool stuck = !arrived && (gs.lookout_blocked || BaseStuck(pose));
       if (!arrived && !stuck) {
         DriveBase(pose, WayToGraspStand(pose, stand));
         return Done();
@@ -240,6 +269,27 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       } else {
         DriveBase(e.state.odometry, gs.withdraw_goal);
       }
+      return Done();
+    case P::kToLookout: {
+      const bool arrived = Arrived(pose, gs.lookout, config_.base_tolerance, config_.base_yaw_tolerance);
+      const bool stuck = !arrived && BaseStuck(pose);
+      if (!arrived && !stuck && in_phase <= 0.5 * config_.motion_timeout) {
+        DriveBase(pose, WayToGraspStand(pose, gs.lookout));
+        return Done();
+      }
+      Emit(StopBase());
+      if (!arrived) {
+        // Blocked on the way, which is the stand's way too: as if blocked short of it. Slow:
+        // on to the stand without the look.
+        gs.lookout_blocked = stuck;
+        EnterPhase(P::kToStand);
+        return Done();
+      }
+      EnterPhase(P::kLookout);
+      return Ask(PerceptionRequest::kTrackObject);
+    }
+    case P::kLookout:  // the answer (ObjectTracked) moves on
+      Emit(StopBase());
       return Done();
     case P::kBackOff:
       // Nothing is held: a back-off the arm cannot finish (a joint limit a few mrad off) does

@@ -35,17 +35,47 @@ core::Expected<TaskTransition> Machine::operator()(const GraspsSynthesised& e) {
   return Done();
 }
 
+// The grasp moved with the object as registration found it, and its stand with it.
+void Machine::CorrectGrasp(const Eigen::Isometry3d& X_motion) {
+  GraspPlan& g = s().grasp;
+  g.X_WE = X_motion * g.X_WE;
+  g.X_WE_pregrasp = X_motion * g.X_WE_pregrasp;
+  IkOptions options;
+  options.limit_margin = 0.02;
+  if (auto c = SolveWholeBodyIk(config_.arm, g.X_WE, g.redundancy, options)) g.base = c->base;
+  s().p_WTarget = X_motion * s().p_WTarget;
+}
+
 core::Expected<TaskTransition> Machine::operator()(const ObjectTracked& e) {
-  if (!s().awaiting || s().step != TaskStep::kPlanGrasp) return Busy("no tracking was requested");
+  const auto* gs = std::get_if<GraspState>(&s().in_step);
+  const bool lookout = s().step == TaskStep::kGrasp && gs != nullptr && gs->phase == GraspPhase::kLookout;
+  if (!s().awaiting || (s().step != TaskStep::kPlanGrasp && !lookout)) return Busy("no tracking was requested");
   s().awaiting = false;
+  if (lookout) {
+    // Step 6's look from the lookout: the odometry drifted on the way; the rest is short.
+    if (e.ok) {
+      // Everything of the plan moves with the object, the stand too (it was chosen, and maybe
+      // moved for the pre-grasp or an overhang, relative to it): the planar motion applied.
+      GraspPlan& g = s().grasp;
+      const Eigen::Vector3d p = g.X_WE.translation();
+      g.X_WE = e.X_motion * g.X_WE;
+      g.X_WE_pregrasp = e.X_motion * g.X_WE_pregrasp;
+      const Eigen::Vector3d b = e.X_motion * Eigen::Vector3d(g.base.x, g.base.y, 0);
+      const Eigen::Vector3d heading = e.X_motion.linear() * Eigen::Vector3d(std::cos(g.base.yaw), std::sin(g.base.yaw), 0);
+      g.base = {b.x(), b.y(), std::atan2(heading.y(), heading.x())};
+      g.out = (e.X_motion.linear() * Eigen::Vector3d(g.out.x(), g.out.y(), 0)).head<2>();
+      s().p_WTarget = e.X_motion * s().p_WTarget;
+      Say("object tracked again from the lookout: the grasp moves " + Fmt((g.X_WE.translation() - p).norm()) + " m");
+    } else {
+      Say("object not tracked from the lookout: grasp kept");
+    }
+    EnterPhase(GraspPhase::kToStand);
+    return Done();
+  }
   if (e.ok) {
-    GraspPlan& g = s().grasp;
-    g.X_WE = e.X_motion * g.X_WE;
-    g.X_WE_pregrasp = e.X_motion * g.X_WE_pregrasp;
-    IkOptions options;
-    options.limit_margin = 0.02;
-    if (auto c = SolveWholeBodyIk(config_.arm, g.X_WE, g.redundancy, options)) g.base = c->base;
-    s().tracking_correction = e.X_motion.translation().norm();
+    const Eigen::Vector3d p = s().grasp.X_WE.translation();
+    CorrectGrasp(e.X_motion);
+    s().tracking_correction = (s().grasp.X_WE.translation() - p).norm();  // at the grasp
     Say("grasp updated by registration: " + Fmt(s().tracking_correction) + " m");
   } else {
     Say("registration failed: grasp kept as synthesised");

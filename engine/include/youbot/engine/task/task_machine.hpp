@@ -208,6 +208,10 @@ struct TaskConfig {
   double explore_min_gain = 0.03;   ///< a vantage must look over this share of the area anew
   double view_near = 0.6;           ///< a full turn looks over the floor between these distances
   double view_far = 2.2;            ///< (depth near limit; where the view's top meets the floor) [m]
+  double grasp_lookout = 0.75;      ///< step 6: a stand the base drives more than
+  double grasp_lookout_drive = 0.25; ///< … this far to, or turns more than 10 × this [m], [rad]
+                                    ///< to, is first stopped short of, facing the object from
+                                    ///< this far, and the object tracked again (0: never) [m]
   double vantage_timeout = 35;      ///< a vantage not reached in this long is given up [s]
   bool camera_obstacles = true;     ///< steps 1, 2, 7, 8: the camera's obstacle points feed the
                                     ///< navigator (with or without proximity rays)
@@ -294,9 +298,11 @@ enum class CirclePhase { kDrive, kLook };
 /// reach, kReachIn) and, after a lift within the headroom, out again (kWithdraw). A carry pose
 /// the arm does not reach (raised into a board over the grasp all the same) backs the base out
 /// first (kCarryWithdraw) and raises it again.
+/// A drive to a far stand first stops at a lookout short of it, facing the object, and tracks
+/// it again there (kToLookout, kLookout): the odometry drifts most while the base turns.
 enum class GraspPhase {
   kToStand, kToPregrasp, kBaseIn, kCloseIn, kReachIn, kClosing, kLift, kWithdraw, kToCarry,
-  kCarryWithdraw, kBackOff, kRefold
+  kCarryWithdraw, kBackOff, kRefold, kToLookout, kLookout
 };
 /// Step 12: to the place stand (or, when the arm alone misses the pre-place, a stand from which
 /// the whole robot comes down), the pre-place, lower, open, retreat, fold, back away and check;
@@ -375,6 +381,9 @@ struct GraspState {
   core::Pose2d withdraw_goal;   ///< kBaseIn, kWithdraw, kCarryWithdraw: where the base drives to
   bool withdrew = false;        ///< … done once
   bool empty = false;           ///< kWithdraw after an empty grasp: fold, then approach again
+  bool lookout_decided = false; ///< kToStand: whether to look from a lookout first, decided
+  core::Pose2d lookout;         ///< kToLookout: where
+  bool lookout_blocked = false; ///< … the base was blocked on its way there
 };
 /// Step 12.
 struct PlaceState {
@@ -429,7 +438,7 @@ struct TaskState {
   core::ArmVector q_target = core::ArmVector::Zero();  ///< the arm's set-point
   double base_travel = 0;           ///< path length of the base [m]
   std::array<double, kNumTaskSteps> step_seconds{};  ///< time spent per step [s]
-  double tracking_correction = 0;   ///< |translation| of the ICP correction of step 5 [m]
+  double tracking_correction = 0;   ///< how far step 5's ICP correction moved the grasp [m]
   std::vector<RememberedSighting> memory;  ///< every look's sightings of both colours (W)
   SearchRecord search;              ///< where steps 1 and 7 looked
 };
