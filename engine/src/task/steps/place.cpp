@@ -359,10 +359,12 @@ core::Expected<TaskTransition> Machine::operator()(const PlacementVerified& e) {
     // have rolled or fallen out of view), always facing the placing pose first.
     ++ps.verify_look;
     if (ps.verify_look >= config_.verify_looks) {
-      return Fail(ErrorCode::kGraspFailed,
-                  "released, but the camera saw the object neither on the release surface nor "
-                  "near it in " + std::to_string(ps.verify_look) + " looks (it may have rolled or "
-                  "fallen out of view)");
+      const std::string where = s().setting_down ? "set down on the floor, but the camera did not see "
+                                                   "it there again"
+                                                 : "released, but the camera saw the object neither on "
+                                                   "the release surface nor near it";
+      return Fail(ErrorCode::kGraspFailed, where + " in " + std::to_string(ps.verify_look) +
+                                               " looks (it may have rolled or fallen out of view)");
     }
     const Eigen::Vector2d placed = s().place.X_WO.translation().head<2>();
     const Eigen::Vector2d here(s().pose.x, s().pose.y);
