@@ -28,7 +28,7 @@ class ControlLoopTest : public ::testing::Test {
  protected:
   void SetUp() override {
     hw::SimConfig config;
-    config.speed = 0;  // as fast as possible
+    config.speed = SimSpeed();
     sim_ = std::make_unique<hw::SimBackend>(config);
     loop_ = std::make_unique<ControlLoop>(*sim_, arm_, 0.02, 0.043);
     loop_->set_cycle_hook([this](hw::RobotBackend&, const RobotSnapshot& s) {
@@ -39,6 +39,7 @@ class ControlLoopTest : public ::testing::Test {
     loop_->Start();
   }
   void TearDown() override { loop_->Stop(); }
+  virtual double SimSpeed() const { return 0; }  // as fast as possible
 
   double Now() const { return loop_->Snapshot().state.time; }
   // Until `done` holds (a minute of wall time is a hang guard, not a bound).
@@ -74,9 +75,18 @@ class ControlLoopTest : public ::testing::Test {
     while (Now() < start + duration) {
       EXPECT_TRUE(loop_->Teleop(t, "test", ttl).has_value());
       last = Now();
+      sends_.push_back(last);
       WaitUntil(last + every);
     }
     return last;
+  }
+  // The robot time of the last command Drive sent at or before t (-1: none).
+  double SentBefore(double t) const {
+    double at = -1;
+    for (const double s : sends_) {
+      if (s <= t) at = s;
+    }
+    return at;
   }
 
   const engine::ArmModel arm_ = engine::MakeYoubotArmModel();
@@ -84,6 +94,14 @@ class ControlLoopTest : public ::testing::Test {
   std::unique_ptr<ControlLoop> loop_;
   std::mutex mutex_;
   std::vector<Sample> samples_;
+  std::vector<double> sends_;  // robot times of Drive's commands
+};
+
+// The loop against commands sent on a wall-clock cadence: robot time at real-time speed, so
+// that a test thread descheduled for a few ms on a loaded machine is a few ms late, not 0.2 s.
+class RealTimeControlLoopTest : public ControlLoopTest {
+ protected:
+  double SimSpeed() const override { return 1.0; }
 };
 
 TEST_F(ControlLoopTest, BaseIsAtRestWithinHalfASecondOfTheLastTeleopCommand) {
@@ -151,21 +169,33 @@ TEST_F(ControlLoopTest, EStopStopsMotionWithinOneCycleAndNeverResumesByItself) {
 // Commands valid 0.5 s each, arriving 0.4 s apart (a page on a slow, throttled browser): the
 // base never brakes between them, and after the last one it holds the speed until the deadline,
 // then brakes smoothly (set-point ramped at the deceleration bound) and is at rest soon after.
-TEST_F(ControlLoopTest, ACommandHoldsForItsOwnValidityThenTheBaseBrakesSmoothly) {
+TEST_F(RealTimeControlLoopTest, ACommandHoldsForItsOwnValidityThenTheBaseBrakesSmoothly) {
   const double speed = 0.2, ttl = 0.5;
   const double start = Now();
   const double last = Drive({speed, 0, 0}, 2.0, 0.4, ttl);
   WaitUntil(last + ttl + 0.6);
-  // From the end of the ramp-up (0.2 m/s at 1.5 m/s² takes 0.13 s; the base follows) to the deadline.
+  // From the end of the ramp-up (0.2 m/s at 1.5 m/s² takes 0.13 s; the base follows) to the
+  // deadline, wherever the command in force has 30 ms of its validity left. A command the test
+  // thread sent late (a loaded machine) lets the one before lapse, and braking then is right:
+  // the 0.3 s after such a command (the base speeds up again) do not count either.
   double slowest = 1, rest_at = -1, largest_drop = 0, prev_setpoint = -1;
+  int held = 0;
   for (const Sample& s : SamplesAfter(start + 0.5)) {
-    if (s.time < last + ttl - 0.03) slowest = std::min(slowest, s.speed);
+    const double sent = SentBefore(s.time);
+    const double before = sent >= 0 ? SentBefore(sent - 1e-9) : -1;
+    const bool after_lapse = before < 0 || sent - before > ttl - 0.03;
+    if (s.time < last + ttl - 0.03 && sent >= 0 && s.time < sent + ttl - 0.03 &&
+        !(after_lapse && s.time < sent + 0.3)) {
+      slowest = std::min(slowest, s.speed);
+      ++held;
+    }
     if (s.time >= last && prev_setpoint >= 0) largest_drop = std::max(largest_drop, prev_setpoint - s.setpoint);
     prev_setpoint = s.setpoint;
     if (s.time > last + ttl && rest_at < 0 && s.speed < 0.005) rest_at = s.time;
   }
   std::cout << "teleop with 0.5 s validity, commands 0.4 s apart: slowest " << slowest << " m/s before the deadline, "
             << "at rest " << rest_at - last << " s after the last command\n";
+  ASSERT_GT(held, 20) << "the commands came too late to hold one another";
   EXPECT_GT(slowest, 0.9 * speed) << "the base braked between commands";
   ASSERT_GT(rest_at, 0) << "never came to rest";
   EXPECT_LT(rest_at - last, ttl + 0.35);
