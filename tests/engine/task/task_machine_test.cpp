@@ -453,6 +453,7 @@ TEST(TaskMachine, FoldsFromWhereABackOffStopsAndRetriesTheGrasp) {
 TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   Harness h;
   const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
+  h.config.grasp_lookout = 0.75;
   std::vector<TaskStep> tracked_in;
   h.answer = [&](PerceptionRequest r, const TaskState& s) -> TaskEvent {
     if (r == PerceptionRequest::kSynthesiseGrasps) return GraspFound(h.config, p_WO);

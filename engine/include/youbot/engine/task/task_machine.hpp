@@ -208,10 +208,12 @@ struct TaskConfig {
   double explore_min_gain = 0.03;   ///< a vantage must look over this share of the area anew
   double view_near = 0.6;           ///< a full turn looks over the floor between these distances
   double view_far = 2.2;            ///< (depth near limit; where the view's top meets the floor) [m]
-  double grasp_lookout = 0.75;      ///< step 6: a stand the base drives more than
+  double grasp_lookout = 0.0;       ///< step 6: a stand the base drives more than
   double grasp_lookout_drive = 0.25; ///< … this far to, or turns more than 10 × this [m], [rad]
                                     ///< to, is first stopped short of, facing the object from
-                                    ///< this far, and the object tracked again (0: never) [m]
+                                    ///< this far, and the object tracked again (0: never) [m].
+                                    ///< Off: at 0.75 a loaded CI run found the base "blocked"
+                                    ///< on its way to the lookout in the demo scene
   double vantage_timeout = 35;      ///< a vantage not reached in this long is given up [s]
   bool camera_obstacles = true;     ///< steps 1, 2, 7, 8: the camera's obstacle points feed the
                                     ///< navigator (with or without proximity rays)
