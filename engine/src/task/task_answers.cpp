@@ -773,21 +773,28 @@ TaskEvent TaskAnswers::SolvePlacing(const TaskState& s) {
     e.message = placing.error().message;
     return e;
   }
+  return Placed(std::move(e), *placing, object);
+}
+
+// Step 10's answer for `placing` of `object`, kept for steps 11 and 12 and the findings.
+PlacingSolved TaskAnswers::Placed(PlacingSolved e, const perception::PlacingPose& placing,
+                                  const Eigen::Matrix3Xd& object) {
   e.ok = true;
-  e.X_WE = placing->X_WE;
-  e.X_WO = placing->X_WO;
-  placing_ = *placing;
+  e.X_WE = placing.X_WE;
+  e.X_WO = placing.X_WO;
+  placing_ = placing;
   placed_object_ = object;
-  findings_.placing_pose = PlacingFound{placing->X_WO, placing->X_WE, placing->surface_height,
-                                        placing->clearance, placing->concave};
+  findings_.placing_pose = PlacingFound{placing.X_WO, placing.X_WE, placing.surface_height,
+                                        placing.clearance, placing.concave};
   return e;
 }
 
 // The object set down on the floor near the release surface, to be grasped again (no place of
 // its grasp lets go on the surface: RetryPlace). A spot of floor 0.5–0.9 m out from the
 // surface's nearest point towards the robot, or turned round that point, clear of the surface
-// and of what stood round it in step 9's views by the object's half extent and 6 cm, that the whole robot reaches
-// from above and rises from with the joint margin of a first place attempt. That spot (a disc of
+// and of what stood round it in step 9's views by the object's half extent and 6 cm, that the
+// whole robot reaches from above and rises from with the joint margin of a first place
+// attempt. That spot (a disc of
 // floor points) is the surface of steps 11 and 12; the chassis keeps out of it, the surface and
 // what stands round it.
 TaskEvent TaskAnswers::SolveSetDown(const TaskState& s, const Eigen::Matrix3Xd& object, PlacingSolved e) {
@@ -843,14 +850,7 @@ TaskEvent TaskAnswers::SolveSetDown(const TaskState& s, const Eigen::Matrix3Xd& 
       }
       support_ = floor;
       setdown_keepout_ = keepout;
-      e.ok = true;
-      e.X_WE = placing->X_WE;
-      e.X_WO = placing->X_WO;
-      placing_ = *placing;
-      placed_object_ = object;
-      findings_.placing_pose = PlacingFound{placing->X_WO, placing->X_WE, placing->surface_height,
-                                            placing->clearance, placing->concave};
-      return e;
+      return Placed(std::move(e), *placing, object);
     }
   }
   e.reason = ErrorCode::kUnreachable;

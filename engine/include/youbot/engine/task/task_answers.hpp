@@ -216,6 +216,7 @@ class TaskAnswers {
   TaskEvent TrackObject(const FrameSource& camera);
   TaskEvent SolvePlacing(const TaskState& s);
   TaskEvent SolveSetDown(const TaskState& s, const Eigen::Matrix3Xd& object, PlacingSolved e);
+  PlacingSolved Placed(PlacingSolved e, const perception::PlacingPose& placing, const Eigen::Matrix3Xd& object);
   TaskEvent PlanPlace(const TaskState& s);
   TaskEvent VerifyPlacement(const TaskState& s, const FrameSource& camera);
 
