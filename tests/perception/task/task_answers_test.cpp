@@ -245,6 +245,21 @@ core::Scene CanScene(bool lying, double table) {
                       table);
 }
 
+// Step 12's look at what was placed at (0.9, 0) on the 0.1 m table of `placed`, from 0.7 m
+// back, facing it.
+PlacementVerified VerifyOnTable(TaskAnswers& answers, TaskState& s, const core::Scene& placed) {
+  hw::RaycastCamera camera{placed, hw::RaycastCameraConfig{}};
+  s.place.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.9, 0, 0.1));
+  s.pose = {0.2, 0, 0};  // backed off, facing it
+  const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
+    return camera.Render(hw::CalcCameraPose(s.pose));
+  };
+  const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
+  EXPECT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
+  return e && std::holds_alternative<PlacementVerified>(*e) ? std::get<PlacementVerified>(*e)
+                                                             : PlacementVerified{};
+}
+
 // Step 12's look at a can lying on the table where it was placed, after the task modelled it
 // standing (`stood_first`) and then lying (a retry after it fell out of the fingers).
 PlacementVerified VerifyLyingCan(bool stood_first) {
@@ -257,17 +272,7 @@ PlacementVerified VerifyLyingCan(bool stood_first) {
     v.Take(answers, s);
     answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
   }
-  const core::Scene placed = CanScene(true, 0.1);
-  hw::RaycastCamera camera{placed, hw::RaycastCameraConfig{}};
-  s.place.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.9, 0, 0.1));
-  s.pose = {0.2, 0, 0};  // backed off, facing it
-  const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
-    return camera.Render(hw::CalcCameraPose(s.pose));
-  };
-  const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
-  EXPECT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
-  return e && std::holds_alternative<PlacementVerified>(*e) ? std::get<PlacementVerified>(*e)
-                                                             : PlacementVerified{};
+  return VerifyOnTable(answers, s, CanScene(true, 0.1));
 }
 
 TEST(TaskAnswers, ACanThatStoodWhenFirstSeenAndIsPlacedLyingFellOver) {
@@ -298,16 +303,7 @@ TEST(TaskAnswers, ABlockThatStoodAndLiesOnASideNearlyAsTallFellOver) {
   v.Take(answers, s);
   answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);
   for (const bool lying : {true, false}) {
-    const core::Scene placed = block(lying, 0.1);
-    hw::RaycastCamera camera{placed, hw::RaycastCameraConfig{}};
-    s.place.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.9, 0, 0.1));
-    s.pose = {0.2, 0, 0};  // backed off, facing it
-    const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
-      return camera.Render(hw::CalcCameraPose(s.pose));
-    };
-    const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
-    ASSERT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
-    const PlacementVerified& r = std::get<PlacementVerified>(*e);
+    const PlacementVerified r = VerifyOnTable(answers, s, block(lying, 0.1));
     ASSERT_TRUE(r.seen) << r.message;
     EXPECT_TRUE(r.on_surface) << r.message;
     EXPECT_EQ(r.fell_over, lying) << r.message;  // standing again, it did not
