@@ -245,12 +245,13 @@ core::Scene CanScene(bool lying, double table) {
                       table);
 }
 
-// Step 12's look at what was placed at (0.9, 0) on the 0.1 m table of `placed`, from 0.7 m
-// back, facing it.
-PlacementVerified VerifyOnTable(TaskAnswers& answers, TaskState& s, const core::Scene& placed) {
+// Step 12's look at what was placed at (0.9, 0) on the table of `placed`, `table` high, from
+// `back` before it, facing it.
+PlacementVerified VerifyOnTable(TaskAnswers& answers, TaskState& s, const core::Scene& placed,
+                                double table = 0.1, double back = 0.7) {
   hw::RaycastCamera camera{placed, hw::RaycastCameraConfig{}};
-  s.place.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.9, 0, 0.1));
-  s.pose = {0.2, 0, 0};  // backed off, facing it
+  s.place.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.9, 0, table));
+  s.pose = {0.9 - back, 0, 0};  // backed off, facing it
   const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
     return camera.Render(hw::CalcCameraPose(s.pose));
   };
@@ -470,17 +471,7 @@ PlacementVerified VerifyStandingCanOnAHighTable(double back) {
   Views v(CanScene(false, 0));
   v.Take(answers, s);
   answers.Answer(s, PerceptionRequest::kSynthesiseGrasps, nullptr);  // modelled standing
-  const core::Scene placed = CanScene(false, 0.28);
-  hw::RaycastCamera camera{placed, hw::RaycastCameraConfig{}};
-  s.place.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.9, 0, 0.28));
-  s.pose = {0.9 - back, 0, 0};
-  const FrameSource frame = [&]() -> core::Expected<core::RgbdFrame> {
-    return camera.Render(hw::CalcCameraPose(s.pose));
-  };
-  const auto e = answers.Answer(s, PerceptionRequest::kVerifyPlacement, frame);
-  EXPECT_TRUE(e && std::holds_alternative<PlacementVerified>(*e));
-  return e && std::holds_alternative<PlacementVerified>(*e) ? std::get<PlacementVerified>(*e)
-                                                             : PlacementVerified{};
+  return VerifyOnTable(answers, s, CanScene(false, 0.28), 0.28, back);
 }
 
 // The held-out scene 2051's false failure: a standing block on a 28 cm table, seen from so far
