@@ -180,6 +180,8 @@ class Machine {
   std::optional<Pose2d> GraspLookout(const Pose2d& pose, const Pose2d& stand) const;
   void CorrectGrasp(const Eigen::Isometry3d& X_motion);
   core::Expected<TaskTransition> Retry(const std::string& why);
+  bool Carrying() const;
+  core::Expected<TaskTransition> Dropped();
   core::Expected<TaskTransition> RetryPlace(const std::string& why, bool arm_down);
   void ApproachAgain();
   bool BackAwayBlocked(const CycleMeasured& e);  // steps/place.cpp

@@ -148,6 +148,15 @@ core::Expected<TaskTransition> Machine::operator()(const CycleMeasured& e) {
   if (s().q_target == config_.folded_q && ArmAt(config_.folded_q)) {
     MoveArm(config_.camera_clear_q);
   }
+  // Carried from step 7 until the fingers open in step 12: an empty gripper for drop_confirm
+  // is an object dropped on the way (placing air and then looking for it on the surface
+  // told the user it "may have rolled" when it had fallen off long before).
+  if (Carrying() && !e.state.gripper_holding) {
+    if (s().empty_since < 0) s().empty_since = e.time;
+    if (e.time - s().empty_since >= config_.drop_confirm) return Dropped();
+  } else {
+    s().empty_since = -1;
+  }
   const double in_phase = e.time - s().phase_start;
   if (!navigation && in_phase > config_.motion_timeout) {
     const std::string_view phase = PhaseName(s());

@@ -478,6 +478,57 @@ TEST(TaskMachine, GraspsLiftsAndGoesOnToFindTheReleaseSurface) {
   EXPECT_GT(h.state.base_travel, 0.3);
 }
 
+// The object slips out of the fingers on the way to the release surface: the task notices
+// within drop_confirm, forgets where the object was, looks for it again (step 1) and grasps
+// it where it fell, as a grasp attempt; the last allowed attempt fails with the reason.
+// Before, it drove on, lowered an empty gripper onto the surface and looked there for it.
+TEST(TaskMachine, AnObjectDroppedWhileCarryingIsLookedForAgainAndGraspedWhereItFell) {
+  Harness h;
+  Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
+  h.answer = [&](PerceptionRequest r, const TaskState&) -> TaskEvent {
+    if (r == PerceptionRequest::kSynthesiseGrasps) return GraspFound(h.config, p_WO);
+    if (r == PerceptionRequest::kTrackObject) return ObjectTracked{};
+    return Seen(p_WO);
+  };
+  h.RunUntil(8, 200.0);
+  ASSERT_EQ(h.state.step, TaskStep::kApproachReleaseSurface) << h.state.message;
+  ASSERT_TRUE(h.robot.state().gripper_holding);
+  // It falls: the fingers close to their stop, on nothing.
+  h.robot.state().gripper_holding = false;
+  h.robot.state().gripper_opening = h.config.gripper_min;
+  p_WO = Eigen::Vector3d(h.robot.state().odometry.x + 0.5, h.robot.state().odometry.y - 0.3, 0.033);
+  const double dropped_at = h.robot.state().time;
+  for (int cycle = 0; cycle < 250 && h.state.step != TaskStep::kFindObject &&
+                     h.state.outcome == TaskOutcome::kRunning; ++cycle) {
+    h.RunUntil(13, 0.02);
+  }
+  ASSERT_EQ(h.state.step, TaskStep::kFindObject) << h.state.message;
+  EXPECT_LE(h.robot.state().time - dropped_at, h.config.drop_confirm + 0.05);
+  EXPECT_EQ(h.state.attempt, 1);
+  EXPECT_FALSE(h.state.target_known);
+  for (const RememberedSighting& m : h.state.memory) EXPECT_TRUE(m.surface);  // the old spot forgotten
+  EXPECT_TRUE(std::any_of(h.log.begin(), h.log.end(), [](const std::string& m) {
+    return m.find("slipped out of the gripper while carrying") != std::string::npos;
+  }));
+  // Found and grasped again where it fell, then carried on.
+  h.RunUntil(7, 300.0);
+  ASSERT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
+  EXPECT_EQ(h.state.step, TaskStep::kFindReleaseSurface);
+  EXPECT_TRUE(h.robot.state().gripper_holding);
+  EXPECT_NEAR(h.state.grasp.X_WE.translation().x(), p_WO.x(), 1e-9);
+  EXPECT_NEAR(h.state.grasp.X_WE.translation().y(), p_WO.y(), 1e-9);
+
+  // Dropped again with no attempt left: grasp_failed, saying so.
+  h.state.attempt = h.config.max_grasp_attempts - 1;
+  h.RunUntil(8, 200.0);
+  h.robot.state().gripper_holding = false;
+  h.RunUntil(13, 5.0);
+  EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
+  EXPECT_EQ(h.state.failure, ErrorCode::kGraspFailed);
+  EXPECT_NE(h.state.message.find("slipped out of the gripper while carrying"), std::string::npos)
+      << h.state.message;
+}
+
 // From a view pose on the far side of the object the base goes round it to the grasp stand,
 // never nearer than stand_pass_clearance (straight, it drove the chassis through the object).
 TEST(TaskMachine, GoesRoundTheObjectToAGraspStandOnTheFarSide) {

@@ -1,6 +1,8 @@
 // Step 6: reach, close, check, lift, carry; retries after an empty grasp.
 #include "../machine.hpp"
 
+#include <algorithm>
+
 namespace youbot::engine::machine {
 
 // Where to drive on the way to the grasp stand: straight there when that way passes the
@@ -60,6 +62,43 @@ core::Expected<TaskTransition> Machine::Retry(const std::string& why) {
   Eigen::Isometry3d up = X_WE;
   up.translation().z() += config_.lift_height;
   StartLine(X_WE, up, GraspPhase::kBackOff);
+  return Done();
+}
+
+// Held from step 7 until step 12 opens the fingers (or gives a place attempt up with the
+// object held low: kWithdraw).
+bool Machine::Carrying() const {
+  const TaskState& t = out_.next;
+  if (!StepInfo(t.step).carrying) return false;
+  const auto* p = std::get_if<PlaceState>(&t.in_step);
+  if (!p) return true;
+  using P = PlacePhase;
+  return p->phase == P::kToStand || p->phase == P::kToPreplaceStand || p->phase == P::kToPreplace ||
+         p->phase == P::kWithdraw;
+}
+
+// Dropped on the way: wherever it fell is unknown (near the robot, or on it), so what was
+// remembered of the object is forgotten and step 1 looks for it again, as a grasp attempt.
+core::Expected<TaskTransition> Machine::Dropped() {
+  const std::string why = "the object slipped out of the gripper while carrying it (" +
+                          std::string(TaskStepName(s().step)) + ")";
+  s().empty_since = -1;
+  ++s().attempt;
+  Emit(StopBase());
+  Emit(GripperCommand(config_.gripper_max));
+  if (s().attempt >= config_.max_grasp_attempts) {
+    return Fail(ErrorCode::kGraspFailed, why + " (" + std::to_string(s().attempt) + " attempts)");
+  }
+  auto& memory = s().memory;
+  memory.erase(std::remove_if(memory.begin(), memory.end(),
+                              [](const RememberedSighting& m) { return !m.surface; }),
+               memory.end());
+  s().target_known = false;
+  s().setting_down = false;
+  s().place_attempt = 0;
+  Say(why + ": looking for it again (attempt " + std::to_string(s().attempt + 1) + ")");
+  MoveArm(config_.camera_clear_q);
+  EnterStep(TaskStep::kFindObject);
   return Done();
 }
 

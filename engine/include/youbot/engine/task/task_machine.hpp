@@ -136,6 +136,8 @@ struct TaskConfig {
                                     ///< another side) before the object is set down …
   int max_setdowns = 1;             ///< … on the floor to be grasped again with a grasp that
                                     ///< lets go on the surface, this many times; then unreachable
+  double drop_confirm = 0.3;        ///< carrying, the gripper holds nothing this long: the
+                                    ///< object was dropped on the way [s]
   double navigation_timeout = 90;   ///< steps 2, 8 [s]
   double motion_timeout = 30;       ///< any other phase [s]
   double segment_plan_margin = 0.03;  ///< joint margin a segment is planned with: where the
@@ -434,6 +436,7 @@ struct TaskState {
                                     ///< grasped again (no place of its grasp could let go)
   bool setting_down = false;        ///< steps 10–12 set the held object down on the floor
   std::string setdown_reason;       ///< why: the last place attempt's error
+  double empty_since = -1;          ///< carrying, the gripper has held nothing since [s]
   double place_side = 0;            ///< bearing surface → robot at the first one [rad]
   core::Pose2d pose;                ///< last measured base pose (odometry)
   core::ArmVector q = core::ArmVector::Zero();  ///< last measured arm joints
