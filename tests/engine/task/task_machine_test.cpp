@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <iostream>
 #include <optional>
 
 #include <gtest/gtest.h>
@@ -35,15 +36,18 @@ class FakeRobot {
   }
   void Step(double dt) {
     if (stuck_) twist_ = core::BaseTwist{};  // pushed against something: the base stays put
-    core::Pose2d& p = state_.odometry;
+    core::Pose2d p = state_.odometry;
     const double c = std::cos(p.yaw), s = std::sin(p.yaw);
     p.x += (c * twist_.vx - s * twist_.vy) * dt;
     p.y += (s * twist_.vx + c * twist_.vy) * dt;
     p.yaw += twist_.wz * dt;
+    if (!blocked_ || !blocked_(state_.odometry, p)) state_.odometry = p;  // else: no motion
     state_.time += dt;
   }
   bool holdable_ = true;
   bool stuck_ = false;
+  /// Moves (from, to) the chassis cannot make: it is against something.
+  std::function<bool(const core::Pose2d&, const core::Pose2d&)> blocked_;
 
  private:
   core::RobotState state_;
@@ -585,11 +589,52 @@ TEST(TaskMachine, GraspsFromWhereTheBaseIsBlockedWhenTheArmReaches) {
       EXPECT_EQ(h.state.step, TaskStep::kFindReleaseSurface) << h.state.message;
       EXPECT_TRUE(h.robot.state().gripper_holding);
       EXPECT_NEAR(std::hypot(h.robot.state().odometry.x - blocked_at.x, h.robot.state().odometry.y - blocked_at.y), 0, 1e-9);
+    } else {  // out of reach: it backs out grasp_unsticks times (not moving either), then fails
+      EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
+      EXPECT_EQ(h.state.failure, ErrorCode::kUnreachable) << h.state.message;
+      EXPECT_NE(h.state.message.find("backed out and came in again 2 times"), std::string::npos)
+          << h.state.message;
+      EXPECT_FALSE(h.robot.state().gripper_holding);
+      EXPECT_LT(h.robot.state().time - t0,
+                (1 + 2 * h.config.grasp_unsticks) * h.config.base_stuck_time + 1.0);
+    }
+  }
+}
+
+// Beside the stand the chassis cannot turn: its corner meets what the object stands on (every
+// move into a pose within 0.15 m of the stand turned more than 0.3 rad from it is blocked, but
+// for moves away from the stand). The base stopped there 0.1 m and 1 rad off, out of the arm's
+// reach, as in held-out scene 8029 (0.099 m, 0.86 rad). It backs out, turns clear, comes in again turned and grasps; with no back-out
+// (grasp_unsticks 0) the task fails unreachable there.
+TEST(TaskMachine, BlockedTurningBesideTheStandBacksOutTurnsAndComesInAgain) {
+  for (const int unsticks : {2, 0}) {
+    Harness h;
+    h.config.grasp_unsticks = unsticks;
+    const Eigen::Vector3d p_WO(1.0, 0.0, 0.033);
+    h.answer = PickAnswers(h.config, p_WO);
+    h.RunUntil(6, 200.0);
+    ASSERT_EQ(h.state.step, TaskStep::kGrasp);
+    const core::Pose2d stand = h.state.grasp.base;
+    const Eigen::Vector2d out = (Eigen::Vector2d(stand.x, stand.y) - p_WO.head<2>()).normalized();
+    h.robot.state().odometry = {stand.x + 0.1 * out.x(), stand.y + 0.1 * out.y(), stand.yaw + 1.0};
+    // Near the stand turned: a move that is not away from the stand is blocked.
+    h.robot.blocked_ = [stand](const core::Pose2d& from, const core::Pose2d& to) {
+      const double r_from = std::hypot(from.x - stand.x, from.y - stand.y);
+      const double r_to = std::hypot(to.x - stand.x, to.y - stand.y);
+      return r_to < 0.15 && std::abs(core::WrapAngle(to.yaw - stand.yaw)) > 0.3 && r_to <= r_from;
+    };
+    ASSERT_FALSE(SolveArmSetpoint(h.config.arm, h.robot.state().odometry, h.state.grasp.X_WE,
+                                  h.config.segment_limit_margin));  // out of reach from there
+    h.RunUntil(7, 60.0);
+    if (unsticks > 0) {
+      EXPECT_EQ(h.state.step, TaskStep::kFindReleaseSurface) << h.state.message;
+      EXPECT_TRUE(h.robot.state().gripper_holding);
+      EXPECT_TRUE(std::any_of(h.log.begin(), h.log.end(), [](const std::string& m) {
+        return m.find("backing out") != std::string::npos;
+      }));
     } else {
       EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
       EXPECT_EQ(h.state.failure, ErrorCode::kUnreachable) << h.state.message;
-      EXPECT_FALSE(h.robot.state().gripper_holding);
-      EXPECT_LT(h.robot.state().time - t0, h.config.base_stuck_time + 1.0);
     }
   }
 }

@@ -138,8 +138,32 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
         const std::string off = Fmt(Distance(pose, g.base)) + " m, " +
                                 Fmt(std::abs(core::WrapAngle(pose.yaw - g.base.yaw))) + " rad";
         if (!SolveArmSetpoint(config_.arm, pose, g.X_WE, config_.segment_limit_margin)) {
+          // Mostly a chassis corner against the support while the base turns in beside it
+          // (0.03 m but 1 rad off, in held-out scenes): back out, turn there, and come in
+          // again turned as at the stand; the object is tracked again from there (the
+          // lookout's look: the chassis may have nudged what it stands on).
+          const Eigen::Vector2d c = s().p_WTarget.head<2>();
+          Eigen::Vector2d away(pose.x - c.x(), pose.y - c.y());
+          if (gs.unsticks < config_.grasp_unsticks && away.norm() > 1e-6) {
+            ++gs.unsticks;
+            away.normalize();
+            gs.lookout = {pose.x + config_.unstick_backout * away.x(),
+                          pose.y + config_.unstick_backout * away.y(), stand.yaw};
+            gs.lookout_blocked = false;
+            gs.backing_out = true;
+            gs.backout_yaw = pose.yaw;
+            Progress() = StandProgress{pose, s().time};
+            Say("the base is blocked " + off + " off the grasp stand, out of the arm's reach: "
+                "backing out " + Fmt(config_.unstick_backout) + " m to turn clear (" +
+                std::to_string(gs.unsticks) + " of " + std::to_string(config_.grasp_unsticks) + ")");
+            EnterPhase(P::kToLookout);
+            return Done();
+          }
           return Fail(ErrorCode::kUnreachable,
-                      "the base is blocked " + off + " off the grasp stand, out of the arm's reach");
+                      "the base is blocked " + off + " off the grasp stand, out of the arm's reach" +
+                          (gs.unsticks > 0 ? " (backed out and came in again " +
+                                                 std::to_string(gs.unsticks) + " times)"
+                                           : ""));
         }
         Say("the base is blocked " + off + " off the grasp stand: grasping from there");
       }
@@ -313,10 +337,14 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
       const bool arrived = Arrived(pose, gs.lookout, config_.base_tolerance, config_.base_yaw_tolerance);
       const bool stuck = !arrived && BaseStuck(pose);
       if (!arrived && !stuck && in_phase <= 0.5 * config_.motion_timeout) {
-        DriveBase(pose, WayToGraspStand(pose, gs.lookout));
+        Pose2d goal = gs.lookout;
+        // Backing out: straight out as it stands, and turned only once there.
+        if (gs.backing_out && Distance(pose, gs.lookout) > config_.base_tolerance) goal.yaw = gs.backout_yaw;
+        DriveBase(pose, gs.backing_out ? goal : WayToGraspStand(pose, goal));
         return Done();
       }
       Emit(StopBase());
+      gs.backing_out = false;
       if (!arrived) {
         // Blocked on the way, which is the stand's way too: as if blocked short of it. Slow:
         // on to the stand without the look.

@@ -216,6 +216,10 @@ struct TaskConfig {
                                     ///< this far, and the object tracked again (0: never) [m].
                                     ///< Off: at 0.75 a loaded CI run found the base "blocked"
                                     ///< on its way to the lookout in the demo scene
+  int grasp_unsticks = 2;           ///< step 6: blocked short of the stand and out of the
+  double unstick_backout = 0.25;    ///< arm's reach, the base backs out this far from the
+                                    ///< object, turned as at the stand, and comes in again,
+                                    ///< this many times, before unreachable [m]
   double vantage_timeout = 35;      ///< a vantage not reached in this long is given up [s]
   bool camera_obstacles = true;     ///< steps 1, 2, 7, 8: the camera's obstacle points feed the
                                     ///< navigator (with or without proximity rays)
@@ -388,6 +392,9 @@ struct GraspState {
   bool lookout_decided = false; ///< kToStand: whether to look from a lookout first, decided
   core::Pose2d lookout;         ///< kToLookout: where
   bool lookout_blocked = false; ///< … the base was blocked on its way there
+  int unsticks = 0;             ///< kToStand: times backed out after being blocked short of it
+  bool backing_out = false;     ///< kToLookout is such a back-out: straight out at …
+  double backout_yaw = 0;       ///< … the blocked yaw, then turned there to the stand's [rad]
 };
 /// Step 12.
 struct PlaceState {
