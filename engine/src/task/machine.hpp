@@ -179,7 +179,7 @@ class Machine {
   Pose2d WayToGraspStand(const Pose2d& pose, const Pose2d& stand);
   std::optional<Pose2d> GraspLookout(const Pose2d& pose, const Pose2d& stand) const;
   void CorrectGrasp(const Eigen::Isometry3d& X_motion);
-  core::Expected<TaskTransition> Retry(const std::string& why);
+  core::Expected<TaskTransition> Retry(const std::string& why, ErrorCode last = ErrorCode::kGraspFailed);
   bool Carrying() const;
   core::Expected<TaskTransition> Dropped();
   core::Expected<TaskTransition> RetryPlace(const std::string& why, bool arm_down);

@@ -775,10 +775,13 @@ TEST(TaskMachine, AnObjectNoPlaceLetsGoOfIsSetDownOnTheFloorAndGraspedAgain) {
 // poses of the segment ask joint 4 for 4 mrad past its range (held-out scenes 6053, 6093 under a
 // board: "arm IK on the segment: joint 4 would be at q = 3.4305 rad, outside [0.0241, 3.4272]").
 // The joint is held at its limit, the TCP within segment_limit_slack of the segment, and the
-// gripper closes; 0.05 rad past, a whole cm off, it is not.
+// gripper closes; 0.05 rad past, a whole cm off, it is not: nothing held yet, the attempt is
+// given up (backed off, to view and plan again), and on the last attempt the task fails
+// unreachable.
 TEST(TaskMachine, AJointAFewMradPastItsLimitAlongTheSegmentIsHeldThere) {
-  for (const double past : {0.004, 0.05}) {
+  for (const auto [past, attempt] : {std::pair{0.004, 0}, std::pair{0.05, 0}, std::pair{0.05, 2}}) {
     Harness h;
+    h.state.attempt = attempt;
     const TaskConfig& c = h.config;
     core::ArmVector q_beyond;
     q_beyond << 2.9, 1.2, -2.0, 0.0, 2.9;
@@ -817,9 +820,14 @@ TEST(TaskMachine, AJointAFewMradPastItsLimitAlongTheSegmentIsHeldThere) {
       EXPECT_NEAR(h.robot.state().q[3], c.arm.q_max[3] - c.segment_limit_margin, 1e-9);
       EXPECT_LE((CalcTcpPose(c.arm, base, h.robot.state().q).translation() - X_WE.translation()).norm(),
                 c.segment_limit_slack);
+    } else if (attempt + 1 < c.max_grasp_attempts) {
+      EXPECT_EQ(h.state.outcome, TaskOutcome::kRunning) << h.state.message;
+      EXPECT_EQ(phase(), GraspPhase::kBackOff);
+      EXPECT_EQ(h.state.attempt, attempt + 1);
     } else {
       EXPECT_EQ(h.state.outcome, TaskOutcome::kFailed);
       EXPECT_EQ(h.state.failure, ErrorCode::kUnreachable) << h.state.message;
+      EXPECT_NE(h.state.message.find("arm IK on the segment"), std::string::npos) << h.state.message;
     }
   }
 }

@@ -41,17 +41,18 @@ std::optional<Pose2d> Machine::GraspLookout(const Pose2d& pose, const Pose2d& st
   return Pose2d{c.x() + r * out.x(), c.y() + r * out.y(), std::atan2(-out.y(), -out.x())};
 }
 
-core::Expected<TaskTransition> Machine::Retry(const std::string& why) {
+// A grasp attempt given up with nothing held; the last one fails with `last`.
+core::Expected<TaskTransition> Machine::Retry(const std::string& why, ErrorCode last) {
   ++s().attempt;
   Emit(GripperCommand(config_.gripper_max));
   if (s().attempt >= config_.max_grasp_attempts) {
-    return Fail(ErrorCode::kGraspFailed,
-                why + " (" + std::to_string(s().attempt) + " attempts)");
+    return Fail(last, why + " (" + std::to_string(s().attempt) + " attempts)");
   }
   Say(why + ": retrying (attempt " + std::to_string(s().attempt + 1) + ")");
   const GraspPlan& g = s().grasp;
   GraspState& gs = In<GraspState>();
-  if (g.withdraw > 0 && (gs.phase == GraspPhase::kClosing || gs.phase == GraspPhase::kLift)) {
+  if (g.withdraw > 0 && (gs.phase == GraspPhase::kCloseIn || gs.phase == GraspPhase::kReachIn ||
+                         gs.phase == GraspPhase::kClosing || gs.phase == GraspPhase::kLift)) {
     // Still under an overhang: out from under it with the base before the arm folds.
     gs.empty = true;
     gs.withdraw_goal = {s().pose.x + g.withdraw * g.out.x(), s().pose.y + g.withdraw * g.out.y(), s().pose.yaw};
@@ -231,7 +232,10 @@ core::Expected<TaskTransition> Machine::Grasp(const CycleMeasured& e) {
           }
         }
       }
-      if (!r) return Fail(ErrorCode::kUnreachable, r.error().message);
+      // Nothing held yet: the attempt is given up, not the task (the base stopped a few mm
+      // off the stand, and from there a joint leaves its range along the way in: ρ2 9 mm and
+      // joint 2 18 mrad past, under held-out benches); the next attempt views and plans again.
+      if (!r) return Retry(r.error().message, ErrorCode::kUnreachable);
       if (!done) return r;
       out_ = std::move(*r);
       Emit(GripperCommand(config_.gripper_min));
