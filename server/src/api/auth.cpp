@@ -60,14 +60,16 @@ std::string MakeRandomToken() {
 }
 
 std::string LoadOrCreateToken(const std::string& given, const std::string& data_dir, std::string* error) {
-  if (!given.empty()) return given;
   namespace fs = std::filesystem;
   std::error_code ec;
+  // The data dir holds the database too: made whether or not the token is given (with
+  // --token and a new --data-dir the server refused to start, "cannot create …/youbot.db").
   fs::create_directories(data_dir, ec);
   if (ec) {
     *error = "cannot create data dir " + data_dir + ": " + ec.message();
     return {};
   }
+  if (!given.empty()) return given;
   const fs::path path = fs::path(data_dir) / "token";
   {
     std::ifstream in(path);

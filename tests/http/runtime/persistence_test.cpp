@@ -43,6 +43,29 @@ TEST(Persistence, ColoursSurviveARestart) {
   std::filesystem::remove_all(dir);
 }
 
+// A new, nested --data-dir with the operator token given on the command line (as in docker
+// and the ROS instructions): the server makes the directory and keeps what is stored there.
+// Before, only a generated token made it, and the server refused to start.
+TEST(Persistence, ANewDataDirIsMadeWhenTheTokenIsGiven) {
+  const std::string parent = test::MakeTempDir("youbot-newdir");
+  const std::string dir = parent + "/not/yet/there";
+  {
+    test::ServerProcess s;
+    ASSERT_TRUE(s.Start({"--data-dir", dir, "--speed", "0", "--token", "given-operator-token"}))
+        << s.RemainingStdout();
+    EXPECT_EQ(test::Request(s.port(), "PUT", "/api/v1/colours/teal", Filter(170), "given-operator-token").status,
+              200u);
+    EXPECT_EQ(s.Stop(SIGTERM), 0);
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir + "/youbot.db"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/token"));  // a given token is not written down
+  test::ServerProcess s;
+  ASSERT_TRUE(s.Start({"--data-dir", dir, "--speed", "0", "--token", "given-operator-token"}));
+  EXPECT_EQ(test::Request(s.port(), "GET", "/api/v1/colours/teal", "", "given-operator-token").status, 200u);
+  s.Stop(SIGTERM);
+  std::filesystem::remove_all(parent);
+}
+
 TEST(Persistence, KillNineDuringWritesLosesNothingAcknowledged) {
   const std::string dir = test::MakeTempDir("youbot-kill9");
   std::vector<int> acknowledged;
