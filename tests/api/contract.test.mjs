@@ -108,6 +108,9 @@ test('task responses match the spec', async () => {
   await checked('GET', '/api/v1/tasks?limit=0');
   await checked('GET', `/api/v1/tasks/${created.json.id}`, undefined, 200);
   await checked('POST', '/api/v1/tasks', { body: { object_colour: 'chartreuse', release_colour: 'blue' } }, 422);
+  // One colour for both would have the robot put the object on itself: refused, naming the field.
+  const same = await checked('POST', '/api/v1/tasks', { body: { object_colour: 'green', release_colour: 'green' } }, 422);
+  assert.equal(same.json.error.details.field, 'release_colour', same.text);
   const cancelled = await checked('POST', `/api/v1/tasks/${created.json.id}/cancel`);
   // Queued: cancelled at once (200). Running: asked to end (202, still running), ended within
   // a few cycles; an ended one would be 409.

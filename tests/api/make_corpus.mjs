@@ -64,6 +64,7 @@ for (const [method, path, valid, optional, objects, emptyArrays = []] of targets
 // Domain: unknown colours, out-of-range values.
 add('POST', '/api/v1/tasks', JSON.stringify({ object_colour: 'chartreuse', release_colour: 'blue' }), 'unknown object colour');
 add('POST', '/api/v1/tasks', JSON.stringify({ object_colour: 'green', release_colour: 'ultraviolet' }), 'unknown release colour');
+add('POST', '/api/v1/tasks', JSON.stringify({ object_colour: 'green', release_colour: 'green' }), 'one colour for object and surface');
 add('GET', '/api/v1/camera/mask.png?colour=chartreuse', undefined, 'unknown mask colour');
 add('GET', '/api/v1/camera/mask.json?hue_lo=-5', undefined, 'hue below 0');
 add('GET', '/api/v1/camera/mask.json?sat_hi=nan', undefined, 'NaN query');

@@ -43,7 +43,8 @@ void RegisterTaskRoutes(Router& router, TaskRunner& runner) {
     const std::string release = (*body)["release_colour"].get<std::string>();
     auto task = runner.Submit(object, release);
     if (!task) {
-      if (task.error().code == core::ErrorCode::kNotFound) {
+      if (task.error().code == core::ErrorCode::kNotFound ||
+          task.error().code == core::ErrorCode::kInvalidArgument) {
         return codec::InvalidField(task.error().condition, task.error().message);
       }
       if (task.error().Is(core::Condition::kEStop)) {

@@ -120,6 +120,13 @@ void TaskRunner::Attach() {
 
 core::Expected<json> TaskRunner::Submit(const std::string& object_colour,
                                         const std::string& release_colour) {
+  // One colour for both: the camera would take the object for the surface (or the surface for
+  // the object) and the robot would try to put the object on itself.
+  if (object_colour == release_colour) {
+    return core::MakeError(core::ErrorCode::kInvalidArgument,
+                           "release_colour must differ from object_colour (both '" + object_colour + "')",
+                           "release_colour");
+  }
   auto object_filter = colours_.Get(object_colour);
   if (!object_filter) {
     return core::MakeError(core::ErrorCode::kNotFound, "no colour named '" + object_colour + "'",
