@@ -794,9 +794,8 @@ PlacingSolved TaskAnswers::Placed(PlacingSolved e, const perception::PlacingPose
 // surface's nearest point towards the robot, or turned round that point, clear of the surface
 // and of what stood round it in step 9's views by the object's half extent and 6 cm, that the
 // whole robot reaches from above and rises from with the joint margin of a first place
-// attempt. That spot (a disc of
-// floor points) is the surface of steps 11 and 12; the chassis keeps out of it, the surface and
-// what stands round it.
+// attempt. That spot (a disc of floor points) is the surface of steps 11 and 12; the chassis
+// keeps out of it, the surface and what stands round it.
 TaskEvent TaskAnswers::SolveSetDown(const TaskState& s, const Eigen::Matrix3Xd& object, PlacingSolved e) {
   const Eigen::Vector2d here(s.pose.x, s.pose.y), ahead(std::cos(s.pose.yaw), std::sin(s.pose.yaw));
   Eigen::Vector2d nearest = here + 0.6 * ahead;  // no surface in view: as if just ahead
